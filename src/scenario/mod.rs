@@ -1,0 +1,193 @@
+//! Scenario files: schema, loading and the embedded default.
+//!
+//! A scenario is TOML (see `schema` for every key and its default). Paths in
+//! it are relative to the file. The default scenario and its map files are
+//! embedded in the binary, so `slipwatch run` works with no files at all;
+//! [`Source`] hides whether a file comes from disk or from the binary.
+
+mod error;
+pub mod schema;
+pub mod validate;
+
+pub use error::{ConfigError, line_col, locate_key};
+pub use schema::*;
+
+use std::path::{Path, PathBuf};
+
+/// Largest scenario, zone or YAML text file accepted, bytes.
+pub const MAX_TEXT_BYTES: u64 = 4 << 20;
+
+/// Where a scenario's relative paths are resolved.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Source {
+    /// A folder on disk.
+    Dir(PathBuf),
+    /// The files compiled into the binary (see [`EMBEDDED`]).
+    Embedded,
+}
+
+/// Files compiled into the binary: the default scenario and what it references.
+pub const EMBEDDED: &[(&str, &[u8])] = &[
+    ("default.toml", include_bytes!("../../maps/default.toml")),
+    (
+        "warehouse.yaml",
+        include_bytes!("../../maps/warehouse.yaml"),
+    ),
+    ("warehouse.pgm", include_bytes!("../../maps/warehouse.pgm")),
+    ("spill.toml", include_bytes!("../../maps/spill.toml")),
+];
+
+/// Name under which the embedded default scenario is reported.
+pub const DEFAULT_NAME: &str = "<embedded>/default.toml";
+
+impl Source {
+    /// Resolve `rel` against this source.
+    pub fn join(&self, rel: &Path) -> Source {
+        match self {
+            Source::Dir(d) => Source::Dir(
+                d.join(rel)
+                    .parent()
+                    .map(Path::to_path_buf)
+                    .unwrap_or_default(),
+            ),
+            Source::Embedded => Source::Embedded,
+        }
+    }
+
+    /// Display path of `rel` (for error messages).
+    pub fn display(&self, rel: &Path) -> PathBuf {
+        match self {
+            Source::Dir(d) => d.join(rel),
+            Source::Embedded => Path::new("<embedded>").join(rel),
+        }
+    }
+
+    /// Read `rel` whole, refusing files over `limit` bytes.
+    pub fn read(&self, rel: &Path, limit: u64) -> Result<Vec<u8>, ConfigError> {
+        let shown = self.display(rel);
+        match self {
+            Source::Dir(d) => {
+                let path = d.join(rel);
+                let meta = std::fs::metadata(&path).map_err(|e| {
+                    ConfigError::new(&shown, None, format!("cannot read file: {e}"))
+                })?;
+                if meta.len() > limit {
+                    return Err(ConfigError::new(
+                        &shown,
+                        None,
+                        format!("file is {} bytes, over the limit of {limit}", meta.len()),
+                    ));
+                }
+                std::fs::read(&path)
+                    .map_err(|e| ConfigError::new(&shown, None, format!("cannot read file: {e}")))
+            }
+            Source::Embedded => {
+                let name = rel.to_string_lossy();
+                EMBEDDED
+                    .iter()
+                    .find(|(n, _)| *n == name)
+                    .map(|(_, b)| b.to_vec())
+                    .ok_or_else(|| ConfigError::new(&shown, None, "no such embedded file"))
+            }
+        }
+    }
+
+    /// Read `rel` as UTF-8 text.
+    pub fn read_text(&self, rel: &Path) -> Result<String, ConfigError> {
+        let bytes = self.read(rel, MAX_TEXT_BYTES)?;
+        String::from_utf8(bytes)
+            .map_err(|_| ConfigError::new(self.display(rel), None, "file is not valid UTF-8"))
+    }
+}
+
+/// A parsed scenario with where it came from.
+#[derive(Debug, Clone)]
+pub struct LoadedScenario {
+    pub scenario: Scenario,
+    /// Shown in messages.
+    pub file: PathBuf,
+    /// Where its relative paths resolve.
+    pub source: Source,
+    /// The TOML text (for locating keys in errors).
+    pub text: String,
+}
+
+/// Parse TOML text into `T`, turning errors into [`ConfigError`] with line and column.
+pub fn parse_toml<T: serde::de::DeserializeOwned>(
+    file: &Path,
+    text: &str,
+) -> Result<T, ConfigError> {
+    toml::from_str(text).map_err(|e| {
+        let mut err = ConfigError::new(file, None, e.message().trim().to_string());
+        if let Some(span) = e.span() {
+            let (l, c) = line_col(text, span.start);
+            err = err.at(l, c);
+            // Name the key the parser stopped at, with its table.
+            let key = error_key(text, span.start);
+            err.key = key;
+        }
+        err
+    })
+}
+
+/// The dotted key written at byte `offset` of `text`, if the offset is on a `key = …` line.
+fn error_key(text: &str, offset: usize) -> Option<String> {
+    let (line, _) = line_col(text, offset);
+    let mut table = String::new();
+    for (i, raw) in text.lines().enumerate() {
+        let t = raw.trim();
+        if t.starts_with('[') {
+            table = t.trim_matches(|c| c == '[' || c == ']').trim().to_string();
+        }
+        if i + 1 == line {
+            let key = t.split('=').next()?.trim();
+            if key.is_empty() || t.starts_with('[') || !t.contains('=') {
+                return (!table.is_empty()).then_some(table);
+            }
+            return Some(if table.is_empty() {
+                key.to_string()
+            } else {
+                format!("{table}.{key}")
+            });
+        }
+    }
+    None
+}
+
+impl LoadedScenario {
+    /// Parse a scenario file from disk (no validation beyond the schema).
+    pub fn from_path(path: &Path) -> Result<Self, ConfigError> {
+        let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
+        let dir = if dir.as_os_str().is_empty() {
+            PathBuf::from(".")
+        } else {
+            dir
+        };
+        let source = Source::Dir(dir);
+        let name = path.file_name().map(PathBuf::from).unwrap_or_default();
+        let text = source.read_text(&name)?;
+        Self::from_text(path.to_path_buf(), source, text)
+    }
+
+    /// The embedded default scenario.
+    pub fn embedded_default() -> Self {
+        let text = String::from_utf8(EMBEDDED[0].1.to_vec()).expect("embedded default is UTF-8");
+        Self::from_text(PathBuf::from(DEFAULT_NAME), Source::Embedded, text)
+            .expect("embedded default scenario parses")
+    }
+
+    pub fn from_text(file: PathBuf, source: Source, text: String) -> Result<Self, ConfigError> {
+        let scenario: Scenario = parse_toml(&file, &text)?;
+        Ok(Self {
+            scenario,
+            file,
+            source,
+            text,
+        })
+    }
+
+    /// An error about `key` of this scenario, located in its text.
+    pub fn error(&self, key: &str, message: impl Into<String>) -> ConfigError {
+        ConfigError::new(&self.file, Some(key), message).located(&self.text)
+    }
+}

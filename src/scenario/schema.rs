@@ -1,0 +1,602 @@
+//! The scenario file schema: every key of DESIGN.md, with its default.
+//!
+//! This file is the one place where defaults are documented. Every table
+//! rejects unknown keys (`deny_unknown_fields`) so a typo is an error that
+//! names the key instead of a silently ignored setting.
+
+use serde::de::{self, Deserializer, Visitor};
+use serde::{Deserialize, Serialize};
+use std::fmt;
+use std::path::PathBuf;
+
+/// A whole scenario (`scenario.toml`). Only `name`, `[map]` and
+/// `task.start` / `task.goal` are required.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// Output folder name: `out/<name>/`.
+    pub name: String,
+    /// Root of every RNG stream. Default 0.
+    #[serde(default)]
+    pub seed: u64,
+    /// Control, camera and filter period [s]. Default 0.1 (the paper).
+    #[serde(default = "d_dt")]
+    pub dt: f64,
+    /// Simulated time limit [s]. Default 60.
+    #[serde(default = "d_duration")]
+    pub duration: f64,
+    /// Physics substeps per second. Default 500.
+    #[serde(default = "d_physics_hz")]
+    pub physics_hz: u32,
+    pub map: MapSpec,
+    #[serde(default)]
+    pub robot: RobotParams,
+    pub task: Task,
+    #[serde(default)]
+    pub planner: PlannerParams,
+    #[serde(default)]
+    pub floor: FloorSpec,
+    /// Zero or more faults; they may overlap.
+    #[serde(default, rename = "fault")]
+    pub faults: Vec<FaultSpec>,
+    #[serde(default)]
+    pub camera: CameraParams,
+    #[serde(default)]
+    pub filter: FilterParams,
+    #[serde(default)]
+    pub detector: DetectorParams,
+    #[serde(default)]
+    pub output: OutputParams,
+    /// Expectations checked by `slipwatch test`.
+    #[serde(default)]
+    pub expect: Option<Expect>,
+    /// Ranges for `slipwatch sweep`.
+    #[serde(default)]
+    pub sweep: SweepParams,
+}
+
+fn d_dt() -> f64 {
+    0.1
+}
+fn d_duration() -> f64 {
+    60.0
+}
+fn d_physics_hz() -> u32 {
+    500
+}
+
+/// `[map]`: either `yaml` (a ROS map_server YAML) or the inline form
+/// (`image` + `resolution` + `origin`, optional thresholds).
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct MapSpec {
+    /// map_server YAML, relative to the scenario file.
+    pub yaml: Option<PathBuf>,
+    /// Inline form: image relative to the scenario file.
+    pub image: Option<PathBuf>,
+    /// Inline form: metres per cell.
+    pub resolution: Option<f64>,
+    /// Inline form: world pose of the lower-left pixel [x, y, yaw]. Default [0, 0, 0].
+    pub origin: Option<[f64; 3]>,
+    /// Inline form: invert the image. Default false.
+    pub negate: Option<bool>,
+    /// Inline form. Default 0.65.
+    pub occupied_thresh: Option<f64>,
+    /// Inline form. Default 0.25.
+    pub free_thresh: Option<f64>,
+    /// Inline form: trinary | scale | raw. Default trinary.
+    pub mode: Option<MapMode>,
+    /// How unknown cells count for physics and planning. Default occupied.
+    #[serde(default)]
+    pub unknown: UnknownAs,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum MapMode {
+    #[default]
+    Trinary,
+    Scale,
+    Raw,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum UnknownAs {
+    #[default]
+    Occupied,
+    Free,
+}
+
+/// `[robot]`, paper symbols in brackets.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RobotParams {
+    /// [R] m. Default 0.05.
+    pub wheel_radius: f64,
+    /// [L] m, centre to wheel. Default 0.15.
+    pub half_axle: f64,
+    /// [d] m, centre of mass ahead of the axle. Default 0.
+    pub com_offset: f64,
+    /// [m] kg. Default 8.
+    pub mass: f64,
+    /// [I] kg m², about the centre of mass. Default 0.12.
+    pub inertia: f64,
+    /// [I_w] kg m². Default 0.002.
+    pub wheel_inertia: f64,
+    /// Footprint radius for collisions and planning, m. Default 0.22.
+    pub radius: f64,
+    /// rad/s. Default 12.
+    pub max_wheel_speed: f64,
+    /// N m per wheel. Default 1.5.
+    pub max_torque: f64,
+    /// Encoder ticks per revolution, 0 = ideal. Default 2048.
+    pub encoder_ticks: u32,
+    /// σ of encoder speed measurement noise, rad/s. Default 0.01.
+    pub encoder_noise: f64,
+}
+
+impl Default for RobotParams {
+    fn default() -> Self {
+        Self {
+            wheel_radius: 0.05,
+            half_axle: 0.15,
+            com_offset: 0.0,
+            mass: 8.0,
+            inertia: 0.12,
+            wheel_inertia: 0.002,
+            radius: 0.22,
+            max_wheel_speed: 12.0,
+            max_torque: 1.5,
+            encoder_ticks: 2048,
+            encoder_noise: 0.01,
+        }
+    }
+}
+
+/// `[task]`.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Task {
+    /// x, y, θ.
+    pub start: [f64; 3],
+    /// x, y.
+    pub goal: [f64; 2],
+    /// m/s. Default 0.5.
+    #[serde(default = "d_cruise")]
+    pub cruise_speed: f64,
+    /// Body acceleration limit of the timed trajectory, m/s². Default 0.5.
+    #[serde(default = "d_accel")]
+    pub max_accel: f64,
+    /// Distance to the goal that counts as reached, m. Default 0.15.
+    #[serde(default = "d_goal_tol")]
+    pub goal_tolerance: f64,
+}
+fn d_cruise() -> f64 {
+    0.5
+}
+fn d_accel() -> f64 {
+    0.5
+}
+fn d_goal_tol() -> f64 {
+    0.15
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum PlannerKind {
+    #[default]
+    Prm,
+    PrmStar,
+}
+
+/// `[planner]`.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PlannerParams {
+    /// prm | prm-star. Default prm.
+    pub kind: PlannerKind,
+    /// Maximum samples. Default 500.
+    pub samples: usize,
+    /// k nearest neighbours (prm). Default 10.
+    pub neighbors: usize,
+    /// Extra margin around the footprint, m. Default 0.05.
+    pub clearance: f64,
+}
+impl Default for PlannerParams {
+    fn default() -> Self {
+        Self {
+            kind: PlannerKind::Prm,
+            samples: 500,
+            neighbors: 10,
+            clearance: 0.05,
+        }
+    }
+}
+
+/// `[floor]`.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FloorSpec {
+    /// Nominal μ. Default 0.8.
+    pub friction: f64,
+    /// Slip-zone files relative to the scenario file.
+    pub zones: Vec<PathBuf>,
+    /// Inline zones (`[[floor.zone]]`).
+    pub zone: Vec<ZoneSpec>,
+}
+impl Default for FloorSpec {
+    fn default() -> Self {
+        Self {
+            friction: 0.8,
+            zones: Vec::new(),
+            zone: Vec::new(),
+        }
+    }
+}
+
+/// A slip-zone file: `[[zone]]` tables.
+#[derive(Debug, Clone, Deserialize, Serialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct ZoneFile {
+    #[serde(default)]
+    pub zone: Vec<ZoneSpec>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ZoneShape {
+    Polygon,
+    Circle,
+    Rect,
+    Mask,
+}
+
+/// One slip zone. Which geometry keys apply depends on `shape`;
+/// validation rejects keys of another shape.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ZoneSpec {
+    pub name: Option<String>,
+    /// μ inside the zone (all shapes but mask).
+    pub friction: Option<f64>,
+    pub shape: ZoneShape,
+    /// polygon: ≥ 3 vertices, not self-intersecting.
+    pub points: Option<Vec<[f64; 2]>>,
+    /// circle.
+    pub center: Option<[f64; 2]>,
+    /// circle.
+    pub radius: Option<f64>,
+    /// rect.
+    pub min: Option<[f64; 2]>,
+    /// rect.
+    pub max: Option<[f64; 2]>,
+    /// mask: a map_server YAML aligning the mask image, relative to the zone file.
+    pub yaml: Option<PathBuf>,
+    /// mask: μ where the mask is black.
+    pub friction_black: Option<f64>,
+    /// mask: μ where the mask is white.
+    pub friction_white: Option<f64>,
+    /// Time window [s]; default: always.
+    pub active: Option<[f64; 2]>,
+    /// Optional slope.
+    pub incline: Option<Incline>,
+}
+
+/// A slope: heading of the downhill direction and tilt angle [rad].
+#[derive(Debug, Clone, Copy, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Incline {
+    pub direction: f64,
+    pub angle: f64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum FaultKind {
+    Slip,
+    Actuator,
+    Encoder,
+}
+
+impl FaultKind {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            FaultKind::Slip => "slip",
+            FaultKind::Actuator => "actuator",
+            FaultKind::Encoder => "encoder",
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum WheelSel {
+    Left,
+    Right,
+    #[default]
+    Both,
+}
+
+impl WheelSel {
+    /// Whether wheel `i` (0 = left, 1 = right) is selected.
+    pub fn has(self, i: usize) -> bool {
+        matches!(
+            (self, i),
+            (WheelSel::Both, _) | (WheelSel::Left, 0) | (WheelSel::Right, 1)
+        )
+    }
+    pub fn as_str(self) -> &'static str {
+        match self {
+            WheelSel::Left => "left",
+            WheelSel::Right => "right",
+            WheelSel::Both => "both",
+        }
+    }
+}
+
+/// A time that is either a number of seconds or `"random"` (drawn from the seed).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(untagged)]
+pub enum TimeSpec {
+    Fixed(f64),
+    #[serde(serialize_with = "ser_random")]
+    Random,
+}
+
+fn ser_random<S: serde::Serializer>(s: S) -> Result<S::Ok, S::Error> {
+    s.serialize_str("random")
+}
+
+impl<'de> Deserialize<'de> for TimeSpec {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl Visitor<'_> for V {
+            type Value = TimeSpec;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                f.write_str("a number of seconds or \"random\"")
+            }
+            fn visit_f64<E: de::Error>(self, v: f64) -> Result<TimeSpec, E> {
+                Ok(TimeSpec::Fixed(v))
+            }
+            fn visit_i64<E: de::Error>(self, v: i64) -> Result<TimeSpec, E> {
+                Ok(TimeSpec::Fixed(v as f64))
+            }
+            fn visit_u64<E: de::Error>(self, v: u64) -> Result<TimeSpec, E> {
+                Ok(TimeSpec::Fixed(v as f64))
+            }
+            fn visit_str<E: de::Error>(self, v: &str) -> Result<TimeSpec, E> {
+                if v == "random" {
+                    Ok(TimeSpec::Random)
+                } else {
+                    Err(E::invalid_value(de::Unexpected::Str(v), &self))
+                }
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+/// `[[fault]]`. Parameters of other kinds are rejected by validation.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct FaultSpec {
+    pub kind: FaultKind,
+    /// left | right | both. Default both.
+    #[serde(default)]
+    pub wheel: WheelSel,
+    /// s, or "random": uniform in `[sweep].onset` (default 20 %–70 % of `duration`).
+    pub start: TimeSpec,
+    /// s, or "random": uniform in `[sweep].fault_duration` (default 1–4 s).
+    pub duration: TimeSpec,
+    /// slip: μ under the chosen wheels while active. Default 0.02.
+    pub friction: Option<f64>,
+    /// actuator: motor torque multiplier. Default 1.
+    pub torque_gain: Option<f64>,
+    /// actuator: added torque, N m. Default 0.
+    pub torque_bias: Option<f64>,
+    /// encoder: reading multiplier. Default 1.
+    pub speed_gain: Option<f64>,
+    /// encoder: added reading, rad/s. Default 0.
+    pub speed_bias: Option<f64>,
+    /// encoder: reading frozen at its value at fault start. Default false.
+    pub stuck: Option<bool>,
+}
+
+/// `[camera]`.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CameraParams {
+    /// Default 0.025.
+    pub meters_per_pixel: f64,
+    /// σ of pixel intensity noise, intensities in [0, 1]. Default 0.02.
+    pub noise: f64,
+    /// Probability a frame is lost. Default 0.
+    pub drop_rate: f64,
+    /// Whether slippery floor is visible to the camera. Default true.
+    pub show_zones: bool,
+    /// Optional view window [min_x, min_y, max_x, max_y] in m; default: whole map.
+    pub window: Option<[f64; 4]>,
+    /// Optional Gaussian blur σ in pixels. Default 0 (none).
+    pub blur: f64,
+}
+impl Default for CameraParams {
+    fn default() -> Self {
+        Self {
+            meters_per_pixel: 0.025,
+            noise: 0.02,
+            drop_rate: 0.0,
+            show_zones: true,
+            window: None,
+            blur: 0.0,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum FilterInput {
+    #[default]
+    Encoders,
+    Commands,
+}
+
+/// `[filter]`.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FilterParams {
+    /// N. Default 1000.
+    pub particles: usize,
+    /// N_T as a fraction of N. Default 0.5.
+    pub resample_threshold: f64,
+    /// What drives Eq. 1: encoders | commands. Default encoders.
+    pub input: FilterInput,
+    /// rad/s, σ on wheel speeds when propagating. Default 0.3.
+    pub wheel_speed_noise: f64,
+    /// σ of the camera likelihood: x, y [m], θ [rad]. Default [0.02, 0.02, 0.05].
+    pub camera_sigma: [f64; 3],
+    /// σ of the prior p(x₀) around the start pose: x, y [m], θ [rad]. Default [0.05, 0.05, 0.05].
+    pub prior_sigma: [f64; 3],
+}
+impl Default for FilterParams {
+    fn default() -> Self {
+        Self {
+            particles: 1000,
+            resample_threshold: 0.5,
+            input: FilterInput::Encoders,
+            wheel_speed_noise: 0.3,
+            camera_sigma: [0.02, 0.02, 0.05],
+            prior_sigma: [0.05, 0.05, 0.05],
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum DetectorKind {
+    /// The paper: |estimate − camera pose| > threshold.
+    #[default]
+    Threshold,
+    Nis,
+    Cusum,
+}
+
+impl DetectorKind {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            DetectorKind::Threshold => "threshold",
+            DetectorKind::Nis => "nis",
+            DetectorKind::Cusum => "cusum",
+        }
+    }
+}
+
+/// `[detector]`. Parameter defaults depend on `kind` and are documented in `detect`.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DetectorParams {
+    /// threshold | nis | cusum. Default threshold.
+    pub kind: DetectorKind,
+    /// threshold: metres (default 2.0); nis: χ² bound (default from `false_alarm`);
+    /// cusum: h (default 30).
+    pub threshold: Option<f64>,
+    /// Stop the robot once a fault is declared (the paper). Default true.
+    pub halt: bool,
+    /// nis: steps summed. Default 1.
+    pub window: Option<usize>,
+    /// cusum: drift subtracted each step. Default 3.
+    pub drift: Option<f64>,
+    /// nis: per-step false-alarm probability used to set the χ² bound. Default 1e-6.
+    pub false_alarm: Option<f64>,
+    /// Steps after start during which no alarm is raised (filter convergence). Default 5.
+    pub warmup_steps: Option<usize>,
+}
+impl Default for DetectorParams {
+    fn default() -> Self {
+        Self {
+            kind: DetectorKind::Threshold,
+            threshold: None,
+            halt: true,
+            window: None,
+            drift: None,
+            false_alarm: None,
+            warmup_steps: None,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum FramesKind {
+    None,
+    #[default]
+    Camera,
+    View,
+    Both,
+}
+
+/// `[output]`.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct OutputParams {
+    /// none | camera | view | both. Default camera.
+    pub frames: FramesKind,
+    /// Write every n-th frame. Default 1.
+    pub every: usize,
+}
+impl Default for OutputParams {
+    fn default() -> Self {
+        Self {
+            frames: FramesKind::Camera,
+            every: 1,
+        }
+    }
+}
+
+/// `[expect]`, checked by `slipwatch test`; all keys optional.
+#[derive(Debug, Clone, Deserialize, Serialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct Expect {
+    pub detected: Option<bool>,
+    pub max_latency_steps: Option<i64>,
+    pub max_latency_observable_steps: Option<i64>,
+    pub false_alarm: Option<bool>,
+    pub goal_reached: Option<bool>,
+    pub max_nominal_error: Option<f64>,
+    pub max_collisions: Option<u64>,
+    pub halted: Option<bool>,
+}
+
+/// `[sweep]`: ranges drawn per run by `slipwatch sweep` and for `"random"` times.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SweepParams {
+    /// Fault kinds drawn uniformly per faulty run. Default ["slip"].
+    pub kinds: Vec<FaultKind>,
+    /// Onset range [s]. Default [0.2·duration, 0.7·duration] (set from duration when absent).
+    pub onset: Option<[f64; 2]>,
+    /// Fault duration range [s]. Default [1, 4].
+    pub fault_duration: [f64; 2],
+    /// Slip μ range. Default [0.0, 0.05].
+    pub friction: [f64; 2],
+    /// Fraction of runs with no fault (to measure false alarms). Default 0.2.
+    pub fault_free_fraction: f64,
+}
+impl Default for SweepParams {
+    fn default() -> Self {
+        Self {
+            kinds: vec![FaultKind::Slip],
+            onset: None,
+            fault_duration: [1.0, 4.0],
+            friction: [0.0, 0.05],
+            fault_free_fraction: 0.2,
+        }
+    }
+}
+
+impl SweepParams {
+    /// The onset range for a scenario of `duration` seconds.
+    pub fn onset_range(&self, duration: f64) -> [f64; 2] {
+        self.onset.unwrap_or([0.2 * duration, 0.7 * duration])
+    }
+}

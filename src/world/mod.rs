@@ -1,0 +1,206 @@
+//! The world: occupancy grid, friction field and slip zones.
+//!
+//! [`World::build`] turns a parsed scenario into everything static the
+//! other stages need: the grid (from a map_server YAML or the inline form)
+//! and the friction field (nominal μ plus zones from files and inline
+//! tables). It checks only what it must to build; `scenario::validate`
+//! checks the rest and explains.
+
+pub mod friction;
+pub mod grid;
+pub mod map;
+
+pub use friction::{FloorSample, FrictionField, MaskGrid, Zone, ZoneGeometry};
+pub use grid::{Cell, CellRect, OccupancyGrid};
+
+use crate::scenario::{
+    ConfigError, LoadedScenario, Source, UnknownAs, ZoneFile, ZoneShape, ZoneSpec, parse_toml,
+};
+#[cfg(test)]
+use std::path::Path;
+use std::path::PathBuf;
+
+/// Where a zone was written: file, key path, source text (for line numbers).
+#[derive(Debug, Clone)]
+pub struct ZoneOrigin {
+    pub file: PathBuf,
+    pub key: String,
+    pub text: String,
+}
+
+/// Static world of a scenario.
+#[derive(Debug, Clone)]
+pub struct World {
+    pub grid: OccupancyGrid,
+    pub unknown: UnknownAs,
+    pub friction: FrictionField,
+    /// Parallel to `friction.zones`.
+    pub zone_origins: Vec<ZoneOrigin>,
+    /// Parallel to `friction.zones`: the specs as written.
+    pub zone_specs: Vec<ZoneSpec>,
+}
+
+impl World {
+    /// Build the world of a scenario: load its map and zones.
+    pub fn build(ls: &LoadedScenario) -> Result<World, ConfigError> {
+        let s = &ls.scenario;
+        let params =
+            map::map_params(&s.map, &ls.source, &ls.file).map_err(|e| e.located(&ls.text))?;
+        let grid = map::load_grid(&ls.source, &params)?;
+        let mut specs: Vec<(ZoneSpec, ZoneOrigin, Source)> = Vec::new();
+        for (k, z) in s.floor.zone.iter().enumerate() {
+            let origin = ZoneOrigin {
+                file: ls.file.clone(),
+                key: format!("floor.zone[{k}]"),
+                text: ls.text.clone(),
+            };
+            specs.push((z.clone(), origin, ls.source.clone()));
+        }
+        for (k, rel) in s.floor.zones.iter().enumerate() {
+            let shown = ls.source.display(rel);
+            let text = ls.source.read_text(rel).map_err(|e| {
+                let mut e = e;
+                e.message = format!(
+                    "{} (listed in {} key floor.zones[{k}])",
+                    e.message,
+                    ls.file.display()
+                );
+                e
+            })?;
+            let zf: ZoneFile = parse_toml(&shown, &text)?;
+            let src = ls.source.join(rel);
+            for (i, z) in zf.zone.into_iter().enumerate() {
+                let origin = ZoneOrigin {
+                    file: shown.clone(),
+                    key: format!("zone[{i}]"),
+                    text: text.clone(),
+                };
+                specs.push((z, origin, src.clone()));
+            }
+        }
+        let mut zones = Vec::with_capacity(specs.len());
+        let mut zone_origins = Vec::new();
+        let mut zone_specs = Vec::new();
+        for (spec, origin, src) in specs {
+            let zone = build_zone(&spec, &origin, &src).map_err(|e| e.located(&origin.text))?;
+            zones.push(zone);
+            zone_origins.push(origin);
+            zone_specs.push(spec);
+        }
+        let friction = FrictionField::new(s.floor.friction, zones, grid.bounds());
+        Ok(World {
+            grid,
+            unknown: s.map.unknown,
+            friction,
+            zone_origins,
+            zone_specs,
+        })
+    }
+
+    /// Whether cell (i, j) blocks motion.
+    pub fn blocked_cell(&self, i: usize, j: usize) -> bool {
+        self.grid.blocked(i, j, self.unknown)
+    }
+
+    /// Whether world point (x, y) is blocked (outside the map counts as blocked).
+    pub fn blocked_at(&self, x: f64, y: f64) -> bool {
+        self.grid
+            .world_to_cell(x, y)
+            .is_none_or(|(i, j)| self.blocked_cell(i, j))
+    }
+
+    /// Blocked cells merged into world rectangles `[min_x, min_y, max_x, max_y]`.
+    pub fn obstacle_rects(&self) -> Vec<[f64; 4]> {
+        self.grid
+            .blocked_rects(self.unknown)
+            .iter()
+            .map(|r| self.grid.rect_world(r))
+            .collect()
+    }
+
+    /// Distance to the nearest blocked cell or map edge, capped at `max`.
+    pub fn clearance(&self, x: f64, y: f64, max: f64) -> f64 {
+        self.grid.obstacle_distance(x, y, max, self.unknown)
+    }
+}
+
+fn build_zone(spec: &ZoneSpec, origin: &ZoneOrigin, src: &Source) -> Result<Zone, ConfigError> {
+    if let Some(z) = friction::vector_zone(spec, &origin.file, &origin.key)? {
+        return Ok(z);
+    }
+    debug_assert_eq!(spec.shape, ZoneShape::Mask);
+    let key = |k: &str| format!("{}.{k}", origin.key);
+    let need = |k: &str| {
+        ConfigError::new(
+            &origin.file,
+            Some(&key(k)),
+            "is required for shape = \"mask\"",
+        )
+    };
+    let yaml = spec.yaml.as_ref().ok_or_else(|| need("yaml"))?;
+    let black = spec.friction_black.ok_or_else(|| need("friction_black"))?;
+    let white = spec.friction_white.ok_or_else(|| need("friction_white"))?;
+    let p = map::read_yaml(src, yaml)?;
+    let img = map::decode_image(src, &p.image)?;
+    let luma = img.to_luma8();
+    let (w, h) = (luma.width() as usize, luma.height() as usize);
+    let mut mu = vec![0f32; w * h];
+    for (px, py, v) in luma.enumerate_pixels() {
+        let mut s = v.0[0] as f64 / 255.0;
+        if p.negate {
+            s = 1.0 - s;
+        }
+        let j = h - 1 - py as usize;
+        mu[j * w + px as usize] = (black + (white - black) * s) as f32;
+    }
+    let grid = MaskGrid {
+        width: w,
+        height: h,
+        resolution: p.resolution,
+        origin: [p.origin[0], p.origin[1]],
+        mu,
+    };
+    let bbox = [
+        grid.origin[0],
+        grid.origin[1],
+        grid.origin[0] + w as f64 * p.resolution,
+        grid.origin[1] + h as f64 * p.resolution,
+    ];
+    Ok(Zone {
+        name: spec.name.clone().unwrap_or_else(|| origin.key.clone()),
+        friction: black.min(white),
+        geometry: ZoneGeometry::Mask { grid },
+        active: spec.active,
+        incline: spec.incline,
+        bbox,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn embedded_default_world_builds() {
+        let ls = LoadedScenario::embedded_default();
+        let w = World::build(&ls).expect("default world");
+        assert_eq!((w.grid.width, w.grid.height), (400, 240));
+        assert_eq!(w.friction.zones.len(), 1);
+        assert!(w.friction.mu(17.0, 7.5, 0.0) < 0.1);
+        assert!(!w.blocked_at(1.0, 1.0));
+        assert!(w.blocked_at(3.4, 5.0)); // a shelf
+        assert!(w.obstacle_rects().len() < 20);
+    }
+
+    #[test]
+    fn office_world_builds_with_mask_zone() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("maps/office.toml");
+        let ls = LoadedScenario::from_path(&path).unwrap();
+        let w = World::build(&ls).unwrap();
+        assert_eq!(w.friction.zones.len(), 3);
+        assert!((w.friction.mu(7.0, 3.0, 0.0) - 0.04).abs() < 1e-6);
+        assert!((w.friction.mu(8.7, 3.0, 0.0) - (0.04 + 0.76 * 128.0 / 255.0)).abs() < 1e-5);
+        assert_eq!(w.friction.mu(1.0, 1.0, 0.0), 0.8);
+        assert!(w.friction.sample(2.0, 4.0, 0.0).slope_accel[0] < 0.0);
+    }
+}
