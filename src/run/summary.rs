@@ -1,0 +1,109 @@
+//! `summary.json`: the result of one run (fields named in DESIGN.md, plus extras).
+
+use serde::{Deserialize, Serialize};
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct FaultRecord {
+    pub kind: String,
+    pub wheel: String,
+    pub start_s: f64,
+    pub end_s: f64,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct Detection {
+    pub detector: String,
+    pub step: usize,
+    pub time_s: f64,
+    /// `step − fault_onset_step`; null for a false alarm without onset.
+    pub latency_steps: Option<i64>,
+    pub latency_s: Option<f64>,
+    /// `step − observable_step`.
+    pub latency_observable_steps: Option<i64>,
+    /// The detector's guess of what went wrong.
+    pub class: Option<String>,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct ErrorStats {
+    /// Mean absolute position error of the estimate before onset, m.
+    pub mean_nominal_m: f64,
+    pub max_nominal_m: f64,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct Summary {
+    pub scenario: String,
+    pub seed: u64,
+    pub dt: f64,
+    pub steps: usize,
+    pub faults: Vec<FaultRecord>,
+    pub fault_onset_step: Option<usize>,
+    pub observable_step: Option<usize>,
+    pub detection: Option<Detection>,
+    pub false_alarm: bool,
+    pub missed: bool,
+    pub goal_reached: bool,
+    pub halted: bool,
+    pub collisions: u64,
+    pub error: ErrorStats,
+    /// Extras.
+    pub fault_end_step: Option<usize>,
+    pub time_s: f64,
+    pub path_length_m: f64,
+    pub filter_recoveries: usize,
+    pub dropped_frames: usize,
+    pub frames_written: usize,
+    pub wall_time_s: f64,
+}
+
+impl Summary {
+    /// A short human-readable result.
+    pub fn text(&self) -> String {
+        let mut s = format!(
+            "{}: seed {}, {} steps ({:.1} s simulated, {:.2} s wall)\n",
+            self.scenario, self.seed, self.steps, self.time_s, self.wall_time_s
+        );
+        for f in &self.faults {
+            s += &format!(
+                "  fault    {} on {} wheel(s), {:.2}–{:.2} s\n",
+                f.kind, f.wheel, f.start_s, f.end_s
+            );
+        }
+        let opt = |v: Option<usize>| {
+            v.map_or("none".to_string(), |k| {
+                format!("step {k} ({:.1} s)", k as f64 * self.dt)
+            })
+        };
+        s += &format!("  onset    {}\n", opt(self.fault_onset_step));
+        s += &format!("  visible  {}\n", opt(self.observable_step));
+        match &self.detection {
+            Some(d) => {
+                s += &format!(
+                    "  detected step {} ({:.1} s) by {}",
+                    d.step, d.time_s, d.detector
+                );
+                if let Some(l) = d.latency_steps {
+                    s += &format!(", latency {l} steps");
+                }
+                if let Some(l) = d.latency_observable_steps {
+                    s += &format!(" ({l} after observable)");
+                }
+                if let Some(c) = &d.class {
+                    s += &format!(", looks like: {c}");
+                }
+                s += "\n";
+            }
+            None => s += "  detected no\n",
+        }
+        s += &format!(
+            "  false alarm {}, missed {}, goal reached {}, halted {}, collisions {}\n",
+            self.false_alarm, self.missed, self.goal_reached, self.halted, self.collisions
+        );
+        s += &format!(
+            "  nominal error mean {:.4} m, max {:.4} m\n",
+            self.error.mean_nominal_m, self.error.max_nominal_m
+        );
+        s
+    }
+}

@@ -1,0 +1,203 @@
+//! Fault timing from ground truth: onset, observability, detection, misses.
+//!
+//! DESIGN.md defines these; the harness computes them from the true state
+//! after the run, never from what the detector saw. Step `k` (from 1) spans
+//! simulated time `[(k−1)·dt, k·dt)`; its frame is taken and its decision
+//! made at `k·dt`.
+
+use crate::model::{DiffDrive, Pose};
+
+/// What the harness records of each step for timing (ground truth and encoders).
+#[derive(Debug, Clone, Copy)]
+pub struct TruthStep {
+    /// True pose at the end of the step.
+    pub pose: Pose,
+    pub encoders: [f64; 2],
+    /// A `[[fault]]` was active, or a wheel stood on an active zone below nominal μ.
+    pub faulty: bool,
+    pub alarm: bool,
+}
+
+/// Timing of a run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Timing {
+    pub onset_step: Option<usize>,
+    /// Last step of the first faulty stretch.
+    pub fault_end_step: Option<usize>,
+    pub observable_step: Option<usize>,
+    pub detection_step: Option<usize>,
+    pub false_alarm: bool,
+    pub missed: bool,
+}
+
+/// Compute the timing of a run. `steps[k − 1]` is step `k`; `start` is the
+/// pose before step 1; `pixel` is one camera pixel in metres; `grace` the
+/// steps after the fault window within which a detection still counts (2 s).
+pub fn compute(
+    steps: &[TruthStep],
+    start: Pose,
+    model: DiffDrive,
+    dt: f64,
+    pixel: f64,
+    grace: usize,
+) -> Timing {
+    let onset = steps.iter().position(|s| s.faulty).map(|i| i + 1);
+    let detection = steps.iter().position(|s| s.alarm).map(|i| i + 1);
+    let fault_end = onset.map(|k| {
+        let run = steps[k - 1..].iter().take_while(|s| s.faulty).count();
+        k + run - 1
+    });
+    let observable = onset.and_then(|k| observable_step(steps, start, model, dt, pixel, k));
+    let false_alarm = match (detection, onset) {
+        (Some(d), Some(o)) => d < o,
+        (Some(_), None) => true,
+        _ => false,
+    };
+    let missed = match (onset, detection) {
+        (Some(_), Some(d)) if false_alarm => {
+            // Alarm came early; the fault itself went undetected only if no later alarm
+            // could be raised (the detector latches), so count it as not missed but false.
+            let _ = d;
+            false
+        }
+        (Some(_), Some(d)) => d > fault_end.unwrap_or(usize::MAX).saturating_add(grace),
+        (Some(_), None) => true,
+        (None, _) => false,
+    };
+    Timing {
+        onset_step: onset,
+        fault_end_step: fault_end,
+        observable_step: observable,
+        detection_step: detection,
+        false_alarm,
+        missed,
+    }
+}
+
+/// DESIGN.md: from onset on, dead-reckon with Eq. 1 from the encoder readings,
+/// starting at the true pose at onset; the first step whose true pose departs
+/// from it by more than one camera pixel.
+fn observable_step(
+    steps: &[TruthStep],
+    start: Pose,
+    model: DiffDrive,
+    dt: f64,
+    pixel: f64,
+    onset: usize,
+) -> Option<usize> {
+    let mut dr = if onset >= 2 {
+        steps[onset - 2].pose
+    } else {
+        start
+    };
+    for (i, s) in steps.iter().enumerate().skip(onset - 1) {
+        dr = model.propagate(dr, s.encoders, dt);
+        if dr.distance(&s.pose) > pixel {
+            return Some(i + 1);
+        }
+    }
+    None
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const DD: DiffDrive = DiffDrive {
+        wheel_radius: 0.05,
+        half_axle: 0.15,
+    };
+
+    /// A robot driving straight at 0.5 m/s whose body stops at `stop` while encoders keep going.
+    fn straight(
+        n: usize,
+        fault: Option<(usize, usize)>,
+        alarm_at: Option<usize>,
+    ) -> Vec<TruthStep> {
+        let mut pose = Pose::default();
+        (1..=n)
+            .map(|k| {
+                let faulty = fault.is_some_and(|(a, b)| k >= a && k <= b);
+                // The body stops moving once the fault is on.
+                if !faulty {
+                    pose.x += 0.05;
+                }
+                TruthStep {
+                    pose,
+                    encoders: [10.0, 10.0],
+                    faulty,
+                    alarm: alarm_at.is_some_and(|a| k >= a),
+                }
+            })
+            .collect()
+    }
+
+    #[test]
+    fn latency_observable_and_miss_rules() {
+        let t = compute(
+            &straight(100, Some((40, 60)), Some(42)),
+            Pose::default(),
+            DD,
+            0.1,
+            0.025,
+            20,
+        );
+        assert_eq!(t.onset_step, Some(40));
+        assert_eq!(t.fault_end_step, Some(60));
+        // The body stops at step 40: it departs from dead reckoning by 5 cm at once.
+        assert_eq!(t.observable_step, Some(40));
+        assert_eq!(t.detection_step, Some(42));
+        assert!(!t.false_alarm && !t.missed);
+
+        let t = compute(
+            &straight(100, Some((40, 60)), None),
+            Pose::default(),
+            DD,
+            0.1,
+            0.025,
+            20,
+        );
+        assert!(t.missed);
+        let t = compute(
+            &straight(100, Some((40, 60)), Some(90)),
+            Pose::default(),
+            DD,
+            0.1,
+            0.025,
+            20,
+        );
+        assert!(t.missed, "detected after the window plus grace");
+        let t = compute(
+            &straight(100, Some((40, 60)), Some(10)),
+            Pose::default(),
+            DD,
+            0.1,
+            0.025,
+            20,
+        );
+        assert!(t.false_alarm && !t.missed);
+        let t = compute(
+            &straight(100, None, Some(10)),
+            Pose::default(),
+            DD,
+            0.1,
+            0.025,
+            20,
+        );
+        assert!(t.false_alarm);
+        assert_eq!(t.onset_step, None);
+        assert_eq!(t.observable_step, None);
+    }
+
+    #[test]
+    fn fault_that_matches_the_encoders_is_never_observable() {
+        // Faulty flag on but the body moves exactly as the encoders say.
+        let mut steps = straight(50, None, None);
+        for s in &mut steps[20..30] {
+            s.faulty = true;
+        }
+        let t = compute(&steps, Pose::default(), DD, 0.1, 0.025, 20);
+        assert_eq!(t.onset_step, Some(21));
+        assert_eq!(t.observable_step, None);
+    }
+}
