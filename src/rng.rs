@@ -29,6 +29,11 @@ pub fn stream(seed: u64, name: &str) -> Stream {
     Stream::seed_from_u64(mix(seed ^ mix(fnv1a(name))))
 }
 
+/// A u64 seed for consumer `name` (for stages that build their own streams).
+pub fn derive(seed: u64, name: &str) -> u64 {
+    mix(seed ^ mix(fnv1a(name)) ^ 0xa5a5_a5a5_a5a5_a5a5)
+}
+
 /// Seed of run `index` of a sweep rooted at `seed`.
 pub fn run_seed(seed: u64, index: u64) -> u64 {
     mix(seed.wrapping_add(mix(index.wrapping_add(0x5eed))))

@@ -54,15 +54,14 @@ pub struct Summary {
     pub filter_recoveries: usize,
     pub dropped_frames: usize,
     pub frames_written: usize,
-    pub wall_time_s: f64,
 }
 
 impl Summary {
     /// A short human-readable result.
     pub fn text(&self) -> String {
         let mut s = format!(
-            "{}: seed {}, {} steps ({:.1} s simulated, {:.2} s wall)\n",
-            self.scenario, self.seed, self.steps, self.time_s, self.wall_time_s
+            "{}: seed {}, {} steps ({:.1} s simulated)\n",
+            self.scenario, self.seed, self.steps, self.time_s
         );
         for f in &self.faults {
             s += &format!(
