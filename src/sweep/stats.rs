@@ -1,0 +1,472 @@
+//! Per-run records of a sweep, their CSV form, and the statistics over them.
+
+use crate::run::{RunData, io, plots::register_font};
+use crate::scenario::FaultSpec;
+use crate::scenario::TimeSpec;
+use plotters::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// A detection this long after the fault window still counts (DESIGN.md), s.
+const GRACE_S: f64 = 2.0;
+
+/// One run of a sweep, reduced to what the statistics need.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunRecord {
+    pub index: u64,
+    pub seed: u64,
+    /// slip | actuator | encoder | none.
+    pub fault: String,
+    pub wheel: String,
+    pub fault_start: Option<f64>,
+    pub fault_duration: Option<f64>,
+    pub onset: Option<usize>,
+    pub observable: Option<usize>,
+    pub detection: Option<usize>,
+    pub latency: Option<i64>,
+    pub latency_observable: Option<i64>,
+    pub false_alarm: bool,
+    pub missed: bool,
+    pub mean_error: f64,
+    /// Highest detector score before onset (whole run without onset): for the ROC.
+    pub max_score_nominal: f64,
+    /// Highest score from onset to the end of the window plus 2 s.
+    pub max_score_fault: Option<f64>,
+    pub error: Option<String>,
+}
+
+pub const CSV_HEADER: &str = "index,seed,fault,wheel,fault_start,fault_duration,onset,observable,detection,latency,latency_observable,false_alarm,missed,mean_error,max_score_nominal,max_score_fault,error";
+
+fn o<T: ToString>(v: &Option<T>) -> String {
+    v.as_ref().map_or(String::new(), ToString::to_string)
+}
+
+impl RunRecord {
+    pub fn new(index: u64, seed: u64, fault: Option<&FaultSpec>) -> Self {
+        let time = |t: TimeSpec| match t {
+            TimeSpec::Fixed(v) => Some(v),
+            TimeSpec::Random => None,
+        };
+        Self {
+            index,
+            seed,
+            fault: fault.map_or("none".into(), |f| f.kind.as_str().into()),
+            wheel: fault.map_or(String::new(), |f| f.wheel.as_str().into()),
+            fault_start: fault.and_then(|f| time(f.start)),
+            fault_duration: fault.and_then(|f| time(f.duration)),
+            onset: None,
+            observable: None,
+            detection: None,
+            latency: None,
+            latency_observable: None,
+            false_alarm: false,
+            missed: false,
+            mean_error: 0.0,
+            max_score_nominal: 0.0,
+            max_score_fault: None,
+            error: None,
+        }
+    }
+
+    pub fn fill(&mut self, d: &RunData, dt: f64) {
+        let s = &d.summary;
+        self.onset = s.fault_onset_step;
+        self.observable = s.observable_step;
+        self.detection = s.detection.as_ref().map(|x| x.step);
+        self.latency = s.detection.as_ref().and_then(|x| x.latency_steps);
+        self.latency_observable = s.detection.as_ref().and_then(|x| x.latency_observable_steps);
+        self.false_alarm = s.false_alarm;
+        self.missed = s.missed;
+        self.mean_error = s.error.mean_nominal_m;
+        let nominal_end = s.fault_onset_step.map_or(d.rows.len(), |k| k - 1);
+        self.max_score_nominal = d.rows[..nominal_end.min(d.rows.len())].iter().map(|r| r.score).fold(0.0, f64::max);
+        self.max_score_fault = s.fault_onset_step.map(|k| {
+            let end = s.fault_end_step.unwrap_or(k) + (GRACE_S / dt).round() as usize;
+            d.rows.iter().filter(|r| r.step >= k && r.step <= end).map(|r| r.score).fold(0.0, f64::max)
+        });
+    }
+
+    pub fn detected(&self) -> bool {
+        self.detection.is_some() && !self.false_alarm && self.onset.is_some() && !self.missed
+    }
+
+    pub fn csv_row(&self) -> String {
+        let err = self.error.as_deref().unwrap_or("").replace([',', '\n'], ";");
+        format!(
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            self.index,
+            self.seed,
+            self.fault,
+            self.wheel,
+            o(&self.fault_start),
+            o(&self.fault_duration),
+            o(&self.onset),
+            o(&self.observable),
+            o(&self.detection),
+            o(&self.latency),
+            o(&self.latency_observable),
+            self.false_alarm as u8,
+            self.missed as u8,
+            self.mean_error,
+            self.max_score_nominal,
+            o(&self.max_score_fault),
+            err
+        )
+    }
+}
+
+/// Parse `runs.csv` text back into records.
+pub fn parse_csv(text: &str) -> Result<Vec<RunRecord>, String> {
+    let mut lines = text.lines();
+    if lines.next() != Some(CSV_HEADER) {
+        return Err("not a slipwatch runs.csv (header differs)".into());
+    }
+    fn opt<T: std::str::FromStr>(s: &str, line: usize) -> Result<Option<T>, String> {
+        if s.is_empty() { Ok(None) } else { s.parse().map(Some).map_err(|_| format!("line {line}: bad value `{s}`")) }
+    }
+    fn req<T: std::str::FromStr>(s: &str, line: usize) -> Result<T, String> {
+        opt(s, line)?.ok_or_else(|| format!("line {line}: missing value"))
+    }
+    lines
+        .enumerate()
+        .map(|(i, l)| {
+            let n = i + 2;
+            let f: Vec<&str> = l.splitn(17, ',').collect();
+            if f.len() != 17 {
+                return Err(format!("line {n}: expected 17 fields, got {}", f.len()));
+            }
+            Ok(RunRecord {
+                index: req(f[0], n)?,
+                seed: req(f[1], n)?,
+                fault: f[2].to_string(),
+                wheel: f[3].to_string(),
+                fault_start: opt(f[4], n)?,
+                fault_duration: opt(f[5], n)?,
+                onset: opt(f[6], n)?,
+                observable: opt(f[7], n)?,
+                detection: opt(f[8], n)?,
+                latency: opt(f[9], n)?,
+                latency_observable: opt(f[10], n)?,
+                false_alarm: req::<u8>(f[11], n)? != 0,
+                missed: req::<u8>(f[12], n)? != 0,
+                mean_error: req(f[13], n)?,
+                max_score_nominal: req(f[14], n)?,
+                max_score_fault: opt(f[15], n)?,
+                error: (!f[16].is_empty()).then(|| f[16].to_string()),
+            })
+        })
+        .collect()
+}
+
+/// Mean, median and 95th percentile.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq, Default)]
+pub struct Dist {
+    pub n: usize,
+    pub mean: Option<f64>,
+    pub median: Option<f64>,
+    pub p95: Option<f64>,
+}
+
+impl Dist {
+    pub fn of(values: &[f64]) -> Dist {
+        if values.is_empty() {
+            return Dist::default();
+        }
+        let mut v = values.to_vec();
+        v.sort_by(f64::total_cmp);
+        let q = |p: f64| {
+            // Linear interpolation between closest ranks.
+            let x = p * (v.len() - 1) as f64;
+            let (i, f) = (x.floor() as usize, x - x.floor());
+            if i + 1 < v.len() { v[i] + f * (v[i + 1] - v[i]) } else { v[i] }
+        };
+        Dist { n: v.len(), mean: Some(v.iter().sum::<f64>() / v.len() as f64), median: Some(q(0.5)), p95: Some(q(0.95)) }
+    }
+}
+
+/// Rates and latencies over a group of runs.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq, Default)]
+pub struct GroupStats {
+    pub runs: usize,
+    /// Runs in which a fault (or slippery floor) actually started.
+    pub with_onset: usize,
+    pub observable: usize,
+    pub detected: usize,
+    pub false_alarms: usize,
+    pub missed: usize,
+    /// Observable faults that were not detected.
+    pub missed_observable: usize,
+    pub detection_rate: Option<f64>,
+    pub false_alarm_rate: Option<f64>,
+    pub missed_rate: Option<f64>,
+    pub latency_steps: Dist,
+    pub latency_observable_steps: Dist,
+    pub mean_nominal_error_m: Option<f64>,
+}
+
+fn ratio(a: usize, b: usize) -> Option<f64> {
+    (b > 0).then(|| a as f64 / b as f64)
+}
+
+impl GroupStats {
+    fn of(recs: &[&RunRecord]) -> GroupStats {
+        let with_onset = recs.iter().filter(|r| r.onset.is_some()).count();
+        let detected = recs.iter().filter(|r| r.detected()).count();
+        let false_alarms = recs.iter().filter(|r| r.false_alarm).count();
+        let missed = recs.iter().filter(|r| r.missed).count();
+        let lat: Vec<f64> = recs.iter().filter(|r| r.detected()).filter_map(|r| r.latency).map(|l| l as f64).collect();
+        let lat_o: Vec<f64> =
+            recs.iter().filter(|r| r.detected()).filter_map(|r| r.latency_observable).map(|l| l as f64).collect();
+        GroupStats {
+            runs: recs.len(),
+            with_onset,
+            observable: recs.iter().filter(|r| r.observable.is_some()).count(),
+            detected,
+            false_alarms,
+            missed,
+            missed_observable: recs.iter().filter(|r| r.observable.is_some() && !r.detected() && !r.false_alarm).count(),
+            detection_rate: ratio(detected, with_onset),
+            false_alarm_rate: ratio(false_alarms, recs.len()),
+            missed_rate: ratio(missed, with_onset),
+            latency_steps: Dist::of(&lat),
+            latency_observable_steps: Dist::of(&lat_o),
+            mean_nominal_error_m: (!recs.is_empty()).then(|| recs.iter().map(|r| r.mean_error).sum::<f64>() / recs.len() as f64),
+        }
+    }
+}
+
+/// What sweep a result belongs to.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct SweepMeta {
+    pub scenario: String,
+    pub seed: u64,
+    pub detector: String,
+    pub dt: f64,
+    /// Runs of the whole sweep (all shards).
+    pub runs: usize,
+    /// Which shard this is: "I/N".
+    pub shard: String,
+}
+
+/// `summary.json` of a sweep.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct SweepSummary {
+    pub meta: SweepMeta,
+    /// Runs in this result.
+    pub runs: usize,
+    pub failed_runs: usize,
+    pub all: GroupStats,
+    pub per_fault_kind: BTreeMap<String, GroupStats>,
+}
+
+impl SweepSummary {
+    pub fn text(&self) -> String {
+        let pct = |v: Option<f64>| v.map_or("-".into(), |v| format!("{:.1} %", 100.0 * v));
+        let num = |v: Option<f64>| v.map_or("-".into(), |v| format!("{v:.1}"));
+        let mut s = format!(
+            "sweep of {} (seed {}, detector {}, shard {}): {} runs\n",
+            self.meta.scenario, self.meta.seed, self.meta.detector, self.meta.shard, self.runs
+        );
+        let mut line = |name: &str, g: &GroupStats| {
+            s += &format!(
+                "  {name:<9} runs {:>5}  onset {:>5}  detected {:>8}  false alarms {:>8}  missed {:>8}  latency median {:>5} (p95 {:>5}) steps, after observable {:>5}\n",
+                g.runs,
+                g.with_onset,
+                pct(g.detection_rate),
+                pct(g.false_alarm_rate),
+                pct(g.missed_rate),
+                num(g.latency_steps.median),
+                num(g.latency_steps.p95),
+                num(g.latency_observable_steps.median)
+            );
+        };
+        line("all", &self.all);
+        for (k, g) in &self.per_fault_kind {
+            line(k, g);
+        }
+        if self.failed_runs > 0 {
+            s += &format!("  {} runs failed to complete (see the error column of runs.csv)\n", self.failed_runs);
+        }
+        s
+    }
+}
+
+/// Collects records as they stream by.
+#[derive(Debug, Default)]
+pub struct Accumulator {
+    records: Vec<RunRecord>,
+}
+
+impl Accumulator {
+    pub fn add(&mut self, r: &RunRecord) {
+        // Keep what statistics need; the error text is only in runs.csv.
+        self.records.push(RunRecord { error: r.error.as_ref().map(|_| String::new()), ..r.clone() });
+    }
+
+    pub fn summary(&self, meta: SweepMeta) -> SweepSummary {
+        let all: Vec<&RunRecord> = self.records.iter().collect();
+        let mut kinds: BTreeMap<String, Vec<&RunRecord>> = BTreeMap::new();
+        for r in &self.records {
+            kinds.entry(r.fault.clone()).or_default().push(r);
+        }
+        SweepSummary {
+            meta,
+            runs: all.len(),
+            failed_runs: self.records.iter().filter(|r| r.error.is_some()).count(),
+            all: GroupStats::of(&all),
+            per_fault_kind: kinds.iter().map(|(k, v)| (k.clone(), GroupStats::of(v))).collect(),
+        }
+    }
+
+    /// ROC points (false-alarm probability, detection probability) as the threshold varies.
+    pub fn roc(&self) -> Vec<(f64, f64)> {
+        let mut th: Vec<f64> = self
+            .records
+            .iter()
+            .flat_map(|r| std::iter::once(r.max_score_nominal).chain(r.max_score_fault))
+            .filter(|v| v.is_finite())
+            .collect();
+        th.sort_by(f64::total_cmp);
+        th.dedup();
+        let n = self.records.len().max(1) as f64;
+        let faulty: Vec<&RunRecord> = self.records.iter().filter(|r| r.max_score_fault.is_some()).collect();
+        let nf = faulty.len().max(1) as f64;
+        let mut pts = vec![(1.0, 1.0)];
+        for &h in &th {
+            let fa = self.records.iter().filter(|r| r.max_score_nominal > h).count() as f64 / n;
+            let pd = faulty
+                .iter()
+                .filter(|r| r.max_score_nominal <= h && r.max_score_fault.is_some_and(|m| m > h))
+                .count() as f64
+                / nf;
+            pts.push((fa, pd));
+        }
+        pts.push((0.0, 0.0));
+        pts
+    }
+
+    fn latencies(&self) -> Vec<i64> {
+        self.records.iter().filter(|r| r.detected()).filter_map(|r| r.latency).collect()
+    }
+}
+
+/// Write `summary.json`, `latency.png` and `roc.png`.
+pub fn write_reports(dir: &Path, s: &SweepSummary, acc: &Accumulator) -> std::io::Result<()> {
+    let json = serde_json::to_string_pretty(s).map_err(std::io::Error::other)?;
+    io::write_atomic(&dir.join("summary.json"), (json + "\n").as_bytes())?;
+    latency_png(&dir.join("latency.png"), &acc.latencies(), &s.meta)?;
+    roc_png(&dir.join("roc.png"), &acc.roc(), &s.meta)
+}
+
+fn err<E: std::fmt::Debug>(e: E) -> std::io::Error {
+    std::io::Error::other(format!("plot: {e:?}"))
+}
+
+fn latency_png(path: &Path, lat: &[i64], meta: &SweepMeta) -> std::io::Result<()> {
+    register_font();
+    let (w, h) = (900u32, 500u32);
+    let mut buf = vec![255u8; (w * h * 3) as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
+        root.fill(&WHITE).map_err(err)?;
+        let lo = lat.iter().copied().min().unwrap_or(0).min(0);
+        let hi = lat.iter().copied().max().unwrap_or(10).max(lo + 5);
+        let mut counts = BTreeMap::new();
+        for &l in lat {
+            *counts.entry(l).or_insert(0usize) += 1;
+        }
+        let ymax = counts.values().copied().max().unwrap_or(1) as f64 * 1.1;
+        let mut c = ChartBuilder::on(&root)
+            .caption(format!("Detection latency, {} ({} detections)", meta.scenario, lat.len()), ("sans-serif", 20))
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(50)
+            .build_cartesian_2d((lo as f64 - 0.5)..(hi as f64 + 0.5), 0.0..ymax)
+            .map_err(err)?;
+        c.configure_mesh().x_desc("latency [steps after onset]").y_desc("runs").draw().map_err(err)?;
+        c.draw_series(counts.iter().map(|(&l, &n)| {
+            Rectangle::new([(l as f64 - 0.4, 0.0), (l as f64 + 0.4, n as f64)], BLUE.mix(0.7).filled())
+        }))
+        .map_err(err)?;
+        root.present().map_err(err)?;
+    }
+    io::write_png(path, &image::RgbImage::from_raw(w, h, buf).ok_or_else(|| err("buffer"))?)
+}
+
+fn roc_png(path: &Path, pts: &[(f64, f64)], meta: &SweepMeta) -> std::io::Result<()> {
+    register_font();
+    let (w, h) = (700u32, 600u32);
+    let mut buf = vec![255u8; (w * h * 3) as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
+        root.fill(&WHITE).map_err(err)?;
+        let mut c = ChartBuilder::on(&root)
+            .caption(format!("ROC of the {} detector, {}", meta.detector, meta.scenario), ("sans-serif", 20))
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(50)
+            .build_cartesian_2d(0.0..1.0, 0.0..1.02)
+            .map_err(err)?;
+        c.configure_mesh().x_desc("false-alarm probability (per run)").y_desc("detection probability").draw().map_err(err)?;
+        c.draw_series(LineSeries::new(vec![(0.0, 0.0), (1.0, 1.0)], BLACK.mix(0.3))).map_err(err)?;
+        let mut p = pts.to_vec();
+        p.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
+        c.draw_series(LineSeries::new(p.clone(), RED.stroke_width(2))).map_err(err)?;
+        c.draw_series(p.iter().map(|&q| Circle::new(q, 3, RED.filled()))).map_err(err)?;
+        root.present().map_err(err)?;
+    }
+    io::write_png(path, &image::RgbImage::from_raw(w, h, buf).ok_or_else(|| err("buffer"))?)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn rec(i: u64, latency: Option<i64>) -> RunRecord {
+        RunRecord {
+            index: i,
+            seed: i * 7,
+            fault: "slip".into(),
+            wheel: "both".into(),
+            fault_start: Some(12.5),
+            fault_duration: Some(2.0),
+            onset: Some(126),
+            observable: Some(127),
+            detection: latency.map(|l| (126 + l) as usize),
+            latency,
+            latency_observable: latency.map(|l| l - 1),
+            false_alarm: false,
+            missed: latency.is_none(),
+            mean_error: 0.0123456789,
+            max_score_nominal: 1.5,
+            max_score_fault: Some(40.0),
+            error: None,
+        }
+    }
+
+    #[test]
+    fn csv_round_trips_exactly() {
+        let rs = vec![rec(0, Some(2)), rec(1, None), RunRecord { fault: "none".into(), onset: None, max_score_fault: None, ..rec(2, None) }];
+        let text = format!("{CSV_HEADER}\n{}\n", rs.iter().map(RunRecord::csv_row).collect::<Vec<_>>().join("\n"));
+        assert_eq!(parse_csv(&text).unwrap(), rs);
+        assert!(parse_csv("x\n").is_err());
+    }
+
+    #[test]
+    fn distribution_and_rates() {
+        let d = Dist::of(&[1.0, 2.0, 3.0, 4.0]);
+        assert_eq!((d.mean, d.median), (Some(2.5), Some(2.5)));
+        let mut acc = Accumulator::default();
+        for (i, l) in [Some(1), Some(2), None, Some(3)].into_iter().enumerate() {
+            acc.add(&rec(i as u64, l));
+        }
+        let meta = SweepMeta { scenario: "x".into(), seed: 1, detector: "nis".into(), dt: 0.1, runs: 4, shard: "1/1".into() };
+        let s = acc.summary(meta);
+        assert_eq!(s.all.detected, 3);
+        assert_eq!(s.all.detection_rate, Some(0.75));
+        assert_eq!(s.all.latency_steps.median, Some(2.0));
+        let roc = acc.roc();
+        assert!(roc.iter().all(|&(a, b)| (0.0..=1.0).contains(&a) && (0.0..=1.0).contains(&b)));
+    }
+}
