@@ -1,1 +1,352 @@
-//! sim (in progress)
+//! The physics simulation of the robot: rapier2d chassis, driven wheels, encoders, faults.
+//!
+//! [`Sim::step`] advances one control period `dt` as `round(physics_hz · dt)` fixed
+//! substeps of `h = 1/physics_hz`. Each substep:
+//!
+//! 1. reads the chassis state from rapier and, per wheel (`[left, right]`, left at +L on the
+//!    body y axis), the contact point, its velocity and the floor there
+//!    (`world.friction.sample`: μ and slope), with μ overridden by an active slip fault;
+//! 2. runs the wheel-speed PI loop on the sensed (encoder-faulted) wheel speed → motor
+//!    torque (clamped, speed-limited) → actuator faults;
+//! 3. computes the tyre force implicitly from the slip velocity (`wheel::tyre_force`,
+//!    friction circle μ·N with N = m g / 2) and integrates the wheel spin
+//!    `I_w φ̈ = τ − R F_long + τ_roll`;
+//! 4. resets the chassis user forces (rapier keeps them otherwise) and applies each tyre
+//!    force, plus the downhill force `m/2 · slope_accel` of an inclined zone, at the
+//!    wheel's contact point, then steps rapier.
+//!
+//! After the substeps the encoders are read (`encoder`): tick-quantised average wheel
+//! speed over the step, noise, encoder faults. The body never enters the encoder reading.
+//!
+//! Validated against the Lagrangian model Eq. 5–8 (`model::dynamics`) and the kinematic
+//! model Eq. 1 in `tests/sim.rs`.
+
+pub mod encoder;
+pub mod faults;
+pub mod wheel;
+pub mod world;
+
+pub use faults::{ResolvedFault, resolve_faults};
+pub use wheel::{Wheel, WheelParams};
+
+use crate::model::{Pose, wrap_angle};
+use crate::rng;
+use crate::scenario::{RobotParams, Scenario};
+use crate::world::{FrictionField, World};
+use encoder::Encoders;
+use rapier2d::prelude::Vector;
+use world::PhysWorld;
+
+/// Standard gravity, m/s².
+pub const G: f64 = 9.81;
+
+/// Modelling constants that are not scenario keys (defaults documented per field).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SimParams {
+    /// Tyre regularisation slip speed s₀, m/s. Default 0.01.
+    pub slip_speed: f64,
+    /// Rolling-resistance coefficient C_rr. Default 0.01.
+    pub rolling_resistance: f64,
+    /// Wheel PI proportional gain, N m per rad/s. Default 0.4 (capped at 0.8·I_w·physics_hz
+    /// for stability of the explicit loop on a free-spinning wheel).
+    pub kp: f64,
+    /// Wheel PI integral gain, N m per rad. Default 8.
+    pub ki: f64,
+}
+
+impl Default for SimParams {
+    fn default() -> Self {
+        Self {
+            slip_speed: 0.01,
+            rolling_resistance: 0.01,
+            kp: 0.4,
+            ki: 8.0,
+        }
+    }
+}
+
+/// What drives the wheels during a step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Drive {
+    /// Wheel-speed commands `[left, right]`, rad/s, through the PI loop.
+    Speed([f64; 2]),
+    /// Open-loop motor torques `[left, right]`, N m (before actuator faults; for validation).
+    Torque([f64; 2]),
+}
+
+/// The result of one control step.
+#[derive(Debug, Clone)]
+pub struct SimStep {
+    /// Time at end of step, s.
+    pub t: f64,
+    /// True axle-centre pose at end of step.
+    pub pose: Pose,
+    /// World vx, vy (axle centre) and ω.
+    pub velocity: [f64; 3],
+    /// True wheel spin rates at end of step `[left, right]`, rad/s.
+    pub wheel_speeds: [f64; 2],
+    /// Encoder readings for this step `[left, right]`, rad/s (what the robot sees).
+    pub encoders: [f64; 2],
+    /// Any `[[fault]]` active during this step.
+    pub fault_active: bool,
+    /// A wheel contact point lay in an active zone with μ < floor.friction during the step.
+    pub on_slippery_floor: bool,
+    /// Cumulative count of new wall contacts since start.
+    pub contacts: u64,
+    /// The chassis touched a wall during this step.
+    pub in_contact: bool,
+    /// Motor torques of the last substep (after actuator faults) `[left, right]`, N m.
+    pub torques: [f64; 2],
+}
+
+/// The simulated robot in its world.
+pub struct Sim {
+    phys: PhysWorld,
+    field: FrictionField,
+    faults: Vec<ResolvedFault>,
+    robot: RobotParams,
+    wp: WheelParams,
+    wheels: [Wheel; 2],
+    enc: Encoders,
+    /// PI feedback: last sensed speed and stuck-hold per wheel.
+    pi_last: [f64; 2],
+    pi_hold: [Option<f64>; 2],
+    /// W = (w_long, w_lat): inverse mass seen at a wheel contact, 1/kg.
+    inv_mass: [f64; 2],
+    physics_hz: f64,
+    h: f64,
+    n_sub: u64,
+    substeps: u64,
+    theta: f64,
+    raw_theta: f64,
+}
+
+impl Sim {
+    /// The robot at `s.task.start`, at rest, with default [`SimParams`].
+    pub fn new(s: &Scenario, world: &World, faults: &[ResolvedFault]) -> Sim {
+        Self::with_params(s, world, faults, SimParams::default())
+    }
+
+    /// As [`Sim::new`] with explicit modelling constants.
+    pub fn with_params(
+        s: &Scenario,
+        world: &World,
+        faults: &[ResolvedFault],
+        sp: SimParams,
+    ) -> Sim {
+        let r = s.robot.clone();
+        let hz = s.physics_hz.max(1) as f64;
+        let h = 1.0 / hz;
+        let start = Pose::new(s.task.start[0], s.task.start[1], s.task.start[2]);
+        let phys = PhysWorld::new(world, &r, start, s.physics_hz.max(1));
+        let wp = WheelParams {
+            radius: r.wheel_radius,
+            inertia: r.wheel_inertia,
+            max_torque: r.max_torque,
+            max_speed: r.max_wheel_speed,
+            normal_force: r.mass * G / 2.0,
+            slip_speed: sp.slip_speed,
+            rolling_resistance: sp.rolling_resistance,
+            kp: sp.kp.min(0.8 * r.wheel_inertia / h),
+            ki: sp.ki,
+        };
+        let inv_mass = [
+            r.wheel_radius * r.wheel_radius / r.wheel_inertia
+                + 1.0 / r.mass
+                + r.half_axle * r.half_axle / r.inertia,
+            1.0 / r.mass + r.com_offset * r.com_offset / r.inertia,
+        ];
+        let raw_theta = phys.world.bodies[phys.robot].rotation().angle() as f64;
+        Sim {
+            phys,
+            field: world.friction.clone(),
+            faults: faults.to_vec(),
+            enc: Encoders::new(
+                r.encoder_ticks,
+                r.encoder_noise,
+                rng::stream(s.seed, "encoders"),
+            ),
+            robot: r,
+            wp,
+            wheels: [Wheel::default(); 2],
+            pi_last: [0.0; 2],
+            pi_hold: [None; 2],
+            inv_mass,
+            physics_hz: hz,
+            h,
+            n_sub: ((s.dt * hz).round() as u64).max(1),
+            substeps: 0,
+            theta: start.theta,
+            raw_theta,
+        }
+    }
+
+    /// Advance one control period with wheel-speed commands `[left, right]`, rad/s.
+    pub fn step(&mut self, cmd: [f64; 2]) -> SimStep {
+        self.advance(Drive::Speed(cmd))
+    }
+
+    /// Advance one control period with open-loop motor torques `[left, right]`, N m.
+    pub fn step_torques(&mut self, tau: [f64; 2]) -> SimStep {
+        self.advance(Drive::Torque(tau))
+    }
+
+    /// True axle-centre pose (θ wrapped to (−π, π]).
+    pub fn pose(&self) -> Pose {
+        let p = self.phys.world.bodies[self.phys.robot].translation();
+        Pose::new(p.x as f64, p.y as f64, wrap_angle(self.theta))
+    }
+
+    /// Heading without wrapping (accumulated over substeps), rad.
+    pub fn heading_unwrapped(&self) -> f64 {
+        self.theta
+    }
+
+    /// Simulated time, s.
+    pub fn time(&self) -> f64 {
+        self.substeps as f64 / self.physics_hz
+    }
+
+    /// The two wheels `[left, right]`.
+    pub fn wheels(&self) -> &[Wheel; 2] {
+        &self.wheels
+    }
+
+    /// The resolved faults this simulation injects.
+    pub fn faults(&self) -> &[ResolvedFault] {
+        &self.faults
+    }
+
+    /// World velocity of the axle centre (vx, vy) and ω.
+    pub fn velocity(&self) -> [f64; 3] {
+        let rb = &self.phys.world.bodies[self.phys.robot];
+        let v = rb.velocity_at_point(rb.translation());
+        [v.x as f64, v.y as f64, rb.angvel() as f64]
+    }
+
+    /// Kinetic energy of chassis and wheels, J.
+    pub fn kinetic_energy(&self) -> f64 {
+        let rb = &self.phys.world.bodies[self.phys.robot];
+        let v = rb.linvel();
+        let w = rb.angvel() as f64;
+        let vc2 = (v.x as f64).powi(2) + (v.y as f64).powi(2);
+        0.5 * self.robot.mass * vc2
+            + 0.5 * self.robot.inertia * w * w
+            + self
+                .wheels
+                .iter()
+                .map(|wh| 0.5 * self.robot.wheel_inertia * wh.speed * wh.speed)
+                .sum::<f64>()
+    }
+
+    /// Substeps per control step.
+    pub fn substeps_per_step(&self) -> u64 {
+        self.n_sub
+    }
+
+    fn advance(&mut self, drive: Drive) -> SimStep {
+        let t0 = self.time();
+        let mut fault_active = false;
+        let mut slippery = false;
+        let mut in_contact = false;
+        for _ in 0..self.n_sub {
+            let t = self.time();
+            fault_active |= self.faults.iter().any(|f| f.active(t));
+            slippery |= self.substep(drive, t);
+            self.substeps += 1;
+            in_contact |= self.phys.in_contact();
+        }
+        let t1 = self.time();
+        let angles = [self.wheels[0].angle, self.wheels[1].angle];
+        let encoders = self.enc.read(angles, t0, t1, &self.faults);
+        SimStep {
+            t: t1,
+            pose: self.pose(),
+            velocity: self.velocity(),
+            wheel_speeds: [self.wheels[0].speed, self.wheels[1].speed],
+            encoders,
+            fault_active,
+            on_slippery_floor: slippery,
+            contacts: self.phys.contacts(),
+            in_contact,
+            torques: [self.wheels[0].torque, self.wheels[1].torque],
+        }
+    }
+
+    /// One physics substep at time `t`; returns whether a wheel stood on slippery floor.
+    fn substep(&mut self, drive: Drive, t: f64) -> bool {
+        let h = self.h;
+        let wp = self.wp;
+        let half_mass = 0.5 * self.robot.mass;
+        let (pos, c, s) = {
+            let rb = &self.phys.world.bodies[self.phys.robot];
+            let p = rb.translation();
+            let rot = rb.rotation();
+            (
+                [p.x as f64, p.y as f64],
+                rot.cos() as f64,
+                rot.sin() as f64,
+            )
+        };
+        let ef = [c, s];
+        let el = [-s, c];
+        let mut slippery = false;
+        let mut forces = [([0.0f64; 2], [0.0f64; 2]); 2];
+        for i in 0..2 {
+            let side = if i == 0 { 1.0 } else { -1.0 };
+            let l = side * self.robot.half_axle;
+            let p = [pos[0] + l * el[0], pos[1] + l * el[1]];
+            let v = self.phys.world.bodies[self.phys.robot]
+                .velocity_at_point(Vector::new(p[0] as f32, p[1] as f32));
+            let v = [v.x as f64, v.y as f64];
+            let v_long = v[0] * ef[0] + v[1] * ef[1];
+            let v_lat = v[0] * el[0] + v[1] * el[1];
+            let floor = self.field.sample(p[0], p[1], t);
+            slippery |= floor.mu < self.field.nominal;
+            let mu = faults::slip_friction(&self.faults, i, t, floor.mu);
+            let wheel = &mut self.wheels[i];
+            let tau = match drive {
+                Drive::Speed(cmd) => {
+                    let sensed = faults::sense(
+                        &self.faults,
+                        i,
+                        t,
+                        wheel.speed,
+                        self.pi_last[i],
+                        &mut self.pi_hold[i],
+                    );
+                    self.pi_last[i] = sensed;
+                    wheel.motor_torque(&wp, cmd[i], sensed, h)
+                }
+                Drive::Torque(tq) => tq[i],
+            };
+            let tau = faults::actuate(&self.faults, i, t, tau);
+            let spin_pred = wheel.speed
+                + h * (tau + wheel::rolling_torque(&wp, wheel.speed)) / wp.inertia;
+            let slip = [wp.radius * spin_pred - v_long, -v_lat];
+            let f = wheel::tyre_force(slip, self.inv_mass, mu * wp.normal_force, wp.slip_speed, h);
+            wheel.integrate(&wp, tau, f[0], h);
+            wheel.force = f;
+            let fw = [
+                f[0] * ef[0] + f[1] * el[0] + half_mass * floor.slope_accel[0],
+                f[0] * ef[1] + f[1] * el[1] + half_mass * floor.slope_accel[1],
+            ];
+            forces[i] = (fw, p);
+        }
+        let rb = &mut self.phys.world.bodies[self.phys.robot];
+        rb.reset_forces(true);
+        rb.reset_torques(true);
+        for (f, p) in forces {
+            rb.add_force_at_point(
+                Vector::new(f[0] as f32, f[1] as f32),
+                Vector::new(p[0] as f32, p[1] as f32),
+                true,
+            );
+        }
+        self.phys.step();
+        let raw = self.phys.world.bodies[self.phys.robot].rotation().angle() as f64;
+        self.theta += wrap_angle(raw - self.raw_theta);
+        self.raw_theta = raw;
+        slippery
+    }
+}

@@ -1,0 +1,145 @@
+//! A driven wheel: motor speed loop, tyre force and spin dynamics.
+//!
+//! The wheels are not rapier bodies; each is a force generator at ±L on the axle.
+//!
+//! * **Spin dynamics**: `I_w φ̈ = τ_motor + τ_roll − R F_long` (semi-implicit Euler, the
+//!   same substep as rapier).
+//! * **Motor**: a wheel-speed PI loop run every substep on the *sensed* speed (the encoder
+//!   signal after any encoder fault, so a faulty encoder really changes how the wheel
+//!   turns), clamped to ±`max_torque` with conditional-integration anti-windup; the torque
+//!   fades linearly to zero between `max_wheel_speed` and 1.1·`max_wheel_speed` of the true
+//!   spin (a motor's speed limit); actuator faults then map the torque.
+//! * **Tyre**: the contact slip velocity `s = (R φ̇ − v_long, −v_lat)` gives the force
+//!   `F = μN · tanh(|s⁺|/s₀) · ŝ` — smooth, stiff (slope μN/s₀ near zero) and saturating on
+//!   the friction circle |F| ≤ μN. Because s₀ is small the explicit force would be unstable
+//!   at a 2 ms step (the wheel's own inertia seen at the rim, I_w/R², is under 1 kg), so the
+//!   force is evaluated *implicitly* at the end-of-substep slip `s⁺ = s_pred − h W F`, where
+//!   s_pred is the slip the step would reach without this tyre's force and W the (diagonal)
+//!   inverse mass seen at the contact; the scalar equation along ŝ_pred is solved by Newton
+//!   (monotone from below, the function is concave). The result is unconditionally stable.
+//! * **Rolling resistance**: a drag torque `−C_rr N R tanh(φ̇ / 0.5)` on the wheel.
+
+/// Wheel, motor and tyre parameters.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WheelParams {
+    /// R, m.
+    pub radius: f64,
+    /// I_w, kg m².
+    pub inertia: f64,
+    /// N m.
+    pub max_torque: f64,
+    /// rad/s.
+    pub max_speed: f64,
+    /// N = m g / 2, N.
+    pub normal_force: f64,
+    /// s₀, m/s: slip speed at which the tyre reaches tanh(1) ≈ 76 % of μN.
+    pub slip_speed: f64,
+    /// C_rr, dimensionless.
+    pub rolling_resistance: f64,
+    /// PI proportional gain, N m per rad/s.
+    pub kp: f64,
+    /// PI integral gain, N m per rad.
+    pub ki: f64,
+}
+
+/// State of one wheel.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Wheel {
+    /// φ, rad.
+    pub angle: f64,
+    /// φ̇, rad/s.
+    pub speed: f64,
+    /// PI integrator, N m.
+    pub integral: f64,
+    /// Motor torque applied in the last substep (after faults), N m.
+    pub torque: f64,
+    /// Tyre force of the last substep on the body, (longitudinal, lateral) in N.
+    pub force: [f64; 2],
+}
+
+impl Wheel {
+    /// PI torque for command `cmd` given the sensed speed `sensed`, before actuator faults.
+    pub fn motor_torque(&mut self, p: &WheelParams, cmd: f64, sensed: f64, h: f64) -> f64 {
+        let cmd = cmd.clamp(-p.max_speed, p.max_speed);
+        let e = cmd - sensed;
+        let raw = p.kp * e + self.integral + p.ki * e * h;
+        let tau = raw.clamp(-p.max_torque, p.max_torque);
+        // Conditional integration: integrate unless saturated and pushing further.
+        if raw == tau || (raw > tau) != (e > 0.0) {
+            self.integral = (self.integral + p.ki * e * h).clamp(-p.max_torque, p.max_torque);
+        }
+        speed_limit(p, tau, self.speed)
+    }
+
+    /// Advance the spin by `h` under motor torque `tau` and the longitudinal tyre force
+    /// `f_long` (already computed for this substep).
+    pub fn integrate(&mut self, p: &WheelParams, tau: f64, f_long: f64, h: f64) {
+        let acc = (tau + rolling_torque(p, self.speed) - p.radius * f_long) / p.inertia;
+        self.speed += h * acc;
+        self.angle += h * self.speed;
+        self.torque = tau;
+    }
+}
+
+/// Motor torque after the speed limit: full up to `max_speed`, zero at 1.1·`max_speed`.
+pub fn speed_limit(p: &WheelParams, tau: f64, speed: f64) -> f64 {
+    if tau * speed <= 0.0 {
+        return tau;
+    }
+    let over = (speed.abs() - p.max_speed) / (0.1 * p.max_speed);
+    tau * (1.0 - over).clamp(0.0, 1.0)
+}
+
+/// Rolling-resistance torque on the wheel.
+pub fn rolling_torque(p: &WheelParams, speed: f64) -> f64 {
+    -p.rolling_resistance * p.normal_force * p.radius * libm::tanh(speed / 0.5)
+}
+
+/// Implicit smooth-friction tyre force, body frame (longitudinal, lateral), in N.
+///
+/// `slip_pred` is the slip (R φ̇ − v_long, −v_lat) the substep would end with without this
+/// tyre's force, `inv_mass` = (w_long, w_lat) how fast a unit force changes that slip
+/// (1/kg), `mu_n` the friction-circle radius μN.
+pub fn tyre_force(slip_pred: [f64; 2], inv_mass: [f64; 2], mu_n: f64, s0: f64, h: f64) -> [f64; 2] {
+    let mag = slip_pred[0].hypot(slip_pred[1]);
+    if mag <= 0.0 || mu_n <= 0.0 {
+        return [0.0; 2];
+    }
+    let (ex, ey) = (slip_pred[0] / mag, slip_pred[1] / mag);
+    let w = inv_mass[0] * ex * ex + inv_mass[1] * ey * ey;
+    let c = h * w * mu_n;
+    // Solve g(a) = a + c·tanh(a/s0) − mag = 0 for a ∈ [0, mag]; Newton from 0 is monotone.
+    let mut a = 0.0f64;
+    for _ in 0..8 {
+        let th = libm::tanh(a / s0);
+        let g = a + c * th - mag;
+        let dg = 1.0 + c / s0 * (1.0 - th * th);
+        let next = a - g / dg;
+        if (next - a).abs() <= 1e-12 * mag.max(1e-9) {
+            a = next;
+            break;
+        }
+        a = next;
+    }
+    let f = mu_n * libm::tanh(a.clamp(0.0, mag) / s0);
+    [f * ex, f * ey]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tyre_force_is_bounded_by_the_friction_circle_and_odd() {
+        for s in [1e-4, 1e-2, 0.3, 5.0] {
+            let f = tyre_force([s, -0.5 * s], [1.5, 0.125], 10.0, 0.01, 0.002);
+            assert!(f[0].hypot(f[1]) <= 10.0 + 1e-12);
+            let g = tyre_force([-s, 0.5 * s], [1.5, 0.125], 10.0, 0.01, 0.002);
+            assert!((f[0] + g[0]).abs() < 1e-12 && (f[1] + g[1]).abs() < 1e-12);
+        }
+        // Implicit: the force never overshoots (end slip keeps its sign).
+        let s = 0.05;
+        let f = tyre_force([s, 0.0], [1.5, 0.125], 30.0, 0.01, 0.002);
+        assert!(s - 0.002 * 1.5 * f[0] >= -1e-12);
+    }
+}
