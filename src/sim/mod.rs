@@ -117,8 +117,13 @@ pub struct Sim {
     h: f64,
     n_sub: u64,
     substeps: u64,
+    /// f64 master state of the chassis: centre of mass and unwrapped heading (see `substep`).
+    com: [f64; 2],
     theta: f64,
+    /// Rapier's heading after the last substep (f32), to follow it through contacts.
     raw_theta: f64,
+    /// The chassis touched a wall in the last substep.
+    contact: bool,
 }
 
 impl Sim {
@@ -157,6 +162,10 @@ impl Sim {
             1.0 / r.mass + r.com_offset * r.com_offset / r.inertia,
         ];
         let raw_theta = phys.world.bodies[phys.robot].rotation().angle() as f64;
+        let com = [
+            start.x + r.com_offset * libm::cos(start.theta),
+            start.y + r.com_offset * libm::sin(start.theta),
+        ];
         Sim {
             phys,
             field: world.friction.clone(),
@@ -176,8 +185,10 @@ impl Sim {
             h,
             n_sub: ((s.dt * hz).round() as u64).max(1),
             substeps: 0,
+            com,
             theta: start.theta,
             raw_theta,
+            contact: false,
         }
     }
 
@@ -193,8 +204,15 @@ impl Sim {
 
     /// True axle-centre pose (θ wrapped to (−π, π]).
     pub fn pose(&self) -> Pose {
-        let p = self.phys.world.bodies[self.phys.robot].translation();
-        Pose::new(p.x as f64, p.y as f64, wrap_angle(self.theta))
+        let a = self.axle();
+        Pose::new(a[0], a[1], wrap_angle(self.theta))
+    }
+
+    /// Axle centre from the f64 master state.
+    fn axle(&self) -> [f64; 2] {
+        let (s, c) = libm::sincos(self.theta);
+        let d = self.robot.com_offset;
+        [self.com[0] - d * c, self.com[1] - d * s]
     }
 
     /// Heading without wrapping (accumulated over substeps), rad.
@@ -254,7 +272,7 @@ impl Sim {
             fault_active |= self.faults.iter().any(|f| f.active(t));
             slippery |= self.substep(drive, t);
             self.substeps += 1;
-            in_contact |= self.phys.in_contact();
+            in_contact |= self.contact;
         }
         let t1 = self.time();
         let angles = [self.wheels[0].angle, self.wheels[1].angle];
@@ -278,16 +296,8 @@ impl Sim {
         let h = self.h;
         let wp = self.wp;
         let half_mass = 0.5 * self.robot.mass;
-        let (pos, c, s) = {
-            let rb = &self.phys.world.bodies[self.phys.robot];
-            let p = rb.translation();
-            let rot = rb.rotation();
-            (
-                [p.x as f64, p.y as f64],
-                rot.cos() as f64,
-                rot.sin() as f64,
-            )
-        };
+        let pos = self.axle();
+        let (s, c) = libm::sincos(self.theta);
         let ef = [c, s];
         let el = [-s, c];
         let mut slippery = false;
@@ -344,9 +354,36 @@ impl Sim {
             );
         }
         self.phys.step();
-        let raw = self.phys.world.bodies[self.phys.robot].rotation().angle() as f64;
-        self.theta += wrap_angle(raw - self.raw_theta);
-        self.raw_theta = raw;
+        // rapier2d works in f32: at 10–30 m from the origin its position update x += h·v
+        // rounds by up to ~1e-6 m per substep, systematically for a steady velocity (≈ 1 mm/s
+        // of drift). So the chassis pose is kept in f64 here — centre of mass and heading
+        // integrated with rapier's post-step velocities, exactly rapier's own symplectic
+        // update — and written back to rapier each substep. While the chassis touches a wall
+        // the contact solver also moves it, so then rapier's pose is adopted instead.
+        let contact = self.phys.in_contact();
+        let rb = &mut self.phys.world.bodies[self.phys.robot];
+        let raw = rb.rotation().angle() as f64;
+        if contact || self.contact {
+            let c = rb.center_of_mass();
+            self.com = [c.x as f64, c.y as f64];
+            self.theta += wrap_angle(raw - self.raw_theta);
+            self.raw_theta = raw;
+        } else {
+            let v = rb.linvel();
+            self.com[0] += h * v.x as f64;
+            self.com[1] += h * v.y as f64;
+            self.theta += h * rb.angvel() as f64;
+            let (s, c) = libm::sincos(self.theta);
+            let d = self.robot.com_offset;
+            let a = Vector::new(
+                (self.com[0] - d * c) as f32,
+                (self.com[1] - d * s) as f32,
+            );
+            let th = wrap_angle(self.theta) as f32;
+            rb.set_position(rapier2d::math::Pose::new(a, th), false);
+            self.raw_theta = rb.rotation().angle() as f64;
+        }
+        self.contact = contact;
         slippery
     }
 }

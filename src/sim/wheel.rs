@@ -14,9 +14,10 @@
 //!   the friction circle |F| ≤ μN. Because s₀ is small the explicit force would be unstable
 //!   at a 2 ms step (the wheel's own inertia seen at the rim, I_w/R², is under 1 kg), so the
 //!   force is evaluated *implicitly* at the end-of-substep slip `s⁺ = s_pred − h W F`, where
-//!   s_pred is the slip the step would reach without this tyre's force and W the (diagonal)
-//!   inverse mass seen at the contact; the scalar equation along ŝ_pred is solved by Newton
-//!   (monotone from below, the function is concave). The result is unconditionally stable.
+//!   s_pred is the slip the step would reach without this tyre's force and W the (diagonal,
+//!   anisotropic) inverse mass seen at the contact; see [`tyre_force`]. The result is
+//!   stable at any step (cross-coupling between the two wheels is left explicit; it is
+//!   small longitudinally and at most doubles the lateral gain, still < 2).
 //! * **Rolling resistance**: a drag torque `−C_rr N R tanh(φ̇ / 0.5)` on the wheel.
 
 /// Wheel, motor and tyre parameters.
@@ -98,31 +99,68 @@ pub fn rolling_torque(p: &WheelParams, speed: f64) -> f64 {
 /// Implicit smooth-friction tyre force, body frame (longitudinal, lateral), in N.
 ///
 /// `slip_pred` is the slip (R φ̇ − v_long, −v_lat) the substep would end with without this
-/// tyre's force, `inv_mass` = (w_long, w_lat) how fast a unit force changes that slip
-/// (1/kg), `mu_n` the friction-circle radius μN.
+/// tyre's force, `inv_mass` = (w_long, w_lat) how fast a unit force changes each slip
+/// component (1/kg), `mu_n` the friction-circle radius μN.
+///
+/// With the secant stiffness `K(a) = μN tanh(a/s₀)/a` the force is `F = K(a) s⁺` and the
+/// end-of-substep slip `s⁺_j = s_pred_j / (1 + h w_j K(a))` per component (W is
+/// anisotropic: the rim of a wheel is ~10× lighter than the chassis sideways), where
+/// a = |s⁺|; the scalar a is found by false position (Illinois) on [0, |s_pred|].
 pub fn tyre_force(slip_pred: [f64; 2], inv_mass: [f64; 2], mu_n: f64, s0: f64, h: f64) -> [f64; 2] {
     let mag = slip_pred[0].hypot(slip_pred[1]);
     if mag <= 0.0 || mu_n <= 0.0 {
         return [0.0; 2];
     }
-    let (ex, ey) = (slip_pred[0] / mag, slip_pred[1] / mag);
-    let w = inv_mass[0] * ex * ex + inv_mass[1] * ey * ey;
-    let c = h * w * mu_n;
-    // Solve g(a) = a + c·tanh(a/s0) − mag = 0 for a ∈ [0, mag]; Newton from 0 is monotone.
-    let mut a = 0.0f64;
-    for _ in 0..8 {
-        let th = libm::tanh(a / s0);
-        let g = a + c * th - mag;
-        let dg = 1.0 + c / s0 * (1.0 - th * th);
-        let next = a - g / dg;
-        if (next - a).abs() <= 1e-12 * mag.max(1e-9) {
-            a = next;
+    let secant = |a: f64| {
+        let x = a / s0;
+        if x < 1e-4 {
+            mu_n / s0 * (1.0 - x * x / 3.0)
+        } else {
+            mu_n * libm::tanh(x) / a
+        }
+    };
+    let end_slip = |k: f64| {
+        [
+            slip_pred[0] / (1.0 + h * inv_mass[0] * k),
+            slip_pred[1] / (1.0 + h * inv_mass[1] * k),
+        ]
+    };
+    let resid = |a: f64| {
+        let e = end_slip(secant(a));
+        e[0].hypot(e[1]) - a
+    };
+    let (mut lo, mut hi) = (0.0f64, mag);
+    let (mut flo, mut fhi) = (resid(lo), resid(hi));
+    let mut side = 0i32;
+    for _ in 0..40 {
+        if fhi >= 0.0 || hi - lo <= 1e-12 * mag {
             break;
         }
-        a = next;
+        let a = (lo * fhi - hi * flo) / (fhi - flo);
+        let fa = resid(a);
+        if fa > 0.0 {
+            lo = a;
+            flo = fa;
+            if side == -1 {
+                fhi *= 0.5;
+            }
+            side = -1;
+        } else {
+            hi = a;
+            fhi = fa;
+            if side == 1 {
+                flo *= 0.5;
+            }
+            side = 1;
+        }
+        if fa.abs() <= 1e-9 * mag {
+            break;
+        }
     }
-    let f = mu_n * libm::tanh(a.clamp(0.0, mag) / s0);
-    [f * ex, f * ey]
+    let a = if fhi >= 0.0 { hi } else { 0.5 * (lo + hi) };
+    let k = secant(a);
+    let e = end_slip(k);
+    [k * e[0], k * e[1]]
 }
 
 #[cfg(test)]
