@@ -14,9 +14,8 @@ fn free_scenario(extra: &str) -> (tempfile::TempDir, LoadedScenario, World) {
     let mut pgm = b"P5\n400 400\n255\n".to_vec();
     pgm.extend(std::iter::repeat_n(254u8, 400 * 400));
     std::fs::write(dir.path().join("free.pgm"), pgm).unwrap();
-    let text = format!(
-        "name = \"t\"\nseed = 7\n{extra}\n[map]\nimage = \"free.pgm\"\nresolution = 0.1\n"
-    );
+    let text =
+        format!("name = \"t\"\nseed = 7\n{extra}\n[map]\nimage = \"free.pgm\"\nresolution = 0.1\n");
     let ls = LoadedScenario::from_text(
         dir.path().join("t.toml"),
         Source::Dir(dir.path().to_path_buf()),
@@ -221,7 +220,8 @@ fn slip_zone_is_real() {
 }
 
 fn fault_run(fault_toml: &str, cmd: [f64; 2], steps: usize) -> (Vec<SimStep>, Vec<SimStep>) {
-    let base = "[robot]\nencoder_noise = 0.0\n[task]\nstart = [20.0, 20.0, 0.0]\ngoal = [30.0, 20.0]\n";
+    let base =
+        "[robot]\nencoder_noise = 0.0\n[task]\nstart = [20.0, 20.0, 0.0]\ngoal = [30.0, 20.0]\n";
     let go = |extra: &str| {
         let (_d, ls, w) = free_scenario(&format!("{base}{extra}"));
         let f = resolve_faults(&ls.scenario);
@@ -242,7 +242,12 @@ fn slip_fault_signature() {
     );
     let (a, b) = (&nom[9], &f[9]);
     let v = |o: &SimStep| o.velocity[0].hypot(o.velocity[1]);
-    println!("slip fault at 1 s: body {:.3} vs nominal {:.3} m/s; encoders {:?}", v(b), v(a), b.encoders);
+    println!(
+        "slip fault at 1 s: body {:.3} vs nominal {:.3} m/s; encoders {:?}",
+        v(b),
+        v(a),
+        b.encoders
+    );
     assert!(b.fault_active && !a.fault_active);
     assert!((b.encoders[0] - 10.0).abs() < 0.5);
     assert!(v(b) < 0.25 && v(a) > 0.45);
@@ -261,7 +266,10 @@ fn actuator_fault_signature() {
         40,
     );
     let (a, b) = (&nom[34], &f[34]);
-    println!("actuator: enc {:?} vs {:?}; θ {:.3} vs {:.3}", b.encoders, a.encoders, b.pose.theta, a.pose.theta);
+    println!(
+        "actuator: enc {:?} vs {:?}; θ {:.3} vs {:.3}",
+        b.encoders, a.encoders, b.pose.theta, a.pose.theta
+    );
     assert!(b.encoders[0] < 6.0 && (b.encoders[1] - 8.0).abs() < 0.5);
     assert!(b.pose.theta > 0.3 && a.pose.theta.abs() < 0.01);
     assert!(f[30].torques[0] == 0.0);
@@ -279,7 +287,10 @@ fn encoder_fault_signatures() {
         30,
     );
     let b = &f[29];
-    println!("encoder gain: enc {:?} true {:?} θ {:.3}", b.encoders, b.wheel_speeds, b.pose.theta);
+    println!(
+        "encoder gain: enc {:?} true {:?} θ {:.3}",
+        b.encoders, b.wheel_speeds, b.pose.theta
+    );
     assert!((b.encoders[1] - 5.0).abs() < 0.3, "reads nominal");
     assert!((b.wheel_speeds[1] - 10.0).abs() < 0.5, "really spins at 2×");
     assert!(b.pose.theta > 0.5 && nom[29].pose.theta.abs() < 0.01);
@@ -291,7 +302,10 @@ fn encoder_fault_signatures() {
     );
     // Stuck from the very first step: frozen at 0, the loop winds up to the speed limit.
     assert!(f[20].encoders[0] == f[5].encoders[0]);
-    println!("stuck: enc {:?} true {:?}", f[20].encoders, f[20].wheel_speeds);
+    println!(
+        "stuck: enc {:?} true {:?}",
+        f[20].encoders, f[20].wheel_speeds
+    );
     assert!(f[20].wheel_speeds[0] > 11.0);
 
     let (nom, f) = fault_run(
@@ -336,7 +350,10 @@ fn robot_stops_at_walls() {
         last = Some(o);
     }
     let o = last.unwrap();
-    println!("wall: max x {max_x:.4} (face 3.0 − r 0.22 = 2.78), contacts {}", o.contacts);
+    println!(
+        "wall: max x {max_x:.4} (face 3.0 − r 0.22 = 2.78), contacts {}",
+        o.contacts
+    );
     assert!(max_x < 2.78 + 0.01, "{max_x}");
     assert!(max_x > 2.76);
     assert!(o.in_contact);
@@ -357,10 +374,16 @@ fn trace(seed: u64) -> (Vec<u64>, Vec<ResolvedFault>) {
     let mut bits = Vec::new();
     for k in 0..60 {
         let o = sim.step([6.0 + (k % 7) as f64, 8.0]);
-        for v in [o.pose.x, o.pose.y, o.pose.theta, o.velocity[0], o.velocity[2]]
-            .into_iter()
-            .chain(o.wheel_speeds)
-            .chain(o.encoders)
+        for v in [
+            o.pose.x,
+            o.pose.y,
+            o.pose.theta,
+            o.velocity[0],
+            o.velocity[2],
+        ]
+        .into_iter()
+        .chain(o.wheel_speeds)
+        .chain(o.encoders)
         {
             bits.push(v.to_bits());
         }
@@ -380,7 +403,10 @@ fn deterministic_and_seeded() {
     assert_ne!(a, c);
     for f in [&fa[0], &fc[0]] {
         assert_eq!(f.kind, FaultKind::Slip);
-        assert!((2.0..=7.0).contains(&f.start), "onset in 20–70 % of 10 s: {f:?}");
+        assert!(
+            (2.0..=7.0).contains(&f.start),
+            "onset in 20–70 % of 10 s: {f:?}"
+        );
         let d = f.end - f.start;
         assert!((1.0..=4.0).contains(&d));
         assert_eq!(f.friction, 0.02);

@@ -32,7 +32,11 @@ impl Encoders {
     pub fn new(ticks: u32, noise: f64, rng: Stream) -> Self {
         Self {
             ticks,
-            noise: if noise.is_finite() { noise.max(0.0) } else { 0.0 },
+            noise: if noise.is_finite() {
+                noise.max(0.0)
+            } else {
+                0.0
+            },
             rng,
             start_angle: [0.0; 2],
             last: [0.0; 2],
@@ -56,7 +60,13 @@ impl Encoders {
 
     /// The readings for the control step `[t0, t1)` that ends with wheel angles `angles`.
     /// An encoder fault active at any instant of the step affects its reading.
-    pub fn read(&mut self, angles: [f64; 2], t0: f64, t1: f64, faults: &[ResolvedFault]) -> [f64; 2] {
+    pub fn read(
+        &mut self,
+        angles: [f64; 2],
+        t0: f64,
+        t1: f64,
+        faults: &[ResolvedFault],
+    ) -> [f64; 2] {
         let dt = t1 - t0;
         let mut out = [0.0; 2];
         for i in 0..2 {

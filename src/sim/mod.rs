@@ -331,8 +331,8 @@ impl Sim {
                 Drive::Torque(tq) => tq[i],
             };
             let tau = faults::actuate(&self.faults, i, t, tau);
-            let spin_pred = wheel.speed
-                + h * (tau + wheel::rolling_torque(&wp, wheel.speed)) / wp.inertia;
+            let spin_pred =
+                wheel.speed + h * (tau + wheel::rolling_torque(&wp, wheel.speed)) / wp.inertia;
             let slip = [wp.radius * spin_pred - v_long, -v_lat];
             let f = wheel::tyre_force(slip, self.inv_mass, mu * wp.normal_force, wp.slip_speed, h);
             wheel.integrate(&wp, tau, f[0], h);
@@ -375,10 +375,7 @@ impl Sim {
             self.theta += h * rb.angvel() as f64;
             let (s, c) = libm::sincos(self.theta);
             let d = self.robot.com_offset;
-            let a = Vector::new(
-                (self.com[0] - d * c) as f32,
-                (self.com[1] - d * s) as f32,
-            );
+            let a = Vector::new((self.com[0] - d * c) as f32, (self.com[1] - d * s) as f32);
             let th = wrap_angle(self.theta) as f32;
             rb.set_position(rapier2d::math::Pose::new(a, th), false);
             self.raw_theta = rb.rotation().angle() as f64;
