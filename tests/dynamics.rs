@@ -5,8 +5,10 @@ use slipwatch::model::{DiffDrive, Pose};
 use slipwatch::scenario::RobotParams;
 
 fn model(d: f64) -> Dynamics {
-    let mut r = RobotParams::default();
-    r.com_offset = d;
+    let r = RobotParams {
+        com_offset: d,
+        ..Default::default()
+    };
     Dynamics::new(DynParams::from_robot(&r))
 }
 
