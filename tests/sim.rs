@@ -412,3 +412,126 @@ fn deterministic_and_seeded() {
         assert_eq!(f.friction, 0.02);
     }
 }
+
+// ---------------------------------------------------------------- floor details
+
+/// An inclined zone (5.7° downhill towards +y): on the dry floor the parked robot (wheels
+/// held at 0 by the speed loop) barely moves; on an icy slope (μ = 0.02, μg = 0.2 m/s² <
+/// g sin 0.1 = 0.98 m/s²) it slides downhill.
+#[test]
+fn incline_pulls_downhill() {
+    let run = |mu: f64| {
+        let (_d, ls, w) = free_scenario(&format!(
+            "[task]\nstart = [20.0, 20.0, 0.0]\ngoal = [30.0, 20.0]\n[[floor.zone]]\nshape = \"rect\"\nmin = [15.0, 15.0]\nmax = [25.0, 25.0]\nfriction = {mu}\nincline = {{ direction = 1.5707963, angle = 0.1 }}\n"
+        ));
+        let mut sim = Sim::new(&ls.scenario, &w, &[]);
+        let mut last = None;
+        for _ in 0..20 {
+            last = Some(sim.step([0.0, 0.0]));
+        }
+        last.unwrap()
+    };
+    let dry = run(0.7);
+    let ice = run(0.02);
+    println!(
+        "incline 2 s: dry Δy {:.4} m, ice Δy {:.4} m",
+        dry.pose.y - 20.0,
+        ice.pose.y - 20.0
+    );
+    assert!((dry.pose.y - 20.0).abs() < 0.01);
+    // a = g sin θ − μ g ≈ 0.78 m/s² sideways: ≈ 1.5 m in 2 s.
+    assert!(ice.pose.y - 20.0 > 1.0, "{:?}", ice.pose);
+    // μ = 0.7 is below the nominal 0.8, so both count as slippery floor.
+    assert!(ice.on_slippery_floor && dry.on_slippery_floor);
+}
+
+/// Encoder noise: with ideal ticks the reading error has σ ≈ `robot.encoder_noise`.
+#[test]
+fn encoder_noise_has_the_configured_sigma() {
+    let (_d, ls, w) = free_scenario(
+        "[robot]\nencoder_noise = 0.05\nencoder_ticks = 0\n[task]\nstart = [20.0, 20.0, 0.0]\ngoal = [30.0, 20.0]",
+    );
+    let mut sim = Sim::new(&ls.scenario, &w, &[]);
+    let mut prev = [0.0; 2];
+    let mut sq = 0.0;
+    let mut n = 0.0;
+    for k in 0..200 {
+        let o = sim.step([4.0, 4.0]);
+        let ang = [sim.wheels()[0].angle, sim.wheels()[1].angle];
+        if k > 0 {
+            for i in 0..2 {
+                let true_avg = (ang[i] - prev[i]) / 0.1;
+                sq += (o.encoders[i] - true_avg).powi(2);
+                n += 1.0;
+            }
+        }
+        prev = ang;
+    }
+    let sigma = (sq / n).sqrt();
+    println!("encoder noise σ measured {sigma:.4} (configured 0.05)");
+    assert!((sigma - 0.05).abs() < 0.008);
+}
+
+/// A slip fault (μ = 0) on the right wheel from 1 s to 3 s while turning, with the command
+/// switched to straight at 1.5 s. A steady turn does not reveal it (the grip of the left
+/// wheel alone keeps the motion consistent with Eq. 1), but the change does: without grip on
+/// the right the robot cannot stop turning, so its yaw departs from what the (honest)
+/// encoders imply through Eq. 1.
+#[test]
+fn one_wheel_slip_fault_breaks_eq1() {
+    let go = |fault: &str| {
+        let (_d, ls, w) = free_scenario(&format!(
+            "[robot]\nencoder_noise = 0.0\n[task]\nstart = [20.0, 20.0, 0.0]\ngoal = [30.0, 20.0]\n{fault}"
+        ));
+        let f = resolve_faults(&ls.scenario);
+        let mut sim = Sim::new(&ls.scenario, &w, &f);
+        (0..30)
+            .map(|k| sim.step(if k < 15 { [4.0, 10.0] } else { [8.0, 8.0] }))
+            .collect::<Vec<_>>()
+    };
+    let nom = go("");
+    let f = go(
+        "[[fault]]\nkind = \"slip\"\nwheel = \"right\"\nstart = 1.0\nduration = 2.0\nfriction = 0.0\n",
+    );
+    let dd = DiffDrive::new(0.05, 0.15);
+    let err = |tr: &[SimStep]| {
+        tr[17..29]
+            .iter()
+            .map(|o| (o.velocity[2] - dd.twist(o.encoders).1).abs())
+            .fold(0.0f64, f64::max)
+    };
+    println!(
+        "one-wheel slip: yaw vs Eq. 1 from encoders {:.3} rad/s (nominal {:.3})",
+        err(&f),
+        err(&nom)
+    );
+    assert!(err(&f) > 0.1 && err(&nom) < 0.02);
+}
+
+/// The real Nav2 warehouse map (1006×1674 cells, 2084 wall rectangles): the simulation
+/// builds and drives. Skipped, with a printed line, when ../shared/maps/nav2 is absent.
+#[test]
+fn nav2_warehouse_smoke() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/maps/nav2");
+    let dir = if dir.join("warehouse.yaml").exists() {
+        dir
+    } else {
+        PathBuf::from("/work/shared/maps/nav2")
+    };
+    if !dir.join("warehouse.yaml").exists() {
+        println!("nav2 maps not found: skipping nav2_warehouse_smoke");
+        return;
+    }
+    println!("using the Nav2 warehouse map at {}", dir.display());
+    let text = "name = \"n\"\n[map]\nyaml = \"warehouse.yaml\"\n[task]\nstart = [-0.1, 0.25, 0.0]\ngoal = [0.0, 0.0]\n";
+    let ls =
+        LoadedScenario::from_text(PathBuf::from("n.toml"), Source::Dir(dir), text.into()).unwrap();
+    let w = World::build(&ls).unwrap();
+    let mut sim = Sim::new(&ls.scenario, &w, &[]);
+    let mut o = None;
+    for _ in 0..20 {
+        o = Some(sim.step([8.0, 8.0]));
+    }
+    let o = o.unwrap();
+    assert!(o.pose.x > 0.6 && o.contacts == 0, "{o:?}");
+}
