@@ -1,0 +1,125 @@
+//! Footprint collision checks against the map with parry2d.
+//!
+//! The robot is a disc of radius `robot.radius + planner.clearance`. Blocked
+//! cells, merged into rectangles by [`World::obstacle_rects`], become parry
+//! `Cuboid`s in one `Compound` (whose BVH prunes the narrow phase). A point
+//! is free when the footprint `Ball` there intersects no cuboid; an edge is
+//! free when the *swept* footprint — exactly a `Capsule` of the same radius
+//! around the segment — intersects none, so no obstacle, however thin, can be
+//! stepped over. The map edge counts as blocked: the footprint must lie inside
+//! the map bounds (the bounds box is convex, so both endpoints inside suffices
+//! for a segment).
+//!
+//! parry2d works in `f32`; the radius carries a 1 mm margin so that rounding
+//! never lets a checked path come closer than the footprint in `f64`.
+
+use crate::world::World;
+use parry2d::math::{Pose, Vector};
+use parry2d::query;
+use parry2d::shape::{Ball, Capsule, Compound, Cuboid, SharedShape};
+
+/// Margin added to the footprint radius to absorb `f32` rounding, m.
+pub const F32_MARGIN: f64 = 1e-3;
+
+/// Collision checker for a disc footprint on one map.
+pub struct Collider {
+    compound: Option<Compound>,
+    /// Footprint radius as checked (with margin), m.
+    radius: f64,
+    /// Free box for the footprint centre: map bounds shrunk by `radius`.
+    inner: [f64; 4],
+    /// Shapes are placed relative to this point (keeps f32 coordinates small).
+    origin: [f64; 2],
+}
+
+impl Collider {
+    /// Checker for a footprint of `radius` m on `world` (rectangles from `world.obstacle_rects()`).
+    pub fn new(world: &World, radius: f64) -> Collider {
+        Self::from_rects(&world.obstacle_rects(), world.grid.bounds(), radius)
+    }
+
+    /// Checker from explicit obstacle rectangles `[min_x, min_y, max_x, max_y]` and map bounds.
+    pub fn from_rects(rects: &[[f64; 4]], bounds: [f64; 4], radius: f64) -> Collider {
+        let origin = [0.5 * (bounds[0] + bounds[2]), 0.5 * (bounds[1] + bounds[3])];
+        let shapes: Vec<(Pose, SharedShape)> = rects
+            .iter()
+            .map(|r| {
+                let c = Vector::new(
+                    (0.5 * (r[0] + r[2]) - origin[0]) as f32,
+                    (0.5 * (r[1] + r[3]) - origin[1]) as f32,
+                );
+                let he = Vector::new((0.5 * (r[2] - r[0])) as f32, (0.5 * (r[3] - r[1])) as f32);
+                (Pose::from_translation(c), SharedShape::new(Cuboid::new(he)))
+            })
+            .collect();
+        let radius = radius + F32_MARGIN;
+        Collider {
+            compound: (!shapes.is_empty()).then(|| Compound::new(shapes)),
+            radius,
+            inner: [
+                bounds[0] + radius,
+                bounds[1] + radius,
+                bounds[2] - radius,
+                bounds[3] - radius,
+            ],
+            origin,
+        }
+    }
+
+    /// Footprint radius as checked (including the f32 margin), m.
+    pub fn radius(&self) -> f64 {
+        self.radius
+    }
+
+    /// Box the footprint centre must stay in: `[min_x, min_y, max_x, max_y]`.
+    pub fn inner_bounds(&self) -> [f64; 4] {
+        self.inner
+    }
+
+    fn inside(&self, p: [f64; 2]) -> bool {
+        p[0] >= self.inner[0]
+            && p[0] <= self.inner[2]
+            && p[1] >= self.inner[1]
+            && p[1] <= self.inner[3]
+    }
+
+    fn local(&self, p: [f64; 2]) -> Vector {
+        Vector::new(
+            (p[0] - self.origin[0]) as f32,
+            (p[1] - self.origin[1]) as f32,
+        )
+    }
+
+    /// Whether the footprint centred at `p` touches no obstacle and stays in the map.
+    pub fn point_free(&self, p: [f64; 2]) -> bool {
+        if !self.inside(p) {
+            return false;
+        }
+        let Some(c) = &self.compound else {
+            return true;
+        };
+        let ball = Ball::new(self.radius as f32);
+        !query::intersection_test(
+            &Pose::from_translation(self.local(p)),
+            &ball,
+            &Pose::IDENTITY,
+            c,
+        )
+        .map(|r| r.intersecting)
+        .unwrap_or(true)
+    }
+
+    /// Whether the footprint swept along the segment `a → b` (a capsule) touches no obstacle.
+    pub fn segment_free(&self, a: [f64; 2], b: [f64; 2]) -> bool {
+        if !self.inside(a) || !self.inside(b) {
+            return false;
+        }
+        let Some(c) = &self.compound else {
+            return true;
+        };
+        let cap = Capsule::new(self.local(a), self.local(b), self.radius as f32);
+        !query::intersection_test(&Pose::IDENTITY, &cap, &Pose::IDENTITY, c)
+            .map(|r| r.intersecting)
+            .unwrap_or(true)
+    }
+}
