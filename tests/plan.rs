@@ -199,7 +199,10 @@ fn no_path_says_different_regions() {
             ..
         }
     ));
-    assert!(msg.contains("200 samples") && msg.contains("different free regions"), "{msg}");
+    assert!(
+        msg.contains("200 samples") && msg.contains("different free regions"),
+        "{msg}"
+    );
 }
 
 #[test]
@@ -210,7 +213,16 @@ fn narrow_gap_with_few_samples_says_same_region() {
         Err(e) => {
             let msg = e.to_string();
             println!("{msg}");
-            assert!(matches!(e, PlanError::NoPath { same_region: Some(true), .. }), "{msg}");
+            assert!(
+                matches!(
+                    e,
+                    PlanError::NoPath {
+                        same_region: Some(true),
+                        ..
+                    }
+                ),
+                "{msg}"
+            );
             assert!(msg.contains("same free region"), "{msg}");
         }
         Ok(p) => panic!("unexpectedly found {:?}", p.path),
@@ -219,7 +231,11 @@ fn narrow_gap_with_few_samples_says_same_region() {
     let (_d, ls, w) = walled(0.7, 2000);
     let p = plan::plan(&ls.scenario, &w).expect("plans through the gap");
     assert_collision_free(&w, &ls.scenario, &p);
-    assert!(p.path.iter().any(|q| q[1] < 0.7 && (q[0] - 2.1).abs() < 1.0));
+    assert!(
+        p.path
+            .iter()
+            .any(|q| q[1] < 0.7 && (q[0] - 2.1).abs() < 1.0)
+    );
 }
 
 #[test]
@@ -249,9 +265,15 @@ fn plan_command_writes_png_and_csv() {
     let img = image::open(out.join("roadmap.png")).unwrap();
     assert_eq!((img.width(), img.height()), (1200, 720));
     // No temp files left behind.
-    let names: Vec<_> = std::fs::read_dir(&out).unwrap().map(|e| e.unwrap().file_name()).collect();
+    let names: Vec<_> = std::fs::read_dir(&out)
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
     assert_eq!(names.len(), 2, "{names:?}");
-    assert_eq!(plan::plan_command(&dir.path().join("missing.toml"), Some(&out)), 1);
+    assert_eq!(
+        plan::plan_command(&dir.path().join("missing.toml"), Some(&out)),
+        1
+    );
 }
 
 #[test]
@@ -261,7 +283,10 @@ fn trajectory_follows_path_and_starts_with_heading() {
     let p = plan::plan(s, &w).unwrap();
     let tr = Trajectory::new(&p.path, s);
     let r0 = tr.reference(0.0);
-    assert_eq!((r0.pose.x, r0.pose.y, r0.pose.theta), (1.0, 1.0, s.task.start[2]));
+    assert_eq!(
+        (r0.pose.x, r0.pose.y, r0.pose.theta),
+        (1.0, 1.0, s.task.start[2])
+    );
     let end = tr.reference(tr.duration() + 1.0);
     assert!((end.pose.x - 18.0).abs() < 1e-9 && (end.pose.y - 10.0).abs() < 1e-9);
     assert_eq!(tr.goal(), [18.0, 10.0]);
