@@ -159,7 +159,8 @@ pub fn plan(s: &Scenario, world: &World) -> Result<Plan, PlanError> {
             "planner.neighbors must be at least 1 for kind = \"prm\"".into(),
         ));
     }
-    if !(p.clearance >= 0.0) || !(s.robot.radius > 0.0) {
+    let finite_ok = p.clearance.is_finite() && s.robot.radius.is_finite();
+    if !finite_ok || p.clearance < 0.0 || s.robot.radius <= 0.0 {
         return Err(PlanError::BadParams(
             "robot.radius must be > 0 and planner.clearance ≥ 0".into(),
         ));

@@ -1,0 +1,114 @@
+//! PRM benchmarks on the Nav2 depot map (falls back to maps/default.toml when
+//! ../shared/maps/nav2 is absent): roadmap build (fixed sample count, no early
+//! stop) + A* query, with the kiddo k-d tree vs a brute-force neighbour
+//! baseline, for 250 … 4000 samples, k = 10.
+//!
+//! `cargo bench --bench plan`
+
+use slipwatch::plan::prm::{self, NeighborSearch, PrmConfig};
+use slipwatch::plan::{Collider, astar};
+use slipwatch::scenario::{LoadedScenario, Source};
+use slipwatch::world::World;
+use std::path::{Path, PathBuf};
+use std::sync::LazyLock;
+
+fn main() {
+    divan::main();
+}
+
+struct Setup {
+    world: World,
+    collider: Collider,
+    start: [f64; 2],
+    goal: [f64; 2],
+}
+
+fn nav2_dir() -> Option<PathBuf> {
+    let mut c = vec![Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/maps/nav2")];
+    if let Ok(s) = std::env::var("SLIPWATCH_SHARED") {
+        c.insert(0, Path::new(&s).join("maps/nav2"));
+    }
+    c.push(PathBuf::from("/work/shared/maps/nav2"));
+    c.into_iter().find(|d| d.join("depot.yaml").is_file())
+}
+
+static SETUP: LazyLock<Setup> = LazyLock::new(|| {
+    let (ls, start, goal) = match nav2_dir() {
+        Some(dir) => {
+            let text = "name = \"depot\"\n[map]\nyaml = \"depot.yaml\"\n[task]\nstart = [1.5, 1.5, 0.0]\ngoal = [28.0, 13.5]\n";
+            let ls =
+                LoadedScenario::from_text(dir.join("bench.toml"), Source::Dir(dir), text.into())
+                    .expect("bench scenario");
+            (ls, [1.5, 1.5], [28.0, 13.5])
+        }
+        None => {
+            eprintln!("Nav2 maps absent: benchmarking on maps/default.toml instead of depot");
+            let ls = LoadedScenario::from_path(
+                &Path::new(env!("CARGO_MANIFEST_DIR")).join("maps/default.toml"),
+            )
+            .unwrap();
+            (ls, [1.0, 1.0], [18.0, 10.0])
+        }
+    };
+    let world = World::build(&ls).expect("world");
+    let fp = ls.scenario.robot.radius + ls.scenario.planner.clearance;
+    let collider = Collider::new(&world, fp);
+    Setup {
+        world,
+        collider,
+        start,
+        goal,
+    }
+});
+
+fn build_and_query(samples: usize, search: NeighborSearch) -> Option<Vec<usize>> {
+    let s = &*SETUP;
+    let cfg = PrmConfig {
+        star: false,
+        samples,
+        k: 10,
+        batch: PrmConfig::default_batch(samples),
+        stop_when_connected: false,
+        search,
+    };
+    let mut rng = slipwatch::rng::stream(42, "planner");
+    let b = prm::build(&s.collider, s.start, s.goal, &cfg, &mut rng);
+    astar::astar(&b.nodes, &b.edges, 0, 1)
+}
+
+const SIZES: [usize; 5] = [250, 500, 1000, 2000, 4000];
+
+#[divan::bench(args = SIZES, sample_count = 20)]
+fn kdtree(samples: usize) -> Option<Vec<usize>> {
+    build_and_query(divan::black_box(samples), NeighborSearch::KdTree)
+}
+
+#[divan::bench(args = SIZES, sample_count = 20)]
+fn brute_force(samples: usize) -> Option<Vec<usize>> {
+    build_and_query(divan::black_box(samples), NeighborSearch::BruteForce)
+}
+
+/// Map preprocessing: obstacle rectangles → parry compound (BVH).
+#[divan::bench(sample_count = 20)]
+fn collider_build() -> Collider {
+    let s = &*SETUP;
+    Collider::new(&s.world, 0.27)
+}
+
+/// The whole `plan()` on depot with the default settings (stops when connected, smoothing).
+#[divan::bench(sample_count = 20)]
+fn plan_default_settings() -> usize {
+    let s = &*SETUP;
+    let text = match nav2_dir() {
+        Some(_) => {
+            "name = \"depot\"\n[map]\nyaml = \"depot.yaml\"\n[task]\nstart = [1.5, 1.5, 0.0]\ngoal = [28.0, 13.5]\n"
+        }
+        None => {
+            "name = \"d\"\n[map]\nyaml = \"warehouse.yaml\"\n[task]\nstart = [1.0, 1.0, 0.0]\ngoal = [18.0, 10.0]\n"
+        }
+    };
+    let sc: slipwatch::scenario::Scenario = toml::from_str(text).unwrap();
+    slipwatch::plan::plan(&sc, &s.world)
+        .map(|p| p.path.len())
+        .unwrap_or(0)
+}
