@@ -1,0 +1,397 @@
+//! Perception: an RGB frame → the robot's pose (x, y, θ) and its covariance.
+//!
+//! This is the camera reading z_t the particle filter weighs and the paper's
+//! threshold detector compares against the estimate. It reads pixels only:
+//! its inputs are the frame, the [`CameraModel`] (mapping, marker colours and
+//! offsets) and optionally a predicted pose to search near first.
+//!
+//! Steps:
+//! 1. **Colour measures.** For marker colour F, `a = 3F − (ΣF)·(1,1,1)` is a
+//!    chroma direction (zero on any neutral grey); `m(p) = a·p − a·body` is 0 on
+//!    the body, floor, obstacles and unknown cells, negative on green zone tint
+//!    and on the other marker, and linear in the marker's coverage α.
+//! 2. **Segmentation.** Pixels with `m > 0.45·contrast` are grouped into
+//!    4-connected components; components of the wrong size are discarded.
+//! 3. **Pairing.** Front/rear components whose separation matches the marker
+//!    spacing (±20 %) are candidate robots, best match first (nearest the hint
+//!    if one is given).
+//! 4. **Sub-pixel centroids.** Each marker's centroid is the `max(m, 0)`-weighted
+//!    mean over a disc window (marker radius + 1.5 px + 2σ_blur), iterated so the
+//!    window is centred on the result. Windows must lie fully inside the frame
+//!    and components must not touch its border (a marker cut by the frame edge
+//!    would bias the pose), and the body must be visible around the axle.
+//! 5. **Pose.** The axle centre lies on the front–rear segment at the model's
+//!    offsets; θ is the segment's direction.
+//! 6. **Covariance.** Per marker, `Var(c) = σ_m² Σ (p_i − c)(p_i − c)ᵀ / W²`
+//!    (first-order propagation of pixel noise through the weighted mean), σ_m²
+//!    estimated from the window's background ring, plus a 0.03 px floor for
+//!    model error; then propagated to (x, y, θ) through the Jacobian of step 5.
+//!
+//! Returns `None` for no robot, a robot partly out of view, or an ambiguous scene.
+
+use super::CameraModel;
+use crate::model::Pose;
+use image::RgbImage;
+
+/// A camera pose reading and its covariance (x, y [m], θ [rad]).
+#[derive(Clone, Copy, Debug)]
+pub struct Measurement {
+    pub pose: Pose,
+    pub cov: [[f64; 3]; 3],
+}
+
+/// Give up when the search area holds more candidate blobs than this.
+const MAX_COMPONENTS: usize = 256;
+/// Detection threshold as a fraction of marker contrast.
+const THRESHOLD: f64 = 0.45;
+
+/// Find the robot in `frame`. With a `hint`, search a window around it first,
+/// then fall back to the whole frame.
+pub fn perceive(frame: &RgbImage, model: &CameraModel, hint: Option<Pose>) -> Option<Measurement> {
+    if frame.width() != model.width || frame.height() != model.height {
+        return None;
+    }
+    let full = [0, 0, model.width, model.height];
+    if let Some(h) = hint.filter(|h| h.x.is_finite() && h.y.is_finite()) {
+        let [u, v] = model.world_to_pixel(h.x, h.y);
+        let half = model.robot_radius_px() + 12.0 + 0.3 / model.mpp;
+        let clip = |a: f64, n: u32| a.floor().clamp(0.0, n as f64) as u32;
+        let rect = [
+            clip(u - half, model.width),
+            clip(v - half, model.height),
+            clip(u + half, model.width),
+            clip(v + half, model.height),
+        ];
+        if rect[0] < rect[2] && rect[1] < rect[3] {
+            if let Some(m) = search(frame, model, rect, Some([u, v])) {
+                return Some(m);
+            }
+            if rect == full {
+                return None;
+            }
+        }
+    }
+    search(frame, model, full, None)
+}
+
+/// A marker colour's measure: coefficients and the body's value.
+#[derive(Clone, Copy)]
+struct Measure {
+    a: [i32; 3],
+    base: i32,
+    contrast: i32,
+}
+
+impl Measure {
+    fn new(marker: [u8; 3], body: [u8; 3]) -> Measure {
+        let s: i32 = marker.iter().map(|&v| v as i32).sum();
+        let a = marker.map(|v| 3 * v as i32 - s);
+        let dot = |p: [u8; 3]| a[0] * p[0] as i32 + a[1] * p[1] as i32 + a[2] * p[2] as i32;
+        let base = dot(body);
+        Measure {
+            a,
+            base,
+            contrast: dot(marker) - base,
+        }
+    }
+
+    #[inline]
+    fn at(&self, p: &[u8]) -> i32 {
+        self.a[0] * p[0] as i32 + self.a[1] * p[1] as i32 + self.a[2] * p[2] as i32 - self.base
+    }
+}
+
+#[derive(Clone, Copy, Debug)]
+struct Blob {
+    n: usize,
+    c: [f64; 2],
+    border: bool,
+}
+
+/// Search pixel box `rect` = `[i0, j0, i1, j1)`.
+fn search(
+    frame: &RgbImage,
+    model: &CameraModel,
+    rect: [u32; 4],
+    hint_px: Option<[f64; 2]>,
+) -> Option<Measurement> {
+    let rpx = model.marker_radius_px();
+    if rpx < 1.0 {
+        return None;
+    }
+    let mf = Measure::new(model.front_rgb, model.body_rgb);
+    let mr = Measure::new(model.rear_rgb, model.body_rgb);
+    if mf.contrast <= 0 || mr.contrast <= 0 {
+        return None;
+    }
+    let tf = (THRESHOLD * mf.contrast as f64) as i32;
+    let tr = (THRESHOLD * mr.contrast as f64) as i32;
+    let (w, h) = (model.width as usize, model.height as usize);
+    let [i0, j0, i1, j1] = rect.map(|v| v as usize);
+    let (rw, rh) = (i1 - i0, j1 - j0);
+    let raw = frame.as_raw();
+    // Class per pixel of the rect: 1 = front, 2 = rear, 0 = neither.
+    let mut class = vec![0u8; rw * rh];
+    let mut any = false;
+    for j in j0..j1 {
+        let row = &raw[(j * w + i0) * 3..(j * w + i1) * 3];
+        let out = &mut class[(j - j0) * rw..(j - j0 + 1) * rw];
+        for (o, p) in out.iter_mut().zip(row.chunks_exact(3)) {
+            let f = mf.at(p) > tf;
+            let r = mr.at(p) > tr;
+            *o = f as u8 | ((r as u8) << 1);
+            any |= f | r;
+        }
+    }
+    if !any {
+        return None;
+    }
+    // Connected components (4-neighbourhood), flood fill from each unvisited pixel.
+    let mut fronts = Vec::new();
+    let mut rears = Vec::new();
+    let mut stack = Vec::new();
+    for start in 0..class.len() {
+        let k = class[start];
+        if k == 0 || k > 2 {
+            continue;
+        }
+        let mut blob = Blob {
+            n: 0,
+            c: [0.0; 2],
+            border: false,
+        };
+        class[start] = 4; // visited
+        stack.push(start);
+        while let Some(q) = stack.pop() {
+            let (x, y) = (q % rw, q / rw);
+            let (gx, gy) = (x + i0, y + j0);
+            blob.n += 1;
+            blob.c[0] += gx as f64 + 0.5;
+            blob.c[1] += gy as f64 + 0.5;
+            blob.border |= gx == 0 || gy == 0 || gx + 1 == w || gy + 1 == h;
+            // Reaching the edge of a sub-rect means the blob may continue outside it.
+            blob.border |= x == 0 || y == 0 || x + 1 == rw || y + 1 == rh;
+            let mut push = |p: usize| {
+                if class[p] == k {
+                    class[p] = 4;
+                    stack.push(p);
+                }
+            };
+            if x > 0 {
+                push(q - 1);
+            }
+            if x + 1 < rw {
+                push(q + 1);
+            }
+            if y > 0 {
+                push(q - rw);
+            }
+            if y + 1 < rh {
+                push(q + rw);
+            }
+        }
+        blob.c = blob.c.map(|v| v / blob.n as f64);
+        if k == 1 {
+            fronts.push(blob);
+        } else {
+            rears.push(blob);
+        }
+        if fronts.len() + rears.len() > MAX_COMPONENTS {
+            return None;
+        }
+    }
+    let area = std::f64::consts::PI * rpx * rpx;
+    let size_ok = |b: &Blob| {
+        let n = b.n as f64;
+        n >= (0.4 * area).max(2.0) && n <= 2.2 * area + 4.0 + 8.0 * model.blur * rpx
+    };
+    fronts.retain(size_ok);
+    rears.retain(size_ok);
+    let spacing = (model.front_offset + model.rear_offset) / model.mpp;
+    let mut pairs: Vec<(f64, usize, usize)> = Vec::new();
+    for (a, f) in fronts.iter().enumerate() {
+        for (b, r) in rears.iter().enumerate() {
+            let d = (f.c[0] - r.c[0]).hypot(f.c[1] - r.c[1]);
+            if (d - spacing).abs() <= 0.2 * spacing + 1.5 {
+                let mut score = (d - spacing).abs();
+                if let Some(hp) = hint_px {
+                    let m = [(f.c[0] + r.c[0]) / 2.0, (f.c[1] + r.c[1]) / 2.0];
+                    score += 0.05 * (m[0] - hp[0]).hypot(m[1] - hp[1]);
+                }
+                pairs.push((score, a, b));
+            }
+        }
+    }
+    pairs.sort_by(|x, y| x.0.total_cmp(&y.0));
+    for &(_, a, b) in pairs.iter().take(8) {
+        let (f, r) = (&fronts[a], &rears[b]);
+        if f.border || r.border {
+            continue;
+        }
+        let Some(cf) = centroid(frame, model, &mf, f.c) else {
+            continue;
+        };
+        let Some(cr) = centroid(frame, model, &mr, r.c) else {
+            continue;
+        };
+        if let Some(m) = pose_from(model, frame, &cf, &cr, spacing) {
+            return Some(m);
+        }
+    }
+    None
+}
+
+/// A refined marker centroid in pixel coordinates and its 2×2 covariance.
+struct Centroid {
+    c: [f64; 2],
+    cov: [[f64; 2]; 2],
+}
+
+/// Weighted centroid of `max(m, 0)` over a disc window around `start`, twice re-centred.
+fn centroid(frame: &RgbImage, model: &CameraModel, m: &Measure, start: [f64; 2]) -> Option<Centroid> {
+    let rpx = model.marker_radius_px();
+    let rw = rpx + 1.5 + 2.0 * model.blur;
+    let ring = rpx + 1.0 + 2.0 * model.blur;
+    let (w, h) = (model.width as f64, model.height as f64);
+    let raw = frame.as_raw();
+    let stride = model.width as usize;
+    let mut c = start;
+    let mut out = None;
+    for _ in 0..3 {
+        if c[0] - rw < 1.0 || c[1] - rw < 1.0 || c[0] + rw > w - 1.0 || c[1] + rw > h - 1.0 {
+            return None;
+        }
+        let (ia, ib) = ((c[0] - rw).floor() as usize, (c[0] + rw).ceil() as usize);
+        let (ja, jb) = ((c[1] - rw).floor() as usize, (c[1] + rw).ceil() as usize);
+        let mut sw = 0.0;
+        let mut su = 0.0;
+        let mut sv = 0.0;
+        let mut pix: Vec<[f64; 2]> = Vec::with_capacity((ib - ia) * (jb - ja));
+        let mut ring_sq = 0.0;
+        let mut ring_n = 0usize;
+        for j in ja..jb {
+            let pv = j as f64 + 0.5;
+            for i in ia..ib {
+                let pu = i as f64 + 0.5;
+                let d2 = (pu - c[0]).powi(2) + (pv - c[1]).powi(2);
+                if d2 > rw * rw {
+                    continue;
+                }
+                let o = (j * stride + i) * 3;
+                let v = m.at(&raw[o..o + 3]) as f64;
+                if d2 > ring * ring {
+                    ring_sq += v * v;
+                    ring_n += 1;
+                }
+                let wt = v.max(0.0);
+                sw += wt;
+                su += wt * pu;
+                sv += wt * pv;
+                pix.push([pu, pv]);
+            }
+        }
+        // Too little marker signal for a marker of this size.
+        if sw < 0.3 * m.contrast as f64 * std::f64::consts::PI * rpx * rpx {
+            return None;
+        }
+        let nc = [su / sw, sv / sw];
+        let var_m = if ring_n >= 4 {
+            ring_sq / ring_n as f64
+        } else {
+            (0.02 * m.contrast as f64).powi(2)
+        };
+        let mut s = [[0.0; 2]; 2];
+        for p in &pix {
+            let (du, dv) = (p[0] - nc[0], p[1] - nc[1]);
+            s[0][0] += du * du;
+            s[0][1] += du * dv;
+            s[1][1] += dv * dv;
+        }
+        let k = var_m / (sw * sw);
+        let floor = 0.03f64.powi(2);
+        let cov = [
+            [k * s[0][0] + floor, k * s[0][1]],
+            [k * s[0][1], k * s[1][1] + floor],
+        ];
+        let moved = (nc[0] - c[0]).hypot(nc[1] - c[1]);
+        c = nc;
+        out = Some(Centroid { c, cov });
+        if moved < 1e-3 {
+            break;
+        }
+    }
+    out
+}
+
+/// Pose and covariance from the two marker centroids; checks spacing and body.
+fn pose_from(
+    model: &CameraModel,
+    frame: &RgbImage,
+    f: &Centroid,
+    r: &Centroid,
+    spacing: f64,
+) -> Option<Measurement> {
+    let (du, dv) = (f.c[0] - r.c[0], f.c[1] - r.c[1]);
+    let d = du.hypot(dv);
+    if (d - spacing).abs() > 0.15 * spacing + 0.5 {
+        return None;
+    }
+    let (af, ar) = (model.front_offset, model.rear_offset);
+    let t = af / (af + ar); // axle = f + t (r − f)
+    let cu = f.c[0] + t * (r.c[0] - f.c[0]);
+    let cv = f.c[1] + t * (r.c[1] - f.c[1]);
+    // Body must be visible around the axle: centre and both sides across the heading.
+    let (nu, nv) = (-dv / d, du / d);
+    let side = 0.72 * model.robot_radius_px();
+    for s in [-1.0, 0.0, 1.0] {
+        let (pu, pv) = (cu + s * side * nu, cv + s * side * nv);
+        if pu < 0.0 || pv < 0.0 || pu >= model.width as f64 || pv >= model.height as f64 {
+            return None;
+        }
+        let p = frame.get_pixel(pu as u32, pv as u32).0;
+        let diff: i32 = (0..3)
+            .map(|k| (p[k] as i32 - model.body_rgb[k] as i32).abs())
+            .sum();
+        if diff > 3 * 60 {
+            return None;
+        }
+    }
+    let [x, y] = model.pixel_to_world(cu, cv);
+    // World direction: v points down.
+    let (dx, dy) = (du * model.mpp, -dv * model.mpp);
+    let theta = dy.atan2(dx);
+    // World covariances of the two centroids (y flips the sign of the cross term).
+    let m2 = model.mpp * model.mpp;
+    let world = |c: &[[f64; 2]; 2]| [[c[0][0] * m2, -c[0][1] * m2], [-c[0][1] * m2, c[1][1] * m2]];
+    let (cf, cr) = (world(&f.cov), world(&r.cov));
+    // Jacobian of (x, y, θ) w.r.t. (fx, fy, rx, ry).
+    let dd = dx * dx + dy * dy;
+    let jac = [
+        [1.0 - t, 0.0, t, 0.0],
+        [0.0, 1.0 - t, 0.0, t],
+        [-dy / dd, dx / dd, dy / dd, -dx / dd],
+    ];
+    let mut sig = [[0.0; 4]; 4];
+    for a in 0..2 {
+        for b in 0..2 {
+            sig[a][b] = cf[a][b];
+            sig[2 + a][2 + b] = cr[a][b];
+        }
+    }
+    let mut cov = [[0.0; 3]; 3];
+    for (i, ji) in jac.iter().enumerate() {
+        for (k, jk) in jac.iter().enumerate() {
+            let mut s = 0.0;
+            for a in 0..4 {
+                for b in 0..4 {
+                    s += ji[a] * sig[a][b] * jk[b];
+                }
+            }
+            cov[i][k] = s;
+        }
+    }
+    Some(Measurement {
+        pose: Pose::new(x, y, theta),
+        cov,
+    })
+}

@@ -1,0 +1,433 @@
+//! The renderer: an orthographic top-down camera over the map.
+//!
+//! The static scene is rasterised once in [`Camera::new`] with 4 × 4
+//! supersampling per pixel (area anti-aliasing): floor, obstacles and unknown
+//! cells from the occupancy grid, and — when `camera.show_zones` — slip zones
+//! tinted green in proportion to how far their μ is below nominal
+//! (`world.friction.zones`, masks by their per-cell μ; lowest μ wins).
+//!
+//! Per frame only the robot's bounding box is composed onto a copy of that
+//! background: the body disc and the two marker discs with analytic
+//! edge coverage `clamp(r − d + ½, 0, 1)` (d = distance of the pixel centre
+//! from the disc centre). That coverage is radially symmetric with a 1-px
+//! linear ramp, so the sampled intensity-weighted centroid is unbiased to
+//! ~10⁻³ px — which is what lets perception reach sub-pixel accuracy. (tiny-skia
+//! quantises coverage vertically in quarter pixels, which biases centroids,
+//! so it is used for people-facing drawing in [`super::view`] instead.)
+//!
+//! Sensor effects, in this fixed order so RNG streams stay deterministic:
+//! 1. frame drop: one `f64` draw per frame, dropped if `< camera.drop_rate`;
+//! 2. optical blur `camera.blur` (σ px): the background is blurred once, and
+//!    only the robot box (plus the kernel's support) is re-blurred per frame;
+//! 3. intensity noise `camera.noise` (σ in [0, 1] intensities): a table of
+//!    Gaussian deviates (in 1/255 units, rounded, clipped to ±127) is drawn once
+//!    from `stream(seed, "camera/noise-table")`; each frame row then adds a
+//!    slice of it starting at a random offset drawn from the caller's stream.
+//!    Noise is independent per channel. One `u64` draw per row.
+
+use super::{CameraModel, palette};
+use crate::model::Pose;
+use crate::rng::{Stream, stream};
+use crate::scenario::{ConfigError, Scenario};
+use crate::world::{Cell, World};
+use image::RgbImage;
+use rand::RngExt;
+use rand_distr::{Distribution, StandardNormal};
+
+/// Largest frame side accepted, px.
+pub const MAX_SIDE: u32 = 16384;
+/// Length of the noise table, bytes (plus one row).
+const NOISE_TABLE: usize = 1 << 20;
+/// Supersampling factor per axis for the static background.
+const SS: usize = 4;
+
+/// The camera: model, static background, sensor settings.
+pub struct Camera {
+    model: CameraModel,
+    /// Background as the sensor sees it (blurred if `blur > 0`).
+    background: RgbImage,
+    /// Sharp background, only kept when blurring.
+    sharp: Option<RgbImage>,
+    /// Normalised 1D Gaussian kernel (empty: no blur).
+    kernel: Vec<f32>,
+    noise: f64,
+    drop_rate: f64,
+    /// Noise deviates in 1/255 units (empty when `noise == 0`).
+    table: Vec<i8>,
+}
+
+impl Camera {
+    /// Render the static background once. Panics with a clear message on a
+    /// camera configuration [`Camera::try_new`] rejects (validated scenarios never do).
+    pub fn new(s: &Scenario, world: &World) -> Camera {
+        Self::try_new(s, world).unwrap_or_else(|e| panic!("{e}"))
+    }
+
+    /// As [`Camera::new`], with bad `[camera]` keys as a [`ConfigError`].
+    pub fn try_new(s: &Scenario, world: &World) -> Result<Camera, ConfigError> {
+        let c = &s.camera;
+        let file = std::path::Path::new(&s.name);
+        let err = |k: &str, m: String| ConfigError::new(file, Some(&format!("camera.{k}")), m);
+        let mpp = c.meters_per_pixel;
+        if !(mpp.is_finite() && mpp > 0.0) {
+            return Err(err("meters_per_pixel", format!("must be > 0, got {mpp}")));
+        }
+        if !(c.noise.is_finite() && (0.0..=0.5).contains(&c.noise)) {
+            return Err(err("noise", format!("must be in [0, 0.5], got {}", c.noise)));
+        }
+        if !(c.drop_rate.is_finite() && (0.0..=1.0).contains(&c.drop_rate)) {
+            return Err(err(
+                "drop_rate",
+                format!("must be in [0, 1], got {}", c.drop_rate),
+            ));
+        }
+        if !(c.blur.is_finite() && (0.0..=20.0).contains(&c.blur)) {
+            return Err(err("blur", format!("must be in [0, 20] px, got {}", c.blur)));
+        }
+        let bounds = c.window.unwrap_or_else(|| world.grid.bounds());
+        if !bounds.iter().all(|v| v.is_finite()) || bounds[2] <= bounds[0] || bounds[3] <= bounds[1]
+        {
+            return Err(err(
+                "window",
+                format!("must be [min_x, min_y, max_x, max_y] with max > min, got {bounds:?}"),
+            ));
+        }
+        let side = |a: f64, b: f64| ((b - a) / mpp - 1e-6).ceil().max(1.0);
+        let (w, h) = (side(bounds[0], bounds[2]), side(bounds[1], bounds[3]));
+        if w > MAX_SIDE as f64 || h > MAX_SIDE as f64 {
+            return Err(err(
+                "meters_per_pixel",
+                format!("gives a {w} × {h} px frame; the limit is {MAX_SIDE} px per side"),
+            ));
+        }
+        let r = s.robot.radius;
+        let model = CameraModel {
+            width: w as u32,
+            height: h as u32,
+            bounds,
+            mpp,
+            robot_radius: r,
+            front_offset: 0.5 * r,
+            rear_offset: 0.5 * r,
+            marker_radius: 0.3 * r,
+            body_rgb: palette::BODY,
+            front_rgb: palette::FRONT,
+            rear_rgb: palette::REAR,
+            blur: c.blur,
+        };
+        let sharp = background(&model, world, c.show_zones);
+        let kernel = gaussian_kernel(c.blur);
+        let (background, sharp) = if kernel.is_empty() {
+            (sharp, None)
+        } else {
+            let mut b = sharp.clone();
+            blur_region(&sharp, &mut b, &kernel, [0, 0, model.width, model.height]);
+            (b, Some(sharp))
+        };
+        let table = if c.noise > 0.0 {
+            let mut rng = stream(s.seed, "camera/noise-table");
+            let sd = c.noise * 255.0;
+            let row = 3 * model.width as usize;
+            (0..NOISE_TABLE + row)
+                .map(|_| {
+                    let z: f64 = StandardNormal.sample(&mut rng);
+                    (z * sd).round().clamp(-127.0, 127.0) as i8
+                })
+                .collect()
+        } else {
+            Vec::new()
+        };
+        Ok(Camera {
+            model,
+            background,
+            sharp,
+            kernel,
+            noise: c.noise,
+            drop_rate: c.drop_rate,
+            table,
+        })
+    }
+
+    pub fn model(&self) -> &CameraModel {
+        &self.model
+    }
+
+    /// The static background as the sensor sees it (no robot, no noise).
+    pub fn background(&self) -> &RgbImage {
+        &self.background
+    }
+
+    /// A frame of the robot at `pose` with sensor effects; `None` = dropped.
+    pub fn render(&self, pose: Pose, rng: &mut Stream) -> Option<RgbImage> {
+        let d: f64 = rng.random();
+        if d < self.drop_rate {
+            return None;
+        }
+        let mut img = self.render_clean(pose);
+        if self.noise > 0.0 {
+            let row = 3 * self.model.width as usize;
+            let span = self.table.len() - row;
+            for line in img.chunks_exact_mut(row) {
+                let off = rng.random_range(0..span);
+                add_noise(line, &self.table[off..off + row]);
+            }
+        }
+        Some(img)
+    }
+
+    /// A frame without noise or drop (blur still applies): for view frames.
+    pub fn render_clean(&self, pose: Pose) -> RgbImage {
+        let mut img = self.background.clone();
+        let Some(bx) = self.robot_box(pose, 0) else {
+            return img;
+        };
+        match &self.sharp {
+            None => draw_robot(&mut img, &self.model, pose, bx),
+            Some(sharp) => {
+                // Compose on the sharp background with room for the kernel, blur, copy back.
+                let kr = (self.kernel.len() / 2) as u32;
+                let outer = self.robot_box(pose, 2 * kr).expect("inner box exists");
+                let inner = self.robot_box(pose, kr).expect("inner box exists");
+                let (pw, ph) = (outer[2] - outer[0], outer[3] - outer[1]);
+                let mut patch = RgbImage::from_fn(pw, ph, |i, j| {
+                    *sharp.get_pixel(outer[0] + i, outer[1] + j)
+                });
+                let mut m = self.model.clone();
+                let o = m.pixel_to_world(outer[0] as f64, outer[1] as f64);
+                m.bounds = [o[0], m.bounds[1], m.bounds[2], o[1]];
+                m.width = pw;
+                m.height = ph;
+                draw_robot(&mut patch, &m, pose, [0, 0, pw, ph]);
+                let mut out = patch.clone();
+                let rel = [
+                    inner[0] - outer[0],
+                    inner[1] - outer[1],
+                    inner[2] - outer[0],
+                    inner[3] - outer[1],
+                ];
+                blur_region(&patch, &mut out, &self.kernel, rel);
+                for j in inner[1]..inner[3] {
+                    for i in inner[0]..inner[2] {
+                        img.put_pixel(i, j, *out.get_pixel(i - outer[0], j - outer[1]));
+                    }
+                }
+            }
+        }
+        img
+    }
+
+    /// Pixel box `[i0, j0, i1, j1)` around the robot grown by `pad` px, clipped to the frame.
+    fn robot_box(&self, pose: Pose, pad: u32) -> Option<[u32; 4]> {
+        let m = &self.model;
+        let [u, v] = m.world_to_pixel(pose.x, pose.y);
+        let r = m.robot_radius_px() + 1.0 + pad as f64;
+        let clip = |a: f64, n: u32| a.floor().clamp(0.0, n as f64) as u32;
+        let b = [
+            clip(u - r, m.width),
+            clip(v - r, m.height),
+            clip(u + r + 1.0, m.width),
+            clip(v + r + 1.0, m.height),
+        ];
+        (b[0] < b[2] && b[1] < b[3]).then_some(b)
+    }
+}
+
+/// `line[k] = clamp(line[k] + noise[k], 0, 255)`; auto-vectorises.
+#[inline]
+fn add_noise(line: &mut [u8], noise: &[i8]) {
+    for (p, &n) in line.iter_mut().zip(noise) {
+        *p = (*p as i16 + n as i16).clamp(0, 255) as u8;
+    }
+}
+
+/// Analytic disc coverage of the pixel whose centre is at distance² `d2`.
+#[inline]
+fn coverage(d2: f64, r: f64) -> f64 {
+    if d2 <= (r - 0.5).max(0.0).powi(2) {
+        1.0
+    } else if d2 >= (r + 0.5).powi(2) {
+        0.0
+    } else {
+        (r - d2.sqrt() + 0.5).clamp(0.0, 1.0)
+    }
+}
+
+/// Compose body and markers over `img` within the pixel box `bx`.
+fn draw_robot(img: &mut RgbImage, m: &CameraModel, pose: Pose, bx: [u32; 4]) {
+    let [cu, cv] = m.world_to_pixel(pose.x, pose.y);
+    // Heading in pixel coordinates (v points down).
+    let (du, dv) = (pose.theta.cos(), -pose.theta.sin());
+    let fo = m.front_offset / m.mpp;
+    let ro = m.rear_offset / m.mpp;
+    let f = [cu + du * fo, cv + dv * fo];
+    let b = [cu - du * ro, cv - dv * ro];
+    let rb = m.robot_radius_px();
+    let rm = m.marker_radius_px();
+    let lerp = |c: [f64; 3], t: [u8; 3], a: f64| {
+        [
+            c[0] + (t[0] as f64 - c[0]) * a,
+            c[1] + (t[1] as f64 - c[1]) * a,
+            c[2] + (t[2] as f64 - c[2]) * a,
+        ]
+    };
+    for j in bx[1]..bx[3] {
+        let pv = j as f64 + 0.5;
+        for i in bx[0]..bx[2] {
+            let pu = i as f64 + 0.5;
+            let ab = coverage((pu - cu).powi(2) + (pv - cv).powi(2), rb);
+            if ab == 0.0 {
+                continue;
+            }
+            let af = coverage((pu - f[0]).powi(2) + (pv - f[1]).powi(2), rm);
+            let ar = coverage((pu - b[0]).powi(2) + (pv - b[1]).powi(2), rm);
+            let px = img.get_pixel_mut(i, j);
+            let mut c = [px[0] as f64, px[1] as f64, px[2] as f64];
+            c = lerp(c, m.body_rgb, ab);
+            c = lerp(c, m.front_rgb, af);
+            c = lerp(c, m.rear_rgb, ar);
+            px.0 = [
+                c[0].round() as u8,
+                c[1].round() as u8,
+                c[2].round() as u8,
+            ];
+        }
+    }
+}
+
+/// The static scene: 4 × 4 supersampled occupancy classes and zone tint.
+fn background(m: &CameraModel, world: &World, show_zones: bool) -> RgbImage {
+    let g = &world.grid;
+    let zones = &world.friction.zones;
+    let nominal = world.friction.nominal;
+    // Zone bounding boxes in pixels (rows/cols that need μ samples).
+    let zone_px: Vec<[f64; 4]> = zones
+        .iter()
+        .map(|z| {
+            let a = m.world_to_pixel(z.bbox[0], z.bbox[3]);
+            let b = m.world_to_pixel(z.bbox[2], z.bbox[1]);
+            [a[0] - 1.0, a[1] - 1.0, b[0] + 1.0, b[1] + 1.0]
+        })
+        .collect();
+    let class = |x: f64, y: f64| -> Option<Cell> {
+        g.world_to_cell(x, y).map(|(i, j)| g.cell(i, j))
+    };
+    let sample = |x: f64, y: f64, zones_here: &[usize]| -> [f64; 3] {
+        let c = match class(x, y) {
+            None | Some(Cell::Unknown) => palette::UNKNOWN,
+            Some(Cell::Occupied) => palette::OBSTACLE,
+            Some(Cell::Free) => {
+                let mut mu = nominal;
+                for &k in zones_here {
+                    if let Some(v) = zones[k].mu_at(x, y) {
+                        mu = mu.min(v);
+                    }
+                }
+                if mu < nominal && nominal > 0.0 {
+                    let s = 0.25 + 0.75 * ((nominal - mu) / nominal).clamp(0.0, 1.0);
+                    let f = palette::FLOOR;
+                    let t = palette::ZONE;
+                    return std::array::from_fn(|k| f[k] as f64 + (t[k] as f64 - f[k] as f64) * s);
+                }
+                palette::FLOOR
+            }
+        };
+        [c[0] as f64, c[1] as f64, c[2] as f64]
+    };
+    let mut img = RgbImage::new(m.width, m.height);
+    let step = m.mpp / SS as f64;
+    let mut zones_here: Vec<usize> = Vec::new();
+    for j in 0..m.height {
+        for i in 0..m.width {
+            zones_here.clear();
+            if show_zones {
+                let (u, v) = (i as f64, j as f64);
+                zones_here.extend((0..zones.len()).filter(|&k| {
+                    let b = zone_px[k];
+                    u >= b[0] && u <= b[2] && v >= b[1] && v <= b[3]
+                }));
+            }
+            let [x0, y1] = m.pixel_to_world(i as f64, j as f64);
+            // Fast path: the whole pixel footprint lies in one cell and no zone is near.
+            if zones_here.is_empty() {
+                let lo = g.world_to_cell(x0 + step * 0.5, y1 - m.mpp + step * 0.5);
+                let hi = g.world_to_cell(x0 + m.mpp - step * 0.5, y1 - step * 0.5);
+                if lo.is_some() && lo == hi {
+                    let c = sample(x0 + 0.5 * m.mpp, y1 - 0.5 * m.mpp, &[]);
+                    img.put_pixel(i, j, image::Rgb(c.map(|v| v.round() as u8)));
+                    continue;
+                }
+            }
+            let mut acc = [0.0; 3];
+            for sj in 0..SS {
+                for si in 0..SS {
+                    let x = x0 + (si as f64 + 0.5) * step;
+                    let y = y1 - (sj as f64 + 0.5) * step;
+                    let c = sample(x, y, &zones_here);
+                    for k in 0..3 {
+                        acc[k] += c[k];
+                    }
+                }
+            }
+            let n = (SS * SS) as f64;
+            img.put_pixel(i, j, image::Rgb(acc.map(|v| (v / n).round() as u8)));
+        }
+    }
+    img
+}
+
+/// Normalised Gaussian kernel of σ px, radius ⌈3σ⌉; empty for σ < 0.05.
+fn gaussian_kernel(sigma: f64) -> Vec<f32> {
+    if sigma < 0.05 {
+        return Vec::new();
+    }
+    let r = (3.0 * sigma).ceil() as i32;
+    let k: Vec<f64> = (-r..=r)
+        .map(|i| (-(i * i) as f64 / (2.0 * sigma * sigma)).exp())
+        .collect();
+    let s: f64 = k.iter().sum();
+    k.iter().map(|v| (v / s) as f32).collect()
+}
+
+/// Separable Gaussian blur of `src` into `dst` over box `[i0, j0, i1, j1)`
+/// (edges clamp to `src`).
+fn blur_region(src: &RgbImage, dst: &mut RgbImage, kernel: &[f32], bx: [u32; 4]) {
+    let (w, h) = (src.width() as i64, src.height() as i64);
+    let kr = (kernel.len() / 2) as i64;
+    let [i0, j0, i1, j1] = bx.map(|v| v as i64);
+    // Horizontal pass over rows j0−kr .. j1+kr (clamped), columns i0..i1.
+    let ra = (j0 - kr).max(0);
+    let rb = (j1 + kr).min(h);
+    let bw = (i1 - i0) as usize;
+    let mut tmp = vec![[0f32; 3]; bw * (rb - ra) as usize];
+    let s = src.as_raw();
+    for j in ra..rb {
+        for i in i0..i1 {
+            let mut acc = [0f32; 3];
+            for (t, &kv) in kernel.iter().enumerate() {
+                let ii = (i + t as i64 - kr).clamp(0, w - 1);
+                let o = ((j * w + ii) * 3) as usize;
+                for c in 0..3 {
+                    acc[c] += kv * s[o + c] as f32;
+                }
+            }
+            tmp[(j - ra) as usize * bw + (i - i0) as usize] = acc;
+        }
+    }
+    for j in j0..j1 {
+        for i in i0..i1 {
+            let mut acc = [0f32; 3];
+            for (t, &kv) in kernel.iter().enumerate() {
+                let jj = (j + t as i64 - kr).clamp(0, h - 1);
+                let p = tmp[(jj - ra) as usize * bw + (i - i0) as usize];
+                for c in 0..3 {
+                    acc[c] += kv * p[c];
+                }
+            }
+            dst.put_pixel(
+                i as u32,
+                j as u32,
+                image::Rgb(acc.map(|v| v.round().clamp(0.0, 255.0) as u8)),
+            );
+        }
+    }
+}
