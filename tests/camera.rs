@@ -112,10 +112,16 @@ fn accuracy_on_500_random_poses_noise_free_and_noisy() {
     let hinted = run_accuracy(0.05, true, 500, 9);
     let (p2, h2) = report("noise 0.05, hint", &hinted);
     assert_eq!(clean.found, 500, "every clean pose must be found");
-    assert!(noisy.found >= 495 && hinted.found >= 495, "noisy poses must be found");
+    assert!(
+        noisy.found >= 495 && hinted.found >= 495,
+        "noisy poses must be found"
+    );
     assert!(p0 <= 0.25 && h0 <= 0.5, "noise-free: {p0} px, {h0}°");
     assert!(p1 <= 0.5 && h1 <= 1.5, "noise 0.05: {p1} px, {h1}°");
-    assert!(p2 <= 0.5 && h2 <= 1.5, "noise 0.05 with hint: {p2} px, {h2}°");
+    assert!(
+        p2 <= 0.5 && h2 <= 1.5,
+        "noise 0.05 with hint: {p2} px, {h2}°"
+    );
     // The covariance is an honest order of magnitude (mean NEES per axis within [0.2, 5]).
     for st in [&noisy, &hinted] {
         for k in 0..3 {
@@ -187,12 +193,19 @@ fn slip_zone_tint_is_visible_and_not_confused_with_markers() {
     let [u, v] = m.world_to_pixel(17.0, 5.0);
     let floor = cam.background().get_pixel(u as u32, v as u32).0;
     assert_ne!(zone, floor);
-    assert!(zone[1] > zone[0] && zone[1] > zone[2], "tint is green: {zone:?}");
+    assert!(
+        zone[1] > zone[0] && zone[1] > zone[2],
+        "tint is green: {zone:?}"
+    );
     // A robot on the spill (and across its edge) is measured correctly.
     let mut rng = stream(4, "camera");
     let mut worst: f64 = 0.0;
     for k in 0..100 {
-        let p = Pose::new(16.0 + 0.035 * k as f64, 6.7 + 0.015 * k as f64, 0.2 * k as f64);
+        let p = Pose::new(
+            16.0 + 0.035 * k as f64,
+            6.7 + 0.015 * k as f64,
+            0.2 * k as f64,
+        );
         let f = cam.render(p, &mut rng).unwrap();
         let z = camera::perceive(&f, &m, None).expect("robot on the spill is found");
         worst = worst.max(z.pose.distance(&p) / m.mpp);
@@ -237,7 +250,10 @@ fn robot_partly_outside_the_window_is_none_or_correct() {
                     ok += 1;
                     let e = z.pose.distance(&p) / m.mpp;
                     let eth = wrap_angle(z.pose.theta - p.theta).abs();
-                    assert!(e < 1.0 && eth < 0.05, "wrong pose at x={x}: {e} px, {eth} rad");
+                    assert!(
+                        e < 1.0 && eth < 0.05,
+                        "wrong pose at x={x}: {e} px, {eth} rad"
+                    );
                 }
             }
         }
@@ -306,7 +322,9 @@ fn frame_writer_writes_all_frames_atomically() {
     let fw = FrameWriter::new(&out).unwrap();
     let mut rng = stream(1, "camera");
     for k in 0..24 {
-        let f = cam.render(Pose::new(1.0 + 0.05 * k as f64, 1.0, 0.0), &mut rng).unwrap();
+        let f = cam
+            .render(Pose::new(1.0 + 0.05 * k as f64, 1.0, 0.0), &mut rng)
+            .unwrap();
         fw.submit(format!("camera_{k:05}.png"), f);
     }
     assert_eq!(fw.finish().unwrap(), 24);
@@ -360,7 +378,10 @@ fn nav2_warehouse() -> Option<(LoadedScenario, World)> {
         println!("Nav2 warehouse map absent: skipping the real-map camera test");
         return None;
     }
-    println!("exercising the real Nav2 warehouse map in {}", dir.display());
+    println!(
+        "exercising the real Nav2 warehouse map in {}",
+        dir.display()
+    );
     let text = "name = \"nav2-warehouse\"\n[map]\nyaml = \"warehouse.yaml\"\n\
                 [task]\nstart = [0.0, 0.0, 0.0]\ngoal = [1.0, 1.0]\n\
                 [camera]\nmeters_per_pixel = 0.03\nnoise = 0.02\n";

@@ -80,7 +80,10 @@ impl FrameWriter {
         self.tx = None;
         for h in self.workers.drain(..) {
             if h.join().is_err() {
-                record(&self.error, io::Error::other("a frame writer thread panicked"));
+                record(
+                    &self.error,
+                    io::Error::other("a frame writer thread panicked"),
+                );
             }
         }
         match self.error.lock().map(|mut e| e.take()) {
@@ -145,7 +148,12 @@ pub fn write_png(dir: &Path, name: &str, img: &RgbImage) -> io::Result<()> {
     let file = std::fs::File::create(&tmp)?;
     let mut bw = BufWriter::with_capacity(1 << 16, file);
     PngEncoder::new_with_quality(&mut bw, CompressionType::Fast, FilterType::Sub)
-        .write_image(img.as_raw(), img.width(), img.height(), ExtendedColorType::Rgb8)
+        .write_image(
+            img.as_raw(),
+            img.width(),
+            img.height(),
+            ExtendedColorType::Rgb8,
+        )
         .map_err(io::Error::other)?;
     bw.flush()?;
     drop(bw);

@@ -248,7 +248,12 @@ struct Centroid {
 }
 
 /// Weighted centroid of `max(m, 0)` over a disc window around `start`, twice re-centred.
-fn centroid(frame: &RgbImage, model: &CameraModel, m: &Measure, start: [f64; 2]) -> Option<Centroid> {
+fn centroid(
+    frame: &RgbImage,
+    model: &CameraModel,
+    m: &Measure,
+    start: [f64; 2],
+) -> Option<Centroid> {
     let rpx = model.marker_radius_px();
     let rw = rpx + 1.5 + 2.0 * model.blur;
     let ring = rpx + 1.0 + 2.0 * model.blur;

@@ -73,7 +73,10 @@ impl Camera {
             return Err(err("meters_per_pixel", format!("must be > 0, got {mpp}")));
         }
         if !(c.noise.is_finite() && (0.0..=0.5).contains(&c.noise)) {
-            return Err(err("noise", format!("must be in [0, 0.5], got {}", c.noise)));
+            return Err(err(
+                "noise",
+                format!("must be in [0, 0.5], got {}", c.noise),
+            ));
         }
         if !(c.drop_rate.is_finite() && (0.0..=1.0).contains(&c.drop_rate)) {
             return Err(err(
@@ -82,7 +85,10 @@ impl Camera {
             ));
         }
         if !(c.blur.is_finite() && (0.0..=20.0).contains(&c.blur)) {
-            return Err(err("blur", format!("must be in [0, 20] px, got {}", c.blur)));
+            return Err(err(
+                "blur",
+                format!("must be in [0, 20] px, got {}", c.blur),
+            ));
         }
         let bounds = c.window.unwrap_or_else(|| world.grid.bounds());
         if !bounds.iter().all(|v| v.is_finite()) || bounds[2] <= bounds[0] || bounds[3] <= bounds[1]
@@ -189,9 +195,8 @@ impl Camera {
                 let outer = self.robot_box(pose, 2 * kr).expect("inner box exists");
                 let inner = self.robot_box(pose, kr).expect("inner box exists");
                 let (pw, ph) = (outer[2] - outer[0], outer[3] - outer[1]);
-                let mut patch = RgbImage::from_fn(pw, ph, |i, j| {
-                    *sharp.get_pixel(outer[0] + i, outer[1] + j)
-                });
+                let mut patch =
+                    RgbImage::from_fn(pw, ph, |i, j| *sharp.get_pixel(outer[0] + i, outer[1] + j));
                 let mut m = self.model.clone();
                 let o = m.pixel_to_world(outer[0] as f64, outer[1] as f64);
                 m.bounds = [o[0], m.bounds[1], m.bounds[2], o[1]];
@@ -285,11 +290,7 @@ fn draw_robot(img: &mut RgbImage, m: &CameraModel, pose: Pose, bx: [u32; 4]) {
             c = lerp(c, m.body_rgb, ab);
             c = lerp(c, m.front_rgb, af);
             c = lerp(c, m.rear_rgb, ar);
-            px.0 = [
-                c[0].round() as u8,
-                c[1].round() as u8,
-                c[2].round() as u8,
-            ];
+            px.0 = [c[0].round() as u8, c[1].round() as u8, c[2].round() as u8];
         }
     }
 }
@@ -308,9 +309,8 @@ fn background(m: &CameraModel, world: &World, show_zones: bool) -> RgbImage {
             [a[0] - 1.0, a[1] - 1.0, b[0] + 1.0, b[1] + 1.0]
         })
         .collect();
-    let class = |x: f64, y: f64| -> Option<Cell> {
-        g.world_to_cell(x, y).map(|(i, j)| g.cell(i, j))
-    };
+    let class =
+        |x: f64, y: f64| -> Option<Cell> { g.world_to_cell(x, y).map(|(i, j)| g.cell(i, j)) };
     let sample = |x: f64, y: f64, zones_here: &[usize]| -> [f64; 3] {
         let c = match class(x, y) {
             None | Some(Cell::Unknown) => palette::UNKNOWN,

@@ -38,7 +38,11 @@ pub fn annotate(frame: &RgbImage, model: &CameraModel, overlay: &ViewOverlay) ->
     let Some(mut pm) = Pixmap::new(w, h) else {
         return frame.clone();
     };
-    for (d, s) in pm.data_mut().chunks_exact_mut(4).zip(frame.as_raw().chunks_exact(3)) {
+    for (d, s) in pm
+        .data_mut()
+        .chunks_exact_mut(4)
+        .zip(frame.as_raw().chunks_exact(3))
+    {
         d.copy_from_slice(&[s[0], s[1], s[2], 255]);
     }
     let px = |x: f64, y: f64| {
@@ -95,7 +99,12 @@ pub fn annotate(frame: &RgbImage, model: &CameraModel, overlay: &ViewOverlay) ->
             pm.stroke_path(&p, &col, &s, id, None);
         }
     };
-    pose_mark(&mut pm, overlay.true_pose, paint(0, 200, 0, 255), rpx + 2.0 * line_w);
+    pose_mark(
+        &mut pm,
+        overlay.true_pose,
+        paint(0, 200, 0, 255),
+        rpx + 2.0 * line_w,
+    );
     if let Some(e) = overlay.estimate {
         pose_mark(&mut pm, e, paint(0, 220, 255, 255), rpx + 4.0 * line_w);
     }

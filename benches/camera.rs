@@ -1,0 +1,122 @@
+//! Camera benchmarks: render + perceive per frame, and PNG frame writing.
+//!
+//! `cargo bench --bench camera`
+
+use divan::{Bencher, black_box, counter::ItemsCount};
+use slipwatch::camera::{self, Camera, FrameWriter};
+use slipwatch::model::Pose;
+use slipwatch::rng::stream;
+use slipwatch::scenario::{LoadedScenario, Source};
+use slipwatch::world::World;
+use std::path::PathBuf;
+
+fn main() {
+    divan::main();
+}
+
+/// Default map, 640 × 480 window at 0.025 m/px, noise 0.02.
+fn windowed() -> Camera {
+    let mut ls = LoadedScenario::embedded_default();
+    ls.scenario.camera.window = Some([2.0, 0.0, 18.0, 12.0]);
+    let w = World::build(&ls).unwrap();
+    let c = Camera::new(&ls.scenario, &w);
+    assert_eq!((c.model().width, c.model().height), (640, 480));
+    c
+}
+
+/// Nav2 warehouse (1006 × 1674 @ 0.03 m/px), noise 0.02.
+fn warehouse() -> Option<Camera> {
+    let dir = PathBuf::from("/work/shared/maps/nav2");
+    let dir = [
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/maps/nav2"),
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared/maps/nav2"),
+        dir,
+    ]
+    .into_iter()
+    .find(|d| d.join("warehouse.yaml").exists())?;
+    let text = "name = \"nav2-warehouse\"\n[map]\nyaml = \"warehouse.yaml\"\n\
+                [task]\nstart = [0.0, 0.0, 0.0]\ngoal = [1.0, 1.0]\n\
+                [camera]\nmeters_per_pixel = 0.03\nnoise = 0.02\n";
+    let ls =
+        LoadedScenario::from_text(dir.join("inline.toml"), Source::Dir(dir), text.into()).ok()?;
+    let w = World::build(&ls).ok()?;
+    let c = Camera::new(&ls.scenario, &w);
+    assert_eq!((c.model().width, c.model().height), (1006, 1674));
+    Some(c)
+}
+
+/// Poses along a line (sub-pixel steps) so frames differ.
+fn pose(k: usize, base: Pose) -> Pose {
+    Pose::new(
+        base.x + 0.003 * (k % 200) as f64,
+        base.y,
+        base.theta + 0.01 * k as f64,
+    )
+}
+
+#[divan::bench]
+fn render_640x480(b: Bencher) {
+    let cam = windowed();
+    let mut rng = stream(1, "camera");
+    let mut k = 0;
+    b.bench_local(|| {
+        k += 1;
+        black_box(cam.render(pose(k, Pose::new(10.5, 5.0, 0.0)), &mut rng))
+    });
+}
+
+#[divan::bench(args = [true, false])]
+fn render_perceive_640x480(b: Bencher, hint: bool) {
+    let cam = windowed();
+    let mut rng = stream(1, "camera");
+    let mut k = 0;
+    b.bench_local(|| {
+        k += 1;
+        let p = pose(k, Pose::new(10.5, 5.0, 0.0));
+        let f = cam.render(p, &mut rng).unwrap();
+        let h = hint.then(|| Pose::new(p.x + 0.05, p.y - 0.05, p.theta));
+        black_box(camera::perceive(&f, cam.model(), h))
+    });
+}
+
+#[divan::bench(args = [true, false])]
+fn render_perceive_warehouse_full_map(b: Bencher, hint: bool) {
+    let Some(cam) = warehouse() else {
+        eprintln!("Nav2 warehouse map absent: skipping");
+        return;
+    };
+    let mut rng = stream(1, "camera");
+    let mut k = 0;
+    // A free spot of the Nav2 warehouse.
+    let base = Pose::new(0.5, 0.0, 0.0);
+    b.bench_local(|| {
+        k += 1;
+        let p = pose(k, base);
+        let f = cam.render(p, &mut rng).unwrap();
+        let h = hint.then(|| Pose::new(p.x + 0.05, p.y - 0.05, p.theta));
+        black_box(camera::perceive(&f, cam.model(), h))
+    });
+}
+
+/// Writing 64 noisy 640 × 480 frames through the writer (2 worker threads).
+#[divan::bench(sample_count = 10, sample_size = 1)]
+fn write_64_frames_640x480(b: Bencher) {
+    let cam = windowed();
+    let mut rng = stream(2, "camera");
+    let frames: Vec<_> = (0..64)
+        .map(|k| {
+            cam.render(pose(k, Pose::new(10.5, 5.0, 0.0)), &mut rng)
+                .unwrap()
+        })
+        .collect();
+    let dir = tempfile::tempdir().unwrap();
+    b.counter(ItemsCount::new(frames.len()))
+        .with_inputs(|| frames.clone())
+        .bench_local_values(|frames| {
+            let fw = FrameWriter::new(dir.path()).unwrap();
+            for (k, f) in frames.into_iter().enumerate() {
+                fw.submit(format!("camera_{k:05}.png"), f);
+            }
+            fw.finish().unwrap()
+        });
+}
