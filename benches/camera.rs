@@ -21,7 +21,15 @@ fn windowed() -> Camera {
     let w = World::build(&ls).unwrap();
     let c = Camera::new(&ls.scenario, &w);
     assert_eq!((c.model().width, c.model().height), (640, 480));
+    found(&c, Pose::new(10.5, 5.0, 0.0));
     c
+}
+
+/// The benchmarked scene must actually contain a findable robot.
+fn found(c: &Camera, p: Pose) {
+    let f = c.render(p, &mut stream(0, "camera")).unwrap();
+    let z = camera::perceive(&f, c.model(), None).expect("robot found");
+    assert!(z.pose.distance(&p) < 0.01);
 }
 
 /// Nav2 warehouse (1006 × 1674 @ 0.03 m/px), noise 0.02.
@@ -42,8 +50,12 @@ fn warehouse() -> Option<Camera> {
     let w = World::build(&ls).ok()?;
     let c = Camera::new(&ls.scenario, &w);
     assert_eq!((c.model().width, c.model().height), (1006, 1674));
+    found(&c, WAREHOUSE_POSE);
     Some(c)
 }
+
+/// A free spot of the Nav2 warehouse.
+const WAREHOUSE_POSE: Pose = Pose::new(0.5, 0.0, 0.0);
 
 /// Poses along a line (sub-pixel steps) so frames differ.
 fn pose(k: usize, base: Pose) -> Pose {
@@ -87,8 +99,7 @@ fn render_perceive_warehouse_full_map(b: Bencher, hint: bool) {
     };
     let mut rng = stream(1, "camera");
     let mut k = 0;
-    // A free spot of the Nav2 warehouse.
-    let base = Pose::new(0.5, 0.0, 0.0);
+    let base = WAREHOUSE_POSE;
     b.bench_local(|| {
         k += 1;
         let p = pose(k, base);

@@ -38,9 +38,14 @@ struct Stats {
 }
 
 fn run_accuracy(noise: f64, hint: bool, n: usize, seed: u64) -> Stats {
+    run_accuracy_at(noise, hint, n, seed, 0.025)
+}
+
+fn run_accuracy_at(noise: f64, hint: bool, n: usize, seed: u64, mpp: f64) -> Stats {
     let (ls, world) = default_with(|s| {
         s.camera.noise = noise;
         s.camera.drop_rate = 0.0;
+        s.camera.meters_per_pixel = mpp;
         s.seed = seed;
     });
     let s = &ls.scenario;
@@ -122,12 +127,23 @@ fn accuracy_on_500_random_poses_noise_free_and_noisy() {
         p2 <= 0.5 && h2 <= 1.5,
         "noise 0.05 with hint: {p2} px, {h2}°"
     );
-    // The covariance is an honest order of magnitude (mean NEES per axis within [0.2, 5]).
+    // The covariance is honest: mean normalised squared error per axis within [0.5, 2].
     for st in [&noisy, &hinted] {
         for k in 0..3 {
             let v = st.nees[k] / st.found as f64;
-            assert!((0.2..5.0).contains(&v), "NEES axis {k} = {v}");
+            assert!((0.5..2.0).contains(&v), "NEES axis {k} = {v}");
         }
+    }
+}
+
+#[test]
+fn works_across_resolutions() {
+    // 0.05 m/px: the body is 4.4 px in radius, markers 1.3 px; 0.0125: 17.6 / 5.3 px.
+    for (mpp, max_px, max_deg) in [(0.05, 0.5, 4.0), (0.0125, 0.5, 1.5)] {
+        let st = run_accuracy_at(0.05, true, 100, 12, mpp);
+        let (p, h) = report(&format!("mpp {mpp}, noise 0.05, hint"), &st);
+        assert!(st.found >= 98, "found {}", st.found);
+        assert!(p <= max_px && h <= max_deg, "{p} px {h}°");
     }
 }
 
@@ -229,40 +245,63 @@ fn slip_zone_tint_is_visible_and_not_confused_with_markers() {
 #[test]
 fn robot_partly_outside_the_window_is_none_or_correct() {
     let window = [4.0, 0.5, 8.0, 2.5];
-    let (ls, world) = default_with(|s| {
-        s.camera.window = Some(window);
-        s.camera.noise = 0.03;
-    });
-    let cam = Camera::new(&ls.scenario, &world);
-    let m = cam.model().clone();
-    assert_eq!((m.width, m.height), (160, 80));
-    let mut rng = stream(5, "camera");
-    let (mut none, mut ok) = (0, 0);
-    // Sweep the robot across the right edge of the window at many headings.
-    for k in 0..400 {
-        let x = 7.5 + 0.002 * k as f64;
-        let p = Pose::new(x, 1.5, 0.37 * k as f64);
-        let f = cam.render(p, &mut rng).unwrap();
-        for hint in [None, Some(p)] {
-            match camera::perceive(&f, &m, hint) {
-                None => none += 1,
-                Some(z) => {
-                    ok += 1;
-                    let e = z.pose.distance(&p) / m.mpp;
-                    let eth = wrap_angle(z.pose.theta - p.theta).abs();
-                    assert!(
-                        e < 1.0 && eth < 0.05,
-                        "wrong pose at x={x}: {e} px, {eth} rad"
-                    );
+    for blur in [0.0, 1.0] {
+        let (ls, world) = default_with(|s| {
+            s.camera.window = Some(window);
+            s.camera.noise = 0.03;
+            s.camera.blur = blur;
+        });
+        let cam = Camera::new(&ls.scenario, &world);
+        let m = cam.model().clone();
+        assert_eq!((m.width, m.height), (160, 80));
+        let mut rng = stream(5, "camera");
+        let (mut none, mut ok) = (0, 0);
+        // Sweep the robot across the right and bottom edges of the window at many headings.
+        for k in 0..400 {
+            let t = 0.002 * k as f64;
+            for p in [
+                Pose::new(7.5 + t, 1.5, 0.37 * k as f64),
+                Pose::new(6.0, 1.0 - t, 0.37 * k as f64),
+            ] {
+                let f = cam.render(p, &mut rng).unwrap();
+                for hint in [None, Some(p)] {
+                    match camera::perceive(&f, &m, hint) {
+                        None => none += 1,
+                        Some(z) => {
+                            ok += 1;
+                            let e = z.pose.distance(&p) / m.mpp;
+                            let eth = wrap_angle(z.pose.theta - p.theta).abs();
+                            assert!(
+                                e < 1.0 && eth < 0.05,
+                                "wrong pose at {p:?}: {e} px, {eth} rad"
+                            );
+                        }
+                    }
                 }
             }
         }
+        println!("blur {blur}: robot across the window edge: {ok} correct, {none} none");
+        assert!(ok > 0 && none > 0);
+        // Entirely outside: none.
+        let f = cam.render(Pose::new(12.0, 1.5, 0.0), &mut rng).unwrap();
+        assert!(camera::perceive(&f, &m, None).is_none());
     }
-    println!("robot across the window edge: {ok} correct, {none} none");
-    assert!(ok > 0 && none > 0);
-    // Entirely outside: none.
-    let f = cam.render(Pose::new(12.0, 1.5, 0.0), &mut rng).unwrap();
-    assert!(camera::perceive(&f, &m, None).is_none());
+}
+
+#[test]
+fn a_wrong_hint_falls_back_to_the_whole_frame() {
+    let (ls, world) = default_with(|s| s.camera.noise = 0.05);
+    let cam = Camera::new(&ls.scenario, &world);
+    let p = Pose::new(10.5, 5.0, 2.0);
+    let f = cam.render(p, &mut stream(3, "camera")).unwrap();
+    for hint in [
+        Pose::new(2.0, 2.0, 0.0),
+        Pose::new(10.9, 5.0, 0.0),
+        Pose::new(f64::NAN, 0.0, 0.0),
+    ] {
+        let z = camera::perceive(&f, cam.model(), Some(hint)).expect("found by fallback");
+        assert!(z.pose.distance(&p) < 0.01, "{z:?}");
+    }
 }
 
 #[test]

@@ -24,7 +24,7 @@
 //!    offsets; θ is the segment's direction.
 //! 6. **Covariance.** Per marker, `Var(c) = σ_m² Σ (p_i − c)(p_i − c)ᵀ / W²`
 //!    (first-order propagation of pixel noise through the weighted mean), σ_m²
-//!    estimated from the window's background ring, plus a 0.03 px floor for
+//!    estimated from the window's background ring, plus a 0.02 px floor for
 //!    model error; then propagated to (x, y, θ) through the Jacobian of step 5.
 //!
 //! Returns `None` for no robot, a robot partly out of view, or an ambiguous scene.
@@ -271,7 +271,7 @@ fn centroid(
         let mut sw = 0.0;
         let mut su = 0.0;
         let mut sv = 0.0;
-        let mut pix: Vec<[f64; 2]> = Vec::with_capacity((ib - ia) * (jb - ja));
+        let mut pix: Vec<[f64; 3]> = Vec::with_capacity((ib - ia) * (jb - ja));
         let mut ring_sq = 0.0;
         let mut ring_n = 0usize;
         for j in ja..jb {
@@ -292,7 +292,7 @@ fn centroid(
                 sw += wt;
                 su += wt * pu;
                 sv += wt * pv;
-                pix.push([pu, pv]);
+                pix.push([pu, pv, v]);
             }
         }
         // Too little marker signal for a marker of this size.
@@ -306,14 +306,20 @@ fn centroid(
             (0.02 * m.contrast as f64).powi(2)
         };
         let mut s = [[0.0; 2]; 2];
+        // A pixel's weight max(m, 0) carries the full noise variance where the
+        // marker signal is well above noise, about half of it where there is no
+        // signal (the variance of a clipped Gaussian is 0.34 σ²; its mean shift
+        // pulls towards the window centre, which the re-centring removes).
+        let sd_m = var_m.sqrt();
         for p in &pix {
             let (du, dv) = (p[0] - nc[0], p[1] - nc[1]);
-            s[0][0] += du * du;
-            s[0][1] += du * dv;
-            s[1][1] += dv * dv;
+            let f = if p[2] > 2.0 * sd_m { 1.0 } else { 0.5 };
+            s[0][0] += f * du * du;
+            s[0][1] += f * du * dv;
+            s[1][1] += f * dv * dv;
         }
         let k = var_m / (sw * sw);
-        let floor = 0.03f64.powi(2);
+        let floor = 0.02f64.powi(2);
         let cov = [
             [k * s[0][0] + floor, k * s[0][1]],
             [k * s[0][1], k * s[1][1] + floor],
