@@ -131,3 +131,11 @@ fn write_64_frames_640x480(b: Bencher) {
             fw.finish().unwrap()
         });
 }
+
+/// One-off cost per run: static background + noise table (default map, 800 × 480).
+#[divan::bench(sample_count = 10, sample_size = 1)]
+fn camera_new_default_map(b: Bencher) {
+    let ls = LoadedScenario::embedded_default();
+    let w = World::build(&ls).unwrap();
+    b.bench_local(|| black_box(Camera::new(&ls.scenario, &w)));
+}

@@ -211,12 +211,12 @@ fn search(
     let mut pairs: Vec<(f64, usize, usize)> = Vec::new();
     for (a, f) in fronts.iter().enumerate() {
         for (b, r) in rears.iter().enumerate() {
-            let d = (f.c[0] - r.c[0]).hypot(f.c[1] - r.c[1]);
+            let d = libm::hypot(f.c[0] - r.c[0], f.c[1] - r.c[1]);
             if (d - spacing).abs() <= 0.2 * spacing + 1.5 {
                 let mut score = (d - spacing).abs();
                 if let Some(hp) = hint_px {
                     let m = [(f.c[0] + r.c[0]) / 2.0, (f.c[1] + r.c[1]) / 2.0];
-                    score += 0.05 * (m[0] - hp[0]).hypot(m[1] - hp[1]);
+                    score += 0.05 * libm::hypot(m[0] - hp[0], m[1] - hp[1]);
                 }
                 pairs.push((score, a, b));
             }
@@ -324,7 +324,7 @@ fn centroid(
             [k * s[0][0] + floor, k * s[0][1]],
             [k * s[0][1], k * s[1][1] + floor],
         ];
-        let moved = (nc[0] - c[0]).hypot(nc[1] - c[1]);
+        let moved = libm::hypot(nc[0] - c[0], nc[1] - c[1]);
         c = nc;
         out = Some(Centroid { c, cov });
         if moved < 1e-3 {
@@ -343,7 +343,7 @@ fn pose_from(
     spacing: f64,
 ) -> Option<Measurement> {
     let (du, dv) = (f.c[0] - r.c[0], f.c[1] - r.c[1]);
-    let d = du.hypot(dv);
+    let d = libm::hypot(du, dv);
     if (d - spacing).abs() > 0.15 * spacing + 0.5 {
         return None;
     }
@@ -370,7 +370,7 @@ fn pose_from(
     let [x, y] = model.pixel_to_world(cu, cv);
     // World direction: v points down.
     let (dx, dy) = (du * model.mpp, -dv * model.mpp);
-    let theta = dy.atan2(dx);
+    let theta = libm::atan2(dy, dx);
     // World covariances of the two centroids (y flips the sign of the cross term).
     let m2 = model.mpp * model.mpp;
     let world = |c: &[[f64; 2]; 2]| [[c[0][0] * m2, -c[0][1] * m2], [-c[0][1] * m2, c[1][1] * m2]];

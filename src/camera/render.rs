@@ -24,6 +24,8 @@
 //!    from `stream(seed, "camera/noise-table")`; each frame row then adds a
 //!    slice of it starting at a random offset drawn from the caller's stream.
 //!    Noise is independent per channel. One `u64` draw per row.
+//!
+//! Trigonometry goes through `libm` so frames are bit-identical across machines.
 
 use super::{CameraModel, palette};
 use crate::model::Pose;
@@ -261,7 +263,7 @@ fn coverage(d2: f64, r: f64) -> f64 {
 fn draw_robot(img: &mut RgbImage, m: &CameraModel, pose: Pose, bx: [u32; 4]) {
     let [cu, cv] = m.world_to_pixel(pose.x, pose.y);
     // Heading in pixel coordinates (v points down).
-    let (du, dv) = (pose.theta.cos(), -pose.theta.sin());
+    let (du, dv) = (libm::cos(pose.theta), -libm::sin(pose.theta));
     let fo = m.front_offset / m.mpp;
     let ro = m.rear_offset / m.mpp;
     let f = [cu + du * fo, cv + dv * fo];
@@ -382,7 +384,7 @@ fn gaussian_kernel(sigma: f64) -> Vec<f32> {
     }
     let r = (3.0 * sigma).ceil() as i32;
     let k: Vec<f64> = (-r..=r)
-        .map(|i| (-(i * i) as f64 / (2.0 * sigma * sigma)).exp())
+        .map(|i| libm::exp(-(i * i) as f64 / (2.0 * sigma * sigma)))
         .collect();
     let s: f64 = k.iter().sum();
     k.iter().map(|v| (v / s) as f32).collect()
