@@ -1,1 +1,120 @@
-//! filter (in progress)
+//! The particle filter — the paper's Algorithm 1 ("Modified Particle Filter").
+//!
+//! State xₜ = (x, y, θ) of the axle centre. The filter knows only the analytic
+//! kinematic model (Eq. 1), the wheel-speed input uₜ (encoder readings, or the
+//! commanded speeds — `filter.input`) and the camera's pose measurements zₜ.
+//!
+//! Per step (Eq. 9 approximated by Eq. 10):
+//! 1. **Propagate** every particle with Eq. 1 over `dt`, driven by
+//!    uₜ + N(0, σ_u²) per wheel per particle (`filter.wheel_speed_noise`). The
+//!    importance distribution q is this transition, so by Eq. 11 the weight
+//!    update is the likelihood alone (the classical particle filter).
+//! 2. Record the **prediction** before the update: mean/covariance of the
+//!    propagated particles under w_{t−1} (the predicted measurement, as the
+//!    camera measures the pose directly), the innovation νₜ = zₜ − ẑₜ (θ
+//!    wrapped), S = P⁻ + R, NIS = νᵀS⁻¹ν, and the log predictive likelihood
+//!    log p̂(zₜ | z_{1:t−1}) = log Σᵢ w_{t−1}ⁱ p(zₜ | xₜⁱ).
+//! 3. **Weight** by the camera likelihood p(z | x) = N(z; x, R),
+//!    R = diag(`filter.camera_sigma`²) (+ the perception's own covariance when it
+//!    gives one), θ residual wrapped; in log space, normalised by log-sum-exp.
+//! 4. **N̂_eff** = 1 / Σ wᵢ² (Eq. 13); if N̂_eff < N_T = `resample_threshold`·N,
+//!    **resample** systematically (Arulampalam et al. 2002, Algorithm 2).
+//!
+//! The prior p(x₀) is N(start, diag(`filter.prior_sigma`²)). With no
+//! measurement the step only predicts (weights unchanged).
+//!
+//! **Recovery.** In the paper's linear-space arithmetic all weights underflow
+//! to zero once the measurement is ≳ 38 σ from every particle and Algorithm 1
+//! breaks (0/0). Here the weights live in log space and never underflow, so the
+//! filter keeps the best particles instead; it gives the cloud up only when it
+//! is plainly lost — no finite weight (non-finite particles), or the nearest
+//! particle more than [`ParticleFilter::recovery_distance`] (default
+//! [`DEFAULT_RECOVERY_DISTANCE`] = 5 m) from the measured position. It then
+//! re-initialises around the measurement with σ = `camera_sigma`, and counts
+//! it ([`ParticleFilter::recoveries`]). The distance gate is deliberately
+//! larger than the paper's 2 m error threshold, so that detector still sees
+//! the error grow during a slip.
+//!
+//! **Parallelism and determinism.** Particles live in fixed blocks of
+//! [`chunk::CHUNK`] in structure-of-arrays layout; each block draws from its own
+//! RNG stream derived from (seed, step, block) and partial sums are merged in
+//! block order, so outputs are bit-identical for any rayon thread count.
+//! Blocks run on the current rayon pool (`ThreadPool::install` to choose one).
+//!
+//! **Numerics.** Eq. 1 is integrated exactly (the arc of
+//! [`crate::model::DiffDrive::propagate`]) with sin θ/cos θ carried per
+//! particle and a Taylor series for the turn, so a step costs no
+//! transcendental calls per particle apart from one `exp` for the weight.
+//! Non-finite inputs never reach the particles: a non-finite wheel speed is
+//! taken as 0 rad/s and a non-finite measurement as no measurement.
+
+mod chunk;
+mod linalg;
+mod moments;
+mod pf;
+mod resample;
+
+pub use linalg::Mat3;
+pub use pf::{DEFAULT_RECOVERY_DISTANCE, ParticleFilter};
+
+use crate::model::Pose;
+
+/// Particles per block (fixed: it defines the RNG streams).
+pub const BLOCK: usize = chunk::CHUNK;
+
+/// A camera pose measurement, as the filter consumes it.
+#[derive(Clone, Copy, Debug)]
+pub struct Observation {
+    /// Measured pose of the axle centre (θ in radians, any range).
+    pub pose: Pose,
+    /// The perception's own covariance of `pose`, if it has one. When present,
+    /// finite and positive semi-definite it is *added* to
+    /// diag(`camera_sigma`²) to form R; otherwise it is ignored.
+    pub cov: Option<[[f64; 3]; 3]>,
+}
+
+impl Observation {
+    /// A measurement without its own covariance.
+    pub fn new(pose: Pose) -> Self {
+        Self { pose, cov: None }
+    }
+}
+
+/// Everything one filter step exposes.
+#[derive(Clone, Debug)]
+pub struct FilterStep {
+    /// 1-based index of this step.
+    pub step: u64,
+    /// Posterior mean (circular mean for θ), before any resampling.
+    pub estimate: Pose,
+    /// Posterior covariance (x, y, θ).
+    pub cov: Mat3,
+    /// N̂_eff (Eq. 13) after the weight update, before resampling; in [1, N].
+    pub n_eff: f64,
+    /// Whether the particles were resampled this step.
+    pub resampled: bool,
+    /// Whether the cloud was lost and re-initialised around the measurement.
+    pub recovered: bool,
+    /// Predicted measurement: mean of the propagated particles under w_{t−1}.
+    pub predicted: Pose,
+    /// Covariance P⁻ of the propagated particles (without camera noise).
+    pub predicted_cov: Mat3,
+    /// ν = z − predicted (θ wrapped); `None` without a measurement.
+    pub innovation: Option<[f64; 3]>,
+    /// S = P⁻ + R, the innovation covariance.
+    pub innovation_cov: Option<Mat3>,
+    /// NIS = νᵀ S⁻¹ ν.
+    pub nis: Option<f64>,
+    /// log p̂(z_t | z_{1:t−1}) = log Σᵢ w_{t−1}ⁱ N(z_t; x_tⁱ, R).
+    pub log_likelihood: Option<f64>,
+    /// The wheel speeds [left, right] that drove Eq. 1 this step (after sanitising).
+    pub u: [f64; 2],
+    /// ν expressed per wheel: ground distance each wheel [left, right] really
+    /// travelled minus what the prediction assumed, m — ν along the predicted
+    /// heading ∓ L·ν_θ. Negative along the wheel's spin = the wheel moved the
+    /// body less than its encoder says.
+    pub wheel_innovation: Option<[f64; 2]>,
+    /// ν across the predicted heading (left positive), m: a violation of the
+    /// no-lateral-slip constraint (Eq. 2).
+    pub lateral_innovation: Option<f64>,
+}
