@@ -60,3 +60,65 @@ pub(crate) fn systematic(src: &[Chunk], dst: &mut [Chunk], prefix: &[f64], u0: f
         dst.iter_mut().enumerate().for_each(work);
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::super::chunk::{CHUNK, Chunk};
+    use super::*;
+
+    /// Systematic resampling copies particle i ⌊N wᵢ⌋ or ⌈N wᵢ⌉ times, never
+    /// picks a zero-weight particle, and works across block boundaries.
+    #[test]
+    fn counts_are_floor_or_ceil_of_n_w() {
+        let n = 2 * CHUNK + 300;
+        let mut src: Vec<Chunk> = (0..n.div_ceil(CHUNK))
+            .map(|c| Chunk::new(CHUNK.min(n - c * CHUNK)))
+            .collect();
+        // Particle id in x; weights: a ramp with zeros every 7th particle.
+        let mut raw = Vec::new();
+        for (ci, ch) in src.iter_mut().enumerate() {
+            for i in 0..ch.len() {
+                let id = ci * CHUNK + i;
+                ch.x[i] = id as f64;
+                ch.e[i] = if id % 7 == 0 {
+                    0.0
+                } else {
+                    (id % 13) as f64 + 0.5
+                };
+                raw.push(ch.e[i]);
+            }
+        }
+        let total: f64 = raw.iter().sum();
+        for ch in src.iter_mut() {
+            ch.k = 1.0 / total;
+        }
+        let mut prefix = Vec::new();
+        let mut acc = 0.0;
+        for ch in &src {
+            prefix.push(acc);
+            acc += ch.k * ch.e.iter().sum::<f64>();
+        }
+        for u0 in [0.0, 0.37, 0.999_999] {
+            let mut dst = src.clone();
+            systematic(&src, &mut dst, &prefix, u0, n);
+            let mut counts = vec![0usize; n];
+            for ch in &dst {
+                for &x in &ch.x {
+                    counts[x as usize] += 1;
+                }
+                assert!((ch.k - 1.0 / n as f64).abs() < 1e-18);
+            }
+            assert_eq!(counts.iter().sum::<usize>(), n);
+            for (id, &c) in counts.iter().enumerate() {
+                let nw = raw[id] / total * n as f64;
+                assert!(
+                    c as f64 >= nw.floor() - 1e-9 && c as f64 <= nw.ceil() + 1e-9,
+                    "particle {id}: {c} copies for N·w = {nw}"
+                );
+                if raw[id] == 0.0 {
+                    assert_eq!(c, 0);
+                }
+            }
+        }
+    }
+}

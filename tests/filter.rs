@@ -1,0 +1,422 @@
+//! Particle filter (Algorithm 1) against a simulated ideal robot: Eq. 1 with
+//! noisy wheels for the truth, synthetic camera = true pose + Gaussian noise.
+
+use rand::RngExt;
+use rand_distr::{Distribution, Normal};
+use slipwatch::filter::{FilterStep, Observation, ParticleFilter};
+use slipwatch::model::{DiffDrive, Pose, wrap_angle};
+use slipwatch::rng::{Stream, stream};
+use slipwatch::scenario::FilterParams;
+
+const DT: f64 = 0.1;
+const ROBOT: DiffDrive = DiffDrive {
+    wheel_radius: 0.05,
+    half_axle: 0.15,
+};
+/// Synthetic camera noise: 1 cm in position, 0.02 rad in heading.
+const CAM_POS: f64 = 0.01;
+const CAM_TH: f64 = 0.02;
+
+/// Wheel-speed commands of a wandering 0.5 m/s drive with gentle turns.
+fn command(t: usize) -> [f64; 2] {
+    let v = 0.5;
+    let omega = 0.4 * (t as f64 * 0.03).sin();
+    ROBOT.wheel_speeds(v, omega)
+}
+
+struct Sim {
+    truth: Pose,
+    rng: Stream,
+}
+
+impl Sim {
+    fn new(seed: u64) -> Self {
+        Self {
+            truth: Pose::new(1.0, 1.0, 0.0),
+            rng: stream(seed, "test-sim"),
+        }
+    }
+    /// True wheels = command + small noise; encoders report the true wheels.
+    fn step(&mut self, cmd: [f64; 2]) -> [f64; 2] {
+        let n = Normal::new(0.0, 0.05).unwrap();
+        let w = [
+            cmd[0] + n.sample(&mut self.rng),
+            cmd[1] + n.sample(&mut self.rng),
+        ];
+        self.truth = ROBOT.propagate(self.truth, w, DT);
+        w
+    }
+    fn camera(&mut self) -> Observation {
+        let p = Normal::new(0.0, CAM_POS).unwrap();
+        let t = Normal::new(0.0, CAM_TH).unwrap();
+        Observation::new(Pose::new(
+            self.truth.x + p.sample(&mut self.rng),
+            self.truth.y + p.sample(&mut self.rng),
+            wrap_angle(self.truth.theta + t.sample(&mut self.rng)),
+        ))
+    }
+}
+
+fn params(n: usize) -> FilterParams {
+    FilterParams {
+        particles: n,
+        ..FilterParams::default()
+    }
+}
+
+fn check_step(fs: &FilterStep, n: usize) {
+    assert!(
+        fs.n_eff >= 1.0 && fs.n_eff <= n as f64,
+        "N_eff {}",
+        fs.n_eff
+    );
+    let p = [fs.estimate.x, fs.estimate.y, fs.estimate.theta];
+    let q = [fs.predicted.x, fs.predicted.y, fs.predicted.theta];
+    assert!(p.iter().chain(&q).all(|v| v.is_finite()), "{fs:?}");
+    assert!(fs.cov.iter().flatten().all(|v| v.is_finite()));
+    assert!(fs.predicted_cov.iter().flatten().all(|v| v.is_finite()));
+    for i in 0..3 {
+        assert!(fs.cov[i][i] >= 0.0 && fs.predicted_cov[i][i] >= 0.0);
+    }
+    for v in [fs.nis, fs.log_likelihood].into_iter().flatten() {
+        assert!(v.is_finite());
+    }
+    assert!(fs.innovation.is_some() == fs.nis.is_some());
+}
+
+#[test]
+fn tracks_an_ideal_robot() {
+    let n = 1000;
+    let mut total_err = 0.0;
+    let mut worst: f64 = 0.0;
+    let mut nis_sum = 0.0;
+    let mut nis_n = 0;
+    let seeds = 5;
+    let steps = 600;
+    for seed in 0..seeds {
+        let mut sim = Sim::new(seed);
+        let mut pf = ParticleFilter::new(&params(n), ROBOT, DT, sim.truth, seed);
+        for t in 0..steps {
+            let enc = sim.step(command(t));
+            let z = sim.camera();
+            let fs = pf.step(enc, Some(&z));
+            check_step(&fs, n);
+            let e = fs.estimate.distance(&sim.truth);
+            total_err += e;
+            worst = worst.max(e);
+            nis_sum += fs.nis.unwrap();
+            nis_n += 1;
+            assert!(pf.weights().iter().all(|w| w.is_finite() && *w >= 0.0));
+        }
+        assert!(pf.resamples() > 0, "never resampled");
+        assert_eq!(pf.recoveries(), 0);
+        let wsum: f64 = pf.weights().iter().sum();
+        assert!((wsum - 1.0).abs() < 1e-9, "weights sum to {wsum}");
+    }
+    let mean = total_err / (seeds as usize * steps) as f64;
+    println!(
+        "mean error {mean:.4} m, max {worst:.4} m, mean NIS {:.2}",
+        nis_sum / nis_n as f64
+    );
+    assert!(mean <= 0.03, "mean error {mean}");
+    assert!(worst < 0.1, "max error {worst}");
+    // The filter's model noise exceeds the simulated noise, so NIS stays
+    // near or below its χ²(3) mean of 3.
+    assert!(nis_sum / (nis_n as f64) < 4.0);
+}
+
+#[test]
+fn zero_noise_filter_follows_eq1_exactly() {
+    // σ_u = 0 and a point prior: every particle follows DiffDrive::propagate.
+    let p = FilterParams {
+        particles: 300,
+        wheel_speed_noise: 0.0,
+        prior_sigma: [0.0; 3],
+        ..FilterParams::default()
+    };
+    let start = Pose::new(2.0, -1.0, 3.0);
+    let mut pf = ParticleFilter::new(&p, ROBOT, DT, start, 1);
+    let mut truth = start;
+    for t in 0..200 {
+        let u = [
+            4.0 + (t as f64 * 0.1).sin() * 3.0,
+            5.0 - (t as f64 * 0.07).cos() * 4.0,
+        ];
+        truth = ROBOT.propagate(truth, u, DT);
+        let fs = pf.step(u, None);
+        assert!(
+            fs.estimate.distance(&truth) < 1e-9,
+            "step {t}: {:?} vs {truth:?}",
+            fs.estimate
+        );
+        assert!(wrap_angle(fs.estimate.theta - truth.theta).abs() < 1e-9);
+        assert!(fs.cov.iter().flatten().all(|v| v.abs() < 1e-12));
+    }
+}
+
+#[test]
+fn single_particle_nis_and_likelihood_are_exact() {
+    // One particle with no noise: P⁻ = 0, so S = R and the predictive
+    // likelihood is N(z; x, R).
+    let p = FilterParams {
+        particles: 1,
+        wheel_speed_noise: 0.0,
+        prior_sigma: [0.0; 3],
+        camera_sigma: [0.02, 0.03, 0.05],
+        ..FilterParams::default()
+    };
+    let start = Pose::new(0.0, 0.0, 0.0);
+    let mut pf = ParticleFilter::new(&p, ROBOT, DT, start, 3);
+    let x = ROBOT.propagate(start, [10.0, 10.0], DT);
+    let z = Observation::new(Pose::new(x.x + 0.01, x.y - 0.03, x.theta + 0.1));
+    let fs = pf.step([10.0, 10.0], Some(&z));
+    let nu = fs.innovation.unwrap();
+    assert!(
+        (nu[0] - 0.01).abs() < 1e-12 && (nu[1] + 0.03).abs() < 1e-12 && (nu[2] - 0.1).abs() < 1e-12
+    );
+    let want_nis = (0.01f64 / 0.02).powi(2) + (0.03f64 / 0.03).powi(2) + (0.1f64 / 0.05).powi(2);
+    assert!((fs.nis.unwrap() - want_nis).abs() < 1e-9, "{:?}", fs.nis);
+    let want_ll =
+        -0.5 * want_nis - 1.5 * (2.0 * std::f64::consts::PI).ln() - (0.02f64 * 0.03 * 0.05).ln();
+    assert!((fs.log_likelihood.unwrap() - want_ll).abs() < 1e-9);
+    // With a perception covariance it is added to R.
+    let mut pf = ParticleFilter::new(&p, ROBOT, DT, start, 3);
+    let extra = [[0.0004 * 3.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]];
+    let z2 = Observation {
+        cov: Some(extra),
+        ..z
+    };
+    let fs = pf.step([10.0, 10.0], Some(&z2));
+    let want_nis = 0.01f64.powi(2) / 0.0016 + 1.0 + 4.0;
+    assert!((fs.nis.unwrap() - want_nis).abs() < 1e-9);
+}
+
+#[test]
+fn n_eff_and_resampling() {
+    let n = 2000;
+    let mut sim = Sim::new(7);
+    let mut pf = ParticleFilter::new(&params(n), ROBOT, DT, sim.truth, 7);
+    let mut resampled = 0;
+    let mut below = 0;
+    for t in 0..200 {
+        let enc = sim.step(command(t));
+        let z = sim.camera();
+        let fs = pf.step(enc, Some(&z));
+        check_step(&fs, n);
+        if fs.resampled {
+            resampled += 1;
+            // Resampling happens exactly when N̂_eff < N_T = 0.5 N.
+            assert!(fs.n_eff < 0.5 * n as f64);
+            let w = pf.weights();
+            assert!(w.iter().all(|&w| (w - 1.0 / n as f64).abs() < 1e-15));
+        } else {
+            assert!(fs.n_eff >= 0.5 * n as f64);
+        }
+        if fs.n_eff < n as f64 * 0.999 {
+            below += 1;
+        }
+    }
+    assert!(resampled > 5, "resampled {resampled} times");
+    assert!(below > 100);
+}
+
+#[test]
+fn predict_only_without_measurement() {
+    let n = 1500;
+    let mut sim = Sim::new(11);
+    let mut pf = ParticleFilter::new(&params(n), ROBOT, DT, sim.truth, 11);
+    for t in 0..20 {
+        let enc = sim.step(command(t));
+        pf.step(enc, Some(&sim.camera()));
+    }
+    let w0 = pf.weights();
+    let spread0 = pf.covariance()[0][0] + pf.covariance()[1][1];
+    for t in 20..40 {
+        let enc = sim.step(command(t));
+        let fs = pf.step(enc, None);
+        check_step(&fs, n);
+        assert!(fs.innovation.is_none() && fs.nis.is_none() && fs.log_likelihood.is_none());
+        assert!(!fs.resampled && !fs.recovered);
+        assert_eq!(fs.estimate, fs.predicted);
+        assert_eq!(fs.cov, fs.predicted_cov);
+    }
+    assert_eq!(pf.weights(), w0, "weights changed without a measurement");
+    // The cloud grows while dead reckoning, yet stays on the robot.
+    let spread1 = pf.covariance()[0][0] + pf.covariance()[1][1];
+    assert!(spread1 > spread0, "{spread1} vs {spread0}");
+    assert!(pf.estimate().distance(&sim.truth) < 0.1);
+    // And it recovers accuracy once measurements return.
+    let mut e = 0.0;
+    for t in 40..60 {
+        let enc = sim.step(command(t));
+        let fs = pf.step(enc, Some(&sim.camera()));
+        e = fs.estimate.distance(&sim.truth);
+    }
+    assert!(e < 0.03, "{e}");
+}
+
+#[test]
+fn recovers_from_a_10m_jump_and_never_nans() {
+    let n = 1000;
+    let mut sim = Sim::new(5);
+    let mut pf = ParticleFilter::new(&params(n), ROBOT, DT, sim.truth, 5);
+    for t in 0..30 {
+        let enc = sim.step(command(t));
+        pf.step(enc, Some(&sim.camera()));
+    }
+    // Kidnap: the robot is suddenly 10 m away.
+    sim.truth.x += 10.0;
+    let enc = sim.step(command(30));
+    let fs = pf.step(enc, Some(&sim.camera()));
+    check_step(&fs, n);
+    assert!(fs.recovered);
+    assert_eq!(pf.recoveries(), 1);
+    assert!(fs.nis.unwrap() > 1e5, "the jump shows in NIS: {:?}", fs.nis);
+    assert!(
+        fs.estimate.distance(&sim.truth) < 0.1,
+        "{:?} vs {:?}",
+        fs.estimate,
+        sim.truth
+    );
+    assert!((fs.n_eff - n as f64).abs() < 1e-9);
+    for t in 31..80 {
+        let enc = sim.step(command(t));
+        let fs = pf.step(enc, Some(&sim.camera()));
+        check_step(&fs, n);
+        assert!(!fs.recovered);
+    }
+    assert!(pf.estimate().distance(&sim.truth) < 0.03);
+
+    // Garbage in: NaN/∞ wheel speeds and measurements never produce NaN.
+    let bad = Observation::new(Pose::new(f64::NAN, 1.0, 0.0));
+    let fs = pf.step([f64::NAN, f64::INFINITY], Some(&bad));
+    check_step(&fs, n);
+    assert!(fs.nis.is_none(), "a non-finite measurement counts as none");
+    let inf = Observation::new(Pose::new(f64::INFINITY, 0.0, 0.0));
+    let fs = pf.step([1.0, 1.0], Some(&inf));
+    check_step(&fs, n);
+    // Huge but finite measurement: recovery, still finite.
+    let far = Observation::new(Pose::new(1e12, -1e12, 100.0));
+    let fs = pf.step([1.0, 1.0], Some(&far));
+    check_step(&fs, n);
+    assert!(fs.recovered);
+}
+
+#[test]
+fn a_distant_measurement_inside_the_gate_does_not_recover() {
+    // 3 m off: beyond the point where linear weights would underflow, but inside
+    // the 5 m recovery gate — the filter keeps its cloud (so a paper-style
+    // 2 m error threshold can still fire).
+    let mut sim = Sim::new(9);
+    let mut pf = ParticleFilter::new(&params(1000), ROBOT, DT, sim.truth, 9);
+    for t in 0..10 {
+        let enc = sim.step(command(t));
+        pf.step(enc, Some(&sim.camera()));
+    }
+    let enc = sim.step(command(10));
+    let mut z = sim.camera();
+    z.pose.y += 3.0;
+    let fs = pf.step(enc, Some(&z));
+    check_step(&fs, 1000);
+    assert!(!fs.recovered);
+    assert!(fs.estimate.distance(&z.pose) > 2.5);
+    assert!(
+        fs.n_eff < 2.0,
+        "all weight on the nearest particles: {}",
+        fs.n_eff
+    );
+    let mut pf2 = pf.clone();
+    pf2.set_recovery_distance(1.0);
+    let fs = pf2.step(enc, Some(&z));
+    assert!(fs.recovered);
+}
+
+fn run(n: usize, seed: u64, steps: usize) -> (Vec<FilterStep>, Vec<Pose>) {
+    let mut sim = Sim::new(seed);
+    let mut pf = ParticleFilter::new(&params(n), ROBOT, DT, sim.truth, seed);
+    let mut out = Vec::new();
+    for t in 0..steps {
+        let enc = sim.step(command(t));
+        let z = sim.camera();
+        // Drop every 5th frame.
+        let zr = if t % 5 == 4 { None } else { Some(&z) };
+        out.push(pf.step(enc, zr));
+    }
+    (out, pf.particles())
+}
+
+fn bits(fs: &FilterStep) -> Vec<u64> {
+    let mut v = vec![
+        fs.estimate.x.to_bits(),
+        fs.estimate.y.to_bits(),
+        fs.estimate.theta.to_bits(),
+        fs.n_eff.to_bits(),
+        fs.predicted.x.to_bits(),
+        fs.predicted.theta.to_bits(),
+        fs.resampled as u64,
+    ];
+    v.extend(fs.cov.iter().flatten().map(|x| x.to_bits()));
+    v.extend(fs.nis.map(f64::to_bits));
+    v.extend(fs.log_likelihood.map(f64::to_bits));
+    v
+}
+
+#[test]
+fn deterministic_for_a_seed() {
+    let (a, pa) = run(3000, 21, 60);
+    let (b, pb) = run(3000, 21, 60);
+    assert_eq!(
+        a.iter().map(bits).collect::<Vec<_>>(),
+        b.iter().map(bits).collect::<Vec<_>>()
+    );
+    assert_eq!(pa, pb);
+    let (c, _) = run(3000, 22, 60);
+    assert_ne!(
+        a.iter().map(bits).collect::<Vec<_>>(),
+        c.iter().map(bits).collect::<Vec<_>>()
+    );
+}
+
+#[test]
+fn independent_of_thread_count() {
+    // 5000 particles = 5 blocks; resampling and recovery included.
+    let go = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let (steps, parts) = run(5000, 33, 80);
+            assert!(steps.iter().any(|s| s.resampled));
+            (steps.iter().map(bits).collect::<Vec<_>>(), parts)
+        })
+    };
+    let one = go(1);
+    assert_eq!(one, go(2));
+    assert_eq!(one, go(3));
+}
+
+#[test]
+fn wheel_innovation_points_at_the_lagging_wheel() {
+    // The robot's right wheel does not grip: the body pivots about the left one.
+    let n = 1000;
+    let start = Pose::new(0.0, 0.0, 0.5);
+    let mut pf = ParticleFilter::new(&params(n), ROBOT, DT, start, 2);
+    let mut truth = start;
+    let mut rng = stream(2, "noise");
+    let mut fs = None;
+    for t in 0..40 {
+        let enc = [10.0, 10.0];
+        let real = if t >= 30 { [10.0, 0.0] } else { enc };
+        truth = ROBOT.propagate(truth, real, DT);
+        let z = Observation::new(Pose::new(
+            truth.x + rng.random_range(-0.005..0.005),
+            truth.y + rng.random_range(-0.005..0.005),
+            truth.theta,
+        ));
+        fs = Some(pf.step(enc, Some(&z)));
+    }
+    let wi = fs.unwrap().wheel_innovation.unwrap();
+    println!("wheel innovation {wi:?}");
+    assert!(wi[1] < -0.05 && wi[1] < 3.0 * wi[0], "{wi:?}");
+}
