@@ -1,12 +1,16 @@
 //! ROS map_server maps: the YAML description and the image it points at.
 //!
-//! Semantics follow map_server: `image` is relative to the YAML; a pixel's
-//! occupancy probability is `p = (255 − v) / 255` (`p = v / 255` with
-//! `negate`); in `trinary` mode `p > occupied_thresh` is occupied (100),
-//! `p < free_thresh` free (0), anything else unknown (−1); `scale` keeps the
-//! in-between values as 1…99; `raw` takes the pixel value as the occupancy
-//! (values over 100 are unknown). A fully transparent pixel is unknown.
-//! Image row 0 is the top of the map (max y).
+//! Semantics follow the ROS 2 map_server (`nav2_map_server/src/map_io.cpp`),
+//! which made the Nav2 maps: `image` is relative to the YAML; a pixel's shade
+//! is the mean of its colour channels (in `trinary` mode an alpha channel is
+//! averaged in as one more channel) scaled to [0, 1], and its occupancy
+//! `occ = 1 − shade` (`occ = shade` with `negate`). `trinary`: `occ >
+//! occupied_thresh` is occupied (100), `occ < free_thresh` free (0), anything
+//! else unknown (−1). `scale`: a pixel that is not fully opaque is unknown,
+//! otherwise the same thresholds apply and in-between values become
+//! `rint(100 · (occ − free) / (occupied − free))`. `raw`: the value
+//! `round(255 · shade)` is the occupancy if it is in 0…100, else unknown
+//! (`negate` is ignored, as in map_server). Image row 0 is the top of the map (max y).
 
 use super::grid::{OccupancyGrid, UNKNOWN};
 use crate::scenario::{ConfigError, MapMode, MapSpec, Source};
@@ -81,8 +85,7 @@ pub struct MapParams {
 pub fn read_yaml(src: &Source, rel: &Path) -> Result<MapParams, ConfigError> {
     let shown = src.display(rel);
     let text = src.read_text(rel)?;
-    let y: MapYaml = serde_saphyr::from_str(&text)
-        .map_err(|e| ConfigError::new(&shown, None, format!("invalid map YAML: {e}")))?;
+    let y: MapYaml = parse_yaml(&text).map_err(|e| yaml_error(&shown, &e))?;
     if y.origin.len() != 3 {
         return Err(ConfigError::new(
             &shown,
@@ -106,6 +109,34 @@ pub fn read_yaml(src: &Source, rel: &Path) -> Result<MapParams, ConfigError> {
         e.located_yaml(&text, &key)
     })?;
     Ok(p)
+}
+
+fn parse_yaml(text: &str) -> Result<MapYaml, serde_saphyr::Error> {
+    let options = serde_saphyr::Options {
+        with_snippet: false,
+        ..Default::default()
+    };
+    serde_saphyr::from_str_with_options(text, options)
+}
+
+/// A one-line error for a YAML parse failure, with its line and column and,
+/// when the message names a field (`unknown field `x``), that key.
+fn yaml_error(shown: &Path, e: &serde_saphyr::Error) -> ConfigError {
+    let full = e.to_string();
+    let msg = full
+        .rsplit_once(" at line ")
+        .map_or(full.as_str(), |(m, _)| m)
+        .trim();
+    let mut err = ConfigError::new(shown, None, format!("invalid map YAML: {msg}"));
+    if let Some(loc) = e.location() {
+        err = err.at(loc.line() as usize, loc.column() as usize);
+    }
+    if let Some(key) = msg.split('`').nth(1)
+        && (msg.starts_with("unknown field") || msg.starts_with("missing field"))
+    {
+        err.key = Some(key.to_string());
+    }
+    err
 }
 
 impl ConfigError {
@@ -216,23 +247,53 @@ pub fn map_params(spec: &MapSpec, src: &Source, file: &Path) -> Result<MapParams
 }
 
 /// Decode an image with size limits, so a hostile file cannot exhaust memory.
+/// The header is read first so an oversized image gets a clear message.
 pub fn decode_image(src: &Source, rel: &Path) -> Result<DynamicImage, ConfigError> {
     let shown = src.display(rel);
     let bytes = src.read(rel, MAX_IMAGE_FILE)?;
-    let mut reader = ImageReader::new(Cursor::new(bytes))
-        .with_guessed_format()
-        .map_err(|e| ConfigError::new(&shown, None, format!("cannot read image: {e}")))?;
+    decode_image_bytes(&shown, &bytes)
+}
+
+/// [`decode_image`] on bytes already read; `shown` names the file in errors.
+pub fn decode_image_bytes(shown: &Path, bytes: &[u8]) -> Result<DynamicImage, ConfigError> {
+    let reader = || {
+        ImageReader::new(Cursor::new(bytes))
+            .with_guessed_format()
+            .map_err(|e| ConfigError::new(shown, None, format!("cannot read image: {e}")))
+    };
+    if reader()?.format().is_none() {
+        return Err(ConfigError::new(
+            shown,
+            None,
+            "not a PGM/PPM or PNG image (unrecognised header)",
+        ));
+    }
+    let (w, h) = reader()?
+        .into_dimensions()
+        .map_err(|e| ConfigError::new(shown, None, format!("cannot decode image header: {e}")))?;
+    if w > MAX_IMAGE_SIDE || h > MAX_IMAGE_SIDE {
+        return Err(ConfigError::new(
+            shown,
+            None,
+            format!("image is {w} × {h} pixels, over the limit of {MAX_IMAGE_SIDE} pixels a side"),
+        ));
+    }
+    if w == 0 || h == 0 {
+        return Err(ConfigError::new(
+            shown,
+            None,
+            format!("image is empty ({w} × {h} pixels)"),
+        ));
+    }
+    let mut reader = reader()?;
     let mut limits = Limits::default();
     limits.max_image_width = Some(MAX_IMAGE_SIDE);
     limits.max_image_height = Some(MAX_IMAGE_SIDE);
     limits.max_alloc = Some(MAX_IMAGE_ALLOC);
     reader.limits(limits);
-    if reader.format().is_none() {
-        return Err(ConfigError::new(&shown, None, "not a PGM/PPM or PNG image"));
-    }
     reader
         .decode()
-        .map_err(|e| ConfigError::new(&shown, None, format!("cannot decode image: {e}")))
+        .map_err(|e| ConfigError::new(shown, None, format!("cannot decode image: {e}")))
 }
 
 /// Load the occupancy grid `p` describes.
@@ -245,39 +306,74 @@ pub fn load_grid(src: &Source, p: &MapParams) -> Result<OccupancyGrid, ConfigErr
     Ok(grid_from_image(&img, p))
 }
 
-/// Apply map_server's pixel rules to a decoded image.
+/// Apply map_server's pixel rules (see the module docs) to a decoded image.
 pub fn grid_from_image(img: &DynamicImage, p: &MapParams) -> OccupancyGrid {
-    let la = img.to_luma_alpha8();
-    let has_alpha = img.color().has_alpha();
-    let (w, h) = (la.width() as usize, la.height() as usize);
+    let (w, h) = (img.width() as usize, img.height() as usize);
     let mut g = OccupancyGrid::filled(w, h, p.resolution, [p.origin[0], p.origin[1]], UNKNOWN);
-    for (px, py, pixel) in la.enumerate_pixels() {
-        let [v, a] = pixel.0;
+    let has_alpha = img.color().has_alpha();
+    let mut put = |px: u32, py: u32, sum: f64, n: f64, alpha: u8| {
+        let shade = sum / n / 255.0;
         let j = h - 1 - py as usize;
-        let value = if p.mode == MapMode::Raw {
-            if v > 100 { UNKNOWN } else { v as i8 }
-        } else if has_alpha && a == 0 {
-            UNKNOWN
-        } else {
-            let occ = if p.negate {
-                v as f64 / 255.0
-            } else {
-                (255.0 - v as f64) / 255.0
-            };
-            if occ > p.occupied_thresh {
+        g.set(px as usize, j, cell_value(shade, alpha, p));
+    };
+    match img {
+        DynamicImage::ImageLuma8(l) => {
+            for (px, py, v) in l.enumerate_pixels() {
+                put(px, py, v.0[0] as f64, 1.0, 255);
+            }
+        }
+        _ => {
+            let rgba = img.to_rgba8();
+            for (px, py, v) in rgba.enumerate_pixels() {
+                let [r, gr, b, a] = v.0;
+                let mut sum = r as f64 + gr as f64 + b as f64;
+                let mut n = 3.0;
+                if has_alpha && p.mode == MapMode::Trinary {
+                    sum += a as f64;
+                    n += 1.0;
+                }
+                put(px, py, sum, n, a);
+            }
+        }
+    }
+    g
+}
+
+/// map_server's value of one pixel of brightness `shade` ∈ [0, 1] and opacity `alpha`.
+fn cell_value(shade: f64, alpha: u8, p: &MapParams) -> i8 {
+    let occ = if p.negate { shade } else { 1.0 - shade };
+    match p.mode {
+        MapMode::Trinary => {
+            if p.occupied_thresh < occ {
                 100
             } else if occ < p.free_thresh {
                 0
-            } else if p.mode == MapMode::Scale {
-                let s = (occ - p.free_thresh) / (p.occupied_thresh - p.free_thresh);
-                (1.0 + 98.0 * s).round().clamp(1.0, 99.0) as i8
             } else {
                 UNKNOWN
             }
-        };
-        g.set(px as usize, j, value);
+        }
+        MapMode::Scale => {
+            if alpha != 255 {
+                UNKNOWN
+            } else if p.occupied_thresh < occ {
+                100
+            } else if occ < p.free_thresh {
+                0
+            } else {
+                let r = (occ - p.free_thresh) / (p.occupied_thresh - p.free_thresh) * 100.0;
+                // NaN (equal thresholds) casts to 0.
+                r.round_ties_even().clamp(0.0, 100.0) as i8
+            }
+        }
+        MapMode::Raw => {
+            let v = (shade * 255.0).round();
+            if (0.0..=100.0).contains(&v) {
+                v as i8
+            } else {
+                UNKNOWN
+            }
+        }
     }
-    g
 }
 
 #[cfg(test)]
@@ -314,7 +410,9 @@ mod tests {
         assert_eq!(g.value(0, 0), 100); // p = 0.80
         assert_eq!(g.value(1, 0), 0); // p = 0.196
         let s = grid_from_image(&img, &params(MapMode::Scale, false));
-        assert!((1..=99).contains(&s.value(1, 1)), "{}", s.value(1, 1));
+        // occ = 127/255 = 0.498: rint(100 · (0.498 − 0.25) / 0.4) = 62.
+        assert_eq!(s.value(1, 1), 62);
+        assert_eq!([s.value(0, 1), s.value(2, 1)], [100, 0]);
         let r = grid_from_image(&img, &params(MapMode::Raw, false));
         assert_eq!([r.value(0, 0), r.value(2, 0), r.value(0, 1)], [50, -1, 0]);
         let n = grid_from_image(&img, &params(MapMode::Trinary, true));

@@ -1,0 +1,841 @@
+//! Validation of scenarios: everything a run needs, checked up front.
+//!
+//! [`validate`] goes through a parsed scenario, its map (YAML and image) and
+//! its slip zones (inline and zone files), and collects **every** problem it
+//! can find rather than stopping at the first, each naming the file, the key
+//! and its line. A scenario that passes yields the built [`World`] and a
+//! [`Report`] (the summary `slipwatch check` prints). Schema-level errors
+//! (TOML syntax, unknown keys, wrong types) come from the parser, one per
+//! file, with line and column. Nothing here panics on bad input.
+
+mod polygon;
+mod report;
+
+pub use report::{FaultSummary, MapSummary, PointSummary, Report, ZoneSummary};
+
+use crate::scenario::{
+    ConfigError, FaultKind, FaultSpec, LoadedScenario, MAX_TEXT_BYTES, MapSpec, Source, TimeSpec,
+    ZoneFile, ZoneShape, ZoneSpec, parse_toml,
+};
+use crate::world::friction::{bbox_of, polygon_area, shape_name};
+use crate::world::grid::{Cell, OccupancyGrid};
+use crate::world::{World, map};
+use std::path::{Path, PathBuf};
+
+/// Load a scenario file; the argument `default` (when no such file exists)
+/// means the embedded default scenario.
+pub fn load(path: &Path) -> Result<LoadedScenario, Vec<ConfigError>> {
+    if path == Path::new("default") && !path.exists() {
+        return Ok(LoadedScenario::embedded_default());
+    }
+    LoadedScenario::from_path(path).map_err(|e| vec![e])
+}
+
+/// Print errors the way every command does: `error: <file>:<line>: key `x`: message`.
+pub fn print_errors(errors: &[ConfigError]) {
+    for e in errors {
+        eprintln!("error: {e}");
+    }
+}
+
+/// `slipwatch check`: validate each file, print its summary or its errors;
+/// returns the process exit code (1 if any file fails).
+pub fn check_command(paths: &[PathBuf]) -> u8 {
+    let mut code = 0;
+    for (k, path) in paths.iter().enumerate() {
+        if k > 0 {
+            println!();
+        }
+        match load(path).and_then(|ls| validate(&ls)) {
+            Ok((_, report)) => println!("{report}"),
+            Err(errors) => {
+                print_errors(&errors);
+                eprintln!(
+                    "{}: {} error{}",
+                    path.display(),
+                    errors.len(),
+                    if errors.len() == 1 { "" } else { "s" }
+                );
+                code = 1;
+            }
+        }
+    }
+    code
+}
+
+/// Check everything a run needs; on success the world and a printable summary.
+pub fn validate(ls: &LoadedScenario) -> Result<(World, Report), Vec<ConfigError>> {
+    let mut c = Checker {
+        ls,
+        errors: Vec::new(),
+    };
+    c.scalars();
+    for (i, f) in ls.scenario.faults.iter().enumerate() {
+        c.fault(i, f);
+    }
+    let mut zones = c.collect_zones();
+    for z in &mut zones {
+        z.bbox = c.zone(z);
+    }
+    let grid = c.map();
+    if let Some(grid) = &grid {
+        c.placement(grid, &zones);
+    }
+    if !c.errors.is_empty() {
+        return Err(c.errors);
+    }
+    let world = World::build(ls).map_err(|e| vec![e])?;
+    let report = c.report(&world, &zones);
+    Ok((world, report))
+}
+
+/// One slip zone as written, with where it was written.
+struct ZoneEntry {
+    spec: ZoneSpec,
+    file: PathBuf,
+    key: String,
+    text: String,
+    src: Source,
+    /// World bounding box, once its geometry checked out.
+    bbox: Option<[f64; 4]>,
+}
+
+impl ZoneEntry {
+    fn err(&self, key: &str, msg: impl Into<String>) -> ConfigError {
+        let key = if key.is_empty() {
+            self.key.clone()
+        } else {
+            format!("{}.{key}", self.key)
+        };
+        ConfigError::new(&self.file, Some(&key), msg).located(&self.text)
+    }
+}
+
+struct Checker<'a> {
+    ls: &'a LoadedScenario,
+    errors: Vec<ConfigError>,
+}
+
+fn finite_all(v: &[f64]) -> bool {
+    v.iter().all(|x| x.is_finite())
+}
+
+impl Checker<'_> {
+    fn fail(&mut self, key: &str, msg: impl Into<String>) {
+        let e = self.ls.error(key, msg);
+        self.errors.push(e);
+    }
+
+    fn positive(&mut self, key: &str, v: f64, unit: &str) -> bool {
+        let ok = v.is_finite() && v > 0.0;
+        if !ok {
+            self.fail(key, format!("must be > 0{unit}, got {v}"));
+        }
+        ok
+    }
+
+    fn non_negative(&mut self, key: &str, v: f64, unit: &str) {
+        if !(v.is_finite() && v >= 0.0) {
+            self.fail(key, format!("must be ≥ 0{unit}, got {v}"));
+        }
+    }
+
+    fn finite(&mut self, key: &str, v: &[f64]) {
+        if !finite_all(v) {
+            self.fail(key, "must be finite numbers");
+        }
+    }
+
+    fn interval(&mut self, key: &str, v: [f64; 2], lo: f64, hi: f64) {
+        if !(finite_all(&v) && v[0] <= v[1] && v[0] >= lo && v[1] <= hi) {
+            self.fail(
+                key,
+                format!(
+                    "must be [low, high] with {lo} ≤ low ≤ high ≤ {hi}, got [{}, {}]",
+                    v[0], v[1]
+                ),
+            );
+        }
+    }
+
+    /// Numbers of the scenario file itself.
+    fn scalars(&mut self) {
+        let s = &self.ls.scenario;
+        if s.name.trim().is_empty() {
+            self.fail("name", "must not be empty (it names the output folder)");
+        } else if s.name.contains(['/', '\\']) || s.name == "." || s.name == ".." {
+            self.fail(
+                "name",
+                format!("must be a plain folder name, got {:?}", s.name),
+            );
+        }
+        let dt_ok = self.positive("dt", s.dt, " s");
+        if self.positive("duration", s.duration, " s") && dt_ok && s.duration < s.dt {
+            self.fail(
+                "duration",
+                format!("is shorter than one step (dt = {} s)", s.dt),
+            );
+        }
+        if s.physics_hz == 0 {
+            self.fail("physics_hz", "must be > 0 substeps per second, got 0");
+        } else if dt_ok && (s.physics_hz as f64 * s.dt) < 1.0 - 1e-9 {
+            self.fail(
+                "physics_hz",
+                format!(
+                    "gives {} substeps per control step of dt = {} s; need at least 1",
+                    s.physics_hz as f64 * s.dt,
+                    s.dt
+                ),
+            );
+        }
+
+        let r = &s.robot;
+        self.positive("robot.wheel_radius", r.wheel_radius, " m");
+        self.positive("robot.half_axle", r.half_axle, " m");
+        self.finite("robot.com_offset", &[r.com_offset]);
+        self.positive("robot.mass", r.mass, " kg");
+        self.positive("robot.inertia", r.inertia, " kg m²");
+        self.positive("robot.wheel_inertia", r.wheel_inertia, " kg m²");
+        self.positive("robot.radius", r.radius, " m");
+        self.positive("robot.max_wheel_speed", r.max_wheel_speed, " rad/s");
+        self.positive("robot.max_torque", r.max_torque, " N m");
+        self.non_negative("robot.encoder_noise", r.encoder_noise, " rad/s");
+
+        let t = &s.task;
+        self.finite("task.start", &t.start);
+        self.finite("task.goal", &t.goal);
+        self.positive("task.cruise_speed", t.cruise_speed, " m/s");
+        if t.cruise_speed.is_finite()
+            && r.wheel_radius.is_finite()
+            && t.cruise_speed > r.max_wheel_speed * r.wheel_radius
+        {
+            self.fail(
+                "task.cruise_speed",
+                format!(
+                    "{} m/s is faster than the wheels can go (robot.max_wheel_speed × robot.wheel_radius = {} m/s)",
+                    t.cruise_speed,
+                    r.max_wheel_speed * r.wheel_radius
+                ),
+            );
+        }
+        self.positive("task.max_accel", t.max_accel, " m/s²");
+        self.positive("task.goal_tolerance", t.goal_tolerance, " m");
+
+        let p = &s.planner;
+        if p.samples == 0 {
+            self.fail("planner.samples", "must be > 0");
+        }
+        if p.neighbors == 0 {
+            self.fail("planner.neighbors", "must be > 0");
+        }
+        self.non_negative("planner.clearance", p.clearance, " m");
+
+        self.non_negative("floor.friction", s.floor.friction, "");
+
+        let c = &s.camera;
+        self.positive("camera.meters_per_pixel", c.meters_per_pixel, " m");
+        self.non_negative("camera.noise", c.noise, "");
+        if !(c.drop_rate.is_finite() && (0.0..=1.0).contains(&c.drop_rate)) {
+            self.fail(
+                "camera.drop_rate",
+                format!("must be a probability in [0, 1], got {}", c.drop_rate),
+            );
+        }
+        self.non_negative("camera.blur", c.blur, " pixels");
+        if let Some(w) = c.window
+            && !(finite_all(&w) && w[0] < w[2] && w[1] < w[3])
+        {
+            self.fail(
+                "camera.window",
+                format!(
+                    "must be [min_x, min_y, max_x, max_y] with min < max, got {:?}",
+                    w
+                ),
+            );
+        }
+
+        let fl = &s.filter;
+        if fl.particles == 0 {
+            self.fail("filter.particles", "must be > 0");
+        }
+        let rt = fl.resample_threshold;
+        if !(rt.is_finite() && rt > 0.0 && rt <= 1.0) {
+            self.fail(
+                "filter.resample_threshold",
+                format!("must be a fraction of N in (0, 1], got {rt}"),
+            );
+        }
+        self.non_negative("filter.wheel_speed_noise", fl.wheel_speed_noise, " rad/s");
+        if !fl.camera_sigma.iter().all(|v| v.is_finite() && *v > 0.0) {
+            self.fail(
+                "filter.camera_sigma",
+                format!("every σ must be > 0, got {:?}", fl.camera_sigma),
+            );
+        }
+        if !fl.prior_sigma.iter().all(|v| v.is_finite() && *v >= 0.0) {
+            self.fail(
+                "filter.prior_sigma",
+                format!("every σ must be ≥ 0, got {:?}", fl.prior_sigma),
+            );
+        }
+
+        self.detector();
+
+        if s.output.every == 0 {
+            self.fail("output.every", "must be ≥ 1 (write every n-th frame)");
+        }
+
+        let sw = &s.sweep;
+        if let Some(o) = sw.onset {
+            self.interval("sweep.onset", o, 0.0, f64::MAX);
+        }
+        self.interval("sweep.fault_duration", sw.fault_duration, 0.0, f64::MAX);
+        if sw.fault_duration[1] <= 0.0 {
+            self.fail("sweep.fault_duration", "must allow a duration > 0 s");
+        }
+        self.interval("sweep.friction", sw.friction, 0.0, f64::MAX);
+        if !(0.0..=1.0).contains(&sw.fault_free_fraction) {
+            self.fail(
+                "sweep.fault_free_fraction",
+                format!("must be in [0, 1], got {}", sw.fault_free_fraction),
+            );
+        }
+        if sw.kinds.is_empty() && sw.fault_free_fraction < 1.0 {
+            self.fail("sweep.kinds", "must name at least one fault kind");
+        }
+
+        if let Some(e) = &s.expect {
+            if let Some(v) = e.max_nominal_error {
+                self.non_negative("expect.max_nominal_error", v, " m");
+            }
+            if e.max_latency_steps.is_some_and(|v| v < 0) {
+                self.fail("expect.max_latency_steps", "must be ≥ 0 steps");
+            }
+        }
+    }
+
+    fn detector(&mut self) {
+        use crate::scenario::DetectorKind::*;
+        let d = &self.ls.scenario.detector;
+        let kind = d.kind;
+        if let Some(t) = d.threshold {
+            self.positive("detector.threshold", t, "");
+        }
+        let foreign = |only: &str| {
+            format!(
+                "applies to kind = \"{only}\" only, not kind = \"{}\"",
+                kind.as_str()
+            )
+        };
+        if let Some(w) = d.window {
+            if kind != Nis {
+                let m = foreign("nis");
+                self.fail("detector.window", m);
+            } else if w == 0 {
+                self.fail("detector.window", "must be ≥ 1 step");
+            }
+        }
+        if let Some(v) = d.false_alarm {
+            if kind != Nis {
+                let m = foreign("nis");
+                self.fail("detector.false_alarm", m);
+            } else if !(v > 0.0 && v < 1.0) {
+                self.fail(
+                    "detector.false_alarm",
+                    format!("must be a probability in (0, 1), got {v}"),
+                );
+            }
+        }
+        if let Some(v) = d.drift {
+            if kind != Cusum {
+                let m = foreign("cusum");
+                self.fail("detector.drift", m);
+            } else {
+                self.non_negative("detector.drift", v, "");
+            }
+        }
+    }
+
+    fn fault(&mut self, i: usize, f: &FaultSpec) {
+        let key = |k: &str| format!("fault[{i}].{k}");
+        let params: [(&str, bool, FaultKind); 6] = [
+            ("friction", f.friction.is_some(), FaultKind::Slip),
+            ("torque_gain", f.torque_gain.is_some(), FaultKind::Actuator),
+            ("torque_bias", f.torque_bias.is_some(), FaultKind::Actuator),
+            ("speed_gain", f.speed_gain.is_some(), FaultKind::Encoder),
+            ("speed_bias", f.speed_bias.is_some(), FaultKind::Encoder),
+            ("stuck", f.stuck.is_some(), FaultKind::Encoder),
+        ];
+        for (name, set, owner) in params {
+            if set && owner != f.kind {
+                self.fail(
+                    &key(name),
+                    format!(
+                        "is a parameter of {} faults; it does not apply to kind = \"{}\"",
+                        owner.as_str(),
+                        f.kind.as_str()
+                    ),
+                );
+            }
+        }
+        if let Some(mu) = f.friction {
+            self.non_negative(&key("friction"), mu, "");
+        }
+        for (name, v) in [
+            ("torque_gain", f.torque_gain),
+            ("torque_bias", f.torque_bias),
+            ("speed_gain", f.speed_gain),
+            ("speed_bias", f.speed_bias),
+        ] {
+            if let Some(v) = v {
+                self.finite(&key(name), &[v]);
+            }
+        }
+        if let TimeSpec::Fixed(t) = f.start {
+            self.non_negative(&key("start"), t, " s (or \"random\")");
+        }
+        if let TimeSpec::Fixed(d) = f.duration {
+            self.positive(&key("duration"), d, " s (or \"random\")");
+        }
+    }
+
+    /// Inline zones and zones of the zone files, reporting unreadable or invalid files.
+    fn collect_zones(&mut self) -> Vec<ZoneEntry> {
+        let ls = self.ls;
+        let mut out = Vec::new();
+        for (k, z) in ls.scenario.floor.zone.iter().enumerate() {
+            out.push(ZoneEntry {
+                spec: z.clone(),
+                file: ls.file.clone(),
+                key: format!("floor.zone[{k}]"),
+                text: ls.text.clone(),
+                src: ls.source.clone(),
+                bbox: None,
+            });
+        }
+        for (k, rel) in ls.scenario.floor.zones.iter().enumerate() {
+            let shown = ls.source.display(rel);
+            let text = match ls.source.read_text(rel) {
+                Ok(t) => t,
+                Err(e) => {
+                    self.fail(
+                        &format!("floor.zones[{k}]"),
+                        format!("zone file {}: {}", shown.display(), e.message),
+                    );
+                    continue;
+                }
+            };
+            let zf: ZoneFile = match parse_toml(&shown, &text) {
+                Ok(z) => z,
+                Err(e) => {
+                    self.errors.push(e);
+                    continue;
+                }
+            };
+            let src = ls.source.join(rel);
+            for (i, z) in zf.zone.into_iter().enumerate() {
+                out.push(ZoneEntry {
+                    spec: z,
+                    file: shown.clone(),
+                    key: format!("zone[{i}]"),
+                    text: text.clone(),
+                    src: src.clone(),
+                    bbox: None,
+                });
+            }
+        }
+        out
+    }
+
+    /// Check one zone; its bounding box when the geometry is valid.
+    fn zone(&mut self, z: &ZoneEntry) -> Option<[f64; 4]> {
+        let s = &z.spec;
+        let shape = s.shape;
+        let before = self.errors.len();
+        let geometry_keys: [(&str, bool, &[ZoneShape]); 9] = [
+            (
+                "friction",
+                s.friction.is_some(),
+                &[ZoneShape::Polygon, ZoneShape::Circle, ZoneShape::Rect],
+            ),
+            ("points", s.points.is_some(), &[ZoneShape::Polygon]),
+            ("center", s.center.is_some(), &[ZoneShape::Circle]),
+            ("radius", s.radius.is_some(), &[ZoneShape::Circle]),
+            ("min", s.min.is_some(), &[ZoneShape::Rect]),
+            ("max", s.max.is_some(), &[ZoneShape::Rect]),
+            ("yaml", s.yaml.is_some(), &[ZoneShape::Mask]),
+            (
+                "friction_black",
+                s.friction_black.is_some(),
+                &[ZoneShape::Mask],
+            ),
+            (
+                "friction_white",
+                s.friction_white.is_some(),
+                &[ZoneShape::Mask],
+            ),
+        ];
+        let takes = |sh: ZoneShape| -> String {
+            geometry_keys
+                .iter()
+                .filter(|(_, _, owners)| owners.contains(&sh))
+                .map(|(k, _, _)| *k)
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        for (k, set, owners) in geometry_keys {
+            if set && !owners.contains(&shape) {
+                let e = z.err(
+                    k,
+                    format!(
+                        "does not belong to shape = \"{}\" (it takes {})",
+                        shape_name(shape),
+                        takes(shape)
+                    ),
+                );
+                self.errors.push(e);
+            } else if !set && owners.contains(&shape) {
+                let e = z.err(
+                    k,
+                    format!("is required for shape = \"{}\"", shape_name(shape)),
+                );
+                self.errors.push(e);
+            }
+        }
+        let mu = |k: &str, v: Option<f64>, errors: &mut Vec<ConfigError>| {
+            if let Some(v) = v
+                && !(v.is_finite() && v >= 0.0)
+            {
+                errors.push(z.err(k, format!("friction must be ≥ 0, got {v}")));
+            }
+        };
+        mu("friction", s.friction, &mut self.errors);
+        mu("friction_black", s.friction_black, &mut self.errors);
+        mu("friction_white", s.friction_white, &mut self.errors);
+        if let Some([t0, t1]) = s.active
+            && !(t0.is_finite() && t1.is_finite() && t1 > t0)
+        {
+            let e = z.err(
+                "active",
+                format!("window [t0, t1] must have t1 > t0, got [{t0}, {t1}]"),
+            );
+            self.errors.push(e);
+        }
+        if let Some(inc) = s.incline
+            && !(inc.direction.is_finite()
+                && inc.angle.is_finite()
+                && (0.0..std::f64::consts::FRAC_PI_2).contains(&inc.angle))
+        {
+            let e = z.err(
+                "incline",
+                format!(
+                    "needs a finite direction and 0 ≤ angle < π/2 rad, got direction {}, angle {}",
+                    inc.direction, inc.angle
+                ),
+            );
+            self.errors.push(e);
+        }
+        if s.name.as_ref().is_some_and(|n| n.trim().is_empty()) {
+            self.errors.push(z.err("name", "must not be empty"));
+        }
+        let bbox = match shape {
+            ZoneShape::Polygon => s.points.as_ref().and_then(|p| match polygon::problem(p) {
+                Some(msg) => {
+                    self.errors.push(z.err("points", format!("polygon {msg}")));
+                    None
+                }
+                None => Some(bbox_of(p)),
+            }),
+            ZoneShape::Circle => match (s.center, s.radius) {
+                (Some(c), Some(r)) => {
+                    let mut ok = true;
+                    if !finite_all(&c) {
+                        self.errors.push(z.err("center", "must be finite numbers"));
+                        ok = false;
+                    }
+                    if !(r.is_finite() && r > 0.0) {
+                        self.errors
+                            .push(z.err("radius", format!("must be > 0 m, got {r}")));
+                        ok = false;
+                    }
+                    ok.then(|| [c[0] - r, c[1] - r, c[0] + r, c[1] + r])
+                }
+                _ => None,
+            },
+            ZoneShape::Rect => match (s.min, s.max) {
+                (Some(a), Some(b)) => {
+                    if finite_all(&a) && finite_all(&b) && a[0] < b[0] && a[1] < b[1] {
+                        Some([a[0], a[1], b[0], b[1]])
+                    } else {
+                        self.errors.push(z.err(
+                            "max",
+                            format!("rect needs min < max in x and y, got min {a:?}, max {b:?}"),
+                        ));
+                        None
+                    }
+                }
+                _ => None,
+            },
+            ZoneShape::Mask => s.yaml.as_ref().and_then(|y| self.mask(z, y)),
+        };
+        (self.errors.len() == before).then_some(bbox).flatten()
+    }
+
+    /// Load a mask zone's YAML and image; its bounding box.
+    fn mask(&mut self, z: &ZoneEntry, yaml: &Path) -> Option<[f64; 4]> {
+        if let Err(e) = z.src.read(yaml, MAX_TEXT_BYTES) {
+            let shown = z.src.display(yaml);
+            let e = z.err(
+                "yaml",
+                format!("mask YAML {}: {}", shown.display(), e.message),
+            );
+            self.errors.push(e);
+            return None;
+        }
+        let p = match map::read_yaml(&z.src, yaml) {
+            Ok(p) => p,
+            Err(e) => {
+                self.errors.push(e);
+                return None;
+            }
+        };
+        let img = self.image(&z.src, &p.image, &z.src.display(yaml))?;
+        Some([
+            p.origin[0],
+            p.origin[1],
+            p.origin[0] + img.width() as f64 * p.resolution,
+            p.origin[1] + img.height() as f64 * p.resolution,
+        ])
+    }
+
+    /// Decode an image named by key `image` of `named_by`, with context on failure.
+    fn image(&mut self, src: &Source, rel: &Path, named_by: &Path) -> Option<image::DynamicImage> {
+        match map::decode_image(src, rel) {
+            Ok(img) => Some(img),
+            Err(mut e) => {
+                e.message = format!(
+                    "{} (the image named by key `image` of {})",
+                    e.message,
+                    named_by.display()
+                );
+                self.errors.push(e);
+                None
+            }
+        }
+    }
+
+    /// Load the map; errors for the YAML, the inline keys and the image.
+    fn map(&mut self) -> Option<OccupancyGrid> {
+        let ls = self.ls;
+        let spec: &MapSpec = &ls.scenario.map;
+        if let (Some(y), None) = (&spec.yaml, &spec.image)
+            && let Err(e) = ls.source.read(y, MAX_TEXT_BYTES)
+        {
+            let shown = ls.source.display(y);
+            self.fail(
+                "map.yaml",
+                format!("map YAML {}: {}", shown.display(), e.message),
+            );
+            return None;
+        }
+        let p = match map::map_params(spec, &ls.source, &ls.file) {
+            Ok(p) => p,
+            Err(e) => {
+                let e = if e.file == ls.file {
+                    e.located(&ls.text)
+                } else {
+                    e
+                };
+                self.errors.push(e);
+                return None;
+            }
+        };
+        let img = if spec.yaml.is_none() {
+            match map::decode_image(&ls.source, &p.image) {
+                Ok(img) => img,
+                Err(e) => {
+                    self.fail("map.image", e.to_string());
+                    return None;
+                }
+            }
+        } else {
+            let named_by = ls
+                .source
+                .display(spec.yaml.as_deref().unwrap_or(Path::new("")));
+            self.image(&ls.source, &p.image, &named_by)?
+        };
+        Some(map::grid_from_image(&img, &p))
+    }
+
+    /// Zones, start and goal against the map.
+    fn placement(&mut self, grid: &OccupancyGrid, zones: &[ZoneEntry]) {
+        let b = grid.bounds();
+        let tol = grid.resolution;
+        let bounds = format!("[{}, {}] × [{}, {}] m", b[0], b[2], b[1], b[3]);
+        for z in zones {
+            let Some(bb) = z.bbox else { continue };
+            let key = match z.spec.shape {
+                ZoneShape::Polygon => "points",
+                ZoneShape::Circle => "center",
+                ZoneShape::Rect => "min",
+                ZoneShape::Mask => "yaml",
+            };
+            let disjoint = bb[2] <= b[0] || bb[0] >= b[2] || bb[3] <= b[1] || bb[1] >= b[3];
+            let sticks_out = bb[0] < b[0] - tol
+                || bb[1] < b[1] - tol
+                || bb[2] > b[2] + tol
+                || bb[3] > b[3] + tol;
+            if disjoint || (sticks_out && z.spec.shape != ZoneShape::Mask) {
+                let what = if disjoint { "lies" } else { "extends" };
+                let e = z.err(
+                    key,
+                    format!(
+                        "zone {what} outside the map {bounds} (zone spans [{}, {}] × [{}, {}] m)",
+                        bb[0], bb[2], bb[1], bb[3]
+                    ),
+                );
+                self.errors.push(e);
+            }
+        }
+        let s = &self.ls.scenario;
+        let radius = s.robot.radius;
+        let unknown = s.map.unknown;
+        let points = [
+            ("task.start", s.task.start[0], s.task.start[1]),
+            ("task.goal", s.task.goal[0], s.task.goal[1]),
+        ];
+        for (key, x, y) in points {
+            if !(x.is_finite() && y.is_finite()) {
+                continue;
+            }
+            let Some((i, j)) = grid.world_to_cell(x, y) else {
+                self.fail(key, format!("({x}, {y}) is outside the map {bounds}"));
+                continue;
+            };
+            if grid.blocked(i, j, unknown) {
+                let what = match grid.cell(i, j) {
+                    Cell::Occupied => "an occupied cell",
+                    _ => "an unknown cell (map.unknown = \"occupied\")",
+                };
+                self.fail(
+                    key,
+                    format!("({x}, {y}) is inside an obstacle: {what}, cell ({i}, {j})"),
+                );
+                continue;
+            }
+            if radius.is_finite() && radius > 0.0 {
+                let d = grid.obstacle_distance(x, y, radius, unknown);
+                if d < radius {
+                    self.fail(
+                        key,
+                        format!(
+                            "({x}, {y}) is {d:.3} m from the nearest obstacle or map edge, \
+                             closer than robot.radius = {radius} m"
+                        ),
+                    );
+                }
+            }
+        }
+    }
+
+    fn report(&self, world: &World, zones: &[ZoneEntry]) -> Report {
+        let s = &self.ls.scenario;
+        let g = &world.grid;
+        let (free, occupied, unknown) = g.counts();
+        let map_source = match (&s.map.yaml, &s.map.image) {
+            (Some(y), _) => self.ls.source.display(y),
+            (None, Some(i)) => self.ls.source.display(i),
+            (None, None) => PathBuf::new(),
+        };
+        let zone_summaries = world
+            .friction
+            .zones
+            .iter()
+            .zip(zones)
+            .map(|(z, e)| ZoneSummary {
+                name: z.name.clone(),
+                shape: e.spec.shape,
+                mu: match e.spec.shape {
+                    ZoneShape::Mask => [
+                        e.spec.friction_black.unwrap_or(f64::NAN),
+                        e.spec.friction_white.unwrap_or(f64::NAN),
+                    ],
+                    _ => [z.friction, z.friction],
+                },
+                area: match &z.geometry {
+                    crate::world::ZoneGeometry::Polygon(p) => polygon_area(p).abs(),
+                    _ => z.area(s.floor.friction),
+                },
+                active: z.active,
+                incline: z.incline,
+                origin: format!("{} {}", e.file.display(), e.key),
+            })
+            .collect();
+        let faults = s
+            .faults
+            .iter()
+            .map(|f| FaultSummary {
+                kind: f.kind,
+                wheel: f.wheel,
+                start: f.start,
+                duration: f.duration,
+                params: fault_params(f),
+            })
+            .collect();
+        let cap = (4.0 * s.robot.radius).max(1.0);
+        let point = |x: f64, y: f64, theta: Option<f64>| PointSummary {
+            x,
+            y,
+            theta,
+            clearance: world.clearance(x, y, cap),
+            clearance_cap: cap,
+        };
+        Report {
+            file: self.ls.file.clone(),
+            name: s.name.clone(),
+            seed: s.seed,
+            dt: s.dt,
+            duration: s.duration,
+            physics_hz: s.physics_hz,
+            map: MapSummary {
+                source: map_source,
+                width: g.width,
+                height: g.height,
+                resolution: g.resolution,
+                origin: g.origin,
+                free,
+                occupied,
+                unknown,
+                unknown_as: world.unknown,
+            },
+            floor_friction: s.floor.friction,
+            zones: zone_summaries,
+            faults,
+            robot_radius: s.robot.radius,
+            start: point(s.task.start[0], s.task.start[1], Some(s.task.start[2])),
+            goal: point(s.task.goal[0], s.task.goal[1], None),
+        }
+    }
+}
+
+fn fault_params(f: &FaultSpec) -> String {
+    match f.kind {
+        FaultKind::Slip => format!("μ {}", f.friction.unwrap_or(0.02)),
+        FaultKind::Actuator => format!(
+            "torque × {} + {} N m",
+            f.torque_gain.unwrap_or(1.0),
+            f.torque_bias.unwrap_or(0.0)
+        ),
+        FaultKind::Encoder => {
+            if f.stuck == Some(true) {
+                "reading stuck".into()
+            } else {
+                format!(
+                    "reading × {} + {} rad/s",
+                    f.speed_gain.unwrap_or(1.0),
+                    f.speed_bias.unwrap_or(0.0)
+                )
+            }
+        }
+    }
+}

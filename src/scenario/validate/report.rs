@@ -1,0 +1,223 @@
+//! The one-screen summary `slipwatch check` prints for a valid scenario.
+
+use crate::scenario::{FaultKind, Incline, TimeSpec, UnknownAs, WheelSel, ZoneShape};
+use crate::world::friction::shape_name;
+use std::fmt;
+use std::path::PathBuf;
+
+/// What a valid scenario contains, for people.
+#[derive(Debug, Clone)]
+pub struct Report {
+    pub file: PathBuf,
+    pub name: String,
+    pub seed: u64,
+    pub dt: f64,
+    pub duration: f64,
+    pub physics_hz: u32,
+    pub map: MapSummary,
+    pub floor_friction: f64,
+    pub zones: Vec<ZoneSummary>,
+    pub faults: Vec<FaultSummary>,
+    pub robot_radius: f64,
+    pub start: PointSummary,
+    pub goal: PointSummary,
+}
+
+#[derive(Debug, Clone)]
+pub struct MapSummary {
+    /// The YAML (or inline image) the map came from, as shown in messages.
+    pub source: PathBuf,
+    pub width: usize,
+    pub height: usize,
+    pub resolution: f64,
+    pub origin: [f64; 2],
+    pub free: usize,
+    pub occupied: usize,
+    pub unknown: usize,
+    pub unknown_as: UnknownAs,
+}
+
+impl MapSummary {
+    pub fn cells(&self) -> usize {
+        self.width * self.height
+    }
+    /// Fraction of cells that are free (map_server value 0…99).
+    pub fn free_fraction(&self) -> f64 {
+        self.free as f64 / self.cells().max(1) as f64
+    }
+}
+
+#[derive(Debug, Clone)]
+pub struct ZoneSummary {
+    pub name: String,
+    pub shape: ZoneShape,
+    /// μ inside; for masks `[black, white]`.
+    pub mu: [f64; 2],
+    /// m² (masks: cells below the nominal μ).
+    pub area: f64,
+    pub active: Option<[f64; 2]>,
+    pub incline: Option<Incline>,
+    /// File and key where it was written.
+    pub origin: String,
+}
+
+#[derive(Debug, Clone)]
+pub struct FaultSummary {
+    pub kind: FaultKind,
+    pub wheel: WheelSel,
+    pub start: TimeSpec,
+    pub duration: TimeSpec,
+    /// Kind-specific parameters, e.g. `μ 0.02`.
+    pub params: String,
+}
+
+#[derive(Debug, Clone)]
+pub struct PointSummary {
+    pub x: f64,
+    pub y: f64,
+    pub theta: Option<f64>,
+    /// Distance to the nearest blocked cell or map edge, m (capped at `clearance_cap`).
+    pub clearance: f64,
+    pub clearance_cap: f64,
+}
+
+fn time(t: TimeSpec) -> String {
+    match t {
+        TimeSpec::Fixed(v) => format!("{v} s"),
+        TimeSpec::Random => "random".into(),
+    }
+}
+
+impl fmt::Display for FaultSummary {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let window = match (self.start, self.duration) {
+            (TimeSpec::Fixed(a), TimeSpec::Fixed(d)) => format!("window [{a}, {}) s", a + d),
+            (s, d) => format!("window random (start {}, duration {})", time(s), time(d)),
+        };
+        write!(
+            f,
+            "{:<8} wheel {:<5}  {window}",
+            self.kind.as_str(),
+            self.wheel.as_str()
+        )?;
+        if !self.params.is_empty() {
+            write!(f, "  {}", self.params)?;
+        }
+        Ok(())
+    }
+}
+
+impl fmt::Display for ZoneSummary {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let mu = if self.shape == ZoneShape::Mask {
+            format!("μ {}…{} (black…white)", self.mu[0], self.mu[1])
+        } else {
+            format!("μ {}", self.mu[0])
+        };
+        let active = match self.active {
+            None => "always".to_string(),
+            Some([a, b]) => format!("active [{a}, {b}) s"),
+        };
+        write!(
+            f,
+            "{:<18} {:<7}  {mu}  {:.2} m²  {active}",
+            format!("\"{}\"", self.name),
+            shape_name(self.shape),
+            self.area
+        )?;
+        if let Some(i) = self.incline {
+            write!(f, "  incline {} rad toward {} rad", i.angle, i.direction)?;
+        }
+        write!(f, "  ({})", self.origin)
+    }
+}
+
+impl PointSummary {
+    fn clearance_text(&self) -> String {
+        if self.clearance >= self.clearance_cap {
+            format!("clearance ≥ {:.2} m", self.clearance_cap)
+        } else {
+            format!("clearance {:.3} m", self.clearance)
+        }
+    }
+}
+
+impl fmt::Display for Report {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let m = &self.map;
+        writeln!(f, "{}: ok, scenario \"{}\"", self.file.display(), self.name)?;
+        writeln!(
+            f,
+            "  run     seed {}, dt {} s, duration {} s ({} steps), physics {} Hz",
+            self.seed,
+            self.dt,
+            self.duration,
+            (self.duration / self.dt).round(),
+            self.physics_hz
+        )?;
+        writeln!(
+            f,
+            "  map     {} × {} cells of {} m ({:.2} × {:.2} m), origin ({}, {}), from {}",
+            m.width,
+            m.height,
+            m.resolution,
+            m.width as f64 * m.resolution,
+            m.height as f64 * m.resolution,
+            m.origin[0],
+            m.origin[1],
+            m.source.display()
+        )?;
+        let pct = |n: usize| 100.0 * n as f64 / m.cells().max(1) as f64;
+        writeln!(
+            f,
+            "          free {:.1} %, occupied {:.1} %, unknown {:.1} % (unknown counts as {})",
+            100.0 * m.free_fraction(),
+            pct(m.occupied),
+            pct(m.unknown),
+            match m.unknown_as {
+                UnknownAs::Occupied => "occupied",
+                UnknownAs::Free => "free",
+            }
+        )?;
+        writeln!(
+            f,
+            "  floor   μ {}, {} zone{}",
+            self.floor_friction,
+            self.zones.len(),
+            if self.zones.len() == 1 { "" } else { "s" }
+        )?;
+        for z in &self.zones {
+            writeln!(f, "          {z}")?;
+        }
+        writeln!(
+            f,
+            "  faults  {}",
+            if self.faults.is_empty() {
+                "none".to_string()
+            } else {
+                self.faults.len().to_string()
+            }
+        )?;
+        for x in &self.faults {
+            writeln!(f, "          {x}")?;
+        }
+        let s = &self.start;
+        writeln!(
+            f,
+            "  start   ({}, {}, {}) free, {} (robot radius {} m)",
+            s.x,
+            s.y,
+            s.theta.unwrap_or(0.0),
+            s.clearance_text(),
+            self.robot_radius
+        )?;
+        let g = &self.goal;
+        write!(
+            f,
+            "  goal    ({}, {}) free, {}",
+            g.x,
+            g.y,
+            g.clearance_text()
+        )
+    }
+}
