@@ -73,7 +73,7 @@ pub fn line_col(source: &str, offset: usize) -> (usize, usize) {
 }
 
 /// The canonical table path (`robot`, `fault[1]`, `floor.zone[0]`) of each line.
-fn table_paths(source: &str) -> Vec<String> {
+pub(crate) fn table_paths(source: &str) -> Vec<String> {
     let mut counts: std::collections::HashMap<String, usize> = Default::default();
     let mut current = String::new();
     source

@@ -126,32 +126,36 @@ pub fn parse_toml<T: serde::de::DeserializeOwned>(
             let key = error_key(text, span.start);
             err.key = key;
         }
+        // `missing field `x``: name the missing key itself.
+        if let Some(field) = err
+            .message
+            .strip_prefix("missing field `")
+            .and_then(|m| m.split('`').next())
+        {
+            err.key = Some(match &err.key {
+                Some(k) => format!("{k}.{field}"),
+                None => field.to_string(),
+            });
+        }
         err
     })
 }
 
-/// The dotted key written at byte `offset` of `text`, if the offset is on a `key = …` line.
+/// The dotted key written at byte `offset` of `text` (with `[i]` indices for
+/// arrays of tables), or the table the offset is in.
 fn error_key(text: &str, offset: usize) -> Option<String> {
     let (line, _) = line_col(text, offset);
-    let mut table = String::new();
-    for (i, raw) in text.lines().enumerate() {
-        let t = raw.trim();
-        if t.starts_with('[') {
-            table = t.trim_matches(|c| c == '[' || c == ']').trim().to_string();
-        }
-        if i + 1 == line {
-            let key = t.split('=').next()?.trim();
-            if key.is_empty() || t.starts_with('[') || !t.contains('=') {
-                return (!table.is_empty()).then_some(table);
-            }
-            return Some(if table.is_empty() {
-                key.to_string()
-            } else {
-                format!("{table}.{key}")
-            });
-        }
+    let table = error::table_paths(text).get(line.checked_sub(1)?)?.clone();
+    let t = text.lines().nth(line - 1)?.trim();
+    let key = t.split('=').next()?.trim().trim_matches('"');
+    if key.is_empty() || t.starts_with('[') || !t.contains('=') {
+        return (!table.is_empty()).then_some(table);
     }
-    None
+    Some(if table.is_empty() {
+        key.to_string()
+    } else {
+        format!("{table}.{key}")
+    })
 }
 
 impl LoadedScenario {

@@ -85,7 +85,7 @@ pub struct MapParams {
 pub fn read_yaml(src: &Source, rel: &Path) -> Result<MapParams, ConfigError> {
     let shown = src.display(rel);
     let text = src.read_text(rel)?;
-    let y: MapYaml = parse_yaml(&text).map_err(|e| yaml_error(&shown, &e))?;
+    let y: MapYaml = parse_yaml(&text).map_err(|e| yaml_error(&shown, &text, &e))?;
     if y.origin.len() != 3 {
         return Err(ConfigError::new(
             &shown,
@@ -120,8 +120,9 @@ fn parse_yaml(text: &str) -> Result<MapYaml, serde_saphyr::Error> {
 }
 
 /// A one-line error for a YAML parse failure, with its line and column and,
-/// when the message names a field (`unknown field `x``), that key.
-fn yaml_error(shown: &Path, e: &serde_saphyr::Error) -> ConfigError {
+/// when the message names a field (`unknown field `x``), that key, else the
+/// top-level key written on the error's line.
+fn yaml_error(shown: &Path, text: &str, e: &serde_saphyr::Error) -> ConfigError {
     let full = e.to_string();
     let msg = full
         .rsplit_once(" at line ")
@@ -133,6 +134,17 @@ fn yaml_error(shown: &Path, e: &serde_saphyr::Error) -> ConfigError {
     }
     if let Some(key) = msg.split('`').nth(1)
         && (msg.starts_with("unknown field") || msg.starts_with("missing field"))
+    {
+        err.key = Some(key.to_string());
+    }
+    if err.key.is_none()
+        && let Some(line) = err.line
+        && let Some((key, _)) = text
+            .lines()
+            .nth(line.saturating_sub(1))
+            .and_then(|l| l.split_once(':'))
+        && !key.is_empty()
+        && key.chars().all(|c| c.is_ascii_alphanumeric() || c == '_')
     {
         err.key = Some(key.to_string());
     }
