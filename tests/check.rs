@@ -20,13 +20,34 @@ fn check(args: &[&Path]) -> Output {
 
 /// Fixture → substrings its stderr must contain (file and key first).
 const BAD: &[(&str, &[&str])] = &[
-    ("syntax.toml", &["syntax.toml:11:", "key `robot`", "unclosed table"]),
-    ("unknown_key.toml", &["unknown_key.toml:12:", "key `robot.masss`", "unknown field"]),
-    ("wrong_type.toml", &["wrong_type.toml:3:", "key `dt`", "invalid type"]),
-    ("start_two_numbers.toml", &["start_two_numbers.toml:8:", "key `task.start`", "length 3"]),
-    ("missing_task.toml", &["missing_task.toml", "key `task`", "missing field"]),
-    ("negative_dt.toml", &["negative_dt.toml:3:", "key `dt`", "key `duration`"]),
-    ("zero_physics_hz.toml", &["zero_physics_hz.toml:3:", "key `physics_hz`"]),
+    (
+        "syntax.toml",
+        &["syntax.toml:11:", "key `robot`", "unclosed table"],
+    ),
+    (
+        "unknown_key.toml",
+        &["unknown_key.toml:12:", "key `robot.masss`", "unknown field"],
+    ),
+    (
+        "wrong_type.toml",
+        &["wrong_type.toml:3:", "key `dt`", "invalid type"],
+    ),
+    (
+        "start_two_numbers.toml",
+        &["start_two_numbers.toml:8:", "key `task.start`", "length 3"],
+    ),
+    (
+        "missing_task.toml",
+        &["missing_task.toml", "key `task`", "missing field"],
+    ),
+    (
+        "negative_dt.toml",
+        &["negative_dt.toml:3:", "key `dt`", "key `duration`"],
+    ),
+    (
+        "zero_physics_hz.toml",
+        &["zero_physics_hz.toml:3:", "key `physics_hz`"],
+    ),
     (
         "bad_robot.toml",
         &[
@@ -40,21 +61,105 @@ const BAD: &[(&str, &[&str])] = &[
             "key `robot.max_torque`",
         ],
     ),
-    ("slow_task.toml", &["slow_task.toml:10:", "key `task.cruise_speed`"]),
-    ("negative_friction.toml", &["negative_friction.toml:12:", "key `floor.friction`"]),
-    ("zone_two_points.toml", &["zone_two_points.toml:13:", "key `floor.zone[0].points`", "at least 3"]),
-    ("zone_bowtie.toml", &["zones_bowtie.toml:6:", "key `zone[0].points`", "self-intersecting"]),
-    ("zone_file_typo.toml", &["zones_typo.toml:6:", "key `zone[0].frction`"]),
-    ("zone_foreign_key.toml", &["zone_foreign_key.toml:15:", "key `floor.zone[0].points`", "does not belong"]),
-    ("zone_outside.toml", &["zone_outside.toml:13:", "key `floor.zone[0].center`", "outside the map"]),
-    ("zone_negative_mu.toml", &["zone_negative_mu.toml:15:", "key `floor.zone[0].friction`"]),
-    ("zone_window.toml", &["zone_window.toml:16:", "key `floor.zone[0].active`", "t1 > t0"]),
-    ("zone_mask_incomplete.toml", &["zone_mask_incomplete.toml", "key `floor.zone[0].friction_black`", "required"]),
-    ("start_outside.toml", &["start_outside.toml:8:", "key `task.start`", "outside the map"]),
-    ("goal_in_obstacle.toml", &["goal_in_obstacle.toml:9:", "key `task.goal`", "inside an obstacle"]),
-    ("start_near_shelf.toml", &["start_near_shelf.toml:8:", "key `task.start`", "closer than robot.radius"]),
-    ("particles_zero.toml", &["particles_zero.toml:12:", "key `filter.particles`"]),
-    ("resample_threshold.toml", &["resample_threshold.toml:12:", "key `filter.resample_threshold`"]),
+    (
+        "slow_task.toml",
+        &["slow_task.toml:10:", "key `task.cruise_speed`"],
+    ),
+    (
+        "negative_friction.toml",
+        &["negative_friction.toml:12:", "key `floor.friction`"],
+    ),
+    (
+        "zone_two_points.toml",
+        &[
+            "zone_two_points.toml:13:",
+            "key `floor.zone[0].points`",
+            "at least 3",
+        ],
+    ),
+    (
+        "zone_bowtie.toml",
+        &[
+            "zones_bowtie.toml:6:",
+            "key `zone[0].points`",
+            "self-intersecting",
+        ],
+    ),
+    (
+        "zone_file_typo.toml",
+        &["zones_typo.toml:6:", "key `zone[0].frction`"],
+    ),
+    (
+        "zone_foreign_key.toml",
+        &[
+            "zone_foreign_key.toml:15:",
+            "key `floor.zone[0].points`",
+            "does not belong",
+        ],
+    ),
+    (
+        "zone_outside.toml",
+        &[
+            "zone_outside.toml:13:",
+            "key `floor.zone[0].center`",
+            "outside the map",
+        ],
+    ),
+    (
+        "zone_negative_mu.toml",
+        &["zone_negative_mu.toml:15:", "key `floor.zone[0].friction`"],
+    ),
+    (
+        "zone_window.toml",
+        &[
+            "zone_window.toml:16:",
+            "key `floor.zone[0].active`",
+            "t1 > t0",
+        ],
+    ),
+    (
+        "zone_mask_incomplete.toml",
+        &[
+            "zone_mask_incomplete.toml",
+            "key `floor.zone[0].friction_black`",
+            "required",
+        ],
+    ),
+    (
+        "start_outside.toml",
+        &[
+            "start_outside.toml:8:",
+            "key `task.start`",
+            "outside the map",
+        ],
+    ),
+    (
+        "goal_in_obstacle.toml",
+        &[
+            "goal_in_obstacle.toml:9:",
+            "key `task.goal`",
+            "inside an obstacle",
+        ],
+    ),
+    (
+        "start_near_shelf.toml",
+        &[
+            "start_near_shelf.toml:8:",
+            "key `task.start`",
+            "closer than robot.radius",
+        ],
+    ),
+    (
+        "particles_zero.toml",
+        &["particles_zero.toml:12:", "key `filter.particles`"],
+    ),
+    (
+        "resample_threshold.toml",
+        &[
+            "resample_threshold.toml:12:",
+            "key `filter.resample_threshold`",
+        ],
+    ),
     (
         "camera_bad.toml",
         &[
@@ -64,26 +169,104 @@ const BAD: &[(&str, &[&str])] = &[
             "key `filter.camera_sigma`",
         ],
     ),
-    ("fault_foreign_param.toml", &["fault_foreign_param.toml:15:", "key `fault[0].speed_gain`", "encoder"]),
-    ("fault_negative_window.toml", &["fault_negative_window.toml:13:", "key `fault[0].start`", "key `fault[0].duration`"]),
-    ("fault_negative_friction.toml", &["fault_negative_friction.toml:15:", "key `fault[0].friction`"]),
-    ("fault_bad_kind.toml", &["fault_bad_kind.toml:12:", "key `fault[0].kind`", "gremlin"]),
-    ("output_every_zero.toml", &["output_every_zero.toml:12:", "key `output.every`"]),
-    ("detector_foreign.toml", &["detector_foreign.toml:13:", "key `detector.drift`"]),
-    ("missing_map_yaml.toml", &["missing_map_yaml.toml:5:", "key `map.yaml`", "nope.yaml"]),
-    ("missing_zone_file.toml", &["missing_zone_file.toml:12:", "key `floor.zones[0]`", "nope_zones.toml"]),
-    ("map_yaml_and_image.toml", &["map_yaml_and_image.toml:6:", "key `map.image`"]),
-    ("map_inline_no_resolution.toml", &["map_inline_no_resolution.toml", "key `map.resolution`"]),
-    ("yaml_negative_resolution.toml", &["neg_res.yaml:3:", "key `resolution`"]),
-    ("yaml_typo.toml", &["typo.yaml:", "key `resolutoin`", "unknown field"]),
-    ("yaml_syntax.toml", &["broken.yaml:2:", "key `resolution`", "invalid map YAML"]),
-    ("yaml_rotated.toml", &["rotated.yaml:3:", "key `origin`", "rotated"]),
-    ("yaml_thresholds.toml", &["thresholds.yaml:5:", "key `free_thresh`"]),
-    ("huge_image.toml", &["huge.pgm", "100000 × 100000", "over the limit", "key `image` of", "huge.yaml"]),
-    ("not_an_image.toml", &["garbage.pgm", "not a PGM", "key `image` of"]),
-    ("truncated_image.toml", &["truncated.pgm", "cannot decode", "key `image` of"]),
+    (
+        "fault_foreign_param.toml",
+        &[
+            "fault_foreign_param.toml:15:",
+            "key `fault[0].speed_gain`",
+            "encoder",
+        ],
+    ),
+    (
+        "fault_negative_window.toml",
+        &[
+            "fault_negative_window.toml:13:",
+            "key `fault[0].start`",
+            "key `fault[0].duration`",
+        ],
+    ),
+    (
+        "fault_negative_friction.toml",
+        &[
+            "fault_negative_friction.toml:15:",
+            "key `fault[0].friction`",
+        ],
+    ),
+    (
+        "fault_bad_kind.toml",
+        &["fault_bad_kind.toml:12:", "key `fault[0].kind`", "gremlin"],
+    ),
+    (
+        "output_every_zero.toml",
+        &["output_every_zero.toml:12:", "key `output.every`"],
+    ),
+    (
+        "detector_foreign.toml",
+        &["detector_foreign.toml:13:", "key `detector.drift`"],
+    ),
+    (
+        "missing_map_yaml.toml",
+        &["missing_map_yaml.toml:5:", "key `map.yaml`", "nope.yaml"],
+    ),
+    (
+        "missing_zone_file.toml",
+        &[
+            "missing_zone_file.toml:12:",
+            "key `floor.zones[0]`",
+            "nope_zones.toml",
+        ],
+    ),
+    (
+        "map_yaml_and_image.toml",
+        &["map_yaml_and_image.toml:6:", "key `map.image`"],
+    ),
+    (
+        "map_inline_no_resolution.toml",
+        &["map_inline_no_resolution.toml", "key `map.resolution`"],
+    ),
+    (
+        "yaml_negative_resolution.toml",
+        &["neg_res.yaml:3:", "key `resolution`"],
+    ),
+    (
+        "yaml_typo.toml",
+        &["typo.yaml:", "key `resolutoin`", "unknown field"],
+    ),
+    (
+        "yaml_syntax.toml",
+        &["broken.yaml:2:", "key `resolution`", "invalid map YAML"],
+    ),
+    (
+        "yaml_rotated.toml",
+        &["rotated.yaml:3:", "key `origin`", "rotated"],
+    ),
+    (
+        "yaml_thresholds.toml",
+        &["thresholds.yaml:5:", "key `free_thresh`"],
+    ),
+    (
+        "huge_image.toml",
+        &[
+            "huge.pgm",
+            "100000 × 100000",
+            "over the limit",
+            "key `image` of",
+            "huge.yaml",
+        ],
+    ),
+    (
+        "not_an_image.toml",
+        &["garbage.pgm", "not a PGM", "key `image` of"],
+    ),
+    (
+        "truncated_image.toml",
+        &["truncated.pgm", "cannot decode", "key `image` of"],
+    ),
     ("not_utf8.toml", &["not_utf8.toml", "not valid UTF-8"]),
-    ("does_not_exist.toml", &["does_not_exist.toml", "cannot read file"]),
+    (
+        "does_not_exist.toml",
+        &["does_not_exist.toml", "cannot read file"],
+    ),
 ];
 
 #[test]
@@ -95,7 +278,10 @@ fn every_malformed_fixture_fails_clearly() {
         let out = check(&[&path]);
         let stderr = String::from_utf8_lossy(&out.stderr);
         if out.status.code() != Some(1) {
-            failures.push(format!("{name}: exit {:?}, stderr:\n{stderr}", out.status.code()));
+            failures.push(format!(
+                "{name}: exit {:?}, stderr:\n{stderr}",
+                out.status.code()
+            ));
         }
         if stderr.contains("panicked") {
             failures.push(format!("{name}: panicked:\n{stderr}"));
@@ -121,7 +307,10 @@ fn every_bad_scenario_file_is_in_the_table() {
     for entry in std::fs::read_dir(&dir).unwrap() {
         let name = entry.unwrap().file_name().to_string_lossy().into_owned();
         if name.ends_with(".toml") && !name.starts_with("zones_") {
-            assert!(listed.contains(&name.as_str()), "{name} is not in the table");
+            assert!(
+                listed.contains(&name.as_str()),
+                "{name} is not in the table"
+            );
             count += 1;
         }
     }
@@ -130,15 +319,30 @@ fn every_bad_scenario_file_is_in_the_table() {
 
 #[test]
 fn shipped_scenarios_check_out_with_a_summary() {
-    let out = check(&[Path::new("maps/default.toml"), Path::new("maps/office.toml")]);
+    let out = check(&[
+        Path::new("maps/default.toml"),
+        Path::new("maps/office.toml"),
+    ]);
     let stdout = String::from_utf8_lossy(&out.stdout);
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(0), "{stdout}\n{stderr}");
-    assert!(stdout.contains("400 × 240 cells of 0.05 m (20.00 × 12.00 m), origin (0, 0)"), "{stdout}");
+    assert!(
+        stdout.contains("400 × 240 cells of 0.05 m (20.00 × 12.00 m), origin (0, 0)"),
+        "{stdout}"
+    );
     assert!(stdout.contains("320 × 200 cells of 0.05 m"), "{stdout}");
-    assert!(stdout.contains("\"oil spill\"") && stdout.contains("polygon"), "{stdout}");
-    assert!(stdout.contains("mask") && stdout.contains("circle") && stdout.contains("rect"), "{stdout}");
-    assert!(stdout.contains("slip") && stdout.contains("random"), "{stdout}");
+    assert!(
+        stdout.contains("\"oil spill\"") && stdout.contains("polygon"),
+        "{stdout}"
+    );
+    assert!(
+        stdout.contains("mask") && stdout.contains("circle") && stdout.contains("rect"),
+        "{stdout}"
+    );
+    assert!(
+        stdout.contains("slip") && stdout.contains("random"),
+        "{stdout}"
+    );
     assert!(stdout.contains("clearance"), "{stdout}");
 }
 
