@@ -85,16 +85,21 @@ pub struct MapParams {
 pub fn read_yaml(src: &Source, rel: &Path) -> Result<MapParams, ConfigError> {
     let shown = src.display(rel);
     let text = src.read_text(rel)?;
-    let y: MapYaml = parse_yaml(&text).map_err(|e| yaml_error(&shown, &text, &e))?;
+    parse_map_yaml(&shown, &text, rel.parent().unwrap_or(Path::new("")))
+}
+
+/// Parse and check map_server YAML `text` (shown as `shown` in errors); the
+/// image path comes back joined to `dir`.
+pub fn parse_map_yaml(shown: &Path, text: &str, dir: &Path) -> Result<MapParams, ConfigError> {
+    let y: MapYaml = parse_yaml(text).map_err(|e| yaml_error(shown, text, &e))?;
     if y.origin.len() != 3 {
         return Err(ConfigError::new(
-            &shown,
+            shown,
             Some("origin"),
             format!("must be [x, y, yaw], got {} numbers", y.origin.len()),
         )
-        .located_yaml(&text, "origin"));
+        .located_yaml(text, "origin"));
     }
-    let dir = rel.parent().unwrap_or(Path::new(""));
     let p = MapParams {
         image: dir.join(&y.image),
         resolution: y.resolution,
@@ -104,9 +109,9 @@ pub fn read_yaml(src: &Source, rel: &Path) -> Result<MapParams, ConfigError> {
         free_thresh: y.free_thresh,
         mode: y.mode.unwrap_or_default(),
     };
-    check_params(&p, &shown).map_err(|e| {
+    check_params(&p, shown).map_err(|e| {
         let key = e.key.clone().unwrap_or_default();
-        e.located_yaml(&text, &key)
+        e.located_yaml(text, &key)
     })?;
     Ok(p)
 }

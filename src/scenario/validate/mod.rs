@@ -724,7 +724,8 @@ impl Checker<'_> {
                 continue;
             }
             if radius.is_finite() && radius > 0.0 {
-                let d = grid.obstacle_distance(x, y, radius, unknown);
+                // Capped at the map's diagonal: the search grows with its radius.
+                let d = grid.obstacle_distance(x, y, radius.min(diagonal(grid)), unknown);
                 if d < radius {
                     self.fail(
                         key,
@@ -782,7 +783,7 @@ impl Checker<'_> {
                 params: fault_params(f),
             })
             .collect();
-        let cap = (4.0 * s.robot.radius).max(1.0);
+        let cap = (4.0 * s.robot.radius).max(1.0).min(diagonal(g));
         let point = |x: f64, y: f64, theta: Option<f64>| PointSummary {
             x,
             y,
@@ -816,6 +817,11 @@ impl Checker<'_> {
             goal: point(s.task.goal[0], s.task.goal[1], None),
         }
     }
+}
+
+/// Length of the map's diagonal, m.
+fn diagonal(g: &OccupancyGrid) -> f64 {
+    g.width_m().hypot(g.height_m())
 }
 
 fn fault_params(f: &FaultSpec) -> String {
