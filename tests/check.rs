@@ -262,6 +262,31 @@ const BAD: &[(&str, &[&str])] = &[
         "truncated_image.toml",
         &["truncated.pgm", "cannot decode", "key `image` of"],
     ),
+    (
+        "huge_png.toml",
+        &[
+            "huge_png.toml:5:",
+            "key `map.image`",
+            "huge.png",
+            "over the limit",
+        ],
+    ),
+    (
+        "bad_crc_png.toml",
+        &["bad_crc.png", "CRC", "key `image` of", "bad_crc.yaml"],
+    ),
+    (
+        "zone_mask_missing_yaml.toml",
+        &[
+            "zone_mask_missing_yaml.toml:14:",
+            "key `floor.zone[0].yaml`",
+            "no_such_mask.yaml",
+        ],
+    ),
+    (
+        "zone_incline.toml",
+        &["zone_incline.toml:16:", "key `floor.zone[0].incline`"],
+    ),
     ("not_utf8.toml", &["not_utf8.toml", "not valid UTF-8"]),
     (
         "does_not_exist.toml",
@@ -403,4 +428,85 @@ fn nav2_warehouse_scenario_checks_out() {
         stdout.contains("1006 × 1674 cells of 0.03 m (30.18 × 50.22 m), origin (-15.1, -25)"),
         "{stdout}"
     );
+}
+
+/// The library API the other commands use: all errors of a file at once, each
+/// with file, key and line.
+#[test]
+fn validate_collects_every_error_with_file_key_and_line() {
+    use slipwatch::scenario::validate::validate;
+    use slipwatch::scenario::{LoadedScenario, Source};
+    let text = r#"name = "many"
+dt = 0.0
+[map]
+yaml = "warehouse.yaml"
+[robot]
+mass = -8.0
+[task]
+start = [-3.0, 1.0, 0.0]
+goal = [3.4, 5.0]
+[floor]
+friction = -1.0
+[[floor.zone]]
+shape = "rect"
+min = [4.0, 1.0]
+max = [3.0, 2.0]
+radius = 2.0
+friction = 0.1
+[[fault]]
+kind = "actuator"
+start = 1.0
+duration = 0.0
+stuck = true
+[filter]
+particles = 0
+[output]
+every = 0
+"#;
+    let ls = LoadedScenario::from_text(
+        PathBuf::from("many.toml"),
+        Source::Dir(root().join("maps")),
+        text.to_string(),
+    )
+    .unwrap();
+    let errors = validate(&ls).unwrap_err();
+    let keys: Vec<(&str, usize)> = errors
+        .iter()
+        .map(|e| {
+            assert_eq!(e.file, Path::new("many.toml"));
+            (e.key.as_deref().unwrap(), e.line.unwrap())
+        })
+        .collect();
+    for want in [
+        ("dt", 2),
+        ("robot.mass", 6),
+        ("task.start", 8),
+        ("task.goal", 9),
+        ("floor.friction", 11),
+        ("floor.zone[0].radius", 16),
+        ("floor.zone[0].max", 15),
+        ("fault[0].duration", 21),
+        ("fault[0].stuck", 22),
+        ("filter.particles", 24),
+        ("output.every", 26),
+    ] {
+        assert!(keys.contains(&want), "{want:?} not in {keys:?}");
+    }
+    assert_eq!(errors.len(), 11, "{errors:#?}");
+}
+
+#[test]
+fn load_default_and_report_fields() {
+    use slipwatch::scenario::validate::{load, validate};
+    let ls = load(Path::new("default")).unwrap();
+    let (world, report) = validate(&ls).unwrap();
+    assert_eq!((report.map.width, report.map.height), (400, 240));
+    assert_eq!(report.map.cells(), world.grid.values.len());
+    assert!(report.map.free_fraction() > 0.5 && report.map.free_fraction() < 1.0);
+    assert_eq!(report.zones.len(), 1);
+    assert!((report.zones[0].area - 3.9 * 1.2).abs() < 1e-9);
+    assert_eq!(report.faults.len(), 1);
+    assert!(report.start.clearance >= 0.22 && report.goal.clearance >= 0.22);
+    let errs = load(Path::new("tests/fixtures/bad/does_not_exist.toml")).unwrap_err();
+    assert_eq!(errs.len(), 1);
 }
