@@ -393,6 +393,13 @@ impl Checker<'_> {
         }
         if let TimeSpec::Fixed(t) = f.start {
             self.non_negative(&key("start"), t, " s (or \"random\")");
+            let run = self.ls.scenario.duration;
+            if t.is_finite() && run.is_finite() && t >= run {
+                self.fail(
+                    &key("start"),
+                    format!("{t} s is not before the end of the run (duration = {run} s)"),
+                );
+            }
         }
         if let TimeSpec::Fixed(d) = f.duration {
             self.positive(&key("duration"), d, " s (or \"random\")");
