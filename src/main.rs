@@ -1,22 +1,51 @@
 //! The `slipwatch` command line: parse, delegate to the library, print.
 
 use clap::{Parser, Subcommand};
+use slipwatch::scenario::FramesKind;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
 #[derive(Parser)]
-#[command(
-    name = "slipwatch",
-    version,
-    about = "Exogenous fault detection of wheeled robots, in simulation"
-)]
+#[command(name = "slipwatch", version, about = "Exogenous fault detection of wheeled robots, in simulation")]
 struct Cli {
     #[command(subcommand)]
     command: Command,
 }
 
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum Frames {
+    None,
+    Camera,
+    View,
+    Both,
+}
+
+impl From<Frames> for FramesKind {
+    fn from(f: Frames) -> Self {
+        match f {
+            Frames::None => FramesKind::None,
+            Frames::Camera => FramesKind::Camera,
+            Frames::View => FramesKind::View,
+            Frames::Both => FramesKind::Both,
+        }
+    }
+}
+
 #[derive(Subcommand)]
 enum Command {
+    /// Run a scenario end to end (no SCENARIO: the embedded default).
+    Run {
+        scenario: Option<PathBuf>,
+        /// Output folder (default out/<name>/).
+        #[arg(short, long)]
+        out: Option<PathBuf>,
+        /// Override the scenario seed.
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Which frames to write (default: the scenario's output.frames).
+        #[arg(long, value_enum)]
+        frames: Option<Frames>,
+    },
     /// Validate scenario files and print a summary of each.
     Check {
         #[arg(required = true)]
@@ -28,13 +57,72 @@ enum Command {
         #[arg(short, long)]
         out: Option<PathBuf>,
     },
+    /// Run scenario files (or folders of them) with [expect] tables.
+    Test {
+        #[arg(required = true)]
+        paths: Vec<PathBuf>,
+        /// Also write a JUnit XML report.
+        #[arg(long)]
+        junit: Option<PathBuf>,
+        /// Scenarios run at once (default: one per core).
+        #[arg(long)]
+        jobs: Option<usize>,
+    },
+    /// Monte-Carlo sweep over seeds and random faults (`sweep merge DIR…` combines shards).
+    Sweep {
+        /// The scenario, or `merge` followed by shard folders.
+        #[arg(required = true)]
+        args: Vec<PathBuf>,
+        #[arg(long, default_value_t = 100)]
+        runs: usize,
+        /// Parallel runs (default: one per core).
+        #[arg(long)]
+        jobs: Option<usize>,
+        /// Run only shard I of N (1-based), e.g. 2/4.
+        #[arg(long)]
+        shard: Option<slipwatch::sweep::Shard>,
+        /// Output folder (default out/<name>-sweep/).
+        #[arg(short, long)]
+        out: Option<PathBuf>,
+    },
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let code = match cli.command {
+        Command::Run { scenario, out, seed, frames } => slipwatch::run::run_command(
+            scenario.as_deref(),
+            &slipwatch::run::RunOverrides { out, seed, frames: frames.map(Into::into) },
+        ),
         Command::Check { scenarios } => slipwatch::scenario::validate::check_command(&scenarios),
         Command::Plan { scenario, out } => slipwatch::plan::plan_command(&scenario, out.as_deref()),
+        Command::Test { paths, junit, jobs } => slipwatch::sweep::test_command(&paths, junit.as_deref(), jobs),
+        Command::Sweep { args, runs, jobs, shard, out } => sweep(args, runs, jobs, shard, out),
     };
     ExitCode::from(code)
+}
+
+fn sweep(
+    args: Vec<PathBuf>,
+    runs: usize,
+    jobs: Option<usize>,
+    shard: Option<slipwatch::sweep::Shard>,
+    out: Option<PathBuf>,
+) -> u8 {
+    if args[0].as_os_str() == "merge" {
+        let Some(out) = out else {
+            eprintln!("error: sweep merge needs -o DIR for the merged result");
+            return 2;
+        };
+        if args.len() < 2 {
+            eprintln!("error: sweep merge needs the shard folders");
+            return 2;
+        }
+        return slipwatch::sweep::merge_command(&args[1..], &out);
+    }
+    if args.len() != 1 {
+        eprintln!("error: sweep takes one scenario (or `merge DIR…`)");
+        return 2;
+    }
+    slipwatch::sweep::sweep_command(&args[0], slipwatch::sweep::SweepOptions { runs, jobs, shard, out, progress: true })
 }

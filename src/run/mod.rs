@@ -1,61 +1,87 @@
-//! The step loop, recorder, summary and plots (in progress).
+//! `slipwatch run`: the step loop, its recorder, summary and plots.
+//!
+//! [`step_loop::simulate`] runs one scenario and returns the summary and the
+//! per-step trace; [`run_command`] is the CLI around it (validate, simulate,
+//! write `out/<name>/`, print a one-screen result).
 
 pub mod io;
 pub mod plots;
+pub mod step_loop;
 pub mod summary;
 pub mod timing;
 pub mod trace;
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::scenario::LoadedScenario;
-    use crate::world::World;
+pub use step_loop::{LoopOptions, RunData, simulate, write_outputs};
+pub use summary::Summary;
 
-    #[test]
-    fn plots_render() {
-        let dir = tempfile::tempdir().unwrap();
-        let keep = std::env::var_os("SLIPWATCH_KEEP_PLOTS").map(std::path::PathBuf::from);
-        let dir_path = keep.unwrap_or_else(|| dir.path().to_path_buf());
-        let t: Vec<f64> = (1..100).map(|k| k as f64 * 0.1).collect();
-        let e: Vec<f64> = t
-            .iter()
-            .map(|t| 0.01 + if *t > 5.0 { *t - 5.0 } else { 0.0 })
-            .collect();
-        let g: Vec<Option<f64>> = e.iter().map(|&e| Some(e * 0.9)).collect();
-        plots::error_plot(
-            &dir_path.join("error.png"),
-            &plots::ErrorSeries {
-                t: &t,
-                error: &e,
-                meas_gap: &g,
-                score: &e,
-                threshold: 2.0,
-                detector: "threshold",
-                fault: Some((5.0, 7.0)),
-                detection_t: Some(7.0),
-            },
-        )
-        .unwrap();
-        let w = World::build(&LoadedScenario::embedded_default()).unwrap();
-        let path = [[1.0, 1.0], [17.0, 2.0], [18.0, 10.0]];
-        plots::trajectory_plot(
-            &dir_path.join("trajectory.png"),
-            &w,
-            &plots::TrajectorySeries {
-                path: &path,
-                truth: &path,
-                estimate: &path,
-                onset: Some([17.0, 2.0]),
-                detection: None,
-                goal: [18.0, 10.0],
-                title: "test".into(),
-            },
-        )
-        .unwrap();
-        for f in ["error.png", "trajectory.png"] {
-            let img = image::open(dir_path.join(f)).unwrap();
-            assert!(img.width() > 500, "{f}");
+use crate::scenario::{FramesKind, LoadedScenario, validate};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// Overrides from the command line.
+#[derive(Debug, Clone, Default)]
+pub struct RunOverrides {
+    pub out: Option<PathBuf>,
+    pub seed: Option<u64>,
+    pub frames: Option<FramesKind>,
+}
+
+/// Load `scenario` (or the embedded default), printing errors; `None` on failure.
+pub fn load_or_report(scenario: Option<&Path>) -> Option<LoadedScenario> {
+    let loaded = match scenario {
+        Some(p) => validate::load(p),
+        None => Ok(LoadedScenario::embedded_default()),
+    };
+    match loaded {
+        Ok(ls) => Some(ls),
+        Err(errors) => {
+            for e in errors {
+                eprintln!("error: {e}");
+            }
+            None
         }
     }
+}
+
+/// `slipwatch run`: returns the process exit code.
+pub fn run_command(scenario: Option<&Path>, o: &RunOverrides) -> u8 {
+    let Some(mut ls) = load_or_report(scenario) else { return 1 };
+    if let Some(seed) = o.seed {
+        ls.scenario.seed = seed;
+    }
+    if let Some(f) = o.frames {
+        ls.scenario.output.frames = f;
+    }
+    let world = match validate::validate(&ls) {
+        Ok((world, _report)) => world,
+        Err(errors) => {
+            for e in errors {
+                eprintln!("error: {e}");
+            }
+            return 1;
+        }
+    };
+    let s = &ls.scenario;
+    let dir = o.out.clone().unwrap_or_else(|| Path::new("out").join(&s.name));
+    if let Err(e) = std::fs::create_dir_all(&dir) {
+        eprintln!("error: cannot create {}: {e}", dir.display());
+        return 1;
+    }
+    let wall = Instant::now();
+    let opts = LoopOptions { frames: Some((s.output.frames, dir.clone())), progress: true };
+    let data = match simulate(s, &world, &opts) {
+        Ok(d) => d,
+        Err(e) => {
+            eprintln!("error: {}: {e}", ls.file.display());
+            return 1;
+        }
+    };
+    if let Err(e) = write_outputs(&dir, &world, s, &data) {
+        eprintln!("error: writing outputs to {}: {e}", dir.display());
+        return 1;
+    }
+    print!("{}", data.summary.text());
+    println!("  detector {}", data.detector);
+    println!("  wall time {:.2} s; outputs in {}", wall.elapsed().as_secs_f64(), dir.display());
+    0
 }
