@@ -129,6 +129,9 @@ pub fn polygon_area(p: &[[f64; 2]]) -> f64 {
 
 /// Even-odd rule.
 pub fn point_in_polygon(p: &[[f64; 2]], x: f64, y: f64) -> bool {
+    if p.len() < 3 {
+        return false;
+    }
     let mut inside = false;
     let mut j = p.len() - 1;
     for i in 0..p.len() {
@@ -149,8 +152,10 @@ pub struct FloorSample {
     pub slope_accel: [f64; 2],
 }
 
-/// Size of the bucket grid cells, m.
+/// Size of the bucket grid cells, m (grown for huge maps, see [`MAX_BUCKETS_SIDE`]).
 const BUCKET: f64 = 1.0;
+/// Most buckets along a side, so a map of kilometres does not allocate millions of buckets.
+const MAX_BUCKETS_SIDE: usize = 1024;
 
 /// Nominal μ plus zones, with a bucket index over their bounding boxes.
 #[derive(Debug, Clone)]
@@ -158,6 +163,8 @@ pub struct FrictionField {
     pub nominal: f64,
     pub zones: Vec<Zone>,
     origin: [f64; 2],
+    /// Bucket side, m.
+    cell: f64,
     nx: usize,
     ny: usize,
     buckets: Vec<Vec<u32>>,
@@ -166,14 +173,20 @@ pub struct FrictionField {
 impl FrictionField {
     /// Index `zones` over the area `bounds` = `[min_x, min_y, max_x, max_y]`.
     pub fn new(nominal: f64, zones: Vec<Zone>, bounds: [f64; 4]) -> Self {
-        let nx = (((bounds[2] - bounds[0]) / BUCKET).ceil() as usize).clamp(1, 4096);
-        let ny = (((bounds[3] - bounds[1]) / BUCKET).ceil() as usize).clamp(1, 4096);
+        let (wx, wy) = (bounds[2] - bounds[0], bounds[3] - bounds[1]);
+        let extent = wx.max(wy);
+        let cell = if extent.is_finite() {
+            BUCKET.max(extent / MAX_BUCKETS_SIDE as f64)
+        } else {
+            BUCKET
+        };
+        let nx = ((wx / cell).ceil() as usize).clamp(1, MAX_BUCKETS_SIDE);
+        let ny = ((wy / cell).ceil() as usize).clamp(1, MAX_BUCKETS_SIDE);
         let mut buckets = vec![Vec::new(); nx * ny];
         let origin = [bounds[0], bounds[1]];
         for (k, z) in zones.iter().enumerate() {
-            let cl = |v: f64, o: f64, n: usize| {
-                (((v - o) / BUCKET).floor().max(0.0) as usize).min(n - 1)
-            };
+            let cl =
+                |v: f64, o: f64, n: usize| (((v - o) / cell).floor().max(0.0) as usize).min(n - 1);
             for j in cl(z.bbox[1], origin[1], ny)..=cl(z.bbox[3], origin[1], ny) {
                 for i in cl(z.bbox[0], origin[0], nx)..=cl(z.bbox[2], origin[0], nx) {
                     buckets[j * nx + i].push(k as u32);
@@ -184,6 +197,7 @@ impl FrictionField {
             nominal,
             zones,
             origin,
+            cell,
             nx,
             ny,
             buckets,
@@ -192,8 +206,8 @@ impl FrictionField {
 
     #[inline]
     fn bucket(&self, x: f64, y: f64) -> &[u32] {
-        let fi = ((x - self.origin[0]) / BUCKET).floor();
-        let fj = ((y - self.origin[1]) / BUCKET).floor();
+        let fi = ((x - self.origin[0]) / self.cell).floor();
+        let fj = ((y - self.origin[1]) / self.cell).floor();
         let i = (fi.max(0.0) as usize).min(self.nx - 1);
         let j = (fj.max(0.0) as usize).min(self.ny - 1);
         &self.buckets[j * self.nx + i]
@@ -366,6 +380,22 @@ mod tests {
         assert!(f.slippery(5.0, 0.5, 0.0));
         // Outside the indexed bounds still works (clamped buckets).
         assert_eq!(f.mu(-5.0, -5.0, 0.0), 0.8);
+    }
+
+    #[test]
+    fn huge_maps_get_coarser_buckets_not_millions() {
+        let z = zone(
+            ZoneGeometry::Circle {
+                center: [39_000.0, 20_000.0],
+                radius: 2.0,
+            },
+            0.1,
+            [38_998.0, 19_998.0, 39_002.0, 20_002.0],
+        );
+        let f = FrictionField::new(0.8, vec![z], [0.0, 0.0, 40_000.0, 24_000.0]);
+        assert!(f.nx <= MAX_BUCKETS_SIDE && f.ny <= MAX_BUCKETS_SIDE);
+        assert_eq!(f.mu(39_000.0, 20_000.0, 0.0), 0.1);
+        assert_eq!(f.mu(39_003.0, 20_000.0, 0.0), 0.8);
     }
 
     #[test]
