@@ -139,7 +139,12 @@ impl Sim {
         faults: &[ResolvedFault],
         sp: SimParams,
     ) -> Sim {
-        let r = s.robot.clone();
+        let mut r = s.robot.clone();
+        // Scenario validation rejects non-positive masses and inertias; guard here anyway so
+        // a bad value gives a visibly wrong simulation instead of NaNs.
+        r.mass = r.mass.max(1e-6);
+        r.inertia = r.inertia.max(1e-9);
+        r.wheel_inertia = r.wheel_inertia.max(1e-9);
         let hz = s.physics_hz.max(1) as f64;
         let h = 1.0 / hz;
         let start = Pose::new(s.task.start[0], s.task.start[1], s.task.start[2]);
@@ -192,7 +197,9 @@ impl Sim {
         }
     }
 
-    /// Advance one control period with wheel-speed commands `[left, right]`, rad/s.
+    /// Advance one control period with wheel-speed commands `[left, right]`, rad/s
+    /// (clamped to ±`max_wheel_speed`): `round(physics_hz · dt)` substeps, so exactly `dt`
+    /// when `physics_hz · dt` is an integer (the defaults: 50).
     pub fn step(&mut self, cmd: [f64; 2]) -> SimStep {
         self.advance(Drive::Speed(cmd))
     }
