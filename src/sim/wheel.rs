@@ -6,7 +6,11 @@
 //!   same substep as rapier).
 //! * **Motor**: a wheel-speed PI loop run every substep on the *sensed* speed (the encoder
 //!   signal after any encoder fault, so a faulty encoder really changes how the wheel
-//!   turns), clamped to ±`max_torque` with conditional-integration anti-windup; the torque
+//!   turns). The loop's feedback is the instantaneous spin rate, not the tick-quantised
+//!   per-control-step reading the robot's software sees (a motor driver estimates speed
+//!   from tick timing at a high rate; quantising a 2 ms window at 2048 ticks/rev would be
+//!   ±1.5 rad/s of noise). Gains kp = 0.4 N m s/rad, ki = 8 N m/rad put the loaded loop
+//!   (I_w + m R²/2 ≈ 0.012 kg m²) at ζ ≈ 0.65, ≈ 0.1 s rise. Torque clamped to ±`max_torque` with conditional-integration anti-windup; the torque
 //!   fades linearly to zero between `max_wheel_speed` and 1.1·`max_wheel_speed` of the true
 //!   spin (a motor's speed limit); actuator faults then map the torque.
 //! * **Tyre**: the contact slip velocity `s = (R φ̇ − v_long, −v_lat)` gives the force
