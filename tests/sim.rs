@@ -125,6 +125,14 @@ fn rapier_matches_lagrangian_model_and_eq1() {
             max_w = max_w.max((out.velocity[2] - w_kin).abs());
         }
         let travelled = (st.q[0] - 10.0).hypot(st.q[1] - 20.0);
+        let (ke_sim, ke_model) = (sim.kinetic_energy(), dynm.kinetic_energy(&st));
+        println!("d={d} {kind}: kinetic energy sim {ke_sim:.5} J, model {ke_model:.5} J");
+        // Energy: the tyre creep dissipates F·s — in the coasting arc ≈ 2 × 0.7 N × 0.2 mm/s
+        // ≈ 0.3 mW, 2 mJ over 6 s, 0.17 % of the kinetic energy (measured ≤ 0.24 %).
+        assert!(
+            ((ke_sim - ke_model) / ke_model).abs() < 5e-3 && ke_sim <= ke_model * (1.0 + 1e-4),
+            "{kind}: KE"
+        );
         println!(
             "d={d} {kind}: travelled {travelled:.3} m, turned {:.3} rad; max |Δpos| {max_pos:.2e} m, \
              |Δθ| {max_th:.2e} rad, |v−v_Eq1| {max_v:.2e} m/s, |ω−ω_Eq1| {max_w:.2e} rad/s",
