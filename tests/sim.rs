@@ -89,7 +89,8 @@ fn profile(kind: &str, t: f64) -> [f64; 2] {
 /// 3.2 mm and heading 4.2e-3 rad (d = 0.05, turn in place, 5.4 rad turned while drifting
 /// 0.82 m), elsewhere ≤ 1.3 mm and ≤ 1.5e-3 rad; Eq. 1 twist vs body twist ≤ 0.25 mm/s and
 /// ≤ 1e-3 rad/s. Asserted, ≈ 3× above: position ≤ 1 cm, heading ≤ 0.01 rad, ≤ 1 mm/s and
-/// ≤ 3e-3 rad/s.
+/// ≤ 3e-3 rad/s. Kinetic energy (chassis + wheels) matches the model's within 0.5 % and
+/// never exceeds it: the tyre creep dissipates F·s (measured ≤ 0.24 %).
 #[test]
 fn rapier_matches_lagrangian_model_and_eq1() {
     for (d, kind) in [0.0, 0.05]
