@@ -544,3 +544,11 @@ fn nav2_warehouse_smoke() {
     let o = o.unwrap();
     assert!(o.pose.x > 0.6 && o.contacts == 0, "{o:?}");
 }
+
+/// `Sim` can move to another thread (sweeps run scenarios in parallel).
+#[test]
+fn sim_is_send() {
+    fn is_send<T: Send>() {}
+    is_send::<Sim>();
+    is_send::<SimStep>();
+}
