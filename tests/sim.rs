@@ -89,7 +89,8 @@ fn profile(kind: &str, t: f64) -> [f64; 2] {
 /// 3.2 mm and heading 4.2e-3 rad (d = 0.05, turn in place, 5.4 rad turned while drifting
 /// 0.82 m), elsewhere ≤ 1.3 mm and ≤ 1.5e-3 rad; Eq. 1 twist vs body twist ≤ 0.25 mm/s and
 /// ≤ 1e-3 rad/s. Asserted, ≈ 3× above: position ≤ 1 cm, heading ≤ 0.01 rad, ≤ 1 mm/s and
-/// ≤ 3e-3 rad/s.
+/// ≤ 3e-3 rad/s. Kinetic energy (chassis + wheels) matches the model's within 0.5 % and
+/// never exceeds it: the tyre creep dissipates F·s (measured ≤ 0.24 %).
 #[test]
 fn rapier_matches_lagrangian_model_and_eq1() {
     for (d, kind) in [0.0, 0.05]
@@ -125,6 +126,14 @@ fn rapier_matches_lagrangian_model_and_eq1() {
             max_w = max_w.max((out.velocity[2] - w_kin).abs());
         }
         let travelled = (st.q[0] - 10.0).hypot(st.q[1] - 20.0);
+        let (ke_sim, ke_model) = (sim.kinetic_energy(), dynm.kinetic_energy(&st));
+        println!("d={d} {kind}: kinetic energy sim {ke_sim:.5} J, model {ke_model:.5} J");
+        // Energy: the tyre creep dissipates F·s — in the coasting arc ≈ 2 × 0.7 N × 0.2 mm/s
+        // ≈ 0.3 mW, 2 mJ over 6 s, 0.17 % of the kinetic energy (measured ≤ 0.24 %).
+        assert!(
+            ((ke_sim - ke_model) / ke_model).abs() < 5e-3 && ke_sim <= ke_model * (1.0 + 1e-4),
+            "{kind}: KE"
+        );
         println!(
             "d={d} {kind}: travelled {travelled:.3} m, turned {:.3} rad; max |Δpos| {max_pos:.2e} m, \
              |Δθ| {max_th:.2e} rad, |v−v_Eq1| {max_v:.2e} m/s, |ω−ω_Eq1| {max_w:.2e} rad/s",
@@ -534,4 +543,12 @@ fn nav2_warehouse_smoke() {
     }
     let o = o.unwrap();
     assert!(o.pose.x > 0.6 && o.contacts == 0, "{o:?}");
+}
+
+/// `Sim` can move to another thread (sweeps run scenarios in parallel).
+#[test]
+fn sim_is_send() {
+    fn is_send<T: Send>() {}
+    is_send::<Sim>();
+    is_send::<SimStep>();
 }

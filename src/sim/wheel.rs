@@ -6,7 +6,11 @@
 //!   same substep as rapier).
 //! * **Motor**: a wheel-speed PI loop run every substep on the *sensed* speed (the encoder
 //!   signal after any encoder fault, so a faulty encoder really changes how the wheel
-//!   turns), clamped to ±`max_torque` with conditional-integration anti-windup; the torque
+//!   turns). The loop's feedback is the instantaneous spin rate, not the tick-quantised
+//!   per-control-step reading the robot's software sees (a motor driver estimates speed
+//!   from tick timing at a high rate; quantising a 2 ms window at 2048 ticks/rev would be
+//!   ±1.5 rad/s of noise). Gains kp = 0.4 N m s/rad, ki = 8 N m/rad put the loaded loop
+//!   (I_w + m R²/2 ≈ 0.012 kg m²) at ζ ≈ 0.65, ≈ 0.1 s rise. Torque clamped to ±`max_torque` with conditional-integration anti-windup; the torque
 //!   fades linearly to zero between `max_wheel_speed` and 1.1·`max_wheel_speed` of the true
 //!   spin (a motor's speed limit); actuator faults then map the torque.
 //! * **Tyre**: the contact slip velocity `s = (R φ̇ − v_long, −v_lat)` gives the force
@@ -107,7 +111,7 @@ pub fn rolling_torque(p: &WheelParams, speed: f64) -> f64 {
 /// anisotropic: the rim of a wheel is ~10× lighter than the chassis sideways), where
 /// a = |s⁺|; the scalar a is found by false position (Illinois) on [0, |s_pred|].
 pub fn tyre_force(slip_pred: [f64; 2], inv_mass: [f64; 2], mu_n: f64, s0: f64, h: f64) -> [f64; 2] {
-    let mag = slip_pred[0].hypot(slip_pred[1]);
+    let mag = libm::hypot(slip_pred[0], slip_pred[1]);
     if mag <= 0.0 || mu_n <= 0.0 {
         return [0.0; 2];
     }
@@ -127,7 +131,7 @@ pub fn tyre_force(slip_pred: [f64; 2], inv_mass: [f64; 2], mu_n: f64, s0: f64, h
     };
     let resid = |a: f64| {
         let e = end_slip(secant(a));
-        e[0].hypot(e[1]) - a
+        libm::hypot(e[0], e[1]) - a
     };
     let (mut lo, mut hi) = (0.0f64, mag);
     let (mut flo, mut fhi) = (resid(lo), resid(hi));
