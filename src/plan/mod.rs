@@ -11,7 +11,8 @@
 //!    batches, k nearest neighbours via a kiddo k-d tree (k fixed, or PRM*'s
 //!    k(n) = ⌈e·(1 + 1/d)·ln n⌉), union-find components; stops as soon as
 //!    start and goal are connected or `planner.samples` are used.
-//! 3. [`astar`] on the roadmap, then [`smooth`] (collision-checked shortcuts).
+//! 3. [`astar`] on the roadmap, then [`smooth`] (collision-checked shortcuts)
+//!    and [`corners`] (sharp corners replaced by collision-checked arcs).
 //! 4. [`trajectory`]: the smoothed polyline as a timed reference.
 //!
 //! When there is no path, [`PlanError::NoPath`] says how many samples were
@@ -20,6 +21,7 @@
 
 pub mod astar;
 pub mod collision;
+pub mod corners;
 pub mod prm;
 pub mod regions;
 pub mod render;
@@ -208,7 +210,7 @@ pub fn plan(s: &Scenario, world: &World) -> Result<Plan, PlanError> {
         });
     };
     let raw_path: Vec<[f64; 2]> = idx.iter().map(|&i| roadmap.nodes[i]).collect();
-    let path = smooth::smooth(&col, &raw_path);
+    let path = corners::round_corners(&col, &smooth::smooth(&col, &raw_path));
     Ok(Plan {
         length: path_length(&path),
         roadmap,

@@ -145,7 +145,7 @@ pub fn render_roadmap(world: &World, plan: &Plan, s: &Scenario) -> RgbImage {
         let mut pb = PathBuilder::new();
         for &q in &plan.path {
             let (x, y) = v.px(q);
-            pb.push_circle(x, y, 2.2 * unit);
+            pb.push_circle(x, y, 1.4 * unit);
         }
         if let Some(c) = pb.finish() {
             pm.fill_path(&c, &paint(215, 25, 35, 255), FillRule::Winding, id, None);
