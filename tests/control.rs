@@ -111,9 +111,11 @@ fn closed_loop(
 }
 
 fn default_scenario() -> (Scenario, World) {
-    let ls =
-        LoadedScenario::from_path(&Path::new(env!("CARGO_MANIFEST_DIR")).join("maps/default.toml"))
-            .unwrap();
+    scenario("maps/default.toml")
+}
+
+fn scenario(rel: &str) -> (Scenario, World) {
+    let ls = LoadedScenario::from_path(&Path::new(env!("CARGO_MANIFEST_DIR")).join(rel)).unwrap();
     let w = World::build(&ls).unwrap();
     (ls.scenario, w)
 }
@@ -180,4 +182,16 @@ fn stops_at_goal_and_stays_stopped() {
     let mut rng = stream(1, "x");
     let far = Pose::new(rng.random_range(0.0..5.0), 1.0, 0.0);
     assert_eq!(c.update(t + 0.2, far), [0.0, 0.0]);
+}
+
+#[test]
+fn tracks_office_trajectory_to_goal() {
+    let (s, w) = scenario("maps/office.toml");
+    let r = closed_loop(&s, &w, 0.02, 0.2, 0.05, |_| 1.0);
+    println!(
+        "office: goal at {:?} s, cross-track mean {:.4} max {:.4} m",
+        r.reached_at, r.mean_ct, r.max_ct
+    );
+    assert!(r.reached_at.is_some_and(|t| t < s.duration));
+    assert!(r.max_ct < 0.1, "max cross-track {}", r.max_ct);
 }
