@@ -112,3 +112,48 @@ fn plan_default_settings() -> usize {
         .map(|p| p.path.len())
         .unwrap_or(0)
 }
+
+fn random_nodes(n: usize) -> Vec<[f64; 2]> {
+    use rand::RngExt;
+    let mut rng = slipwatch::rng::stream(7, "bench");
+    (0..n)
+        .map(|_| [rng.random_range(0.0..30.0), rng.random_range(0.0..15.0)])
+        .collect()
+}
+
+/// Neighbour search alone (no collision checks): k = 10 for every node.
+#[divan::bench(args = SIZES, sample_count = 20)]
+fn knn_only_kdtree(n: usize) -> usize {
+    use kiddo::{ImmutableKdTree, SquaredEuclidean};
+    let nodes = random_nodes(n);
+    let t = ImmutableKdTree::<f64, 2>::new_from_slice(&nodes).unwrap();
+    let k = std::num::NonZero::new(11).unwrap();
+    nodes
+        .iter()
+        .map(|p| {
+            t.query(p)
+                .nearest_n::<SquaredEuclidean<f64>>(k)
+                .execute()
+                .len()
+        })
+        .sum()
+}
+
+#[divan::bench(args = SIZES, sample_count = 20)]
+fn knn_only_brute_force(n: usize) -> usize {
+    let nodes = random_nodes(n);
+    let mut d: Vec<(f64, usize)> = Vec::with_capacity(n);
+    let mut total = 0;
+    for q in &nodes {
+        d.clear();
+        d.extend(
+            nodes
+                .iter()
+                .enumerate()
+                .map(|(i, p)| ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2), i)),
+        );
+        d.select_nth_unstable_by(10, |a, b| a.0.total_cmp(&b.0));
+        total += d[..11].len();
+    }
+    total
+}
