@@ -48,6 +48,21 @@ fn check_pairs(ls: &LoadedScenario, world: &World, pairs: &[([f64; 2], [f64; 2])
         let straight = (b[0] - a[0]).hypot(b[1] - a[1]);
         assert!(p.length >= straight - 1e-9);
         assert_collision_free(world, &s, &p);
+        // The timed reference stays within MAX_DEVIATION of the checked path.
+        let tr = Trajectory::new(&p.path, &s);
+        let fp = s.robot.radius + s.planner.clearance;
+        let mut t = 0.0;
+        while t <= tr.duration() {
+            let r = tr.reference(t).pose;
+            let c = world.clearance(r.x, r.y, fp + 0.1);
+            assert!(
+                c >= fp - plan::trajectory::MAX_DEVIATION,
+                "reference at t={t:.2} ({:.3},{:.3}): clearance {c:.4}",
+                r.x,
+                r.y
+            );
+            t += 0.02;
+        }
         println!(
             "{}: {a:?}→{b:?} length {:.2} m ({} waypoints), {} nodes, {} edges, {} samples",
             s.name,
