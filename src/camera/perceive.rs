@@ -10,7 +10,9 @@
 //!    chroma direction (zero on any neutral grey); `m(p) = a·p − a·body` is 0 on
 //!    the body, floor, obstacles and unknown cells, negative on green zone tint
 //!    and on the other marker, and linear in the marker's coverage α.
-//! 2. **Segmentation.** Pixels with `m > 0.45·contrast` are grouped into
+//! 2. **Segmentation.** Pixels with `m > 0.45·contrast` (on 3 × 3 box sums of m,
+//!    which divide the noise by 3, when markers are ≥ 2 px in radius; the whole-frame
+//!    search tries plain pixels first, which is faster) are grouped into
 //!    4-connected components; components of the wrong size are discarded.
 //! 3. **Pairing.** Front/rear components whose separation matches the marker
 //!    spacing (±20 %) are candidate robots, best match first (nearest the hint
@@ -41,7 +43,7 @@ pub struct Measurement {
 }
 
 /// Give up when the search area holds more candidate blobs than this.
-const MAX_COMPONENTS: usize = 256;
+const MAX_COMPONENTS: usize = 4096;
 /// Detection threshold as a fraction of marker contrast.
 const THRESHOLD: f64 = 0.45;
 
@@ -63,7 +65,7 @@ pub fn perceive(frame: &RgbImage, model: &CameraModel, hint: Option<Pose>) -> Op
             clip(v + half, model.height),
         ];
         if rect[0] < rect[2] && rect[1] < rect[3] {
-            if let Some(m) = search(frame, model, rect, Some([u, v])) {
+            if let Some(m) = search(frame, model, rect, Some([u, v]), true) {
                 return Some(m);
             }
             if rect == full {
@@ -71,13 +73,17 @@ pub fn perceive(frame: &RgbImage, model: &CameraModel, hint: Option<Pose>) -> Op
             }
         }
     }
-    search(frame, model, full, None)
+    // Whole frame: the plain threshold is twice as fast and enough at low
+    // noise; retry with the 3 × 3 box sums when it finds nothing.
+    search(frame, model, full, None, false).or_else(|| search(frame, model, full, None, true))
 }
 
 /// A marker colour's measure: coefficients and the body's value.
 #[derive(Clone, Copy)]
 struct Measure {
     a: [i32; 3],
+    /// |a|.
+    norm: f64,
     base: i32,
     contrast: i32,
 }
@@ -90,6 +96,7 @@ impl Measure {
         let base = dot(body);
         Measure {
             a,
+            norm: (a.iter().map(|&v| (v * v) as f64).sum::<f64>()).sqrt(),
             base,
             contrast: dot(marker) - base,
         }
@@ -114,6 +121,7 @@ fn search(
     model: &CameraModel,
     rect: [u32; 4],
     hint_px: Option<[f64; 2]>,
+    smooth: bool,
 ) -> Option<Measurement> {
     let rpx = model.marker_radius_px();
     if rpx < 1.0 {
@@ -124,29 +132,30 @@ fn search(
     if mf.contrast <= 0 || mr.contrast <= 0 {
         return None;
     }
-    let tf = (THRESHOLD * mf.contrast as f64) as i32;
-    let tr = (THRESHOLD * mr.contrast as f64) as i32;
+    // Detection runs on 3 × 3 box sums of the measures (noise ÷ 3) when the
+    // markers are big enough to survive it; centroids use the raw pixels.
+    if smooth && rpx < 2.0 && hint_px.is_none() {
+        return None; // the plain pass already ran
+    }
+    let smooth = smooth && rpx >= 2.0;
+    let gain = if smooth { 9.0 } else { 1.0 };
+    let tf = (gain * THRESHOLD * mf.contrast as f64) as i32;
+    let tr = (gain * THRESHOLD * mr.contrast as f64) as i32;
     let (w, h) = (model.width as usize, model.height as usize);
     let [i0, j0, i1, j1] = rect.map(|v| v as usize);
     let (rw, rh) = (i1 - i0, j1 - j0);
-    let raw = frame.as_raw();
-    // Class per pixel of the rect: 1 = front, 2 = rear, 0 = neither.
-    let mut class = vec![0u8; rw * rh];
-    let mut any = false;
-    for j in j0..j1 {
-        let row = &raw[(j * w + i0) * 3..(j * w + i1) * 3];
-        let out = &mut class[(j - j0) * rw..(j - j0 + 1) * rw];
-        for (o, p) in out.iter_mut().zip(row.chunks_exact(3)) {
-            let f = mf.at(p) > tf;
-            let r = mr.at(p) > tr;
-            *o = f as u8 | ((r as u8) << 1);
-            any |= f | r;
-        }
-    }
+    let (class, any) = classify(frame, rect, &mf, &mr, [tf, tr], smooth);
     if !any {
         return None;
     }
-    // Connected components (4-neighbourhood), flood fill from each unvisited pixel.
+    let mut class = class;
+    let area = std::f64::consts::PI * rpx * rpx;
+    let size_ok = |b: &Blob| {
+        let n = b.n as f64;
+        n >= (0.4 * area).max(2.0) && n <= 2.2 * area + 4.0 + 8.0 * model.blur * rpx
+    };
+    // Connected components (4-neighbourhood), flood fill from each unvisited pixel;
+    // only blobs of a marker's size are kept.
     let mut fronts = Vec::new();
     let mut rears = Vec::new();
     let mut stack = Vec::new();
@@ -191,6 +200,9 @@ fn search(
             }
         }
         blob.c = blob.c.map(|v| v / blob.n as f64);
+        if !size_ok(&blob) {
+            continue;
+        }
         if k == 1 {
             fronts.push(blob);
         } else {
@@ -200,13 +212,6 @@ fn search(
             return None;
         }
     }
-    let area = std::f64::consts::PI * rpx * rpx;
-    let size_ok = |b: &Blob| {
-        let n = b.n as f64;
-        n >= (0.4 * area).max(2.0) && n <= 2.2 * area + 4.0 + 8.0 * model.blur * rpx
-    };
-    fronts.retain(size_ok);
-    rears.retain(size_ok);
     let spacing = (model.front_offset + model.rear_offset) / model.mpp;
     let mut pairs: Vec<(f64, usize, usize)> = Vec::new();
     for (a, f) in fronts.iter().enumerate() {
@@ -241,10 +246,104 @@ fn search(
     None
 }
 
+/// Class per pixel of `rect`: 1 = front, 2 = rear, 0 = neither, by thresholding
+/// the measures (3 × 3 box sums when `smooth`; outside the rect counts as 0).
+fn classify(
+    frame: &RgbImage,
+    rect: [u32; 4],
+    mf: &Measure,
+    mr: &Measure,
+    t: [i32; 2],
+    smooth: bool,
+) -> (Vec<u8>, bool) {
+    let w = frame.width() as usize;
+    let [i0, j0, i1, j1] = rect.map(|v| v as usize);
+    let (rw, rh) = (i1 - i0, j1 - j0);
+    let raw = frame.as_raw();
+    let mut class = vec![0u8; rw * rh];
+    let mut any = false;
+    // Raw measures of row j of the rect into `f`, `r`.
+    let measures = |j: usize, f: &mut [i32], r: &mut [i32]| {
+        let row = &raw[((j0 + j) * w + i0) * 3..((j0 + j) * w + i1) * 3];
+        for ((p, a), b) in row.chunks_exact(3).zip(f.iter_mut()).zip(r.iter_mut()) {
+            *a = mf.at(p);
+            *b = mr.at(p);
+        }
+    };
+    let (mut f, mut r) = (vec![0i32; rw], vec![0i32; rw]);
+    if !smooth {
+        for j in 0..rh {
+            measures(j, &mut f, &mut r);
+            let out = &mut class[j * rw..(j + 1) * rw];
+            for ((o, a), b) in out.iter_mut().zip(&f).zip(&r) {
+                let (x, y) = (*a > t[0], *b > t[1]);
+                *o = x as u8 | ((y as u8) << 1);
+                any |= x | y;
+            }
+        }
+        return (class, any);
+    }
+    // Horizontal 3-sums of rows j − 2, j − 1, j in a ring of three slots.
+    let mut hf = [vec![0i32; rw], vec![0i32; rw], vec![0i32; rw]];
+    let mut hr = [vec![0i32; rw], vec![0i32; rw], vec![0i32; rw]];
+    let (mut vf, mut vr) = (vec![0i32; rw], vec![0i32; rw]);
+    for j in 0..=rh {
+        let k = j % 3;
+        if j < rh {
+            measures(j, &mut f, &mut r);
+            hsum3(&f, &mut hf[k]);
+            hsum3(&r, &mut hr[k]);
+        } else {
+            hf[k].fill(0);
+            hr[k].fill(0);
+        }
+        if j == 0 {
+            continue;
+        }
+        // Emit row j − 1 (slots hold rows j − 2, j − 1, j; zeros where none).
+        vsum3(&hf, &mut vf);
+        vsum3(&hr, &mut vr);
+        let c = j - 1;
+        let out = &mut class[c * rw..(c + 1) * rw];
+        let mut hit = false;
+        for ((o, a), b) in out.iter_mut().zip(&vf).zip(&vr) {
+            let (x, y) = (*a > t[0], *b > t[1]);
+            *o = x as u8 | ((y as u8) << 1);
+            hit |= x | y;
+        }
+        any |= hit;
+    }
+    (class, any)
+}
+
+/// `dst[i] = src[i − 1] + src[i] + src[i + 1]` (missing neighbours count 0).
+fn hsum3(src: &[i32], dst: &mut [i32]) {
+    let n = src.len();
+    if n < 3 {
+        let s: i32 = src.iter().sum();
+        dst.fill(s);
+        return;
+    }
+    dst[0] = src[0] + src[1];
+    dst[n - 1] = src[n - 2] + src[n - 1];
+    for (d, w) in dst[1..n - 1].iter_mut().zip(src.windows(3)) {
+        *d = w[0] + w[1] + w[2];
+    }
+}
+
+/// `dst = a + b + c` element-wise.
+fn vsum3(rows: &[Vec<i32>; 3], dst: &mut [i32]) {
+    for (((d, a), b), c) in dst.iter_mut().zip(&rows[0]).zip(&rows[1]).zip(&rows[2]) {
+        *d = a + b + c;
+    }
+}
+
 /// A refined marker centroid in pixel coordinates and its 2×2 covariance.
 struct Centroid {
     c: [f64; 2],
     cov: [[f64; 2]; 2],
+    /// Estimated pixel noise σ per channel, intensity levels.
+    noise: f64,
 }
 
 /// Weighted centroid of `max(m, 0)` over a disc window around `start`, twice re-centred.
@@ -326,7 +425,11 @@ fn centroid(
         ];
         let moved = libm::hypot(nc[0] - c[0], nc[1] - c[1]);
         c = nc;
-        out = Some(Centroid { c, cov });
+        out = Some(Centroid {
+            c,
+            cov,
+            noise: var_m.sqrt() / m.norm,
+        });
         if moved < 1e-3 {
             break;
         }
@@ -351,19 +454,33 @@ fn pose_from(
     let t = af / (af + ar); // axle = f + t (r − f)
     let cu = f.c[0] + t * (r.c[0] - f.c[0]);
     let cv = f.c[1] + t * (r.c[1] - f.c[1]);
-    // Body must be visible around the axle: centre and both sides across the heading.
+    // Body must be visible around the axle: 3 × 3 means at the centre and both
+    // sides across the heading match the body colour within a tolerance that
+    // grows with the pixel noise estimated at the markers.
     let (nu, nv) = (-dv / d, du / d);
-    let side = 0.72 * model.robot_radius_px();
+    let side = 0.6 * model.robot_radius_px();
+    let sd = f.noise.max(r.noise);
+    let tol = 3.0 * 60.0 + 4.0 * sd;
     for s in [-1.0, 0.0, 1.0] {
         let (pu, pv) = (cu + s * side * nu, cv + s * side * nv);
-        if pu < 0.0 || pv < 0.0 || pu >= model.width as f64 || pv >= model.height as f64 {
+        if pu < 1.0 || pv < 1.0 || pu >= model.width as f64 - 1.0 || pv >= model.height as f64 - 1.0
+        {
             return None;
         }
-        let p = frame.get_pixel(pu as u32, pv as u32).0;
-        let diff: i32 = (0..3)
-            .map(|k| (p[k] as i32 - model.body_rgb[k] as i32).abs())
+        let (pi, pj) = (pu as u32, pv as u32);
+        let mut mean = [0.0f64; 3];
+        for j in pj - 1..=pj + 1 {
+            for i in pi - 1..=pi + 1 {
+                let p = frame.get_pixel(i, j).0;
+                for k in 0..3 {
+                    mean[k] += p[k] as f64 / 9.0;
+                }
+            }
+        }
+        let diff: f64 = (0..3)
+            .map(|k| (mean[k] - model.body_rgb[k] as f64).abs())
             .sum();
-        if diff > 3 * 60 {
+        if diff > tol {
             return None;
         }
     }
