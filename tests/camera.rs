@@ -148,6 +148,28 @@ fn works_across_resolutions() {
 }
 
 #[test]
+fn heavy_noise_still_finds_the_robot_and_never_invents_one() {
+    let (ls, world) = default_with(|s| s.camera.noise = 0.2);
+    let cam = Camera::new(&ls.scenario, &world);
+    let mut poses = stream(13, "test-poses");
+    let mut rng = stream(13, "camera");
+    let (mut sq, mut found) = (0.0, 0);
+    for _ in 0..60 {
+        let p = free_pose(&world, 0.22, &mut poses, world.grid.bounds());
+        let f = cam.render(p, &mut rng).unwrap();
+        if let Some(z) = camera::perceive(&f, cam.model(), None) {
+            found += 1;
+            sq += (z.pose.distance(&p) / cam.model().mpp).powi(2);
+        }
+        let empty = cam.render(Pose::new(-9.0, -9.0, 0.0), &mut rng).unwrap();
+        assert!(camera::perceive(&empty, cam.model(), None).is_none());
+    }
+    let rms = (sq / found.max(1) as f64).sqrt();
+    println!("noise 0.20: found {found}/60, RMS position {rms:.3} px");
+    assert!(found >= 57 && rms < 0.5);
+}
+
+#[test]
 fn sub_pixel_motion_changes_pixels_and_the_measurement() {
     let (ls, world) = default_with(|s| s.camera.noise = 0.0);
     let cam = Camera::new(&ls.scenario, &world);

@@ -23,12 +23,14 @@
 //!
 //! Colour design (why markers cannot be confused with the scene): everything
 //! in the scene except slip-zone tint is neutral grey (R = G = B), the tint
-//! is green, so the marker measures `2R − G − B` (red) and `2B − R − G`
-//! (blue) are exactly 0 on floor/obstacles/unknown/body and *negative* on
-//! tint, while the markers reach +380 (two times 190 levels). Detection
-//! thresholds sit at ~45 % of marker contrast, i.e. > 6 σ of the measure's
-//! noise at `camera.noise = 0.05`, and components must also have the right
-//! size, pairing distance and a body-coloured surround.
+//! is green, so the marker measures (∝ `2R − G − B` for the red front marker,
+//! `2B − R − G` for the blue rear one) are exactly 0 on floor, obstacles,
+//! unknown cells and the body, and *negative* on tint and on the other marker.
+//! Detection thresholds sit at 45 % of marker contrast: 5.5 σ of a single
+//! pixel's measure noise at `camera.noise = 0.05`, 16 σ on the 3 × 3 box sums
+//! used when the plain pass fails; blobs must also have a marker's size, pair
+//! at the marker spacing and sit on a body-coloured disc. Tested: no pose is
+//! ever produced from robot-free frames up to `noise = 0.2`.
 
 pub mod frames;
 pub mod perceive;

@@ -44,6 +44,7 @@ const NOISE_TABLE: usize = 1 << 20;
 const SS: usize = 4;
 
 /// The camera: model, static background, sensor settings.
+#[derive(Clone)]
 pub struct Camera {
     model: CameraModel,
     /// Background as the sensor sees it (blurred if `blur > 0`).
