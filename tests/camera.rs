@@ -265,6 +265,52 @@ fn slip_zone_tint_is_visible_and_not_confused_with_markers() {
 }
 
 #[test]
+fn timed_zones_appear_only_while_active_with_render_at() {
+    let (ls, world) = default_with(|s| {
+        s.floor.zone.push(slipwatch::scenario::ZoneSpec {
+            name: Some("puddle".into()),
+            friction: Some(0.1),
+            shape: slipwatch::scenario::ZoneShape::Circle,
+            points: None,
+            center: Some([5.0, 2.0]),
+            radius: Some(0.5),
+            min: None,
+            max: None,
+            yaml: None,
+            friction_black: None,
+            friction_white: None,
+            active: Some([10.0, 20.0]),
+            incline: None,
+        });
+    });
+    let cam = Camera::new(&ls.scenario, &world);
+    let [u, v] = cam.model().world_to_pixel(5.0, 2.0);
+    let at = |img: &image::RgbImage| img.get_pixel(u as u32, v as u32).0;
+    let floor = camera::palette::FLOOR;
+    assert_ne!(at(cam.background()), floor, "render() shows every zone");
+    assert_eq!(at(cam.background_at(5.0)), floor);
+    assert_ne!(at(cam.background_at(10.0)), floor);
+    assert_ne!(at(cam.background_at(19.9)), floor);
+    assert_eq!(at(cam.background_at(20.0)), floor);
+    // The spill (always active) stays tinted at every time.
+    let [su, sv] = cam.model().world_to_pixel(17.0, 7.5);
+    assert_ne!(
+        cam.background_at(5.0).get_pixel(su as u32, sv as u32).0,
+        floor
+    );
+    let p = Pose::new(8.0, 2.0, 0.0);
+    let f = cam.render_at(p, 12.0, &mut stream(1, "camera")).unwrap();
+    assert_ne!(at(&f), floor);
+    assert!(
+        camera::perceive(&f, cam.model(), None)
+            .unwrap()
+            .pose
+            .distance(&p)
+            < 0.01
+    );
+}
+
+#[test]
 fn robot_partly_outside_the_window_is_none_or_correct() {
     let window = [4.0, 0.5, 8.0, 2.5];
     for blur in [0.0, 1.0] {

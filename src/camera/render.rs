@@ -6,6 +6,10 @@
 //! tinted green in proportion to how far their μ is below nominal
 //! (`world.friction.zones`, masks by their per-cell μ; lowest μ wins).
 //!
+//! Zones with an `active` time window: [`Camera::render`] shows every zone
+//! (the API has no time); [`Camera::render_at`] picks a background rendered
+//! per interval between activity breakpoints, so a spill appears when it starts.
+//!
 //! Per frame only the robot's bounding box is composed onto a copy of that
 //! background: the body disc and the two marker discs with analytic
 //! edge coverage `clamp(r − d + ½, 0, 1)` (d = distance of the pixel centre
@@ -43,14 +47,25 @@ const NOISE_TABLE: usize = 1 << 20;
 /// Supersampling factor per axis for the static background.
 const SS: usize = 4;
 
+/// A static background, valid from time `from` on (until the next layer).
+#[derive(Clone)]
+struct Layer {
+    from: f64,
+    /// As the sensor sees it (blurred if `blur > 0`).
+    sensed: RgbImage,
+    /// Sharp, only kept when blurring.
+    sharp: Option<RgbImage>,
+}
+
 /// The camera: model, static background, sensor settings.
 #[derive(Clone)]
 pub struct Camera {
     model: CameraModel,
-    /// Background as the sensor sees it (blurred if `blur > 0`).
-    background: RgbImage,
-    /// Sharp background, only kept when blurring.
-    sharp: Option<RgbImage>,
+    /// Background with every zone shown (used by [`Camera::render`]).
+    all_zones: Layer,
+    /// Backgrounds per interval between zone activity breakpoints, sorted by
+    /// start time (empty when no zone has an `active` window).
+    timed: Vec<Layer>,
     /// Normalised 1D Gaussian kernel (empty: no blur).
     kernel: Vec<f32>,
     noise: f64,
@@ -124,15 +139,43 @@ impl Camera {
             rear_rgb: palette::REAR,
             blur: c.blur,
         };
-        let sharp = background(&model, world, c.show_zones);
         let kernel = gaussian_kernel(c.blur);
-        let (background, sharp) = if kernel.is_empty() {
-            (sharp, None)
-        } else {
-            let mut b = sharp.clone();
-            blur_region(&sharp, &mut b, &kernel, [0, 0, model.width, model.height]);
-            (b, Some(sharp))
+        let layer = |from: f64, t: Option<f64>| {
+            let sharp = background(&model, world, c.show_zones, t);
+            if kernel.is_empty() {
+                Layer {
+                    from,
+                    sensed: sharp,
+                    sharp: None,
+                }
+            } else {
+                let mut b = sharp.clone();
+                blur_region(&sharp, &mut b, &kernel, [0, 0, model.width, model.height]);
+                Layer {
+                    from,
+                    sensed: b,
+                    sharp: Some(sharp),
+                }
+            }
         };
+        let all_zones = layer(f64::NEG_INFINITY, None);
+        let mut breaks: Vec<f64> = world
+            .friction
+            .zones
+            .iter()
+            .filter_map(|z| z.active)
+            .flat_map(|[a, b]| [a, b])
+            .filter(|t| t.is_finite())
+            .collect();
+        breaks.sort_by(f64::total_cmp);
+        breaks.dedup();
+        let mut timed = Vec::new();
+        if c.show_zones && !breaks.is_empty() {
+            timed.push(layer(f64::NEG_INFINITY, Some(breaks[0] - 1.0)));
+            for &b in &breaks {
+                timed.push(layer(b, Some(b)));
+            }
+        }
         let table = if c.noise > 0.0 {
             let mut rng = stream(s.seed, "camera/noise-table");
             let sd = c.noise * 255.0;
@@ -148,8 +191,8 @@ impl Camera {
         };
         Ok(Camera {
             model,
-            background,
-            sharp,
+            all_zones,
+            timed,
             kernel,
             noise: c.noise,
             drop_rate: c.drop_rate,
@@ -161,18 +204,52 @@ impl Camera {
         &self.model
     }
 
-    /// The static background as the sensor sees it (no robot, no noise).
+    /// The static background as the sensor sees it (no robot, no noise), every zone shown.
     pub fn background(&self) -> &RgbImage {
-        &self.background
+        &self.all_zones.sensed
+    }
+
+    /// The background at time `t`: only zones active at `t` are tinted.
+    pub fn background_at(&self, t: f64) -> &RgbImage {
+        &self.layer_at(t).sensed
+    }
+
+    fn layer_at(&self, t: f64) -> &Layer {
+        self.timed
+            .iter()
+            .rev()
+            .find(|l| t >= l.from)
+            .unwrap_or(&self.all_zones)
     }
 
     /// A frame of the robot at `pose` with sensor effects; `None` = dropped.
+    /// Every slip zone is shown regardless of its `active` window (see [`Camera::render_at`]).
     pub fn render(&self, pose: Pose, rng: &mut Stream) -> Option<RgbImage> {
+        self.sense(&self.all_zones, pose, rng)
+    }
+
+    /// As [`Camera::render`] at simulated time `t`: zones are tinted only while active.
+    pub fn render_at(&self, pose: Pose, t: f64, rng: &mut Stream) -> Option<RgbImage> {
+        self.sense(self.layer_at(t), pose, rng)
+    }
+
+    /// A frame without noise or drop (blur still applies): for view frames.
+    pub fn render_clean(&self, pose: Pose) -> RgbImage {
+        self.compose(&self.all_zones, pose)
+    }
+
+    /// As [`Camera::render_clean`] at simulated time `t`.
+    pub fn render_clean_at(&self, pose: Pose, t: f64) -> RgbImage {
+        self.compose(self.layer_at(t), pose)
+    }
+
+    /// Drop draw, composition, then noise (one draw per row).
+    fn sense(&self, layer: &Layer, pose: Pose, rng: &mut Stream) -> Option<RgbImage> {
         let d: f64 = rng.random();
         if d < self.drop_rate {
             return None;
         }
-        let mut img = self.render_clean(pose);
+        let mut img = self.compose(layer, pose);
         if self.noise > 0.0 {
             let row = 3 * self.model.width as usize;
             let span = self.table.len() - row;
@@ -184,13 +261,13 @@ impl Camera {
         Some(img)
     }
 
-    /// A frame without noise or drop (blur still applies): for view frames.
-    pub fn render_clean(&self, pose: Pose) -> RgbImage {
-        let mut img = self.background.clone();
+    /// The robot composed over a copy of `layer`'s background.
+    fn compose(&self, layer: &Layer, pose: Pose) -> RgbImage {
+        let mut img = layer.sensed.clone();
         let Some(bx) = self.robot_box(pose, 0) else {
             return img;
         };
-        match &self.sharp {
+        match &layer.sharp {
             None => draw_robot(&mut img, &self.model, pose, bx),
             Some(sharp) => {
                 // Compose on the sharp background with room for the kernel, blur, copy back.
@@ -299,7 +376,8 @@ fn draw_robot(img: &mut RgbImage, m: &CameraModel, pose: Pose, bx: [u32; 4]) {
 }
 
 /// The static scene: 4 × 4 supersampled occupancy classes and zone tint.
-fn background(m: &CameraModel, world: &World, show_zones: bool) -> RgbImage {
+/// With `t`, only zones active at `t` are shown; without, all of them.
+fn background(m: &CameraModel, world: &World, show_zones: bool, t: Option<f64>) -> RgbImage {
     let g = &world.grid;
     let zones = &world.friction.zones;
     let nominal = world.friction.nominal;
@@ -345,6 +423,9 @@ fn background(m: &CameraModel, world: &World, show_zones: bool) -> RgbImage {
             if show_zones {
                 let (u, v) = (i as f64, j as f64);
                 zones_here.extend((0..zones.len()).filter(|&k| {
+                    if t.is_some_and(|t| !zones[k].is_active(t)) {
+                        return false;
+                    }
                     let b = zone_px[k];
                     u >= b[0] && u <= b[2] && v >= b[1] && v <= b[3]
                 }));
