@@ -164,7 +164,7 @@ impl Camera {
             .zones
             .iter()
             .filter_map(|z| z.active)
-            .flat_map(|[a, b]| [a, b])
+            .flatten()
             .filter(|t| t.is_finite())
             .collect();
         breaks.sort_by(f64::total_cmp);
