@@ -523,3 +523,62 @@ fn pose_from(
         cov,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::camera::palette;
+    use rand::RngExt;
+
+    #[test]
+    fn measures_are_zero_on_neutral_and_negative_on_tint() {
+        let mf = Measure::new(palette::FRONT, palette::BODY);
+        let mr = Measure::new(palette::REAR, palette::BODY);
+        for g in [0u8, 46, 84, 128, 212, 255] {
+            assert_eq!(mf.at(&[g, g, g]), mf.at(&palette::BODY));
+            assert_eq!(mf.at(&[g, g, g]), 0);
+            assert_eq!(mr.at(&[g, g, g]), 0);
+        }
+        assert!(mf.at(&palette::ZONE) < 0 && mr.at(&palette::ZONE) < 0);
+        assert!(mf.at(&palette::REAR) < 0 && mr.at(&palette::FRONT) < 0);
+        assert!(mf.contrast > 0 && mr.contrast > 0);
+    }
+
+    #[test]
+    fn smoothed_classification_matches_brute_force_box_sums() {
+        let mut rng = crate::rng::stream(1, "test");
+        let (w, h) = (23u32, 17u32);
+        let img = RgbImage::from_fn(w, h, |_, _| {
+            image::Rgb([rng.random(), rng.random(), rng.random()])
+        });
+        let mf = Measure::new(palette::FRONT, palette::BODY);
+        let mr = Measure::new(palette::REAR, palette::BODY);
+        let rect = [2, 3, 20, 15];
+        let t = [20_000, 15_000];
+        let (class, _) = classify(&img, rect, &mf, &mr, t, true);
+        let rw = (rect[2] - rect[0]) as i64;
+        for j in rect[1]..rect[3] {
+            for i in rect[0]..rect[2] {
+                let (mut sf, mut sr) = (0, 0);
+                for dj in -1i64..=1 {
+                    for di in -1i64..=1 {
+                        let (x, y) = (i as i64 + di, j as i64 + dj);
+                        if x < rect[0] as i64
+                            || y < rect[1] as i64
+                            || x >= rect[2] as i64
+                            || y >= rect[3] as i64
+                        {
+                            continue;
+                        }
+                        let p = img.get_pixel(x as u32, y as u32).0;
+                        sf += mf.at(&p);
+                        sr += mr.at(&p);
+                    }
+                }
+                let want = (sf > t[0]) as u8 | (((sr > t[1]) as u8) << 1);
+                let k = ((j - rect[1]) as i64 * rw + (i - rect[0]) as i64) as usize;
+                assert_eq!(class[k], want, "pixel ({i}, {j})");
+            }
+        }
+    }
+}
