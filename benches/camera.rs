@@ -109,12 +109,12 @@ fn render_perceive_warehouse_full_map(b: Bencher, hint: bool) {
     });
 }
 
-/// Writing 64 noisy 640 × 480 frames through the writer (2 worker threads).
-#[divan::bench(sample_count = 10, sample_size = 1)]
-fn write_64_frames_640x480(b: Bencher) {
+/// Writing 200 noisy 640 × 480 frames through the writer (2 worker threads).
+#[divan::bench(sample_count = 5, sample_size = 1)]
+fn write_200_frames_640x480(b: Bencher) {
     let cam = windowed();
     let mut rng = stream(2, "camera");
-    let frames: Vec<_> = (0..64)
+    let frames: Vec<_> = (0..200)
         .map(|k| {
             cam.render(pose(k, Pose::new(10.5, 5.0, 0.0)), &mut rng)
                 .unwrap()
@@ -138,4 +138,10 @@ fn camera_new_default_map(b: Bencher) {
     let ls = LoadedScenario::embedded_default();
     let w = World::build(&ls).unwrap();
     b.bench_local(|| black_box(Camera::new(&ls.scenario, &w)));
+}
+
+/// One-off cost per run on the Nav2 warehouse (1006 × 1674).
+#[divan::bench(sample_count = 5, sample_size = 1)]
+fn camera_new_warehouse(b: Bencher) {
+    b.bench_local(|| black_box(warehouse()));
 }
