@@ -12,7 +12,7 @@
 //!   anti-aliased so sub-pixel motion changes pixel values), then the sensor
 //!   effects apply in a fixed order: frame drop, optional optical blur,
 //!   Gaussian intensity noise.
-//! * [`perceive`] — pixels only → (x, y, θ) of the axle centre and a 3×3
+//! * [`perceive()`](perceive::perceive) — pixels only → (x, y, θ) of the axle centre and a 3×3
 //!   covariance: colour segmentation, connected components, intensity-weighted
 //!   sub-pixel centroids of the two markers. It never sees the true pose: its
 //!   inputs are a frame, the [`CameraModel`] and an optional predicted pose.

@@ -35,7 +35,7 @@ use super::CameraModel;
 use crate::model::Pose;
 use image::RgbImage;
 
-/// A camera pose reading and its covariance (x, y [m], θ [rad]).
+/// A camera pose reading and its covariance (x, y in m, θ in rad).
 #[derive(Clone, Copy, Debug)]
 pub struct Measurement {
     pub pose: Pose,
