@@ -475,12 +475,15 @@ fn annotate_draws_overlay_and_fault_banner() {
 }
 
 fn nav2_warehouse() -> Option<(LoadedScenario, World)> {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/maps/nav2");
-    let dir = if dir.join("warehouse.yaml").exists() {
-        dir
-    } else {
-        PathBuf::from("/work/shared/maps/nav2")
-    };
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let dir = [
+        root.join("../shared/maps/nav2"),
+        root.join("../../shared/maps/nav2"),
+        PathBuf::from("/work/shared/maps/nav2"),
+    ]
+    .into_iter()
+    .find(|d| d.join("warehouse.yaml").exists())
+    .unwrap_or_else(|| root.join("../shared/maps/nav2"));
     if !dir.join("warehouse.yaml").exists() {
         println!("Nav2 warehouse map absent: skipping the real-map camera test");
         return None;
