@@ -148,6 +148,28 @@ fn works_across_resolutions() {
 }
 
 #[test]
+fn heavy_noise_still_finds_the_robot_and_never_invents_one() {
+    let (ls, world) = default_with(|s| s.camera.noise = 0.2);
+    let cam = Camera::new(&ls.scenario, &world);
+    let mut poses = stream(13, "test-poses");
+    let mut rng = stream(13, "camera");
+    let (mut sq, mut found) = (0.0, 0);
+    for _ in 0..60 {
+        let p = free_pose(&world, 0.22, &mut poses, world.grid.bounds());
+        let f = cam.render(p, &mut rng).unwrap();
+        if let Some(z) = camera::perceive(&f, cam.model(), None) {
+            found += 1;
+            sq += (z.pose.distance(&p) / cam.model().mpp).powi(2);
+        }
+        let empty = cam.render(Pose::new(-9.0, -9.0, 0.0), &mut rng).unwrap();
+        assert!(camera::perceive(&empty, cam.model(), None).is_none());
+    }
+    let rms = (sq / found.max(1) as f64).sqrt();
+    println!("noise 0.20: found {found}/60, RMS position {rms:.3} px");
+    assert!(found >= 57 && rms < 0.5);
+}
+
+#[test]
 fn sub_pixel_motion_changes_pixels_and_the_measurement() {
     let (ls, world) = default_with(|s| s.camera.noise = 0.0);
     let cam = Camera::new(&ls.scenario, &world);
@@ -239,6 +261,52 @@ fn slip_zone_tint_is_visible_and_not_confused_with_markers() {
             .background()
             .get_pixel(u as u32, (v - 100.0) as u32)
             .0
+    );
+}
+
+#[test]
+fn timed_zones_appear_only_while_active_with_render_at() {
+    let (ls, world) = default_with(|s| {
+        s.floor.zone.push(slipwatch::scenario::ZoneSpec {
+            name: Some("puddle".into()),
+            friction: Some(0.1),
+            shape: slipwatch::scenario::ZoneShape::Circle,
+            points: None,
+            center: Some([5.0, 2.0]),
+            radius: Some(0.5),
+            min: None,
+            max: None,
+            yaml: None,
+            friction_black: None,
+            friction_white: None,
+            active: Some([10.0, 20.0]),
+            incline: None,
+        });
+    });
+    let cam = Camera::new(&ls.scenario, &world);
+    let [u, v] = cam.model().world_to_pixel(5.0, 2.0);
+    let at = |img: &image::RgbImage| img.get_pixel(u as u32, v as u32).0;
+    let floor = camera::palette::FLOOR;
+    assert_ne!(at(cam.background()), floor, "render() shows every zone");
+    assert_eq!(at(cam.background_at(5.0)), floor);
+    assert_ne!(at(cam.background_at(10.0)), floor);
+    assert_ne!(at(cam.background_at(19.9)), floor);
+    assert_eq!(at(cam.background_at(20.0)), floor);
+    // The spill (always active) stays tinted at every time.
+    let [su, sv] = cam.model().world_to_pixel(17.0, 7.5);
+    assert_ne!(
+        cam.background_at(5.0).get_pixel(su as u32, sv as u32).0,
+        floor
+    );
+    let p = Pose::new(8.0, 2.0, 0.0);
+    let f = cam.render_at(p, 12.0, &mut stream(1, "camera")).unwrap();
+    assert_ne!(at(&f), floor);
+    assert!(
+        camera::perceive(&f, cam.model(), None)
+            .unwrap()
+            .pose
+            .distance(&p)
+            < 0.01
     );
 }
 
@@ -407,12 +475,15 @@ fn annotate_draws_overlay_and_fault_banner() {
 }
 
 fn nav2_warehouse() -> Option<(LoadedScenario, World)> {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/maps/nav2");
-    let dir = if dir.join("warehouse.yaml").exists() {
-        dir
-    } else {
-        PathBuf::from("/work/shared/maps/nav2")
-    };
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let dir = [
+        root.join("../shared/maps/nav2"),
+        root.join("../../shared/maps/nav2"),
+        PathBuf::from("/work/shared/maps/nav2"),
+    ]
+    .into_iter()
+    .find(|d| d.join("warehouse.yaml").exists())
+    .unwrap_or_else(|| root.join("../shared/maps/nav2"));
     if !dir.join("warehouse.yaml").exists() {
         println!("Nav2 warehouse map absent: skipping the real-map camera test");
         return None;
