@@ -36,7 +36,7 @@ fn step<const THREADS: usize>(bencher: Bencher, n: usize) {
         truth = ROBOT.propagate(truth, u, 0.1);
         // Every 10th frame dropped, like a lossy camera.
         let z = Observation::new(truth);
-        let z = if t % 10 == 0 { None } else { Some(&z) };
+        let z = if t.is_multiple_of(10) { None } else { Some(&z) };
         black_box(pool.install(|| pf.step(u, z)))
     });
 }

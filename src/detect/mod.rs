@@ -1,1 +1,236 @@
-//! detect (in progress)
+//! Fault detectors: turn each [`FilterStep`] into a score and a latched alarm.
+//!
+//! Chosen by `detector.kind`:
+//!
+//! | kind | score | default bound | module |
+//! |---|---|---|---|
+//! | `threshold` | \|estimate − camera pose\| (m), the paper §IV-B | 2.0 m | [`threshold`] |
+//! | `nis` | Σ NIS over `window` steps (default 1) | χ²(3·window) upper quantile at `false_alarm` (default 1e-6) ≈ 30.66 | [`nis`] |
+//! | `cusum` | Page's CUSUM g of NIS − `drift` (default 6) | h = 30 | [`cusum`] |
+//!
+//! `threshold` (when given) overrides the default bound of every kind. Each
+//! module documents how to calibrate its parameters.
+//!
+//! Common rules:
+//! - **Warm-up**: no alarm during the first `warmup_steps` (default 5) calls
+//!   to [`Detector::update`] (the filter is still converging from its prior);
+//!   the NIS window and the CUSUM do not accumulate during warm-up.
+//! - **Missing data**: a step without a measurement (or without an NIS) holds
+//!   the detector's state and score — missing data never raises an alarm.
+//! - **Latching**: once raised, the alarm stays raised; `first_alarm` marks the
+//!   step it was raised, and a [`FaultClass`] guess ([`classify`]) is made then.
+//! - Out-of-range parameters (non-finite or ≤ 0 threshold, window 0,
+//!   `false_alarm` outside (0, 1), negative drift) fall back to the defaults;
+//!   [`check`] reports them as errors naming the key, for scenario validation.
+
+pub mod chi2;
+pub mod classify;
+pub mod cusum;
+pub mod nis;
+pub mod threshold;
+
+pub use crate::scenario::DetectorKind;
+pub use classify::{FaultClass, Wheel, classify};
+
+use crate::filter::{FilterStep, Observation};
+use crate::scenario::DetectorParams;
+
+/// Default `warmup_steps`.
+pub const DEFAULT_WARMUP_STEPS: usize = 5;
+
+/// One detector step.
+#[derive(Clone, Debug)]
+pub struct DetectorStep {
+    /// The statistic compared against [`Detector::threshold`].
+    pub score: f64,
+    /// True from the first alarm on (latched).
+    pub alarm: bool,
+    /// True only on the step the alarm was first raised.
+    pub first_alarm: bool,
+    /// The fault-class guess, from the first alarm on.
+    pub class: Option<FaultClass>,
+    /// No measurement this step: the state and score were held.
+    pub held: bool,
+    /// Still inside the warm-up (alarms suppressed).
+    pub warmup: bool,
+}
+
+#[derive(Clone, Debug)]
+enum Stat {
+    Threshold,
+    Nis(nis::NisWindow),
+    Cusum(cusum::Cusum),
+}
+
+/// A fault detector (see the module docs).
+#[derive(Clone, Debug)]
+pub struct Detector {
+    kind: DetectorKind,
+    threshold: f64,
+    /// `threshold` came from the parameters rather than a default.
+    threshold_given: bool,
+    halt: bool,
+    warmup: usize,
+    window: usize,
+    false_alarm: f64,
+    drift: f64,
+    stat: Stat,
+    steps: usize,
+    alarm: bool,
+    class: Option<FaultClass>,
+    score: f64,
+}
+
+fn pos_or(v: Option<f64>, default: f64) -> f64 {
+    v.filter(|x| x.is_finite() && *x > 0.0).unwrap_or(default)
+}
+
+/// Validate `[detector]` parameters; the error names the offending key.
+pub fn check(p: &DetectorParams) -> Result<(), String> {
+    if let Some(t) = p.threshold
+        && !(t.is_finite() && t > 0.0)
+    {
+        return Err(format!(
+            "detector.threshold must be a positive number, got {t}"
+        ));
+    }
+    if p.window == Some(0) {
+        return Err("detector.window must be at least 1".into());
+    }
+    if let Some(d) = p.drift
+        && !(d.is_finite() && d >= 0.0)
+    {
+        return Err(format!(
+            "detector.drift must be a non-negative number, got {d}"
+        ));
+    }
+    if let Some(a) = p.false_alarm
+        && !(a > 0.0 && a < 1.0)
+    {
+        return Err(format!("detector.false_alarm must be in (0, 1), got {a}"));
+    }
+    Ok(())
+}
+
+impl Detector {
+    /// Build the detector `p.kind` with defaults filled in (see the module docs).
+    pub fn new(p: &DetectorParams) -> Self {
+        let window = p.window.filter(|&w| w >= 1).unwrap_or(nis::DEFAULT_WINDOW);
+        let false_alarm = p
+            .false_alarm
+            .filter(|a| *a > 0.0 && *a < 1.0)
+            .unwrap_or(nis::DEFAULT_FALSE_ALARM);
+        let drift = p
+            .drift
+            .filter(|d| d.is_finite() && *d >= 0.0)
+            .unwrap_or(cusum::DEFAULT_DRIFT);
+        let (threshold, stat) = match p.kind {
+            DetectorKind::Threshold => (
+                pos_or(p.threshold, threshold::DEFAULT_THRESHOLD),
+                Stat::Threshold,
+            ),
+            DetectorKind::Nis => (
+                pos_or(p.threshold, f64::NAN),
+                Stat::Nis(nis::NisWindow::new(window)),
+            ),
+            DetectorKind::Cusum => (
+                pos_or(p.threshold, cusum::DEFAULT_H),
+                Stat::Cusum(cusum::Cusum::new(drift)),
+            ),
+        };
+        let threshold_given = p.threshold.is_some_and(|t| t.is_finite() && t > 0.0);
+        // Only the NIS default needs computing (NaN above).
+        let threshold = if threshold.is_nan() {
+            nis::bound(window, false_alarm)
+        } else {
+            threshold
+        };
+        Self {
+            kind: p.kind,
+            threshold,
+            threshold_given,
+            halt: p.halt,
+            warmup: p.warmup_steps.unwrap_or(DEFAULT_WARMUP_STEPS),
+            window,
+            false_alarm,
+            drift,
+            stat,
+            steps: 0,
+            alarm: false,
+            class: None,
+            score: 0.0,
+        }
+    }
+
+    /// Feed one filter step (and the measurement it used, if any).
+    pub fn update(&mut self, fs: &FilterStep, z: Option<&Observation>) -> DetectorStep {
+        self.steps += 1;
+        let warmup = self.steps <= self.warmup;
+        // A measurement counts only if the filter used it (it drops non-finite ones).
+        let z = z.filter(|_| fs.innovation.is_some());
+        let fresh = match (&mut self.stat, z, fs.nis) {
+            (Stat::Threshold, Some(z), _) => Some(threshold::score(fs, z)),
+            (Stat::Nis(w), Some(_), Some(nis)) => Some(if warmup { nis } else { w.push(nis) }),
+            (Stat::Cusum(c), Some(_), Some(nis)) => Some(if warmup { 0.0 } else { c.push(nis) }),
+            _ => None,
+        };
+        let held = fresh.is_none();
+        if let Some(s) = fresh.filter(|s| !s.is_nan()) {
+            self.score = s;
+        }
+        let mut first_alarm = false;
+        if !held && !warmup && !self.alarm && self.score > self.threshold {
+            self.alarm = true;
+            first_alarm = true;
+            self.class = classify(fs);
+        }
+        DetectorStep {
+            score: self.score,
+            alarm: self.alarm,
+            first_alarm,
+            class: self.class,
+            held,
+            warmup,
+        }
+    }
+
+    /// The bound the score is compared against.
+    pub fn threshold(&self) -> f64 {
+        self.threshold
+    }
+
+    pub fn kind(&self) -> DetectorKind {
+        self.kind
+    }
+
+    /// Whether the robot should stop once a fault is declared (`detector.halt`).
+    pub fn halt(&self) -> bool {
+        self.halt
+    }
+
+    /// One line naming the detector and its parameters.
+    pub fn describe(&self) -> String {
+        let tail = format!("warmup {} steps, halt {}", self.warmup, self.halt);
+        match self.kind {
+            DetectorKind::Threshold => format!(
+                "threshold: |estimate - camera pose| > {} m; {tail}",
+                self.threshold
+            ),
+            DetectorKind::Nis if self.threshold_given => format!(
+                "nis: sum of NIS over {} step(s) > {} (given); {tail}",
+                self.window, self.threshold
+            ),
+            DetectorKind::Nis => format!(
+                "nis: sum of NIS over {} step(s) > {:.3} (chi2({}) upper quantile at false_alarm {:e}); {tail}",
+                self.window,
+                self.threshold,
+                nis::DOF * self.window,
+                self.false_alarm
+            ),
+            DetectorKind::Cusum => format!(
+                "cusum: g = max(0, g + NIS - {}) > h = {}; {tail}",
+                self.drift, self.threshold
+            ),
+        }
+    }
+}

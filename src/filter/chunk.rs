@@ -20,9 +20,9 @@ use std::f64::consts::{PI, TAU};
 pub(crate) const CHUNK: usize = 1024;
 
 /// Stream tags, so the different draws of one step never share a stream.
-pub(crate) const TAG_PRIOR: u64 = 0x7072_696f_72;
+pub(crate) const TAG_PRIOR: u64 = 0x0070_7269_6f72;
 pub(crate) const TAG_PROPAGATE: u64 = 0x7072_6f70;
-pub(crate) const TAG_RECOVER: u64 = 0x7265_636f_76;
+pub(crate) const TAG_RECOVER: u64 = 0x0072_6563_6f76;
 pub(crate) const TAG_RESAMPLE: u64 = 0x7265_7361_6d70;
 
 /// The RNG stream of block `chunk` at step `step` for purpose `tag`.

@@ -47,7 +47,7 @@ pub fn inverse_spd(a: &Mat3) -> Option<Mat3> {
     let m1 = a[0][0];
     let m2 = a[0][0] * a[1][1] - a[0][1] * a[1][0];
     let d = det(a);
-    if !(m1 > 0.0 && m2 > 0.0 && d > 0.0) || !d.is_finite() {
+    if !(m1 > 0.0 && m2 > 0.0 && d > 0.0 && d.is_finite()) {
         return None;
     }
     let inv_d = 1.0 / d;
@@ -84,6 +84,7 @@ mod tests {
     use super::*;
 
     #[test]
+    #[allow(clippy::needless_range_loop)]
     fn inverse_round_trips() {
         let a = [[4.0, 1.0, 0.5], [1.0, 3.0, 0.2], [0.5, 0.2, 2.0]];
         let inv = inverse_spd(&a).unwrap();

@@ -250,9 +250,9 @@ impl ParticleFilter {
                 post.merge_scaled(&o.post, f);
             }
         }
-        let lost = !max_a.is_finite()
-            || !(total > 0.0 && total.is_finite())
-            || !(min_d2 <= self.recovery_distance * self.recovery_distance);
+        let gate = self.recovery_distance * self.recovery_distance;
+        let healthy = max_a.is_finite() && total > 0.0 && total.is_finite() && min_d2 <= gate;
+        let lost = !healthy;
         let log_lik = max_a + total.ln() + log_const;
         fs.log_likelihood = log_lik.is_finite().then_some(log_lik);
 

@@ -80,7 +80,7 @@ mod tests {
             for i in 0..ch.len() {
                 let id = ci * CHUNK + i;
                 ch.x[i] = id as f64;
-                ch.e[i] = if id % 7 == 0 {
+                ch.e[i] = if id.is_multiple_of(7) {
                     0.0
                 } else {
                     (id % 13) as f64 + 0.5
