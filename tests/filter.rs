@@ -420,3 +420,28 @@ fn wheel_innovation_points_at_the_lagging_wheel() {
     println!("wheel innovation {wi:?}");
     assert!(wi[1] < -0.05 && wi[1] < 3.0 * wi[0], "{wi:?}");
 }
+
+#[test]
+fn builds_from_the_default_scenario_and_reports_uniform_n_eff_after_resampling() {
+    let ls = slipwatch::scenario::LoadedScenario::embedded_default();
+    let sc = &ls.scenario;
+    let mut pf = ParticleFilter::for_scenario(sc, sc.seed);
+    assert_eq!(pf.len(), sc.filter.particles);
+    let start = Pose::new(sc.task.start[0], sc.task.start[1], sc.task.start[2]);
+    assert!(pf.estimate().distance(&start) < 0.01);
+    let n = pf.len() as f64;
+    let mut truth = start;
+    let mut saw = false;
+    for t in 0..100 {
+        let u = command(t);
+        truth = ROBOT.propagate(truth, u, sc.dt);
+        let fs = pf.step(u, Some(&Observation::new(truth)));
+        if fs.resampled {
+            let next = pf.step(u, None);
+            truth = ROBOT.propagate(truth, u, sc.dt);
+            assert_eq!(next.n_eff, n, "uniform weights after resampling");
+            saw = true;
+        }
+    }
+    assert!(saw);
+}

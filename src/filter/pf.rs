@@ -106,6 +106,19 @@ impl ParticleFilter {
         pf
     }
 
+    /// Convenience: the filter of a scenario — `[filter]`, the robot's R and L,
+    /// `dt`, and `task.start` as the prior mean.
+    pub fn for_scenario(sc: &crate::scenario::Scenario, seed: u64) -> Self {
+        let [x, y, th] = sc.task.start;
+        Self::new(
+            &sc.filter,
+            DiffDrive::new(sc.robot.wheel_radius, sc.robot.half_axle),
+            sc.dt,
+            Pose::new(x, y, th),
+            seed,
+        )
+    }
+
     /// One step of Algorithm 1: propagate with wheel speeds `u` = [left, right]
     /// rad/s over `dt`, then update with `z` if there is one.
     pub fn step(&mut self, u: [f64; 2], z: Option<&Observation>) -> FilterStep {
@@ -296,6 +309,8 @@ impl ParticleFilter {
             resample::systematic(&self.front, &mut self.back, &self.prefix, u0, self.n);
             std::mem::swap(&mut self.front, &mut self.back);
             self.log_norm = (self.n as f64).ln();
+            // The weights are now uniform; `fs.n_eff` keeps the value that triggered it.
+            self.n_eff = self.n as f64;
             self.resamples += 1;
             fs.resampled = true;
         }
