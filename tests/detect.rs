@@ -353,3 +353,49 @@ fn classifies_the_fault_pattern() {
         "one-sided slip (right wheel)"
     );
 }
+
+#[test]
+fn windowed_nis_is_quiet_nominally_and_still_fast() {
+    let fp = FilterParams::default();
+    let run_with = |seed: u64, fault: Fault, onset: usize, steps: usize| {
+        let mut rng: Stream = stream(seed, "window-test");
+        let cam = Normal::new(0.0, 0.01).unwrap();
+        let mut truth = Pose::new(0.0, 0.0, 0.0);
+        let mut pf = ParticleFilter::new(&fp, ROBOT, DT, truth, seed);
+        let mut det = Detector::new(&DetectorParams {
+            kind: DetectorKind::Nis,
+            window: Some(3),
+            ..DetectorParams::default()
+        });
+        for t in 0..steps {
+            let u = command(t);
+            let eta = match fault {
+                Fault::Slip(e) if t >= onset => e,
+                _ => 1.0,
+            };
+            truth = ROBOT.propagate(truth, [u[0] * eta, u[1] * eta], DT);
+            let z = Observation::new(Pose::new(
+                truth.x + cam.sample(&mut rng),
+                truth.y + cam.sample(&mut rng),
+                truth.theta + 2.0 * cam.sample(&mut rng),
+            ));
+            let d = det.update(&pf.step(u, Some(&z)), Some(&z));
+            if d.first_alarm {
+                return Some(t);
+            }
+        }
+        None
+    };
+    // χ²(9) bound at 1e-6.
+    let d = Detector::new(&DetectorParams {
+        kind: DetectorKind::Nis,
+        window: Some(3),
+        ..DetectorParams::default()
+    });
+    assert!((d.threshold() - 44.810_937_870_620_26).abs() < 1e-9);
+    for seed in 0..10 {
+        assert_eq!(run_with(seed, Fault::None, usize::MAX, 600), None);
+        let a = run_with(seed, Fault::Slip(0.3), 100, 160).expect("window-3 NIS missed the slip");
+        assert!((100..=104).contains(&a), "alarm at {a}");
+    }
+}
