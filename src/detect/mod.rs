@@ -18,7 +18,7 @@
 //! - **Missing data**: a step without a measurement (or without an NIS) holds
 //!   the detector's state and score — missing data never raises an alarm.
 //! - **Latching**: once raised, the alarm stays raised; `first_alarm` marks the
-//!   step it was raised, and a [`FaultClass`] guess ([`classify`]) is made then.
+//!   step it was raised, and a [`FaultClass`] guess ([`classify()`]) is made then.
 //! - Out-of-range parameters (non-finite or ≤ 0 threshold, window 0,
 //!   `false_alarm` outside (0, 1), negative drift) fall back to the defaults;
 //!   [`check`] reports them as errors naming the key, for scenario validation.

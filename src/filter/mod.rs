@@ -36,7 +36,7 @@
 //! the error grow during a slip.
 //!
 //! **Parallelism and determinism.** Particles live in fixed blocks of
-//! [`chunk::CHUNK`] in structure-of-arrays layout; each block draws from its own
+//! [`BLOCK`] in structure-of-arrays layout; each block draws from its own
 //! RNG stream derived from (seed, step, block) and partial sums are merged in
 //! block order, so outputs are bit-identical for any rayon thread count.
 //! Blocks run on the current rayon pool (`ThreadPool::install` to choose one).
