@@ -445,3 +445,30 @@ fn builds_from_the_default_scenario_and_reports_uniform_n_eff_after_resampling()
     }
     assert!(saw);
 }
+
+#[test]
+fn degenerate_robot_or_parameters_do_not_nan() {
+    let p = FilterParams {
+        particles: 0,
+        resample_threshold: f64::NAN,
+        wheel_speed_noise: f64::INFINITY,
+        camera_sigma: [0.0, -0.02, f64::NAN],
+        prior_sigma: [f64::NAN, 0.0, -1.0],
+        ..FilterParams::default()
+    };
+    let mut pf = ParticleFilter::new(
+        &p,
+        DiffDrive::new(0.05, 0.0),
+        DT,
+        Pose::new(0.0, 0.0, 0.0),
+        1,
+    );
+    assert_eq!(pf.len(), 1);
+    for _ in 0..5 {
+        let fs = pf.step(
+            [1.0, 2.0],
+            Some(&Observation::new(Pose::new(0.01, 0.0, 0.0))),
+        );
+        check_step(&fs, 1);
+    }
+}

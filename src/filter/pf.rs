@@ -134,11 +134,16 @@ impl ParticleFilter {
         let z =
             z.filter(|o| o.pose.x.is_finite() && o.pose.y.is_finite() && o.pose.theta.is_finite());
         let zpose = z.map(|o| Pose::new(o.pose.x, o.pose.y, wrap_angle(o.pose.theta)));
+        // Eq. 1 constants; a degenerate robot (L = 0, non-finite R) must not
+        // turn the particles into NaN — validating the robot is the loader's job.
+        let finite_or_zero = |v: f64| if v.is_finite() { v } else { 0.0 };
         let motion = Motion {
             u,
             sigma: self.sigma_u,
-            half_r_dt: 0.5 * self.robot.wheel_radius * self.dt,
-            rot_dt: self.robot.wheel_radius / (2.0 * self.robot.half_axle) * self.dt,
+            half_r_dt: finite_or_zero(0.5 * self.robot.wheel_radius * self.dt),
+            rot_dt: finite_or_zero(
+                self.robot.wheel_radius / (2.0 * self.robot.half_axle) * self.dt,
+            ),
         };
         // Reference for the moments: the last estimate moved by Eq. 1.
         let reference = self.robot.propagate(self.estimate, u, self.dt);
