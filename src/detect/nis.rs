@@ -13,7 +13,10 @@
 //! (the filter is conservative) the NIS runs below χ²(3) and the bound is
 //! safe; if it is larger, or perception has outliers, measure the nominal NIS
 //! distribution on fault-free runs and set `threshold` above its tail (or
-//! raise `filter.camera_sigma`). A longer window detects small persistent
+//! raise `filter.camera_sigma`). With `filter.input = "commands"` the wheels
+//! lag their commands (controller and motor dynamics), which the filter sees
+//! as process noise: raise `filter.wheel_speed_noise` until the nominal NIS
+//! is back near χ²(3). A longer window detects small persistent
 //! discrepancies sooner in probability but responds to a sudden one a few
 //! steps later.
 
