@@ -420,3 +420,55 @@ fn wheel_innovation_points_at_the_lagging_wheel() {
     println!("wheel innovation {wi:?}");
     assert!(wi[1] < -0.05 && wi[1] < 3.0 * wi[0], "{wi:?}");
 }
+
+#[test]
+fn builds_from_the_default_scenario_and_reports_uniform_n_eff_after_resampling() {
+    let ls = slipwatch::scenario::LoadedScenario::embedded_default();
+    let sc = &ls.scenario;
+    let mut pf = ParticleFilter::for_scenario(sc, sc.seed);
+    assert_eq!(pf.len(), sc.filter.particles);
+    let start = Pose::new(sc.task.start[0], sc.task.start[1], sc.task.start[2]);
+    assert!(pf.estimate().distance(&start) < 0.01);
+    let n = pf.len() as f64;
+    let mut truth = start;
+    let mut saw = false;
+    for t in 0..100 {
+        let u = command(t);
+        truth = ROBOT.propagate(truth, u, sc.dt);
+        let fs = pf.step(u, Some(&Observation::new(truth)));
+        if fs.resampled {
+            let next = pf.step(u, None);
+            truth = ROBOT.propagate(truth, u, sc.dt);
+            assert_eq!(next.n_eff, n, "uniform weights after resampling");
+            saw = true;
+        }
+    }
+    assert!(saw);
+}
+
+#[test]
+fn degenerate_robot_or_parameters_do_not_nan() {
+    let p = FilterParams {
+        particles: 0,
+        resample_threshold: f64::NAN,
+        wheel_speed_noise: f64::INFINITY,
+        camera_sigma: [0.0, -0.02, f64::NAN],
+        prior_sigma: [f64::NAN, 0.0, -1.0],
+        ..FilterParams::default()
+    };
+    let mut pf = ParticleFilter::new(
+        &p,
+        DiffDrive::new(0.05, 0.0),
+        DT,
+        Pose::new(0.0, 0.0, 0.0),
+        1,
+    );
+    assert_eq!(pf.len(), 1);
+    for _ in 0..5 {
+        let fs = pf.step(
+            [1.0, 2.0],
+            Some(&Observation::new(Pose::new(0.01, 0.0, 0.0))),
+        );
+        check_step(&fs, 1);
+    }
+}

@@ -106,6 +106,19 @@ impl ParticleFilter {
         pf
     }
 
+    /// Convenience: the filter of a scenario — `[filter]`, the robot's R and L,
+    /// `dt`, and `task.start` as the prior mean.
+    pub fn for_scenario(sc: &crate::scenario::Scenario, seed: u64) -> Self {
+        let [x, y, th] = sc.task.start;
+        Self::new(
+            &sc.filter,
+            DiffDrive::new(sc.robot.wheel_radius, sc.robot.half_axle),
+            sc.dt,
+            Pose::new(x, y, th),
+            seed,
+        )
+    }
+
     /// One step of Algorithm 1: propagate with wheel speeds `u` = [left, right]
     /// rad/s over `dt`, then update with `z` if there is one.
     pub fn step(&mut self, u: [f64; 2], z: Option<&Observation>) -> FilterStep {
@@ -121,11 +134,16 @@ impl ParticleFilter {
         let z =
             z.filter(|o| o.pose.x.is_finite() && o.pose.y.is_finite() && o.pose.theta.is_finite());
         let zpose = z.map(|o| Pose::new(o.pose.x, o.pose.y, wrap_angle(o.pose.theta)));
+        // Eq. 1 constants; a degenerate robot (L = 0, non-finite R) must not
+        // turn the particles into NaN — validating the robot is the loader's job.
+        let finite_or_zero = |v: f64| if v.is_finite() { v } else { 0.0 };
         let motion = Motion {
             u,
             sigma: self.sigma_u,
-            half_r_dt: 0.5 * self.robot.wheel_radius * self.dt,
-            rot_dt: self.robot.wheel_radius / (2.0 * self.robot.half_axle) * self.dt,
+            half_r_dt: finite_or_zero(0.5 * self.robot.wheel_radius * self.dt),
+            rot_dt: finite_or_zero(
+                self.robot.wheel_radius / (2.0 * self.robot.half_axle) * self.dt,
+            ),
         };
         // Reference for the moments: the last estimate moved by Eq. 1.
         let reference = self.robot.propagate(self.estimate, u, self.dt);
@@ -250,9 +268,9 @@ impl ParticleFilter {
                 post.merge_scaled(&o.post, f);
             }
         }
-        let lost = !max_a.is_finite()
-            || !(total > 0.0 && total.is_finite())
-            || !(min_d2 <= self.recovery_distance * self.recovery_distance);
+        let gate = self.recovery_distance * self.recovery_distance;
+        let healthy = max_a.is_finite() && total > 0.0 && total.is_finite() && min_d2 <= gate;
+        let lost = !healthy;
         let log_lik = max_a + total.ln() + log_const;
         fs.log_likelihood = log_lik.is_finite().then_some(log_lik);
 
@@ -296,6 +314,8 @@ impl ParticleFilter {
             resample::systematic(&self.front, &mut self.back, &self.prefix, u0, self.n);
             std::mem::swap(&mut self.front, &mut self.back);
             self.log_norm = (self.n as f64).ln();
+            // The weights are now uniform; `fs.n_eff` keeps the value that triggered it.
+            self.n_eff = self.n as f64;
             self.resamples += 1;
             fs.resampled = true;
         }
