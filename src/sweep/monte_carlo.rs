@@ -109,17 +109,21 @@ pub struct SweepOptions {
     pub runs: usize,
     pub jobs: Option<usize>,
     pub shard: Option<Shard>,
-    pub out: PathBuf,
+    /// Output folder; `None` in [`sweep_command`] means `out/<name>-sweep/`.
+    pub out: Option<PathBuf>,
     pub progress: bool,
 }
 
 /// Run a sweep and write `runs.csv`, `summary.json`, `latency.png`, `roc.png`.
 pub fn sweep(ls: &LoadedScenario, world: &World, o: &SweepOptions) -> Result<stats::SweepSummary, String> {
-    std::fs::create_dir_all(&o.out).map_err(|e| format!("{}: {e}", o.out.display()))?;
+    let out = o.out.clone().unwrap_or_else(|| Path::new("out").join(format!("{}-sweep", ls.scenario.name)));
+    let o = &SweepOptions { out: Some(out.clone()), ..o.clone() };
+    let out_dir = out.as_path();
+    std::fs::create_dir_all(out_dir).map_err(|e| format!("{}: {e}", out_dir.display()))?;
     let shard = o.shard.unwrap_or(Shard { index: 1, count: 1 });
     let indices: Vec<u64> = (0..o.runs as u64).filter(|i| *i as usize % shard.count == shard.index - 1).collect();
-    let runs_path = o.out.join("runs.csv");
-    let tmp = o.out.join(".runs.csv.partial");
+    let runs_path = out_dir.join("runs.csv");
+    let tmp = out_dir.join(".runs.csv.partial");
     let mut file = std::io::BufWriter::new(std::fs::File::create(&tmp).map_err(|e| format!("{}: {e}", tmp.display()))?);
     writeln!(file, "{}", stats::CSV_HEADER).map_err(|e| e.to_string())?;
     let bar = progress(o.progress, indices.len() as u64);
@@ -161,7 +165,7 @@ pub fn sweep(ls: &LoadedScenario, world: &World, o: &SweepOptions) -> Result<sta
         shard: format!("{}/{}", shard.index, shard.count),
     };
     let summary = acc.summary(meta);
-    stats::write_reports(&o.out, &summary, &acc).map_err(|e| format!("{}: {e}", o.out.display()))?;
+    stats::write_reports(out_dir, &summary, &acc).map_err(|e| format!("{}: {e}", out_dir.display()))?;
     Ok(summary)
 }
 
@@ -238,7 +242,8 @@ pub fn sweep_command(scenario: &Path, o: SweepOptions) -> u8 {
         Ok(s) => {
             print!("{}", s.text());
             let secs = t0.elapsed().as_secs_f64();
-            println!("  {} runs in {secs:.1} s ({:.2} runs/s); outputs in {}", s.runs, s.runs as f64 / secs, o.out.display());
+            let out = o.out.clone().unwrap_or_else(|| Path::new("out").join(format!("{}-sweep", ls.scenario.name)));
+            println!("  {} runs in {secs:.1} s ({:.2} runs/s); outputs in {}", s.runs, s.runs as f64 / secs, out.display());
             0
         }
         Err(e) => {

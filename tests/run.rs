@@ -1,0 +1,132 @@
+//! End-to-end runs of the step loop: the default scenario, determinism, outputs,
+//! and detector performance over seeds (a fast 10-seed variant; the 100-seed
+//! acceptance check is `#[ignore]`d: `cargo test --release -- --ignored`).
+
+use slipwatch::run::{LoopOptions, simulate};
+use slipwatch::scenario::{LoadedScenario, Scenario, validate};
+use slipwatch::sweep::monte_carlo::run_scenario;
+use slipwatch::world::World;
+use std::process::Command;
+
+fn default() -> (Scenario, World) {
+    let ls = LoadedScenario::embedded_default();
+    let (world, _) = validate::validate(&ls).expect("default scenario is valid");
+    (ls.scenario, world)
+}
+
+#[test]
+fn default_scenario_detects_its_fault_quickly_and_tracks_well() {
+    let (s, world) = default();
+    let d = simulate(&s, &world, &LoopOptions::default()).unwrap();
+    let sm = &d.summary;
+    println!("{}", sm.text());
+    assert!(sm.fault_onset_step.is_some(), "the default scenario has a fault");
+    let det = sm.detection.as_ref().expect("the default scenario's fault is detected");
+    assert!(!sm.false_alarm && !sm.missed);
+    let latency = det.latency_steps.unwrap();
+    assert!((0..=3).contains(&latency), "latency {latency} steps");
+    assert!(sm.halted);
+    assert!(sm.error.mean_nominal_m <= 0.03, "mean nominal error {}", sm.error.mean_nominal_m);
+    assert_eq!(sm.collisions, 0);
+}
+
+#[test]
+fn same_seed_same_outputs_bit_for_bit() {
+    let (s, world) = default();
+    let a = simulate(&s, &world, &LoopOptions::default()).unwrap();
+    let b = simulate(&s, &world, &LoopOptions::default()).unwrap();
+    assert_eq!(slipwatch::run::trace::to_csv(&a.rows), slipwatch::run::trace::to_csv(&b.rows));
+    assert_eq!(serde_json::to_string(&a.summary).unwrap(), serde_json::to_string(&b.summary).unwrap());
+    let mut s2 = s.clone();
+    s2.seed += 1;
+    let c = simulate(&s2, &world, &LoopOptions::default()).unwrap();
+    assert_ne!(slipwatch::run::trace::to_csv(&a.rows), slipwatch::run::trace::to_csv(&c.rows));
+}
+
+#[test]
+fn cli_run_writes_every_output() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_slipwatch"))
+        .args(["run", "-o"])
+        .arg(dir.path())
+        .args(["--frames", "both"])
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&out.stderr));
+    assert!(stdout.contains("detected step"), "{stdout}");
+    for f in ["summary.json", "trace.csv", "error.png", "trajectory.png", "roadmap.png", "frames/index.csv"] {
+        assert!(dir.path().join(f).metadata().is_ok_and(|m| m.len() > 0), "missing {f}");
+    }
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("summary.json")).unwrap()).unwrap();
+    for key in ["scenario", "seed", "dt", "steps", "faults", "fault_onset_step", "observable_step", "detection",
+        "false_alarm", "missed", "goal_reached", "halted", "collisions", "error"]
+    {
+        assert!(summary.get(key).is_some(), "summary.json lacks {key}");
+    }
+    assert!(summary["detection"]["latency_observable_steps"].is_i64());
+    let trace = std::fs::read_to_string(dir.path().join("trace.csv")).unwrap();
+    assert!(trace.starts_with(
+        "step,t,true_x,true_y,true_theta,meas_x,meas_y,meas_theta,est_x,est_y,est_theta,error,n_eff,score,fault_active,fault_detected,enc_left,enc_right,cmd_left,cmd_right"
+    ));
+    assert_eq!(trace.lines().count(), summary["steps"].as_u64().unwrap() as usize + 1);
+    let frames = std::fs::read_dir(dir.path().join("frames")).unwrap().count();
+    assert!(frames > 10, "{frames} frames");
+    assert!(dir.path().join("frames/camera_00000.png").exists() && dir.path().join("frames/view_00000.png").exists());
+}
+
+/// Detector performance over `n` sweep runs of the default scenario (faults drawn per run).
+fn seeds(n: u64, faults: bool) -> Vec<slipwatch::run::Summary> {
+    let (mut base, world) = default();
+    base.sweep.fault_free_fraction = if faults { 0.0 } else { 1.0 };
+    base.sweep.friction = [0.0, 0.05];
+    (0..n)
+        .map(|i| {
+            let s = run_scenario(&base, i);
+            let mut s = s;
+            if !faults {
+                // Clean floor too: no run may alarm.
+                s.floor.zones.clear();
+            }
+            simulate(&s, &world, &LoopOptions::default()).unwrap().summary
+        })
+        .collect()
+}
+
+fn median(mut v: Vec<i64>) -> i64 {
+    v.sort();
+    v[v.len() / 2]
+}
+
+fn check_seeds(n: u64) {
+    let faulty = seeds(n, true);
+    let mut lat = Vec::new();
+    let mut lat_obs = Vec::new();
+    for (i, s) in faulty.iter().enumerate() {
+        assert!(!s.false_alarm, "run {i}: false alarm\n{}", s.text());
+        if s.observable_step.is_some() {
+            let d = s.detection.as_ref().unwrap_or_else(|| panic!("run {i}: observable fault missed\n{}", s.text()));
+            lat.push(d.latency_steps.unwrap());
+            lat_obs.push(d.latency_observable_steps.unwrap());
+        }
+    }
+    assert!(!lat.is_empty());
+    let (m, mo) = (median(lat.clone()), median(lat_obs.clone()));
+    println!("{n} faulty runs: {} observable; median latency {m} steps, {mo} after observable", lat.len());
+    assert!(m <= 3 && mo <= 2, "median latency {m}, after observable {mo}");
+    for (i, s) in seeds(n, false).iter().enumerate() {
+        assert!(s.detection.is_none(), "fault-free run {i} alarmed\n{}", s.text());
+    }
+}
+
+#[test]
+fn detector_over_ten_seeds() {
+    check_seeds(10);
+}
+
+#[test]
+#[ignore = "100 + 100 runs; run with --ignored"]
+fn detector_over_hundred_seeds() {
+    check_seeds(100);
+}
