@@ -82,7 +82,7 @@ pub fn simulate(s: &Scenario, world: &World, opts: &LoopOptions) -> Result<RunDa
         let cmd = if halted { [0.0, 0.0] } else { controller.update(t_start, estimate) };
         let st = physics.step(cmd);
         contacts = st.contacts;
-        let frame = cam.render(st.pose, &mut cam_rng);
+        let frame = cam.render_at(st.pose, st.t, &mut cam_rng);
         let measurement = frame.as_ref().and_then(|f| camera::perceive(f, cam.model(), Some(estimate)));
         if frame.is_none() {
             dropped += 1;
@@ -112,7 +112,7 @@ pub fn simulate(s: &Scenario, world: &World, opts: &LoopOptions) -> Result<RunDa
             }
             if view {
                 let particles = filter.particles();
-                let base = frame.clone().unwrap_or_else(|| cam.render_clean(st.pose));
+                let base = frame.clone().unwrap_or_else(|| cam.render_clean_at(st.pose, st.t));
                 let overlay = ViewOverlay {
                     true_pose: st.pose,
                     measured: measurement.map(|m| m.pose),
