@@ -45,7 +45,10 @@
 //! [`crate::model::DiffDrive::propagate`]) with sin θ/cos θ carried per
 //! particle and a Taylor series for the turn, so a step costs no
 //! transcendental calls per particle apart from one `exp` for the weight.
-//! Non-finite inputs never reach the particles: a non-finite wheel speed is
+//! That `exp` is the platform's (`f64::exp`; `libm::exp` measured ~30 % slower
+//! per step), so outputs are bit-identical for a seed on one platform and
+//! thread-count independent, but not guaranteed bit-identical across libm
+//! implementations. Non-finite inputs never reach the particles: a non-finite wheel speed is
 //! taken as 0 rad/s and a non-finite measurement as no measurement.
 
 mod chunk;
