@@ -6,7 +6,11 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 #[derive(Parser)]
-#[command(name = "slipwatch", version, about = "Exogenous fault detection of wheeled robots, in simulation")]
+#[command(
+    name = "slipwatch",
+    version,
+    about = "Exogenous fault detection of wheeled robots, in simulation"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -90,14 +94,31 @@ enum Command {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let code = match cli.command {
-        Command::Run { scenario, out, seed, frames } => slipwatch::run::run_command(
+        Command::Run {
+            scenario,
+            out,
+            seed,
+            frames,
+        } => slipwatch::run::run_command(
             scenario.as_deref(),
-            &slipwatch::run::RunOverrides { out, seed, frames: frames.map(Into::into) },
+            &slipwatch::run::RunOverrides {
+                out,
+                seed,
+                frames: frames.map(Into::into),
+            },
         ),
         Command::Check { scenarios } => slipwatch::scenario::validate::check_command(&scenarios),
         Command::Plan { scenario, out } => slipwatch::plan::plan_command(&scenario, out.as_deref()),
-        Command::Test { paths, junit, jobs } => slipwatch::sweep::test_command(&paths, junit.as_deref(), jobs),
-        Command::Sweep { args, runs, jobs, shard, out } => sweep(args, runs, jobs, shard, out),
+        Command::Test { paths, junit, jobs } => {
+            slipwatch::sweep::test_command(&paths, junit.as_deref(), jobs)
+        }
+        Command::Sweep {
+            args,
+            runs,
+            jobs,
+            shard,
+            out,
+        } => sweep(args, runs, jobs, shard, out),
     };
     ExitCode::from(code)
 }
@@ -124,5 +145,14 @@ fn sweep(
         eprintln!("error: sweep takes one scenario (or `merge DIR…`)");
         return 2;
     }
-    slipwatch::sweep::sweep_command(&args[0], slipwatch::sweep::SweepOptions { runs, jobs, shard, out, progress: true })
+    slipwatch::sweep::sweep_command(
+        &args[0],
+        slipwatch::sweep::SweepOptions {
+            runs,
+            jobs,
+            shard,
+            out,
+            progress: true,
+        },
+    )
 }

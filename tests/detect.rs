@@ -29,6 +29,16 @@ enum Fault {
     Slide(f64),
 }
 
+/// Filter settings matched to this file's synthetic camera (1 cm, 0.02 rad) and its
+/// noisier synthetic wheels, not to the rendered camera the scenario defaults fit.
+fn synthetic_filter() -> FilterParams {
+    FilterParams {
+        wheel_speed_noise: 0.3,
+        camera_sigma: [0.02, 0.02, 0.05],
+        ..FilterParams::default()
+    }
+}
+
 fn command(t: usize) -> [f64; 2] {
     ROBOT.wheel_speeds(0.5, 0.3 * (t as f64 * 0.02).sin())
 }
@@ -59,6 +69,7 @@ fn simulate(
     let mut pf = ParticleFilter::new(fp, ROBOT, DT, truth, seed);
     let mut det = Detector::new(&DetectorParams {
         kind,
+        warmup_steps: Some(5),
         ..DetectorParams::default()
     });
     let mut out = Vec::new();
@@ -108,7 +119,7 @@ fn simulate(
 
 #[test]
 fn nominal_runs_never_alarm() {
-    let fp = FilterParams::default();
+    let fp = synthetic_filter();
     for kind in [
         DetectorKind::Nis,
         DetectorKind::Cusum,
@@ -148,10 +159,10 @@ fn nis_and_cusum_catch_a_slip_within_three_steps() {
     // Latency = alarm step − first step the body moved wrongly (at 0.5 m/s the
     // discrepancy exceeds a 2.5 cm camera pixel on that very step).
     for fp in [
-        FilterParams::default(),
+        synthetic_filter(),
         FilterParams {
             camera_sigma: [0.01, 0.01, 0.02],
-            ..FilterParams::default()
+            ..synthetic_filter()
         },
     ] {
         for kind in [DetectorKind::Nis, DetectorKind::Cusum] {
@@ -169,7 +180,7 @@ fn nis_and_cusum_catch_a_slip_within_three_steps() {
 
 #[test]
 fn threshold_detector_needs_two_metres() {
-    let fp = FilterParams::default();
+    let fp = synthetic_filter();
     let onset = 50;
     let run = simulate(
         DetectorKind::Threshold,
@@ -205,7 +216,7 @@ fn threshold_detector_needs_two_metres() {
 
 #[test]
 fn warmup_missing_data_and_latching() {
-    let fp = FilterParams::default();
+    let fp = synthetic_filter();
     let start = Pose::new(0.0, 0.0, 0.0);
     for kind in [
         DetectorKind::Threshold,
@@ -215,6 +226,7 @@ fn warmup_missing_data_and_latching() {
         let mut pf = ParticleFilter::new(&fp, ROBOT, DT, start, 1);
         let mut det = Detector::new(&DetectorParams {
             kind,
+            warmup_steps: Some(5),
             ..DetectorParams::default()
         });
         // A wildly wrong (but not lost) measurement during warm-up: no alarm.
@@ -313,7 +325,7 @@ fn class_of(fault: Fault, seed: u64) -> FaultClass {
         onset + 40,
         fault,
         onset,
-        &FilterParams::default(),
+        &synthetic_filter(),
     );
     let a = run
         .first_alarm()
@@ -356,7 +368,7 @@ fn classifies_the_fault_pattern() {
 
 #[test]
 fn windowed_nis_is_quiet_nominally_and_still_fast() {
-    let fp = FilterParams::default();
+    let fp = synthetic_filter();
     let run_with = |seed: u64, fault: Fault, onset: usize, steps: usize| {
         let mut rng: Stream = stream(seed, "window-test");
         let cam = Normal::new(0.0, 0.01).unwrap();
@@ -365,6 +377,7 @@ fn windowed_nis_is_quiet_nominally_and_still_fast() {
         let mut det = Detector::new(&DetectorParams {
             kind: DetectorKind::Nis,
             window: Some(3),
+            warmup_steps: Some(5),
             ..DetectorParams::default()
         });
         for t in 0..steps {

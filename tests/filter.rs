@@ -57,9 +57,13 @@ impl Sim {
     }
 }
 
+/// Filter settings matched to this file's synthetic sensors (1 cm camera, noisy wheels),
+/// not to the rendered camera that the scenario defaults are calibrated for.
 fn params(n: usize) -> FilterParams {
     FilterParams {
         particles: n,
+        wheel_speed_noise: 0.3,
+        camera_sigma: [0.02, 0.02, 0.05],
         ..FilterParams::default()
     }
 }

@@ -20,13 +20,23 @@ fn default_scenario_detects_its_fault_quickly_and_tracks_well() {
     let d = simulate(&s, &world, &LoopOptions::default()).unwrap();
     let sm = &d.summary;
     println!("{}", sm.text());
-    assert!(sm.fault_onset_step.is_some(), "the default scenario has a fault");
-    let det = sm.detection.as_ref().expect("the default scenario's fault is detected");
+    assert!(
+        sm.fault_onset_step.is_some(),
+        "the default scenario has a fault"
+    );
+    let det = sm
+        .detection
+        .as_ref()
+        .expect("the default scenario's fault is detected");
     assert!(!sm.false_alarm && !sm.missed);
     let latency = det.latency_steps.unwrap();
     assert!((0..=3).contains(&latency), "latency {latency} steps");
     assert!(sm.halted);
-    assert!(sm.error.mean_nominal_m <= 0.03, "mean nominal error {}", sm.error.mean_nominal_m);
+    assert!(
+        sm.error.mean_nominal_m <= 0.03,
+        "mean nominal error {}",
+        sm.error.mean_nominal_m
+    );
     assert_eq!(sm.collisions, 0);
 }
 
@@ -35,12 +45,21 @@ fn same_seed_same_outputs_bit_for_bit() {
     let (s, world) = default();
     let a = simulate(&s, &world, &LoopOptions::default()).unwrap();
     let b = simulate(&s, &world, &LoopOptions::default()).unwrap();
-    assert_eq!(slipwatch::run::trace::to_csv(&a.rows), slipwatch::run::trace::to_csv(&b.rows));
-    assert_eq!(serde_json::to_string(&a.summary).unwrap(), serde_json::to_string(&b.summary).unwrap());
+    assert_eq!(
+        slipwatch::run::trace::to_csv(&a.rows),
+        slipwatch::run::trace::to_csv(&b.rows)
+    );
+    assert_eq!(
+        serde_json::to_string(&a.summary).unwrap(),
+        serde_json::to_string(&b.summary).unwrap()
+    );
     let mut s2 = s.clone();
     s2.seed += 1;
     let c = simulate(&s2, &world, &LoopOptions::default()).unwrap();
-    assert_ne!(slipwatch::run::trace::to_csv(&a.rows), slipwatch::run::trace::to_csv(&c.rows));
+    assert_ne!(
+        slipwatch::run::trace::to_csv(&a.rows),
+        slipwatch::run::trace::to_csv(&c.rows)
+    );
 }
 
 #[test]
@@ -53,16 +72,44 @@ fn cli_run_writes_every_output() {
         .output()
         .unwrap();
     let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(out.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     assert!(stdout.contains("detected step"), "{stdout}");
-    for f in ["summary.json", "trace.csv", "error.png", "trajectory.png", "roadmap.png", "frames/index.csv"] {
-        assert!(dir.path().join(f).metadata().is_ok_and(|m| m.len() > 0), "missing {f}");
+    for f in [
+        "summary.json",
+        "trace.csv",
+        "error.png",
+        "trajectory.png",
+        "roadmap.png",
+        "frames/index.csv",
+    ] {
+        assert!(
+            dir.path().join(f).metadata().is_ok_and(|m| m.len() > 0),
+            "missing {f}"
+        );
     }
     let summary: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.path().join("summary.json")).unwrap()).unwrap();
-    for key in ["scenario", "seed", "dt", "steps", "faults", "fault_onset_step", "observable_step", "detection",
-        "false_alarm", "missed", "goal_reached", "halted", "collisions", "error"]
-    {
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("summary.json")).unwrap())
+            .unwrap();
+    for key in [
+        "scenario",
+        "seed",
+        "dt",
+        "steps",
+        "faults",
+        "fault_onset_step",
+        "observable_step",
+        "detection",
+        "false_alarm",
+        "missed",
+        "goal_reached",
+        "halted",
+        "collisions",
+        "error",
+    ] {
         assert!(summary.get(key).is_some(), "summary.json lacks {key}");
     }
     assert!(summary["detection"]["latency_observable_steps"].is_i64());
@@ -70,10 +117,18 @@ fn cli_run_writes_every_output() {
     assert!(trace.starts_with(
         "step,t,true_x,true_y,true_theta,meas_x,meas_y,meas_theta,est_x,est_y,est_theta,error,n_eff,score,fault_active,fault_detected,enc_left,enc_right,cmd_left,cmd_right"
     ));
-    assert_eq!(trace.lines().count(), summary["steps"].as_u64().unwrap() as usize + 1);
-    let frames = std::fs::read_dir(dir.path().join("frames")).unwrap().count();
+    assert_eq!(
+        trace.lines().count(),
+        summary["steps"].as_u64().unwrap() as usize + 1
+    );
+    let frames = std::fs::read_dir(dir.path().join("frames"))
+        .unwrap()
+        .count();
     assert!(frames > 10, "{frames} frames");
-    assert!(dir.path().join("frames/camera_00000.png").exists() && dir.path().join("frames/view_00000.png").exists());
+    assert!(
+        dir.path().join("frames/camera_00000.png").exists()
+            && dir.path().join("frames/view_00000.png").exists()
+    );
 }
 
 /// Detector performance over `n` sweep runs of the default scenario (faults drawn per run).
@@ -89,7 +144,9 @@ fn seeds(n: u64, faults: bool) -> Vec<slipwatch::run::Summary> {
                 // Clean floor too: no run may alarm.
                 s.floor.zones.clear();
             }
-            simulate(&s, &world, &LoopOptions::default()).unwrap().summary
+            simulate(&s, &world, &LoopOptions::default())
+                .unwrap()
+                .summary
         })
         .collect()
 }
@@ -106,17 +163,30 @@ fn check_seeds(n: u64) {
     for (i, s) in faulty.iter().enumerate() {
         assert!(!s.false_alarm, "run {i}: false alarm\n{}", s.text());
         if s.observable_step.is_some() {
-            let d = s.detection.as_ref().unwrap_or_else(|| panic!("run {i}: observable fault missed\n{}", s.text()));
+            let d = s
+                .detection
+                .as_ref()
+                .unwrap_or_else(|| panic!("run {i}: observable fault missed\n{}", s.text()));
             lat.push(d.latency_steps.unwrap());
             lat_obs.push(d.latency_observable_steps.unwrap());
         }
     }
     assert!(!lat.is_empty());
     let (m, mo) = (median(lat.clone()), median(lat_obs.clone()));
-    println!("{n} faulty runs: {} observable; median latency {m} steps, {mo} after observable", lat.len());
-    assert!(m <= 3 && mo <= 2, "median latency {m}, after observable {mo}");
+    println!(
+        "{n} faulty runs: {} observable; median latency {m} steps, {mo} after observable",
+        lat.len()
+    );
+    assert!(
+        m <= 3 && mo <= 2,
+        "median latency {m}, after observable {mo}"
+    );
     for (i, s) in seeds(n, false).iter().enumerate() {
-        assert!(s.detection.is_none(), "fault-free run {i} alarmed\n{}", s.text());
+        assert!(
+            s.detection.is_none(),
+            "fault-free run {i} alarmed\n{}",
+            s.text()
+        );
     }
 }
 

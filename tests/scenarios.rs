@@ -18,11 +18,22 @@ fn regression_suite_passes() {
         match &r.outcome {
             Outcome::Pass => println!("PASS {} ({:.1} s): {}", r.name, r.seconds, r.detail),
             Outcome::Skipped(why) => println!("SKIP {}: {why}", r.file.display()),
-            Outcome::Fail(f) => failed.push(format!("{}: {}", r.file.display(), f.iter().map(ToString::to_string).collect::<Vec<_>>().join("; "))),
+            Outcome::Fail(f) => failed.push(format!(
+                "{}: {}",
+                r.file.display(),
+                f.iter()
+                    .map(ToString::to_string)
+                    .collect::<Vec<_>>()
+                    .join("; ")
+            )),
             Outcome::Error(e) => failed.push(format!("{}: {e}", r.file.display())),
         }
     }
-    assert!(failed.is_empty(), "failing scenarios:\n{}", failed.join("\n"));
+    assert!(
+        failed.is_empty(),
+        "failing scenarios:\n{}",
+        failed.join("\n")
+    );
 }
 
 #[test]
@@ -33,13 +44,32 @@ fn a_broken_expectation_fails_readably() {
     assert_ne!(text, broken);
     let path = dir.path().join("broken.toml");
     // Paths in the scenario are relative to its folder: keep it beside the suite's maps.
-    std::fs::write(&path, broken.replace("../../maps/", &format!("{}/maps/", env!("CARGO_MANIFEST_DIR")))).unwrap();
+    std::fs::write(
+        &path,
+        broken.replace(
+            "../../maps/",
+            &format!("{}/maps/", env!("CARGO_MANIFEST_DIR")),
+        ),
+    )
+    .unwrap();
     let junit = dir.path().join("report.xml");
-    let out = Command::new(env!("CARGO_BIN_EXE_slipwatch")).arg("test").arg(&path).arg("--junit").arg(&junit).output().unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_slipwatch"))
+        .arg("test")
+        .arg(&path)
+        .arg("--junit")
+        .arg(&junit)
+        .output()
+        .unwrap();
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert_eq!(out.status.code(), Some(1), "{stdout}");
-    assert!(stdout.contains("FAIL") && stdout.contains("expect.detected: expected true, got false"), "{stdout}");
+    assert!(
+        stdout.contains("FAIL") && stdout.contains("expect.detected: expected true, got false"),
+        "{stdout}"
+    );
     assert!(stdout.contains("0 passed, 1 failed"), "{stdout}");
     let xml = std::fs::read_to_string(junit).unwrap();
-    assert!(xml.contains("<failure message=\"expect.detected: expected true, got false\""), "{xml}");
+    assert!(
+        xml.contains("<failure message=\"expect.detected: expected true, got false\""),
+        "{xml}"
+    );
 }

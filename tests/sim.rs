@@ -38,6 +38,7 @@ fn warehouse(extra: &str) -> (LoadedScenario, World) {
 fn no_rr() -> SimParams {
     SimParams {
         rolling_resistance: 0.0,
+        caster_resistance: 0.0,
         ..SimParams::default()
     }
 }

@@ -21,16 +21,44 @@ fn shards_merge_to_the_unsharded_sweep_and_jobs_do_not_matter() {
     let ls = short_default();
     let (world, _) = validate::validate(&ls).unwrap();
     let dir = tempfile::tempdir().unwrap();
-    let opts = |out: &str, jobs, shard| SweepOptions { runs: 8, jobs: Some(jobs), shard, out: Some(dir.path().join(out)), progress: false };
+    let opts = |out: &str, jobs, shard| SweepOptions {
+        runs: 8,
+        jobs: Some(jobs),
+        shard,
+        out: Some(dir.path().join(out)),
+        progress: false,
+    };
     let whole = monte_carlo::sweep(&ls, &world, &opts("whole", 2, None)).unwrap();
     monte_carlo::sweep(&ls, &world, &opts("one-job", 1, None)).unwrap();
-    monte_carlo::sweep(&ls, &world, &opts("s1", 2, Some(Shard { index: 1, count: 2 }))).unwrap();
-    monte_carlo::sweep(&ls, &world, &opts("s2", 1, Some(Shard { index: 2, count: 2 }))).unwrap();
-    let merged = monte_carlo::merge(&[dir.path().join("s2"), dir.path().join("s1")], &dir.path().join("merged")).unwrap();
+    monte_carlo::sweep(
+        &ls,
+        &world,
+        &opts("s1", 2, Some(Shard { index: 1, count: 2 })),
+    )
+    .unwrap();
+    monte_carlo::sweep(
+        &ls,
+        &world,
+        &opts("s2", 1, Some(Shard { index: 2, count: 2 })),
+    )
+    .unwrap();
+    let merged = monte_carlo::merge(
+        &[dir.path().join("s2"), dir.path().join("s1")],
+        &dir.path().join("merged"),
+    )
+    .unwrap();
     assert_eq!(whole, merged);
     for f in ["runs.csv", "summary.json"] {
-        assert_eq!(read(&dir.path().join("whole").join(f)), read(&dir.path().join("merged").join(f)), "{f}");
-        assert_eq!(read(&dir.path().join("whole").join(f)), read(&dir.path().join("one-job").join(f)), "{f}");
+        assert_eq!(
+            read(&dir.path().join("whole").join(f)),
+            read(&dir.path().join("merged").join(f)),
+            "{f}"
+        );
+        assert_eq!(
+            read(&dir.path().join("whole").join(f)),
+            read(&dir.path().join("one-job").join(f)),
+            "{f}"
+        );
     }
     for f in ["latency.png", "roc.png"] {
         assert!(dir.path().join("whole").join(f).exists(), "{f}");

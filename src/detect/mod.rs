@@ -12,7 +12,8 @@
 //! module documents how to calibrate its parameters.
 //!
 //! Common rules:
-//! - **Warm-up**: no alarm during the first `warmup_steps` (default 5) calls
+//! - **Warm-up**: no alarm during the first `warmup_steps` (default 20: the filter
+//!   converges from its prior and the robot starts moving in the first two seconds) calls
 //!   to [`Detector::update`] (the filter is still converging from its prior);
 //!   the NIS window and the CUSUM do not accumulate during warm-up.
 //! - **Missing data**: a step without a measurement (or without an NIS) holds
@@ -36,7 +37,7 @@ use crate::filter::{FilterStep, Observation};
 use crate::scenario::DetectorParams;
 
 /// Default `warmup_steps`.
-pub const DEFAULT_WARMUP_STEPS: usize = 5;
+pub const DEFAULT_WARMUP_STEPS: usize = 20;
 
 /// One detector step.
 #[derive(Clone, Debug)]

@@ -45,7 +45,9 @@ pub fn load_or_report(scenario: Option<&Path>) -> Option<LoadedScenario> {
 
 /// `slipwatch run`: returns the process exit code.
 pub fn run_command(scenario: Option<&Path>, o: &RunOverrides) -> u8 {
-    let Some(mut ls) = load_or_report(scenario) else { return 1 };
+    let Some(mut ls) = load_or_report(scenario) else {
+        return 1;
+    };
     if let Some(seed) = o.seed {
         ls.scenario.seed = seed;
     }
@@ -62,13 +64,19 @@ pub fn run_command(scenario: Option<&Path>, o: &RunOverrides) -> u8 {
         }
     };
     let s = &ls.scenario;
-    let dir = o.out.clone().unwrap_or_else(|| Path::new("out").join(&s.name));
+    let dir = o
+        .out
+        .clone()
+        .unwrap_or_else(|| Path::new("out").join(&s.name));
     if let Err(e) = std::fs::create_dir_all(&dir) {
         eprintln!("error: cannot create {}: {e}", dir.display());
         return 1;
     }
     let wall = Instant::now();
-    let opts = LoopOptions { frames: Some((s.output.frames, dir.clone())), progress: true };
+    let opts = LoopOptions {
+        frames: Some((s.output.frames, dir.clone())),
+        progress: true,
+    };
     let data = match simulate(s, &world, &opts) {
         Ok(d) => d,
         Err(e) => {
@@ -82,6 +90,10 @@ pub fn run_command(scenario: Option<&Path>, o: &RunOverrides) -> u8 {
     }
     print!("{}", data.summary.text());
     println!("  detector {}", data.detector);
-    println!("  wall time {:.2} s; outputs in {}", wall.elapsed().as_secs_f64(), dir.display());
+    println!(
+        "  wall time {:.2} s; outputs in {}",
+        wall.elapsed().as_secs_f64(),
+        dir.display()
+    );
     0
 }

@@ -54,12 +54,14 @@ pub fn simulate(s: &Scenario, world: &World, opts: &LoopOptions) -> Result<RunDa
     let mut cam_rng = rng::stream(s.seed, "camera");
     let robot = DiffDrive::new(s.robot.wheel_radius, s.robot.half_axle);
     let start = Pose::new(s.task.start[0], s.task.start[1], s.task.start[2]);
-    let mut filter = ParticleFilter::new(&s.filter, robot, s.dt, start, rng::derive(s.seed, "filter"));
+    let mut filter =
+        ParticleFilter::new(&s.filter, robot, s.dt, start, rng::derive(s.seed, "filter"));
     let mut detector = Detector::new(&s.detector);
     let writer = match &opts.frames {
-        Some((kind, dir)) if *kind != FramesKind::None => {
-            Some((*kind, FrameWriter::new(&dir.join("frames")).map_err(|e| format!("{}: {e}", dir.display()))?))
-        }
+        Some((kind, dir)) if *kind != FramesKind::None => Some((
+            *kind,
+            FrameWriter::new(&dir.join("frames")).map_err(|e| format!("{}: {e}", dir.display()))?,
+        )),
         _ => None,
     };
     let every = s.output.every.max(1);
@@ -79,15 +81,24 @@ pub fn simulate(s: &Scenario, world: &World, opts: &LoopOptions) -> Result<RunDa
     for k in 1..=n_steps {
         let t_start = (k - 1) as f64 * s.dt;
         let halted = halt_until.is_some();
-        let cmd = if halted { [0.0, 0.0] } else { controller.update(t_start, estimate) };
+        let cmd = if halted {
+            [0.0, 0.0]
+        } else {
+            controller.update(t_start, estimate)
+        };
         let st = physics.step(cmd);
         contacts = st.contacts;
         let frame = cam.render_at(st.pose, st.t, &mut cam_rng);
-        let measurement = frame.as_ref().and_then(|f| camera::perceive(f, cam.model(), Some(estimate)));
+        let measurement = frame
+            .as_ref()
+            .and_then(|f| camera::perceive(f, cam.model(), Some(estimate)));
         if frame.is_none() {
             dropped += 1;
         }
-        let z = measurement.map(|m| Observation { pose: m.pose, cov: Some(m.cov) });
+        let z = measurement.map(|m| Observation {
+            pose: m.pose,
+            cov: Some(m.cov),
+        });
         let u = match s.filter.input {
             FilterInput::Encoders => st.encoders,
             FilterInput::Commands => cmd,
@@ -112,7 +123,9 @@ pub fn simulate(s: &Scenario, world: &World, opts: &LoopOptions) -> Result<RunDa
             }
             if view {
                 let particles = filter.particles();
-                let base = frame.clone().unwrap_or_else(|| cam.render_clean_at(st.pose, st.t));
+                let base = frame
+                    .clone()
+                    .unwrap_or_else(|| cam.render_clean_at(st.pose, st.t));
                 let overlay = ViewOverlay {
                     true_pose: st.pose,
                     measured: measurement.map(|m| m.pose),
@@ -122,7 +135,10 @@ pub fn simulate(s: &Scenario, world: &World, opts: &LoopOptions) -> Result<RunDa
                     fault_declared: detection.is_some(),
                     fault_active: st.fault_active || st.on_slippery_floor,
                 };
-                w.submit(format!("view_{frame_index:05}.png"), camera::annotate(&base, cam.model(), &overlay));
+                w.submit(
+                    format!("view_{frame_index:05}.png"),
+                    camera::annotate(&base, cam.model(), &overlay),
+                );
             }
             if raw || view {
                 frame_steps += &format!("{frame_index},{k}\n");
@@ -148,8 +164,14 @@ pub fn simulate(s: &Scenario, world: &World, opts: &LoopOptions) -> Result<RunDa
             log_likelihood: fs.log_likelihood,
             on_slippery_floor: st.on_slippery_floor,
             in_contact: st.in_contact,
+            innovation: fs.innovation,
         });
-        truth.push(TruthStep { pose: st.pose, encoders: st.encoders, faulty, alarm: ds.alarm });
+        truth.push(TruthStep {
+            pose: st.pose,
+            encoders: st.encoders,
+            faulty,
+            alarm: ds.alarm,
+        });
         if let Some(p) = &progress {
             p.inc(1);
         }
@@ -177,7 +199,11 @@ pub fn simulate(s: &Scenario, world: &World, opts: &LoopOptions) -> Result<RunDa
     let nominal_end = timing.onset_step.map_or(rows.len(), |o| o - 1);
     let nominal = &rows[..nominal_end.min(rows.len())];
     let error = ErrorStats {
-        mean_nominal_m: if nominal.is_empty() { 0.0 } else { nominal.iter().map(|r| r.error).sum::<f64>() / nominal.len() as f64 },
+        mean_nominal_m: if nominal.is_empty() {
+            0.0
+        } else {
+            nominal.iter().map(|r| r.error).sum::<f64>() / nominal.len() as f64
+        },
         max_nominal_m: nominal.iter().map(|r| r.error).fold(0.0, f64::max),
     };
     let detection = detection.map(|(step, class)| {
@@ -200,7 +226,12 @@ pub fn simulate(s: &Scenario, world: &World, opts: &LoopOptions) -> Result<RunDa
         steps: rows.len(),
         faults: faults
             .iter()
-            .map(|f| FaultRecord { kind: f.kind.as_str().into(), wheel: f.wheel.as_str().into(), start_s: f.start, end_s: f.end })
+            .map(|f| FaultRecord {
+                kind: f.kind.as_str().into(),
+                wheel: f.wheel.as_str().into(),
+                start_s: f.start,
+                end_s: f.end,
+            })
             .collect(),
         fault_onset_step: timing.onset_step,
         observable_step: timing.observable_step,
@@ -234,7 +265,9 @@ fn progress_bar(enabled: bool, len: u64) -> Option<indicatif::ProgressBar> {
         return None;
     }
     let p = indicatif::ProgressBar::new(len);
-    if let Ok(style) = indicatif::ProgressStyle::with_template("{spinner} {bar:40} {pos}/{len} steps {per_sec} ETA {eta}") {
+    if let Ok(style) = indicatif::ProgressStyle::with_template(
+        "{spinner} {bar:40} {pos}/{len} steps {per_sec} ETA {eta}",
+    ) {
         p.set_style(style);
     }
     Some(p)
@@ -242,11 +275,17 @@ fn progress_bar(enabled: bool, len: u64) -> Option<indicatif::ProgressBar> {
 
 /// The position of step `k` in the rows (1-based steps).
 pub fn pose_at(rows: &[TraceRow], k: usize) -> Option<[f64; 2]> {
-    rows.get(k.checked_sub(1)?).map(|r| [r.true_pose[0], r.true_pose[1]])
+    rows.get(k.checked_sub(1)?)
+        .map(|r| [r.true_pose[0], r.true_pose[1]])
 }
 
 /// Write every output of a run into `dir`.
-pub fn write_outputs(dir: &Path, world: &World, s: &Scenario, data: &RunData) -> std::io::Result<()> {
+pub fn write_outputs(
+    dir: &Path,
+    world: &World,
+    s: &Scenario,
+    data: &RunData,
+) -> std::io::Result<()> {
     use super::{io, plots, trace};
     std::fs::create_dir_all(dir)?;
     let json = serde_json::to_string_pretty(&data.summary).map_err(std::io::Error::other)?;
@@ -278,7 +317,11 @@ pub fn write_outputs(dir: &Path, world: &World, s: &Scenario, data: &RunData) ->
             detection_t: sm.detection.as_ref().map(|d| d.time_s),
         },
     )?;
-    let truth: Vec<[f64; 2]> = data.rows.iter().map(|r| [r.true_pose[0], r.true_pose[1]]).collect();
+    let truth: Vec<[f64; 2]> = data
+        .rows
+        .iter()
+        .map(|r| [r.true_pose[0], r.true_pose[1]])
+        .collect();
     let est: Vec<[f64; 2]> = data.rows.iter().map(|r| [r.est[0], r.est[1]]).collect();
     plots::trajectory_plot(
         &dir.join("trajectory.png"),
@@ -288,11 +331,20 @@ pub fn write_outputs(dir: &Path, world: &World, s: &Scenario, data: &RunData) ->
             truth: &truth,
             estimate: &est,
             onset: sm.fault_onset_step.and_then(|k| pose_at(&data.rows, k)),
-            detection: sm.detection.as_ref().and_then(|d| pose_at(&data.rows, d.step)),
+            detection: sm
+                .detection
+                .as_ref()
+                .and_then(|d| pose_at(&data.rows, d.step)),
             goal: s.task.goal,
-            title: format!("{} (seed {}): planned path, true and estimated tracks", s.name, s.seed),
+            title: format!(
+                "{} (seed {}): planned path, true and estimated tracks",
+                s.name, s.seed
+            ),
         },
     )?;
-    io::write_png(&dir.join("roadmap.png"), &plan::render_roadmap(world, &data.plan, s))?;
+    io::write_png(
+        &dir.join("roadmap.png"),
+        &plan::render_roadmap(world, &data.plan, s),
+    )?;
     Ok(())
 }

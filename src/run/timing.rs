@@ -47,7 +47,10 @@ pub fn compute(
         let run = steps[k - 1..].iter().take_while(|s| s.faulty).count();
         k + run - 1
     });
-    let observable = onset.and_then(|k| observable_step(steps, start, model, dt, pixel, k));
+    let observable = onset.and_then(|k| {
+        let last = fault_end.unwrap_or(k).saturating_add(grace);
+        observable_step(steps, start, model, dt, pixel, k).filter(|&o| o <= last)
+    });
     let false_alarm = match (detection, onset) {
         (Some(d), Some(o)) => d < o,
         (Some(_), None) => true,
@@ -76,7 +79,9 @@ pub fn compute(
 
 /// DESIGN.md: from onset on, dead-reckon with Eq. 1 from the encoder readings,
 /// starting at the true pose at onset; the first step whose true pose departs
-/// from it by more than one camera pixel.
+/// from it by more than one camera pixel. The caller only counts departures up to
+/// the end of the fault window plus the grace period: later, dead reckoning has
+/// drifted by itself, and the fault is over.
 fn observable_step(
     steps: &[TruthStep],
     start: Pose,

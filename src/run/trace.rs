@@ -2,7 +2,7 @@
 
 use std::fmt::Write;
 
-pub const HEADER: &str = "step,t,true_x,true_y,true_theta,meas_x,meas_y,meas_theta,est_x,est_y,est_theta,error,n_eff,score,fault_active,fault_detected,enc_left,enc_right,cmd_left,cmd_right,nis,log_likelihood,on_slippery_floor,in_contact";
+pub const HEADER: &str = "step,t,true_x,true_y,true_theta,meas_x,meas_y,meas_theta,est_x,est_y,est_theta,error,n_eff,score,fault_active,fault_detected,enc_left,enc_right,cmd_left,cmd_right,nis,log_likelihood,on_slippery_floor,in_contact,innov_x,innov_y,innov_theta";
 
 /// One step of the run.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -23,6 +23,8 @@ pub struct TraceRow {
     pub log_likelihood: Option<f64>,
     pub on_slippery_floor: bool,
     pub in_contact: bool,
+    /// Innovation z − predicted measurement (θ wrapped), when there was a measurement.
+    pub innovation: Option<[f64; 3]>,
 }
 
 fn opt(out: &mut String, v: Option<f64>) {
@@ -65,7 +67,12 @@ pub fn to_csv(rows: &[TraceRow]) -> String {
         opt(&mut s, r.nis);
         s.push(',');
         opt(&mut s, r.log_likelihood);
-        let _ = writeln!(s, ",{},{}", r.on_slippery_floor as u8, r.in_contact as u8);
+        let _ = write!(s, ",{},{}", r.on_slippery_floor as u8, r.in_contact as u8);
+        for i in 0..3 {
+            s.push(',');
+            opt(&mut s, r.innovation.map(|v| v[i]));
+        }
+        s.push('\n');
     }
     s
 }
@@ -93,6 +100,7 @@ mod tests {
             log_likelihood: Some(-3.0),
             on_slippery_floor: false,
             in_contact: false,
+            innovation: None,
         };
         let csv = to_csv(&[
             row,

@@ -451,9 +451,15 @@ pub struct FilterParams {
     pub resample_threshold: f64,
     /// What drives Eq. 1: encoders | commands. Default encoders.
     pub input: FilterInput,
-    /// rad/s, σ on wheel speeds when propagating. Default 0.3.
+    /// rad/s, σ on wheel speeds when propagating. Default 0.05: the simulated robot's
+    /// nominal per-step mismatch between Eq. 1 on its encoders and its true motion is
+    /// ~0.1 mm along track and ~0.4 mrad in heading RMS, and a σ just above that keeps
+    /// the filter consistent (NIS ≈ its χ² mean) while staying sensitive to slip. The
+    /// paper-like 0.3 makes the filter blind to anything smaller than centimetres.
     pub wheel_speed_noise: f64,
-    /// σ of the camera likelihood: x, y [m], θ [rad]. Default [0.02, 0.02, 0.05].
+    /// σ of the camera likelihood: x, y [m], θ [rad], *added* to the covariance
+    /// perception reports for each frame. Default [0.0005, 0.0005, 0.002] (slack on top
+    /// of perception's own ~0.3 mm / 3 mrad at 0.025 m/px).
     pub camera_sigma: [f64; 3],
     /// σ of the prior p(x₀) around the start pose: x, y [m], θ [rad]. Default [0.05, 0.05, 0.05].
     pub prior_sigma: [f64; 3],
@@ -464,8 +470,8 @@ impl Default for FilterParams {
             particles: 1000,
             resample_threshold: 0.5,
             input: FilterInput::Encoders,
-            wheel_speed_noise: 0.3,
-            camera_sigma: [0.02, 0.02, 0.05],
+            wheel_speed_noise: 0.05,
+            camera_sigma: [0.0005, 0.0005, 0.002],
             prior_sigma: [0.05, 0.05, 0.05],
         }
     }
@@ -504,11 +510,11 @@ pub struct DetectorParams {
     pub halt: bool,
     /// nis: steps summed. Default 1.
     pub window: Option<usize>,
-    /// cusum: drift subtracted each step. Default 3.
+    /// cusum: drift subtracted each step. Default 6 (twice the nominal NIS mean).
     pub drift: Option<f64>,
     /// nis: per-step false-alarm probability used to set the χ² bound. Default 1e-6.
     pub false_alarm: Option<f64>,
-    /// Steps after start during which no alarm is raised (filter convergence). Default 5.
+    /// Steps after start during which no alarm is raised (filter convergence). Default 20.
     pub warmup_steps: Option<usize>,
 }
 impl Default for DetectorParams {

@@ -47,6 +47,10 @@ pub struct SimParams {
     pub slip_speed: f64,
     /// Rolling-resistance coefficient C_rr. Default 0.01.
     pub rolling_resistance: f64,
+    /// Rolling resistance of the passive caster, as a fraction of the robot's weight; it acts
+    /// on the chassis whatever the drive wheels' traction, so a robot coasting on ice slows
+    /// down. Default 0.01 (a caster carrying ~30 % of the weight at C_rr ≈ 0.03).
+    pub caster_resistance: f64,
     /// Wheel PI proportional gain, N m per rad/s. Default 0.4 (capped at 0.8·I_w·physics_hz
     /// for stability of the explicit loop on a free-spinning wheel).
     pub kp: f64,
@@ -59,6 +63,7 @@ impl Default for SimParams {
         Self {
             slip_speed: 0.01,
             rolling_resistance: 0.01,
+            caster_resistance: 0.01,
             kp: 0.4,
             ki: 8.0,
         }
@@ -124,6 +129,9 @@ pub struct Sim {
     raw_theta: f64,
     /// The chassis touched a wall in the last substep.
     contact: bool,
+    /// Caster rolling-resistance force scale μ_c·m·g, N, and slip speed s₀.
+    caster_force: f64,
+    slip_speed: f64,
 }
 
 impl Sim {
@@ -171,6 +179,7 @@ impl Sim {
             start.x + r.com_offset * libm::cos(start.theta),
             start.y + r.com_offset * libm::sin(start.theta),
         ];
+        let caster_force = sp.caster_resistance * r.mass * G;
         Sim {
             phys,
             field: world.friction.clone(),
@@ -194,6 +203,8 @@ impl Sim {
             theta: start.theta,
             raw_theta,
             contact: false,
+            caster_force,
+            slip_speed: sp.slip_speed,
         }
     }
 
@@ -298,6 +309,25 @@ impl Sim {
         }
     }
 
+    /// The caster's rolling resistance: a smooth Coulomb force against the motion of the
+    /// caster point, behind the axle (it swivels, so it resists motion in any direction).
+    fn caster_drag(&self, axle: [f64; 2], forward: [f64; 2]) -> Option<([f64; 2], [f64; 2])> {
+        if self.caster_force <= 0.0 {
+            return None;
+        }
+        let back = 0.7 * self.robot.radius;
+        let p = [axle[0] - back * forward[0], axle[1] - back * forward[1]];
+        let v = self.phys.world.bodies[self.phys.robot]
+            .velocity_at_point(Vector::new(p[0] as f32, p[1] as f32));
+        let (vx, vy) = (v.x as f64, v.y as f64);
+        let speed = vx.hypot(vy);
+        if speed < 1e-9 {
+            return None;
+        }
+        let k = -self.caster_force * (speed / self.slip_speed).tanh() / speed;
+        Some(([k * vx, k * vy], p))
+    }
+
     /// One physics substep at time `t`; returns whether a wheel stood on slippery floor.
     fn substep(&mut self, drive: Drive, t: f64) -> bool {
         let h = self.h;
@@ -350,10 +380,11 @@ impl Sim {
             ];
             forces[i] = (fw, p);
         }
+        let caster = self.caster_drag(pos, ef);
         let rb = &mut self.phys.world.bodies[self.phys.robot];
         rb.reset_forces(true);
         rb.reset_torques(true);
-        for (f, p) in forces {
+        for (f, p) in forces.into_iter().chain(caster) {
             rb.add_force_at_point(
                 Vector::new(f[0] as f32, f[1] as f32),
                 Vector::new(p[0] as f32, p[1] as f32),

@@ -13,7 +13,11 @@ pub struct Failure {
 
 impl std::fmt::Display for Failure {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "expect.{}: expected {}, got {}", self.key, self.expected, self.actual)
+        write!(
+            f,
+            "expect.{}: expected {}, got {}",
+            self.key, self.expected, self.actual
+        )
     }
 }
 
@@ -29,7 +33,11 @@ pub fn check(e: &Expect, s: &Summary) -> Vec<Failure> {
         if let Some(w) = want
             && w != got
         {
-            out.push(Failure { key, expected: w.to_string(), actual: got.to_string() });
+            out.push(Failure {
+                key,
+                expected: w.to_string(),
+                actual: got.to_string(),
+            });
         }
     };
     eq("detected", e.detected, detected(s));
@@ -37,16 +45,31 @@ pub fn check(e: &Expect, s: &Summary) -> Vec<Failure> {
     eq("goal_reached", e.goal_reached, s.goal_reached);
     eq("halted", e.halted, s.halted);
     let latency = s.detection.as_ref().and_then(|d| d.latency_steps);
-    let latency_obs = s.detection.as_ref().and_then(|d| d.latency_observable_steps);
+    let latency_obs = s
+        .detection
+        .as_ref()
+        .and_then(|d| d.latency_observable_steps);
     for (key, max, got) in [
         ("max_latency_steps", e.max_latency_steps, latency),
-        ("max_latency_observable_steps", e.max_latency_observable_steps, latency_obs),
+        (
+            "max_latency_observable_steps",
+            e.max_latency_observable_steps,
+            latency_obs,
+        ),
     ] {
         if let Some(m) = max {
             match got {
                 Some(l) if l <= m => {}
-                Some(l) => out.push(Failure { key, expected: format!("≤ {m} steps"), actual: format!("{l} steps") }),
-                None => out.push(Failure { key, expected: format!("≤ {m} steps"), actual: "no detection after onset".into() }),
+                Some(l) => out.push(Failure {
+                    key,
+                    expected: format!("≤ {m} steps"),
+                    actual: format!("{l} steps"),
+                }),
+                None => out.push(Failure {
+                    key,
+                    expected: format!("≤ {m} steps"),
+                    actual: "no detection after onset".into(),
+                }),
             }
         }
     }
@@ -62,7 +85,11 @@ pub fn check(e: &Expect, s: &Summary) -> Vec<Failure> {
     if let Some(m) = e.max_collisions
         && s.collisions > m
     {
-        out.push(Failure { key: "max_collisions", expected: format!("≤ {m}"), actual: s.collisions.to_string() });
+        out.push(Failure {
+            key: "max_collisions",
+            expected: format!("≤ {m}"),
+            actual: s.collisions.to_string(),
+        });
     }
     out
 }

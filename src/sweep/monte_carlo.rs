@@ -11,7 +11,9 @@
 use super::stats::{self, RunRecord};
 use crate::rng;
 use crate::run::{LoopOptions, io, simulate};
-use crate::scenario::{FaultKind, FaultSpec, LoadedScenario, Scenario, TimeSpec, WheelSel, validate};
+use crate::scenario::{
+    FaultKind, FaultSpec, LoadedScenario, Scenario, TimeSpec, WheelSel, validate,
+};
 use crate::world::World;
 use rand::RngExt;
 use rayon::prelude::*;
@@ -32,9 +34,17 @@ pub struct Shard {
 impl std::str::FromStr for Shard {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {
-        let (a, b) = s.split_once('/').ok_or_else(|| format!("shard `{s}` must look like I/N, e.g. 1/4"))?;
-        let index: usize = a.trim().parse().map_err(|_| format!("shard `{s}`: `{a}` is not a number"))?;
-        let count: usize = b.trim().parse().map_err(|_| format!("shard `{s}`: `{b}` is not a number"))?;
+        let (a, b) = s
+            .split_once('/')
+            .ok_or_else(|| format!("shard `{s}` must look like I/N, e.g. 1/4"))?;
+        let index: usize = a
+            .trim()
+            .parse()
+            .map_err(|_| format!("shard `{s}`: `{a}` is not a number"))?;
+        let count: usize = b
+            .trim()
+            .parse()
+            .map_err(|_| format!("shard `{s}`: `{b}` is not a number"))?;
         if count == 0 || index == 0 || index > count {
             return Err(format!("shard `{s}`: need 1 ≤ I ≤ N"));
         }
@@ -115,16 +125,30 @@ pub struct SweepOptions {
 }
 
 /// Run a sweep and write `runs.csv`, `summary.json`, `latency.png`, `roc.png`.
-pub fn sweep(ls: &LoadedScenario, world: &World, o: &SweepOptions) -> Result<stats::SweepSummary, String> {
-    let out = o.out.clone().unwrap_or_else(|| Path::new("out").join(format!("{}-sweep", ls.scenario.name)));
-    let o = &SweepOptions { out: Some(out.clone()), ..o.clone() };
+pub fn sweep(
+    ls: &LoadedScenario,
+    world: &World,
+    o: &SweepOptions,
+) -> Result<stats::SweepSummary, String> {
+    let out = o
+        .out
+        .clone()
+        .unwrap_or_else(|| Path::new("out").join(format!("{}-sweep", ls.scenario.name)));
+    let o = &SweepOptions {
+        out: Some(out.clone()),
+        ..o.clone()
+    };
     let out_dir = out.as_path();
     std::fs::create_dir_all(out_dir).map_err(|e| format!("{}: {e}", out_dir.display()))?;
     let shard = o.shard.unwrap_or(Shard { index: 1, count: 1 });
-    let indices: Vec<u64> = (0..o.runs as u64).filter(|i| *i as usize % shard.count == shard.index - 1).collect();
+    let indices: Vec<u64> = (0..o.runs as u64)
+        .filter(|i| *i as usize % shard.count == shard.index - 1)
+        .collect();
     let runs_path = out_dir.join("runs.csv");
     let tmp = out_dir.join(".runs.csv.partial");
-    let mut file = std::io::BufWriter::new(std::fs::File::create(&tmp).map_err(|e| format!("{}: {e}", tmp.display()))?);
+    let mut file = std::io::BufWriter::new(
+        std::fs::File::create(&tmp).map_err(|e| format!("{}: {e}", tmp.display()))?,
+    );
     writeln!(file, "{}", stats::CSV_HEADER).map_err(|e| e.to_string())?;
     let bar = progress(o.progress, indices.len() as u64);
     let pool = rayon::ThreadPoolBuilder::new()
@@ -165,7 +189,8 @@ pub fn sweep(ls: &LoadedScenario, world: &World, o: &SweepOptions) -> Result<sta
         shard: format!("{}/{}", shard.index, shard.count),
     };
     let summary = acc.summary(meta);
-    stats::write_reports(out_dir, &summary, &acc).map_err(|e| format!("{}: {e}", out_dir.display()))?;
+    stats::write_reports(out_dir, &summary, &acc)
+        .map_err(|e| format!("{}: {e}", out_dir.display()))?;
     Ok(summary)
 }
 
@@ -174,16 +199,28 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<stats::SweepSummary, String
     let mut records = Vec::new();
     let mut meta: Option<stats::SweepMeta> = None;
     for d in dirs {
-        let text = std::fs::read_to_string(d.join("runs.csv")).map_err(|e| format!("{}: {e}", d.join("runs.csv").display()))?;
-        records.extend(stats::parse_csv(&text).map_err(|e| format!("{}: {e}", d.join("runs.csv").display()))?);
+        let text = std::fs::read_to_string(d.join("runs.csv"))
+            .map_err(|e| format!("{}: {e}", d.join("runs.csv").display()))?;
+        records.extend(
+            stats::parse_csv(&text)
+                .map_err(|e| format!("{}: {e}", d.join("runs.csv").display()))?,
+        );
         let m: stats::SweepSummary = serde_json::from_str(
-            &std::fs::read_to_string(d.join("summary.json")).map_err(|e| format!("{}: {e}", d.join("summary.json").display()))?,
+            &std::fs::read_to_string(d.join("summary.json"))
+                .map_err(|e| format!("{}: {e}", d.join("summary.json").display()))?,
         )
         .map_err(|e| format!("{}: {e}", d.join("summary.json").display()))?;
         if let Some(prev) = &meta
-            && (prev.scenario != m.meta.scenario || prev.seed != m.meta.seed || prev.runs != m.meta.runs)
+            && (prev.scenario != m.meta.scenario
+                || prev.seed != m.meta.seed
+                || prev.runs != m.meta.runs)
         {
-            return Err(format!("{}: belongs to another sweep ({} seed {})", d.display(), m.meta.scenario, m.meta.seed));
+            return Err(format!(
+                "{}: belongs to another sweep ({} seed {})",
+                d.display(),
+                m.meta.scenario,
+                m.meta.seed
+            ));
         }
         meta = Some(m.meta);
     }
@@ -195,7 +232,11 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<stats::SweepSummary, String
         return Err("the same run appears in two shards".into());
     }
     if records.len() != meta.runs {
-        return Err(format!("shards hold {} of the sweep's {} runs", records.len(), meta.runs));
+        return Err(format!(
+            "shards hold {} of the sweep's {} runs",
+            records.len(),
+            meta.runs
+        ));
     }
     meta.shard = "1/1".into();
     std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
@@ -219,7 +260,9 @@ fn progress(enabled: bool, len: u64) -> Option<indicatif::ProgressBar> {
         return None;
     }
     let p = indicatif::ProgressBar::new(len);
-    if let Ok(style) = indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} runs {per_sec} ETA {eta}") {
+    if let Ok(style) =
+        indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} runs {per_sec} ETA {eta}")
+    {
         p.set_style(style);
     }
     Some(p)
@@ -227,7 +270,9 @@ fn progress(enabled: bool, len: u64) -> Option<indicatif::ProgressBar> {
 
 /// `slipwatch sweep`: returns the process exit code.
 pub fn sweep_command(scenario: &Path, o: SweepOptions) -> u8 {
-    let Some(ls) = crate::run::load_or_report(Some(scenario)) else { return 1 };
+    let Some(ls) = crate::run::load_or_report(Some(scenario)) else {
+        return 1;
+    };
     let world = match validate::validate(&ls) {
         Ok((w, _)) => w,
         Err(errors) => {
@@ -242,8 +287,16 @@ pub fn sweep_command(scenario: &Path, o: SweepOptions) -> u8 {
         Ok(s) => {
             print!("{}", s.text());
             let secs = t0.elapsed().as_secs_f64();
-            let out = o.out.clone().unwrap_or_else(|| Path::new("out").join(format!("{}-sweep", ls.scenario.name)));
-            println!("  {} runs in {secs:.1} s ({:.2} runs/s); outputs in {}", s.runs, s.runs as f64 / secs, out.display());
+            let out = o
+                .out
+                .clone()
+                .unwrap_or_else(|| Path::new("out").join(format!("{}-sweep", ls.scenario.name)));
+            println!(
+                "  {} runs in {secs:.1} s ({:.2} runs/s); outputs in {}",
+                s.runs,
+                s.runs as f64 / secs,
+                out.display()
+            );
             0
         }
         Err(e) => {

@@ -88,11 +88,21 @@ pub fn run_case(file: &Path) -> CaseResult {
             run_loaded(&ls)
         }
     };
-    CaseResult { file: file.to_path_buf(), name, outcome, seconds: t0.elapsed().as_secs_f64(), detail }
+    CaseResult {
+        file: file.to_path_buf(),
+        name,
+        outcome,
+        seconds: t0.elapsed().as_secs_f64(),
+        detail,
+    }
 }
 
 fn join(errors: &[ConfigError]) -> String {
-    errors.iter().map(ToString::to_string).collect::<Vec<_>>().join("; ")
+    errors
+        .iter()
+        .map(ToString::to_string)
+        .collect::<Vec<_>>()
+        .join("; ")
 }
 
 fn run_loaded(ls: &LoadedScenario) -> (Outcome, String) {
@@ -106,7 +116,10 @@ fn run_loaded(ls: &LoadedScenario) -> (Outcome, String) {
         }
     };
     let Some(expect) = &ls.scenario.expect else {
-        return (Outcome::Error("has no [expect] table".into()), String::new());
+        return (
+            Outcome::Error("has no [expect] table".into()),
+            String::new(),
+        );
     };
     match simulate(&ls.scenario, &world, &LoopOptions::default()) {
         Err(e) => (Outcome::Error(e), String::new()),
@@ -115,12 +128,24 @@ fn run_loaded(ls: &LoadedScenario) -> (Outcome, String) {
             let detail = format!(
                 "onset {}, detection {}, latency {}, nominal error {:.4} m",
                 s.fault_onset_step.map_or("-".into(), |k| k.to_string()),
-                s.detection.as_ref().map_or("-".into(), |d| d.step.to_string()),
-                s.detection.as_ref().and_then(|d| d.latency_steps).map_or("-".into(), |l| l.to_string()),
+                s.detection
+                    .as_ref()
+                    .map_or("-".into(), |d| d.step.to_string()),
+                s.detection
+                    .as_ref()
+                    .and_then(|d| d.latency_steps)
+                    .map_or("-".into(), |l| l.to_string()),
                 s.error.mean_nominal_m
             );
             let failures = expect::check(expect, s);
-            (if failures.is_empty() { Outcome::Pass } else { Outcome::Fail(failures) }, detail)
+            (
+                if failures.is_empty() {
+                    Outcome::Pass
+                } else {
+                    Outcome::Fail(failures)
+                },
+                detail,
+            )
         }
     }
 }
@@ -135,14 +160,26 @@ pub fn run_all(files: &[PathBuf], jobs: Option<usize>) -> Vec<CaseResult> {
 }
 
 fn xml_escape(s: &str) -> String {
-    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
 }
 
 /// JUnit XML for CI systems.
 pub fn junit(results: &[CaseResult]) -> String {
-    let failures = results.iter().filter(|r| matches!(r.outcome, Outcome::Fail(_))).count();
-    let errors = results.iter().filter(|r| matches!(r.outcome, Outcome::Error(_))).count();
-    let skipped = results.iter().filter(|r| matches!(r.outcome, Outcome::Skipped(_))).count();
+    let failures = results
+        .iter()
+        .filter(|r| matches!(r.outcome, Outcome::Fail(_)))
+        .count();
+    let errors = results
+        .iter()
+        .filter(|r| matches!(r.outcome, Outcome::Error(_)))
+        .count();
+    let skipped = results
+        .iter()
+        .filter(|r| matches!(r.outcome, Outcome::Skipped(_)))
+        .count();
     let total: f64 = results.iter().map(|r| r.seconds).sum();
     let mut x = format!(
         "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<testsuite name=\"slipwatch\" tests=\"{}\" failures=\"{failures}\" errors=\"{errors}\" skipped=\"{skipped}\" time=\"{total:.3}\">\n",
@@ -158,11 +195,28 @@ pub fn junit(results: &[CaseResult]) -> String {
         match &r.outcome {
             Outcome::Pass => x += "/>\n",
             Outcome::Fail(f) => {
-                let msg = f.iter().map(ToString::to_string).collect::<Vec<_>>().join("; ");
-                x += &format!(">\n    <failure message=\"{}\"/>\n  </testcase>\n", xml_escape(&msg));
+                let msg = f
+                    .iter()
+                    .map(ToString::to_string)
+                    .collect::<Vec<_>>()
+                    .join("; ");
+                x += &format!(
+                    ">\n    <failure message=\"{}\"/>\n  </testcase>\n",
+                    xml_escape(&msg)
+                );
             }
-            Outcome::Error(e) => x += &format!(">\n    <error message=\"{}\"/>\n  </testcase>\n", xml_escape(e)),
-            Outcome::Skipped(w) => x += &format!(">\n    <skipped message=\"{}\"/>\n  </testcase>\n", xml_escape(w)),
+            Outcome::Error(e) => {
+                x += &format!(
+                    ">\n    <error message=\"{}\"/>\n  </testcase>\n",
+                    xml_escape(e)
+                )
+            }
+            Outcome::Skipped(w) => {
+                x += &format!(
+                    ">\n    <skipped message=\"{}\"/>\n  </testcase>\n",
+                    xml_escape(w)
+                )
+            }
         }
     }
     x + "</testsuite>\n"
@@ -187,11 +241,23 @@ pub fn test_command(paths: &[PathBuf], junit_path: Option<&Path>, jobs: Option<u
         match &r.outcome {
             Outcome::Pass => {
                 pass += 1;
-                println!("PASS {} ({}) {:.1} s: {}", r.file.display(), r.name, r.seconds, r.detail);
+                println!(
+                    "PASS {} ({}) {:.1} s: {}",
+                    r.file.display(),
+                    r.name,
+                    r.seconds,
+                    r.detail
+                );
             }
             Outcome::Fail(f) => {
                 fail += 1;
-                println!("FAIL {} ({}) {:.1} s: {}", r.file.display(), r.name, r.seconds, r.detail);
+                println!(
+                    "FAIL {} ({}) {:.1} s: {}",
+                    r.file.display(),
+                    r.name,
+                    r.seconds,
+                    r.detail
+                );
                 for x in f {
                     println!("     {x}");
                 }

@@ -75,15 +75,25 @@ impl RunRecord {
         self.observable = s.observable_step;
         self.detection = s.detection.as_ref().map(|x| x.step);
         self.latency = s.detection.as_ref().and_then(|x| x.latency_steps);
-        self.latency_observable = s.detection.as_ref().and_then(|x| x.latency_observable_steps);
+        self.latency_observable = s
+            .detection
+            .as_ref()
+            .and_then(|x| x.latency_observable_steps);
         self.false_alarm = s.false_alarm;
         self.missed = s.missed;
         self.mean_error = s.error.mean_nominal_m;
         let nominal_end = s.fault_onset_step.map_or(d.rows.len(), |k| k - 1);
-        self.max_score_nominal = d.rows[..nominal_end.min(d.rows.len())].iter().map(|r| r.score).fold(0.0, f64::max);
+        self.max_score_nominal = d.rows[..nominal_end.min(d.rows.len())]
+            .iter()
+            .map(|r| r.score)
+            .fold(0.0, f64::max);
         self.max_score_fault = s.fault_onset_step.map(|k| {
             let end = s.fault_end_step.unwrap_or(k) + (GRACE_S / dt).round() as usize;
-            d.rows.iter().filter(|r| r.step >= k && r.step <= end).map(|r| r.score).fold(0.0, f64::max)
+            d.rows
+                .iter()
+                .filter(|r| r.step >= k && r.step <= end)
+                .map(|r| r.score)
+                .fold(0.0, f64::max)
         });
     }
 
@@ -92,7 +102,11 @@ impl RunRecord {
     }
 
     pub fn csv_row(&self) -> String {
-        let err = self.error.as_deref().unwrap_or("").replace([',', '\n'], ";");
+        let err = self
+            .error
+            .as_deref()
+            .unwrap_or("")
+            .replace([',', '\n'], ";");
         format!(
             "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             self.index,
@@ -123,7 +137,13 @@ pub fn parse_csv(text: &str) -> Result<Vec<RunRecord>, String> {
         return Err("not a slipwatch runs.csv (header differs)".into());
     }
     fn opt<T: std::str::FromStr>(s: &str, line: usize) -> Result<Option<T>, String> {
-        if s.is_empty() { Ok(None) } else { s.parse().map(Some).map_err(|_| format!("line {line}: bad value `{s}`")) }
+        if s.is_empty() {
+            Ok(None)
+        } else {
+            s.parse()
+                .map(Some)
+                .map_err(|_| format!("line {line}: bad value `{s}`"))
+        }
     }
     fn req<T: std::str::FromStr>(s: &str, line: usize) -> Result<T, String> {
         opt(s, line)?.ok_or_else(|| format!("line {line}: missing value"))
@@ -179,9 +199,18 @@ impl Dist {
             // Linear interpolation between closest ranks.
             let x = p * (v.len() - 1) as f64;
             let (i, f) = (x.floor() as usize, x - x.floor());
-            if i + 1 < v.len() { v[i] + f * (v[i + 1] - v[i]) } else { v[i] }
+            if i + 1 < v.len() {
+                v[i] + f * (v[i + 1] - v[i])
+            } else {
+                v[i]
+            }
         };
-        Dist { n: v.len(), mean: Some(v.iter().sum::<f64>() / v.len() as f64), median: Some(q(0.5)), p95: Some(q(0.95)) }
+        Dist {
+            n: v.len(),
+            mean: Some(v.iter().sum::<f64>() / v.len() as f64),
+            median: Some(q(0.5)),
+            p95: Some(q(0.95)),
+        }
     }
 }
 
@@ -215,9 +244,18 @@ impl GroupStats {
         let detected = recs.iter().filter(|r| r.detected()).count();
         let false_alarms = recs.iter().filter(|r| r.false_alarm).count();
         let missed = recs.iter().filter(|r| r.missed).count();
-        let lat: Vec<f64> = recs.iter().filter(|r| r.detected()).filter_map(|r| r.latency).map(|l| l as f64).collect();
-        let lat_o: Vec<f64> =
-            recs.iter().filter(|r| r.detected()).filter_map(|r| r.latency_observable).map(|l| l as f64).collect();
+        let lat: Vec<f64> = recs
+            .iter()
+            .filter(|r| r.detected())
+            .filter_map(|r| r.latency)
+            .map(|l| l as f64)
+            .collect();
+        let lat_o: Vec<f64> = recs
+            .iter()
+            .filter(|r| r.detected())
+            .filter_map(|r| r.latency_observable)
+            .map(|l| l as f64)
+            .collect();
         GroupStats {
             runs: recs.len(),
             with_onset,
@@ -225,13 +263,17 @@ impl GroupStats {
             detected,
             false_alarms,
             missed,
-            missed_observable: recs.iter().filter(|r| r.observable.is_some() && !r.detected() && !r.false_alarm).count(),
+            missed_observable: recs
+                .iter()
+                .filter(|r| r.observable.is_some() && !r.detected() && !r.false_alarm)
+                .count(),
             detection_rate: ratio(detected, with_onset),
             false_alarm_rate: ratio(false_alarms, recs.len()),
             missed_rate: ratio(missed, with_onset),
             latency_steps: Dist::of(&lat),
             latency_observable_steps: Dist::of(&lat_o),
-            mean_nominal_error_m: (!recs.is_empty()).then(|| recs.iter().map(|r| r.mean_error).sum::<f64>() / recs.len() as f64),
+            mean_nominal_error_m: (!recs.is_empty())
+                .then(|| recs.iter().map(|r| r.mean_error).sum::<f64>() / recs.len() as f64),
         }
     }
 }
@@ -286,7 +328,10 @@ impl SweepSummary {
             line(k, g);
         }
         if self.failed_runs > 0 {
-            s += &format!("  {} runs failed to complete (see the error column of runs.csv)\n", self.failed_runs);
+            s += &format!(
+                "  {} runs failed to complete (see the error column of runs.csv)\n",
+                self.failed_runs
+            );
         }
         s
     }
@@ -301,7 +346,10 @@ pub struct Accumulator {
 impl Accumulator {
     pub fn add(&mut self, r: &RunRecord) {
         // Keep what statistics need; the error text is only in runs.csv.
-        self.records.push(RunRecord { error: r.error.as_ref().map(|_| String::new()), ..r.clone() });
+        self.records.push(RunRecord {
+            error: r.error.as_ref().map(|_| String::new()),
+            ..r.clone()
+        });
     }
 
     pub fn summary(&self, meta: SweepMeta) -> SweepSummary {
@@ -315,7 +363,10 @@ impl Accumulator {
             runs: all.len(),
             failed_runs: self.records.iter().filter(|r| r.error.is_some()).count(),
             all: GroupStats::of(&all),
-            per_fault_kind: kinds.iter().map(|(k, v)| (k.clone(), GroupStats::of(v))).collect(),
+            per_fault_kind: kinds
+                .iter()
+                .map(|(k, v)| (k.clone(), GroupStats::of(v)))
+                .collect(),
         }
     }
 
@@ -330,11 +381,20 @@ impl Accumulator {
         th.sort_by(f64::total_cmp);
         th.dedup();
         let n = self.records.len().max(1) as f64;
-        let faulty: Vec<&RunRecord> = self.records.iter().filter(|r| r.max_score_fault.is_some()).collect();
+        let faulty: Vec<&RunRecord> = self
+            .records
+            .iter()
+            .filter(|r| r.max_score_fault.is_some())
+            .collect();
         let nf = faulty.len().max(1) as f64;
         let mut pts = vec![(1.0, 1.0)];
         for &h in &th {
-            let fa = self.records.iter().filter(|r| r.max_score_nominal > h).count() as f64 / n;
+            let fa = self
+                .records
+                .iter()
+                .filter(|r| r.max_score_nominal > h)
+                .count() as f64
+                / n;
             let pd = faulty
                 .iter()
                 .filter(|r| r.max_score_nominal <= h && r.max_score_fault.is_some_and(|m| m > h))
@@ -347,7 +407,11 @@ impl Accumulator {
     }
 
     fn latencies(&self) -> Vec<i64> {
-        self.records.iter().filter(|r| r.detected()).filter_map(|r| r.latency).collect()
+        self.records
+            .iter()
+            .filter(|r| r.detected())
+            .filter_map(|r| r.latency)
+            .collect()
     }
 }
 
@@ -378,20 +442,37 @@ fn latency_png(path: &Path, lat: &[i64], meta: &SweepMeta) -> std::io::Result<()
         }
         let ymax = counts.values().copied().max().unwrap_or(1) as f64 * 1.1;
         let mut c = ChartBuilder::on(&root)
-            .caption(format!("Detection latency, {} ({} detections)", meta.scenario, lat.len()), ("sans-serif", 20))
+            .caption(
+                format!(
+                    "Detection latency, {} ({} detections)",
+                    meta.scenario,
+                    lat.len()
+                ),
+                ("sans-serif", 20),
+            )
             .margin(12)
             .x_label_area_size(40)
             .y_label_area_size(50)
             .build_cartesian_2d((lo as f64 - 0.5)..(hi as f64 + 0.5), 0.0..ymax)
             .map_err(err)?;
-        c.configure_mesh().x_desc("latency [steps after onset]").y_desc("runs").draw().map_err(err)?;
+        c.configure_mesh()
+            .x_desc("latency [steps after onset]")
+            .y_desc("runs")
+            .draw()
+            .map_err(err)?;
         c.draw_series(counts.iter().map(|(&l, &n)| {
-            Rectangle::new([(l as f64 - 0.4, 0.0), (l as f64 + 0.4, n as f64)], BLUE.mix(0.7).filled())
+            Rectangle::new(
+                [(l as f64 - 0.4, 0.0), (l as f64 + 0.4, n as f64)],
+                BLUE.mix(0.7).filled(),
+            )
         }))
         .map_err(err)?;
         root.present().map_err(err)?;
     }
-    io::write_png(path, &image::RgbImage::from_raw(w, h, buf).ok_or_else(|| err("buffer"))?)
+    io::write_png(
+        path,
+        &image::RgbImage::from_raw(w, h, buf).ok_or_else(|| err("buffer"))?,
+    )
 }
 
 fn roc_png(path: &Path, pts: &[(f64, f64)], meta: &SweepMeta) -> std::io::Result<()> {
@@ -402,21 +483,37 @@ fn roc_png(path: &Path, pts: &[(f64, f64)], meta: &SweepMeta) -> std::io::Result
         let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
         root.fill(&WHITE).map_err(err)?;
         let mut c = ChartBuilder::on(&root)
-            .caption(format!("ROC of the {} detector, {}", meta.detector, meta.scenario), ("sans-serif", 20))
+            .caption(
+                format!("ROC of the {} detector, {}", meta.detector, meta.scenario),
+                ("sans-serif", 20),
+            )
             .margin(12)
             .x_label_area_size(40)
             .y_label_area_size(50)
             .build_cartesian_2d(0.0..1.0, 0.0..1.02)
             .map_err(err)?;
-        c.configure_mesh().x_desc("false-alarm probability (per run)").y_desc("detection probability").draw().map_err(err)?;
-        c.draw_series(LineSeries::new(vec![(0.0, 0.0), (1.0, 1.0)], BLACK.mix(0.3))).map_err(err)?;
+        c.configure_mesh()
+            .x_desc("false-alarm probability (per run)")
+            .y_desc("detection probability")
+            .draw()
+            .map_err(err)?;
+        c.draw_series(LineSeries::new(
+            vec![(0.0, 0.0), (1.0, 1.0)],
+            BLACK.mix(0.3),
+        ))
+        .map_err(err)?;
         let mut p = pts.to_vec();
         p.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
-        c.draw_series(LineSeries::new(p.clone(), RED.stroke_width(2))).map_err(err)?;
-        c.draw_series(p.iter().map(|&q| Circle::new(q, 3, RED.filled()))).map_err(err)?;
+        c.draw_series(LineSeries::new(p.clone(), RED.stroke_width(2)))
+            .map_err(err)?;
+        c.draw_series(p.iter().map(|&q| Circle::new(q, 3, RED.filled())))
+            .map_err(err)?;
         root.present().map_err(err)?;
     }
-    io::write_png(path, &image::RgbImage::from_raw(w, h, buf).ok_or_else(|| err("buffer"))?)
+    io::write_png(
+        path,
+        &image::RgbImage::from_raw(w, h, buf).ok_or_else(|| err("buffer"))?,
+    )
 }
 
 #[cfg(test)]
@@ -447,8 +544,23 @@ mod tests {
 
     #[test]
     fn csv_round_trips_exactly() {
-        let rs = vec![rec(0, Some(2)), rec(1, None), RunRecord { fault: "none".into(), onset: None, max_score_fault: None, ..rec(2, None) }];
-        let text = format!("{CSV_HEADER}\n{}\n", rs.iter().map(RunRecord::csv_row).collect::<Vec<_>>().join("\n"));
+        let rs = vec![
+            rec(0, Some(2)),
+            rec(1, None),
+            RunRecord {
+                fault: "none".into(),
+                onset: None,
+                max_score_fault: None,
+                ..rec(2, None)
+            },
+        ];
+        let text = format!(
+            "{CSV_HEADER}\n{}\n",
+            rs.iter()
+                .map(RunRecord::csv_row)
+                .collect::<Vec<_>>()
+                .join("\n")
+        );
         assert_eq!(parse_csv(&text).unwrap(), rs);
         assert!(parse_csv("x\n").is_err());
     }
@@ -461,12 +573,22 @@ mod tests {
         for (i, l) in [Some(1), Some(2), None, Some(3)].into_iter().enumerate() {
             acc.add(&rec(i as u64, l));
         }
-        let meta = SweepMeta { scenario: "x".into(), seed: 1, detector: "nis".into(), dt: 0.1, runs: 4, shard: "1/1".into() };
+        let meta = SweepMeta {
+            scenario: "x".into(),
+            seed: 1,
+            detector: "nis".into(),
+            dt: 0.1,
+            runs: 4,
+            shard: "1/1".into(),
+        };
         let s = acc.summary(meta);
         assert_eq!(s.all.detected, 3);
         assert_eq!(s.all.detection_rate, Some(0.75));
         assert_eq!(s.all.latency_steps.median, Some(2.0));
         let roc = acc.roc();
-        assert!(roc.iter().all(|&(a, b)| (0.0..=1.0).contains(&a) && (0.0..=1.0).contains(&b)));
+        assert!(
+            roc.iter()
+                .all(|&(a, b)| (0.0..=1.0).contains(&a) && (0.0..=1.0).contains(&b))
+        );
     }
 }
