@@ -68,12 +68,13 @@ const UNKNOWN: u8 = 205;
 fn main() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("maps");
 
-    // Warehouse: 20 × 12 m, five shelf rows with aisles, a pillar, a fenced
+    // Warehouse: 20 × 12 m, five shelf rows reaching the back wall (dead-end
+    // aisles open to the front aisle), a pillar in the right aisle, a fenced
     // unknown storage corner.
     let mut c = Canvas::new(20.0, 12.0, 0.05, FREE);
     c.border(0.15);
     for x in [3.0, 6.0, 9.0, 12.0, 15.0] {
-        c.rect(x, 3.0, x + 0.8, 9.0, 0);
+        c.rect(x, 3.0, x + 0.8, 11.85, 0);
     }
     c.rect(17.6, 4.8, 18.4, 5.6, 0);
     c.rect(0.15, 10.0, 2.2, 11.85, UNKNOWN);

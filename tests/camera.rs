@@ -212,7 +212,7 @@ fn dropped_frames_and_empty_scenes_give_none() {
         // Robot far outside the view: the frame is the scene only.
         let f = cam.render(Pose::new(-50.0, -50.0, 0.0), &mut rng).unwrap();
         assert!(camera::perceive(&f, cam.model(), None).is_none());
-        let hint = Some(Pose::new(17.0, 7.5, 0.0)); // on the spill
+        let hint = Some(Pose::new(17.0, 1.5, 0.0)); // on the spill
         assert!(camera::perceive(&f, cam.model(), hint).is_none());
     }
 }
@@ -226,7 +226,7 @@ fn slip_zone_tint_is_visible_and_not_confused_with_markers() {
     let cam = Camera::new(&ls.scenario, &world);
     let m = cam.model().clone();
     // The spill is tinted in the background.
-    let [u, v] = m.world_to_pixel(17.0, 7.5);
+    let [u, v] = m.world_to_pixel(17.0, 1.5);
     let zone = cam.background().get_pixel(u as u32, v as u32).0;
     let [u, v] = m.world_to_pixel(17.0, 5.0);
     let floor = cam.background().get_pixel(u as u32, v as u32).0;
@@ -240,8 +240,8 @@ fn slip_zone_tint_is_visible_and_not_confused_with_markers() {
     let mut worst: f64 = 0.0;
     for k in 0..100 {
         let p = Pose::new(
-            16.0 + 0.035 * k as f64,
-            6.7 + 0.015 * k as f64,
+            16.0 + 0.03 * k as f64,
+            2.9 + 0.015 * k as f64,
             0.2 * k as f64,
         );
         let f = cam.render(p, &mut rng).unwrap();
@@ -254,7 +254,7 @@ fn slip_zone_tint_is_visible_and_not_confused_with_markers() {
     // Without show_zones the spill is plain floor.
     let (ls, world) = default_with(|s| s.camera.show_zones = false);
     let cam = Camera::new(&ls.scenario, &world);
-    let [u, v] = m.world_to_pixel(17.0, 7.5);
+    let [u, v] = m.world_to_pixel(17.0, 1.5);
     assert_eq!(
         cam.background().get_pixel(u as u32, v as u32).0,
         camera::render::Camera::new(&ls.scenario, &world)
@@ -293,7 +293,7 @@ fn timed_zones_appear_only_while_active_with_render_at() {
     assert_ne!(at(cam.background_at(19.9)), floor);
     assert_eq!(at(cam.background_at(20.0)), floor);
     // The spill (always active) stays tinted at every time.
-    let [su, sv] = cam.model().world_to_pixel(17.0, 7.5);
+    let [su, sv] = cam.model().world_to_pixel(17.0, 1.5);
     assert_ne!(
         cam.background_at(5.0).get_pixel(su as u32, sv as u32).0,
         floor

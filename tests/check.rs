@@ -504,7 +504,7 @@ fn load_default_and_report_fields() {
     assert_eq!(report.map.cells(), world.grid.values.len());
     assert!(report.map.free_fraction() > 0.5 && report.map.free_fraction() < 1.0);
     assert_eq!(report.zones.len(), 1);
-    assert!((report.zones[0].area - 3.9 * 1.2).abs() < 1e-9);
+    assert!((report.zones[0].area - (3.9 * 3.0 - 0.5 * 2.3 * 1.0)).abs() < 1e-9);
     assert_eq!(report.faults.len(), 1);
     assert!(report.start.clearance >= 0.22 && report.goal.clearance >= 0.22);
     let errs = load(Path::new("tests/fixtures/bad/does_not_exist.toml")).unwrap_err();

@@ -131,19 +131,19 @@ fn cli_run_writes_every_output() {
     );
 }
 
-/// Detector performance over `n` sweep runs of the default scenario (faults drawn per run).
+/// Detector performance over `n` sweep runs of the default scenario: faults drawn per run
+/// from its `[sweep]` table (slip on both wheels, μ = 0, onset 5–25 s while the robot drives).
 fn seeds(n: u64, faults: bool) -> Vec<slipwatch::run::Summary> {
-    let (mut base, world) = default();
-    base.sweep.fault_free_fraction = if faults { 0.0 } else { 1.0 };
-    base.sweep.friction = [0.0, 0.05];
+    let mut ls = LoadedScenario::embedded_default();
+    ls.scenario.sweep.fault_free_fraction = if faults { 0.0 } else { 1.0 };
+    if !faults {
+        // A clean floor too: no run may alarm.
+        ls.scenario.floor.zones.clear();
+    }
+    let (world, _) = validate::validate(&ls).expect("valid");
     (0..n)
         .map(|i| {
-            let s = run_scenario(&base, i);
-            let mut s = s;
-            if !faults {
-                // Clean floor too: no run may alarm.
-                s.floor.zones.clear();
-            }
+            let s = run_scenario(&ls.scenario, i);
             simulate(&s, &world, &LoopOptions::default())
                 .unwrap()
                 .summary

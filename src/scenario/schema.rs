@@ -461,7 +461,10 @@ pub struct FilterParams {
     /// perception reports for each frame. Default [0.0005, 0.0005, 0.002] (slack on top
     /// of perception's own ~0.3 mm / 3 mrad at 0.025 m/px).
     pub camera_sigma: [f64; 3],
-    /// σ of the prior p(x₀) around the start pose: x, y [m], θ [rad]. Default [0.05, 0.05, 0.05].
+    /// σ of the prior p(x₀) around the start pose: x, y [m], θ [rad]. Default
+    /// [0.002, 0.002, 0.005]: the simulator places the robot exactly at `task.start`. A prior
+    /// much wider than the camera likelihood leaves few particles near the truth, and
+    /// with small process noise the cloud then needs many steps to converge.
     pub prior_sigma: [f64; 3],
 }
 impl Default for FilterParams {
@@ -472,7 +475,7 @@ impl Default for FilterParams {
             input: FilterInput::Encoders,
             wheel_speed_noise: 0.05,
             camera_sigma: [0.0005, 0.0005, 0.002],
-            prior_sigma: [0.05, 0.05, 0.05],
+            prior_sigma: [0.002, 0.002, 0.005],
         }
     }
 }

@@ -186,7 +186,8 @@ mod tests {
         let w = World::build(&ls).expect("default world");
         assert_eq!((w.grid.width, w.grid.height), (400, 240));
         assert_eq!(w.friction.zones.len(), 1);
-        assert!(w.friction.mu(17.0, 7.5, 0.0) < 0.1);
+        assert!(w.friction.mu(17.0, 1.5, 0.0) < 0.1);
+        assert_eq!(w.friction.mu(17.0, 7.5, 0.0), 0.8);
         assert!(!w.blocked_at(1.0, 1.0));
         assert!(w.blocked_at(3.4, 5.0)); // a shelf
         assert!(w.obstacle_rects().len() < 20);
