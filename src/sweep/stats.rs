@@ -370,7 +370,11 @@ impl Accumulator {
         }
     }
 
-    /// ROC points (false-alarm probability, detection probability) as the threshold varies.
+    /// ROC points (false-alarm probability, detection probability) as the threshold `h`
+    /// varies: a run false-alarms at `h` if its highest score before onset exceeds `h`;
+    /// a faulty run is detected if its highest score in the fault window (plus 2 s)
+    /// does. Scores after a real alarm come from a halted robot, so this is the ROC of
+    /// the statistic, read off the recorded runs rather than re-simulated per `h`.
     pub fn roc(&self) -> Vec<(f64, f64)> {
         let mut th: Vec<f64> = self
             .records
@@ -397,7 +401,7 @@ impl Accumulator {
                 / n;
             let pd = faulty
                 .iter()
-                .filter(|r| r.max_score_nominal <= h && r.max_score_fault.is_some_and(|m| m > h))
+                .filter(|r| r.max_score_fault.is_some_and(|m| m > h))
                 .count() as f64
                 / nf;
             pts.push((fa, pd));
