@@ -2,7 +2,7 @@
 //!
 //! `cargo bench --bench pipeline`. The default scenario halts at its detection (26 s
 //! simulated); `full_route` removes its faults and zones so the robot drives the whole
-//! route to the goal (36 s simulated). Frames are written to a temporary folder.
+//! route to the goal (48.7 s simulated). Frames are written to a temporary folder.
 
 use slipwatch::run::{LoopOptions, simulate};
 use slipwatch::scenario::{FramesKind, LoadedScenario, validate};

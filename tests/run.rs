@@ -200,3 +200,51 @@ fn detector_over_ten_seeds() {
 fn detector_over_hundred_seeds() {
     check_seeds(100);
 }
+
+/// Distance from `p` to the polyline `path`.
+fn distance_to_path(path: &[[f64; 2]], p: [f64; 2]) -> f64 {
+    path.windows(2)
+        .map(|s| {
+            let (a, b) = (s[0], s[1]);
+            let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+            let len2 = dx * dx + dy * dy;
+            let t = if len2 > 0.0 {
+                (((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / len2).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            (p[0] - a[0] - t * dx).hypot(p[1] - a[1] - t * dy)
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+#[test]
+fn fault_free_default_route_reaches_the_goal_in_the_simulator() {
+    let mut ls = LoadedScenario::embedded_default();
+    ls.scenario.faults.clear();
+    ls.scenario.floor.zones.clear();
+    let (world, _) = validate::validate(&ls).unwrap();
+    let d = simulate(&ls.scenario, &world, &LoopOptions::default()).unwrap();
+    let sm = &d.summary;
+    assert!(sm.goal_reached, "{}", sm.text());
+    assert_eq!(sm.collisions, 0);
+    assert!(sm.detection.is_none());
+    let xte: Vec<f64> = d
+        .rows
+        .iter()
+        .map(|r| distance_to_path(&d.plan.path, [r.true_pose[0], r.true_pose[1]]))
+        .collect();
+    let mean = xte.iter().sum::<f64>() / xte.len() as f64;
+    let max = xte.iter().copied().fold(0.0, f64::max);
+    println!(
+        "fault-free default route in rapier: goal reached at {:.1} s over a {:.2} m path; cross-track error mean {:.4} m, max {:.4} m",
+        sm.time_s, d.plan.length, mean, max
+    );
+    assert!(
+        mean < 0.02 && max < 0.08,
+        "cross-track mean {mean}, max {max}"
+    );
+    let goal = ls.scenario.task.goal;
+    let last = d.rows.last().unwrap().true_pose;
+    assert!((last[0] - goal[0]).hypot(last[1] - goal[1]) <= ls.scenario.task.goal_tolerance);
+}

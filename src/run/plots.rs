@@ -285,3 +285,28 @@ pub fn trajectory_plot(path: &Path, world: &World, d: &TrajectorySeries) -> std:
     let img = image::RgbImage::from_raw(w, h, buf).ok_or_else(|| plot_err("buffer size"))?;
     write_png(path, &img)
 }
+
+/// Write `lines` of text in the top-left corner of `img` (on a pale box), for view frames.
+pub fn caption(img: &mut image::RgbImage, lines: &[String]) -> std::io::Result<()> {
+    register_font();
+    let (w, h) = img.dimensions();
+    let size = (h as f64 / 28.0).clamp(12.0, 22.0);
+    let root = BitMapBackend::with_buffer(img.as_mut(), (w, h)).into_drawing_area();
+    let longest = lines.iter().map(|l| l.chars().count()).max().unwrap_or(0) as f64;
+    let (bw, bh) = (
+        (longest * size * 0.58 + 12.0) as i32,
+        (lines.len() as f64 * size * 1.25 + 8.0) as i32,
+    );
+    let top = (h as f64 * 0.04).max(6.0) as i32;
+    root.draw(&Rectangle::new(
+        [(4, top), (4 + bw, top + bh)],
+        WHITE.mix(0.8).filled(),
+    ))
+    .map_err(plot_err)?;
+    for (i, l) in lines.iter().enumerate() {
+        let y = top + 4 + (i as f64 * size * 1.25) as i32;
+        root.draw_text(l, &("sans-serif", size).into_font().color(&BLACK), (10, y))
+            .map_err(plot_err)?;
+    }
+    root.present().map_err(plot_err)
+}

@@ -135,10 +135,29 @@ pub fn simulate(s: &Scenario, world: &World, opts: &LoopOptions) -> Result<RunDa
                     fault_declared: detection.is_some(),
                     fault_active: st.fault_active || st.on_slippery_floor,
                 };
-                w.submit(
-                    format!("view_{frame_index:05}.png"),
-                    camera::annotate(&base, cam.model(), &overlay),
-                );
+                let mut img = camera::annotate(&base, cam.model(), &overlay);
+                let status = match &detection {
+                    Some((step, class)) => format!(
+                        "FAULT DECLARED at {:.1} s by {}{}",
+                        *step as f64 * s.dt,
+                        s.detector.kind.as_str(),
+                        class.as_deref().map_or(String::new(), |c| format!(": {c}"))
+                    ),
+                    None if frame.is_none() => "frame dropped".into(),
+                    None => "nominal".into(),
+                };
+                let lines = [
+                    format!("{}  t = {:.1} s  step {k}", s.name, k as f64 * s.dt),
+                    status,
+                    format!(
+                        "score {:.2} / {:.2}   N_eff {:.0}",
+                        ds.score,
+                        detector.threshold(),
+                        fs.n_eff
+                    ),
+                ];
+                super::plots::caption(&mut img, &lines).map_err(|e| format!("view frame: {e}"))?;
+                w.submit(format!("view_{frame_index:05}.png"), img);
             }
             if raw || view {
                 frame_steps += &format!("{frame_index},{k}\n");

@@ -21,9 +21,10 @@ impl std::fmt::Display for Failure {
     }
 }
 
-/// Whether the run detected its fault (a detection that is not a false alarm).
+/// Whether the run detected its fault: a detection after onset and in time (not a
+/// false alarm, not later than the fault window plus 2 s).
 pub fn detected(s: &Summary) -> bool {
-    s.detection.is_some() && !s.false_alarm
+    s.detection.is_some() && s.fault_onset_step.is_some() && !s.false_alarm && !s.missed
 }
 
 /// Every expectation of `e` that `s` breaks.
