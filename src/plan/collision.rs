@@ -13,10 +13,10 @@
 //! parry2d works in `f32`; the radius carries a 1 mm margin so that rounding
 //! never lets a checked path come closer than the footprint in `f64`.
 
-use crate::world::World;
+use crate::world::{World, Zone, ZoneGeometry};
 use parry2d::math::{Pose, Vector};
 use parry2d::query;
-use parry2d::shape::{Ball, Capsule, Compound, Cuboid, SharedShape};
+use parry2d::shape::{Ball, Capsule, Compound, ConvexPolygon, Cuboid, SharedShape};
 
 /// Margin added to the footprint radius to absorb `f32` rounding, m.
 pub const F32_MARGIN: f64 = 1e-3;
@@ -33,14 +33,50 @@ pub struct Collider {
 }
 
 impl Collider {
-    /// Checker for a footprint of `radius` m on `world` (rectangles from `world.obstacle_rects()`).
+    /// Checker for a footprint of `radius` m on `world`: rectangles from
+    /// `world.obstacle_rects()` plus the zones the planner avoids (`world.avoid`).
     pub fn new(world: &World, radius: f64) -> Collider {
-        Self::from_rects(&world.obstacle_rects(), world.grid.bounds(), radius)
+        Self::with_zones(
+            &world.obstacle_rects(),
+            &world.avoid,
+            world.grid.bounds(),
+            radius,
+        )
     }
 
     /// Checker from explicit obstacle rectangles `[min_x, min_y, max_x, max_y]` and map bounds.
     pub fn from_rects(rects: &[[f64; 4]], bounds: [f64; 4], radius: f64) -> Collider {
+        Self::with_zones(rects, &[], bounds, radius)
+    }
+
+    /// As [`Collider::from_rects`], with zones as extra obstacles: circles as balls,
+    /// rectangles as cuboids, polygons as their convex hull (conservative for concave ones).
+    pub fn with_zones(
+        rects: &[[f64; 4]],
+        zones: &[Zone],
+        bounds: [f64; 4],
+        radius: f64,
+    ) -> Collider {
         let origin = [0.5 * (bounds[0] + bounds[2]), 0.5 * (bounds[1] + bounds[3])];
+        let local = |x: f64, y: f64| Vector::new((x - origin[0]) as f32, (y - origin[1]) as f32);
+        let zone_shapes = zones.iter().filter_map(|z| match &z.geometry {
+            ZoneGeometry::Circle { center, radius } => Some((
+                Pose::from_translation(local(center[0], center[1])),
+                SharedShape::new(Ball::new(*radius as f32)),
+            )),
+            ZoneGeometry::Rect { min, max } => Some((
+                Pose::from_translation(local(0.5 * (min[0] + max[0]), 0.5 * (min[1] + max[1]))),
+                SharedShape::new(Cuboid::new(Vector::new(
+                    (0.5 * (max[0] - min[0])) as f32,
+                    (0.5 * (max[1] - min[1])) as f32,
+                ))),
+            )),
+            ZoneGeometry::Polygon(pts) => {
+                let pts: Vec<Vector> = pts.iter().map(|p| local(p[0], p[1])).collect();
+                ConvexPolygon::from_convex_hull(&pts).map(|c| (Pose::IDENTITY, SharedShape::new(c)))
+            }
+            ZoneGeometry::Mask { .. } => None,
+        });
         let shapes: Vec<(Pose, SharedShape)> = rects
             .iter()
             .map(|r| {
@@ -51,6 +87,7 @@ impl Collider {
                 let he = Vector::new((0.5 * (r[2] - r[0])) as f32, (0.5 * (r[3] - r[1])) as f32);
                 (Pose::from_translation(c), SharedShape::new(Cuboid::new(he)))
             })
+            .chain(zone_shapes)
             .collect();
         let radius = radius + F32_MARGIN;
         Collider {

@@ -5,6 +5,7 @@
 //! write `out/<name>/`, print a one-screen result).
 
 pub mod io;
+pub mod learn;
 pub mod plots;
 pub mod step_loop;
 pub mod summary;
@@ -90,6 +91,12 @@ pub fn run_command(scenario: Option<&Path>, o: &RunOverrides) -> u8 {
     }
     print!("{}", data.summary.text());
     println!("  detector {}", data.detector);
+    if data.summary.detection.is_some() {
+        println!(
+            "  learned  {} (list it in [planner] avoid to plan around it)",
+            dir.join("learned_zones.toml").display()
+        );
+    }
     println!(
         "  wall time {:.2} s; outputs in {}",
         wall.elapsed().as_secs_f64(),

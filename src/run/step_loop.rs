@@ -365,5 +365,12 @@ pub fn write_outputs(
         &dir.join("roadmap.png"),
         &plan::render_roadmap(world, &data.plan, s),
     )?;
+    let learned = sm.detection.as_ref().and_then(|d| {
+        super::learn::learn(&data.rows, d.step, s.dt, s.robot.radius, d.class.clone())
+    });
+    if let Some(z) = learned {
+        let text = super::learn::zone_file(&s.name, &world.avoid, &[z]);
+        io::write_atomic(&dir.join("learned_zones.toml"), text.as_bytes())?;
+    }
     Ok(())
 }

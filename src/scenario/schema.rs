@@ -202,6 +202,10 @@ pub struct PlannerParams {
     pub neighbors: usize,
     /// Extra margin around the footprint, m. Default 0.05.
     pub clearance: f64,
+    /// Slip-zone files (relative to the scenario) whose zones the planner treats as
+    /// obstacles: what an earlier run learned (`learned_zones.toml`), or known hazards.
+    /// They change the route, not the floor. Masks are not accepted. Default none.
+    pub avoid: Vec<PathBuf>,
 }
 impl Default for PlannerParams {
     fn default() -> Self {
@@ -210,6 +214,7 @@ impl Default for PlannerParams {
             samples: 500,
             neighbors: 10,
             clearance: 0.05,
+            avoid: Vec::new(),
         }
     }
 }

@@ -38,6 +38,8 @@ pub struct World {
     pub zone_origins: Vec<ZoneOrigin>,
     /// Parallel to `friction.zones`: the specs as written.
     pub zone_specs: Vec<ZoneSpec>,
+    /// Zones the planner must keep out of (`planner.avoid`); not part of the floor.
+    pub avoid: Vec<Zone>,
 }
 
 impl World {
@@ -57,26 +59,7 @@ impl World {
             specs.push((z.clone(), origin, ls.source.clone()));
         }
         for (k, rel) in s.floor.zones.iter().enumerate() {
-            let shown = ls.source.display(rel);
-            let text = ls.source.read_text(rel).map_err(|e| {
-                let mut e = e;
-                e.message = format!(
-                    "{} (listed in {} key floor.zones[{k}])",
-                    e.message,
-                    ls.file.display()
-                );
-                e
-            })?;
-            let zf: ZoneFile = parse_toml(&shown, &text)?;
-            let src = ls.source.join(rel);
-            for (i, z) in zf.zone.into_iter().enumerate() {
-                let origin = ZoneOrigin {
-                    file: shown.clone(),
-                    key: format!("zone[{i}]"),
-                    text: text.clone(),
-                };
-                specs.push((z, origin, src.clone()));
-            }
+            specs.extend(read_zone_file(ls, rel, &format!("floor.zones[{k}]"))?);
         }
         let mut zones = Vec::with_capacity(specs.len());
         let mut zone_origins = Vec::new();
@@ -88,12 +71,28 @@ impl World {
             zone_specs.push(spec);
         }
         let friction = FrictionField::new(s.floor.friction, zones, grid.bounds());
+        let mut avoid = Vec::new();
+        for (k, rel) in s.planner.avoid.iter().enumerate() {
+            for (spec, origin, src) in read_zone_file(ls, rel, &format!("planner.avoid[{k}]"))? {
+                if spec.shape == ZoneShape::Mask {
+                    let key = format!("{}.shape", origin.key);
+                    return Err(ConfigError::new(
+                        &origin.file,
+                        Some(&key),
+                        "planner.avoid takes polygon, circle or rect zones, not masks",
+                    )
+                    .located(&origin.text));
+                }
+                avoid.push(build_zone(&spec, &origin, &src).map_err(|e| e.located(&origin.text))?);
+            }
+        }
         Ok(World {
             grid,
             unknown: s.map.unknown,
             friction,
             zone_origins,
             zone_specs,
+            avoid,
         })
     }
 
@@ -122,6 +121,34 @@ impl World {
     pub fn clearance(&self, x: f64, y: f64, max: f64) -> f64 {
         self.grid.obstacle_distance(x, y, max, self.unknown)
     }
+}
+
+/// The zones of slip-zone file `rel`, listed in the scenario under `key`.
+fn read_zone_file(
+    ls: &LoadedScenario,
+    rel: &std::path::Path,
+    key: &str,
+) -> Result<Vec<(ZoneSpec, ZoneOrigin, Source)>, ConfigError> {
+    let shown = ls.source.display(rel);
+    let text = ls.source.read_text(rel).map_err(|mut e| {
+        e.message = format!("{} (listed in {} key {key})", e.message, ls.file.display());
+        e
+    })?;
+    let zf: ZoneFile = parse_toml(&shown, &text)?;
+    let src = ls.source.join(rel);
+    Ok(zf
+        .zone
+        .into_iter()
+        .enumerate()
+        .map(|(i, z)| {
+            let origin = ZoneOrigin {
+                file: shown.clone(),
+                key: format!("zone[{i}]"),
+                text: text.clone(),
+            };
+            (z, origin, src.clone())
+        })
+        .collect())
 }
 
 fn build_zone(spec: &ZoneSpec, origin: &ZoneOrigin, src: &Source) -> Result<Zone, ConfigError> {

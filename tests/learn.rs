@@ -1,0 +1,66 @@
+//! Detections fed back into planning: each run writes `learned_zones.toml`; the next
+//! run lists it in `[planner] avoid` and routes around what the robot has learned.
+
+use std::path::Path;
+use std::process::Command;
+
+fn scenario(dir: &Path, i: usize, avoid: Option<&Path>) -> std::path::PathBuf {
+    let maps = Path::new(env!("CARGO_MANIFEST_DIR")).join("maps/office.yaml");
+    let mut text = format!(
+        "name = \"office-ice-{i}\"\nseed = 3\nduration = 60.0\n\n[map]\nyaml = {maps:?}\n\n[task]\nstart = [1.0, 1.0, 0.0]\ngoal = [14.5, 4.0]\n\n\
+         [[floor.zone]]\nname = \"ice\"\nshape = \"rect\"\nmin = [6.0, 0.5]\nmax = [8.0, 3.5]\nfriction = 0.0\n\n[detector]\nkind = \"cusum\"\n"
+    );
+    if let Some(a) = avoid {
+        text += &format!("\n[planner]\navoid = [{a:?}]\n");
+    }
+    let p = dir.join(format!("run{i}.toml"));
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+#[test]
+fn learned_zones_route_later_runs_around_the_ice() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut avoid: Option<std::path::PathBuf> = None;
+    let mut learned_counts = Vec::new();
+    for i in 1..=5 {
+        let sc = scenario(dir.path(), i, avoid.as_deref());
+        let out = dir.path().join(format!("out{i}"));
+        let o = Command::new(env!("CARGO_BIN_EXE_slipwatch"))
+            .args(["run"])
+            .arg(&sc)
+            .arg("-o")
+            .arg(&out)
+            .args(["--frames", "none"])
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let summary: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap())
+                .unwrap();
+        let learned = out.join("learned_zones.toml");
+        if summary["detection"].is_null() {
+            println!(
+                "run {i}: no slip, goal reached = {}, after learning {:?} zones",
+                summary["goal_reached"], learned_counts
+            );
+            assert_eq!(summary["goal_reached"], true);
+            assert_eq!(
+                summary["fault_onset_step"],
+                serde_json::Value::Null,
+                "the robot kept off the ice"
+            );
+            assert!(i > 1, "the first run drives straight onto the ice");
+            return;
+        }
+        let text =
+            std::fs::read_to_string(&learned).expect("a detection writes learned_zones.toml");
+        // The file is a valid slip-zone file, and it keeps what earlier runs learned.
+        let zones: toml::Value = toml::from_str(&text).unwrap();
+        let n = zones["zone"].as_array().unwrap().len();
+        assert_eq!(n, i, "run {i} learned {n} zones");
+        learned_counts.push(n);
+        avoid = Some(learned);
+    }
+    panic!("still slipping after 5 runs: {learned_counts:?}");
+}
