@@ -23,11 +23,13 @@
 //! | [`detect`] | fault detectors |
 //! | [`run`] | the step loop, recorder, summary, plots |
 //! | [`sweep`] | Monte-Carlo sweeps and scenario regression runner |
+//! | [`io`] | atomic file output shared by the stages that write files |
 
 pub mod camera;
 pub mod control;
 pub mod detect;
 pub mod filter;
+pub mod io;
 pub mod model;
 pub mod plan;
 pub mod rng;

@@ -8,9 +8,8 @@
 //! reader never sees a half-written PNG. The first error is kept and returned
 //! by [`FrameWriter::finish`]; later frames still get attempted.
 
-use image::codecs::png::{CompressionType, FilterType, PngEncoder};
-use image::{ExtendedColorType, ImageEncoder, RgbImage};
-use std::io::{self, BufWriter, Write};
+use image::RgbImage;
+use std::io;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
@@ -143,19 +142,5 @@ pub fn write_png(dir: &Path, name: &str, img: &RgbImage) -> io::Result<()> {
             format!("frame file name {name:?} must be a plain file name"),
         ));
     }
-    let tmp = dir.join(format!(".{name}.tmp"));
-    let out = dir.join(name);
-    let file = std::fs::File::create(&tmp)?;
-    let mut bw = BufWriter::with_capacity(1 << 16, file);
-    PngEncoder::new_with_quality(&mut bw, CompressionType::Fast, FilterType::Sub)
-        .write_image(
-            img.as_raw(),
-            img.width(),
-            img.height(),
-            ExtendedColorType::Rgb8,
-        )
-        .map_err(io::Error::other)?;
-    bw.flush()?;
-    drop(bw);
-    std::fs::rename(&tmp, &out)
+    crate::io::write_png(&dir.join(name), img)
 }

@@ -36,8 +36,7 @@ pub use trajectory::{RefState, Trajectory};
 use crate::scenario::{LoadedScenario, PlannerKind, Scenario};
 use crate::world::World;
 use std::fmt;
-use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::time::Instant;
 
 /// The roadmap graph: node positions and undirected edges (index pairs, low first).
@@ -222,35 +221,11 @@ pub fn plan(s: &Scenario, world: &World) -> Result<Plan, PlanError> {
     })
 }
 
-/// Write `bytes` to `path` atomically: a temporary file in the same directory, then rename.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let tmp = temp_name(path);
-    let res = (|| {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-        std::fs::rename(&tmp, path)
-    })();
-    if res.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    res
-}
-
-fn temp_name(path: &Path) -> PathBuf {
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    path.with_file_name(format!(".{name}.tmp-{}", std::process::id()))
-}
+pub use crate::io::write_atomic;
 
 /// Save a PNG atomically (temp name in the same directory + rename).
 pub fn write_png_atomic(path: &Path, img: &image::RgbImage) -> std::io::Result<()> {
-    let mut buf = Vec::new();
-    img.write_to(&mut std::io::Cursor::new(&mut buf), image::ImageFormat::Png)
-        .map_err(std::io::Error::other)?;
-    write_atomic(path, &buf)
+    crate::io::write_png(path, img)
 }
 
 /// `path.csv`: header `x,y`, one row per waypoint.

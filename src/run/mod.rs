@@ -4,7 +4,7 @@
 //! per-step trace; [`run_command`] is the CLI around it (validate, simulate,
 //! write `out/<name>/`, print a one-screen result).
 
-pub mod io;
+pub use crate::io;
 pub mod learn;
 pub mod plots;
 pub mod step_loop;

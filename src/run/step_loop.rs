@@ -68,7 +68,7 @@ pub fn simulate(s: &Scenario, world: &World, opts: &LoopOptions) -> Result<RunDa
 
     let n_steps = (s.duration / s.dt).round() as usize;
     let grace = (GRACE_S / s.dt).round() as usize;
-    let progress = progress_bar(opts.progress, n_steps as u64);
+    let progress = progress_bar(opts.progress, n_steps as u64, "steps");
     let mut rows = Vec::with_capacity(n_steps);
     let mut truth = Vec::with_capacity(n_steps);
     let mut estimate = start;
@@ -278,15 +278,16 @@ pub fn simulate(s: &Scenario, world: &World, opts: &LoopOptions) -> Result<RunDa
     })
 }
 
-fn progress_bar(enabled: bool, len: u64) -> Option<indicatif::ProgressBar> {
+/// A progress bar counting `len` `unit`s, only when enabled and stderr is a terminal
+/// (quiet in CI and pipes).
+pub fn progress_bar(enabled: bool, len: u64, unit: &str) -> Option<indicatif::ProgressBar> {
     use std::io::IsTerminal;
     if !enabled || !std::io::stderr().is_terminal() {
         return None;
     }
     let p = indicatif::ProgressBar::new(len);
-    if let Ok(style) = indicatif::ProgressStyle::with_template(
-        "{spinner} {bar:40} {pos}/{len} steps {per_sec} ETA {eta}",
-    ) {
+    let template = format!("{{bar:40}} {{pos}}/{{len}} {unit} {{per_sec}} ETA {{eta}}");
+    if let Ok(style) = indicatif::ProgressStyle::with_template(&template) {
         p.set_style(style);
     }
     Some(p)

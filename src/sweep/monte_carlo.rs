@@ -150,7 +150,7 @@ pub fn sweep(
         std::fs::File::create(&tmp).map_err(|e| format!("{}: {e}", tmp.display()))?,
     );
     writeln!(file, "{}", stats::CSV_HEADER).map_err(|e| e.to_string())?;
-    let bar = progress(o.progress, indices.len() as u64);
+    let bar = crate::run::step_loop::progress_bar(o.progress, indices.len() as u64, "runs");
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(o.jobs.unwrap_or(0))
         .build()
@@ -252,20 +252,6 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<stats::SweepSummary, String
     let summary = acc.summary(meta);
     stats::write_reports(out, &summary, &acc).map_err(|e| e.to_string())?;
     Ok(summary)
-}
-
-fn progress(enabled: bool, len: u64) -> Option<indicatif::ProgressBar> {
-    use std::io::IsTerminal;
-    if !enabled || !std::io::stderr().is_terminal() {
-        return None;
-    }
-    let p = indicatif::ProgressBar::new(len);
-    if let Ok(style) =
-        indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} runs {per_sec} ETA {eta}")
-    {
-        p.set_style(style);
-    }
-    Some(p)
 }
 
 /// `slipwatch sweep`: returns the process exit code.

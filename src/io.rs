@@ -1,5 +1,7 @@
 //! Atomic file output: write to a temporary name in the same folder, then rename,
-//! so a reader (or a crash) never sees a half-written file.
+//! so a reader never sees a half-written file and a failed write leaves the old one.
+//! (No fsync: frames are written at hundreds per second, and a crash mid-run loses
+//! the run anyway.)
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -18,7 +20,6 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     let result = (|| {
         let mut f = std::fs::File::create(&tmp)?;
         f.write_all(bytes)?;
-        f.sync_data()?;
         std::fs::rename(&tmp, path)
     })();
     if result.is_err() {
