@@ -50,7 +50,7 @@ pub fn simulate(s: &Scenario, world: &World, opts: &LoopOptions) -> Result<RunDa
     let plan = plan::plan(s, world).map_err(|e| format!("planning failed: {e}"))?;
     let mut controller = Controller::new(s, Trajectory::new(&plan.path, s));
     let mut physics = Sim::new(s, world, &faults);
-    let cam = Camera::new(s, world);
+    let cam = Camera::try_new(s, world).map_err(|e| e.to_string())?;
     let mut cam_rng = rng::stream(s.seed, "camera");
     let robot = DiffDrive::new(s.robot.wheel_radius, s.robot.half_axle);
     let start = Pose::new(s.task.start[0], s.task.start[1], s.task.start[2]);

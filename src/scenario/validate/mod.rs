@@ -85,6 +85,11 @@ pub fn validate(ls: &LoadedScenario) -> Result<(World, Report), Vec<ConfigError>
         return Err(c.errors);
     }
     let world = World::build(ls).map_err(|e| vec![e])?;
+    // The camera's own limits (frame size, marker resolution), located in this file.
+    if let Err(mut e) = crate::camera::Camera::try_new(&ls.scenario, &world) {
+        e.file = ls.file.clone();
+        return Err(vec![e.located(&ls.text)]);
+    }
     let report = c.report(&world, &zones);
     Ok((world, report))
 }
