@@ -61,12 +61,18 @@ pub fn error_plot(path: &Path, d: &ErrorSeries) -> std::io::Result<()> {
             .fold(0.0f64, |a, &b| a.max(b))
             .max(0.05)
             * 1.1;
+        // Log scales: nominal errors are sub-millimetre, faults reach metres.
+        let e_floor = 1e-5;
+        let clamp_e = |v: f64| v.max(e_floor);
         let mut c = ChartBuilder::on(&top)
-            .caption("Absolute state error vs time", ("sans-serif", 22))
+            .caption(
+                "Absolute state error vs time (log scale)",
+                ("sans-serif", 22),
+            )
             .margin(10)
             .x_label_area_size(35)
             .y_label_area_size(60)
-            .build_cartesian_2d(0.0..t_max, 0.0..e_max)
+            .build_cartesian_2d(0.0..t_max, (e_floor..e_max).log_scale())
             .map_err(plot_err)?;
         c.configure_mesh()
             .light_line_style(RGBColor(238, 238, 238))
@@ -77,7 +83,7 @@ pub fn error_plot(path: &Path, d: &ErrorSeries) -> std::io::Result<()> {
         let shade = RGBColor(255, 200, 160).mix(0.5);
         if let Some((a, b)) = d.fault {
             c.draw_series(std::iter::once(Rectangle::new(
-                [(a, 0.0), (b.min(t_max), e_max)],
+                [(a, e_floor), (b.min(t_max), e_max)],
                 shade.filled(),
             )))
             .map_err(plot_err)?
@@ -85,7 +91,7 @@ pub fn error_plot(path: &Path, d: &ErrorSeries) -> std::io::Result<()> {
             .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 15, y + 5)], shade.filled()));
         }
         c.draw_series(LineSeries::new(
-            d.t.iter().copied().zip(d.error.iter().copied()),
+            d.t.iter().copied().zip(d.error.iter().map(|&e| clamp_e(e))),
             BLUE.stroke_width(2),
         ))
         .map_err(plot_err)?
@@ -94,7 +100,7 @@ pub fn error_plot(path: &Path, d: &ErrorSeries) -> std::io::Result<()> {
         let gap: Vec<(f64, f64)> =
             d.t.iter()
                 .zip(d.meas_gap)
-                .filter_map(|(&t, g)| g.map(|g| (t, g)))
+                .filter_map(|(&t, g)| g.map(|g| (t, clamp_e(g))))
                 .collect();
         c.draw_series(LineSeries::new(gap, GREEN.mix(0.8)))
             .map_err(plot_err)?
@@ -102,7 +108,7 @@ pub fn error_plot(path: &Path, d: &ErrorSeries) -> std::io::Result<()> {
             .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 15, y)], GREEN));
         if let Some(td) = d.detection_t {
             c.draw_series(LineSeries::new(
-                vec![(td, 0.0), (td, e_max)],
+                vec![(td, e_floor), (td, e_max)],
                 RED.stroke_width(2),
             ))
             .map_err(plot_err)?
@@ -115,16 +121,18 @@ pub fn error_plot(path: &Path, d: &ErrorSeries) -> std::io::Result<()> {
             .draw()
             .map_err(plot_err)?;
 
-        let s_max = d.score.iter().fold(d.threshold, |a, &b| a.max(b)).max(1e-6) * 1.1;
+        let s_max = d.score.iter().fold(d.threshold, |a, &b| a.max(b)).max(1e-6) * 2.0;
+        let s_floor = (d.threshold * 1e-3).max(1e-9);
+        let clamp_s = |v: f64| v.max(s_floor);
         let mut c = ChartBuilder::on(&bottom)
             .caption(
-                format!("Detector statistic ({})", d.detector),
+                format!("Detector statistic, log scale ({})", d.detector),
                 ("sans-serif", 18),
             )
             .margin(10)
             .x_label_area_size(35)
-            .y_label_area_size(60)
-            .build_cartesian_2d(0.0..t_max, 0.0..s_max)
+            .y_label_area_size(85)
+            .build_cartesian_2d(0.0..t_max, (s_floor..s_max).log_scale())
             .map_err(plot_err)?;
         c.configure_mesh()
             .light_line_style(RGBColor(238, 238, 238))
@@ -134,13 +142,13 @@ pub fn error_plot(path: &Path, d: &ErrorSeries) -> std::io::Result<()> {
             .map_err(plot_err)?;
         if let Some((a, b)) = d.fault {
             c.draw_series(std::iter::once(Rectangle::new(
-                [(a, 0.0), (b.min(t_max), s_max)],
+                [(a, s_floor), (b.min(t_max), s_max)],
                 shade.filled(),
             )))
             .map_err(plot_err)?;
         }
         c.draw_series(LineSeries::new(
-            d.t.iter().copied().zip(d.score.iter().copied()),
+            d.t.iter().copied().zip(d.score.iter().map(|&v| clamp_s(v))),
             BLACK,
         ))
         .map_err(plot_err)?
