@@ -37,6 +37,12 @@ fn step<const THREADS: usize>(bencher: Bencher, n: usize) {
         // Every 10th frame dropped, like a lossy camera.
         let z = Observation::new(truth);
         let z = if t.is_multiple_of(10) { None } else { Some(&z) };
-        black_box(pool.install(|| pf.step(u, z)))
+        // One block runs sequentially on the calling thread whatever the pool, and
+        // `install` would only add a hand-off to a pool thread to every step.
+        if n <= slipwatch::filter::BLOCK {
+            black_box(pf.step(u, z))
+        } else {
+            black_box(pool.install(|| pf.step(u, z)))
+        }
     });
 }
