@@ -81,8 +81,9 @@ impl Camera {
         Self::try_new(s, world).unwrap_or_else(|e| panic!("{e}"))
     }
 
-    /// As [`Camera::new`], with bad `[camera]` keys as a [`ConfigError`].
-    pub fn try_new(s: &Scenario, world: &World) -> Result<Camera, ConfigError> {
+    /// Check the `[camera]` settings against the world and build the pixel model,
+    /// without rendering anything (validation uses this).
+    pub fn model_for(s: &Scenario, world: &World) -> Result<CameraModel, ConfigError> {
         let c = &s.camera;
         let file = std::path::Path::new(&s.name);
         let err = |k: &str, m: String| ConfigError::new(file, Some(&format!("camera.{k}")), m);
@@ -125,7 +126,18 @@ impl Camera {
             ));
         }
         let r = s.robot.radius;
-        let model = CameraModel {
+        // Perception needs each marker (0.6·radius across) to cover at least 2 pixels.
+        if 0.6 * r / mpp < 2.0 {
+            return Err(err(
+                "meters_per_pixel",
+                format!(
+                    "is too coarse for perception: the robot's markers would be {:.1} px across (need ≥ 2; use ≤ {:.4} m per pixel)",
+                    0.6 * r / mpp,
+                    0.3 * r
+                ),
+            ));
+        }
+        Ok(CameraModel {
             width: w as u32,
             height: h as u32,
             bounds,
@@ -138,7 +150,13 @@ impl Camera {
             front_rgb: palette::FRONT,
             rear_rgb: palette::REAR,
             blur: c.blur,
-        };
+        })
+    }
+
+    /// As [`Camera::new`], with bad `[camera]` keys as a [`ConfigError`].
+    pub fn try_new(s: &Scenario, world: &World) -> Result<Camera, ConfigError> {
+        let model = Self::model_for(s, world)?;
+        let c = &s.camera;
         let kernel = gaussian_kernel(c.blur);
         let layer = |from: f64, t: Option<f64>| {
             let sharp = background(&model, world, c.show_zones, t);

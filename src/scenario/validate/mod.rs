@@ -86,7 +86,7 @@ pub fn validate(ls: &LoadedScenario) -> Result<(World, Report), Vec<ConfigError>
     }
     let world = World::build(ls).map_err(|e| vec![e])?;
     // The camera's own limits (frame size, marker resolution), located in this file.
-    if let Err(mut e) = crate::camera::Camera::try_new(&ls.scenario, &world) {
+    if let Err(mut e) = crate::camera::Camera::model_for(&ls.scenario, &world) {
         e.file = ls.file.clone();
         return Err(vec![e.located(&ls.text)]);
     }
