@@ -510,3 +510,43 @@ fn load_default_and_report_fields() {
     let errs = load(Path::new("tests/fixtures/bad/does_not_exist.toml")).unwrap_err();
     assert_eq!(errs.len(), 1);
 }
+
+#[test]
+fn slip_zone_files_are_checked_on_their_own() {
+    let bin = env!("CARGO_BIN_EXE_slipwatch");
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let ok = std::process::Command::new(bin)
+        .arg("check")
+        .arg(root.join("maps/spill.toml"))
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&ok.stdout);
+    assert!(
+        ok.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&ok.stderr)
+    );
+    assert!(
+        stdout.contains("slip-zone file with 1 zone(s)") && stdout.contains("oil spill"),
+        "{stdout}"
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let bad = dir.path().join("zones.toml");
+    std::fs::write(&bad, "[[zone]]\nshape = \"polygon\"\nfriction = -1\npoints = [[0.0, 0.0], [1.0, 1.0], [1.0, 0.0], [0.0, 1.0]]\n").unwrap();
+    let out = std::process::Command::new(bin)
+        .arg("check")
+        .arg(&bad)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains("zones.toml:3: key `zone[0].friction`"),
+        "{stderr}"
+    );
+    assert!(
+        stderr.contains("key `zone[0].points`: is self-intersecting"),
+        "{stderr}"
+    );
+    assert!(!stderr.contains("panicked"));
+}

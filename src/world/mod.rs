@@ -151,6 +151,34 @@ fn read_zone_file(
         .collect())
 }
 
+/// Load a slip-zone file on its own (for `slipwatch check zones.toml`): every zone as
+/// written and as built, with where it was written.
+pub fn load_zone_file(
+    path: &std::path::Path,
+) -> Result<Vec<(ZoneSpec, Zone, ZoneOrigin)>, ConfigError> {
+    let dir = path
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(std::path::Path::new("."));
+    let src = Source::Dir(dir.to_path_buf());
+    let rel = std::path::Path::new(path.file_name().unwrap_or_default());
+    let text = src.read_text(rel)?;
+    let zf: ZoneFile = parse_toml(path, &text)?;
+    zf.zone
+        .into_iter()
+        .enumerate()
+        .map(|(i, spec)| {
+            let origin = ZoneOrigin {
+                file: path.to_path_buf(),
+                key: format!("zone[{i}]"),
+                text: text.clone(),
+            };
+            let zone = build_zone(&spec, &origin, &src).map_err(|e| e.located(&text))?;
+            Ok((spec, zone, origin))
+        })
+        .collect()
+}
+
 fn build_zone(spec: &ZoneSpec, origin: &ZoneOrigin, src: &Source) -> Result<Zone, ConfigError> {
     if let Some(z) = friction::vector_zone(spec, &origin.file, &origin.key)? {
         return Ok(z);

@@ -46,8 +46,15 @@ pub fn check_command(paths: &[PathBuf]) -> u8 {
         if k > 0 {
             println!();
         }
-        match load(path).and_then(|ls| validate(&ls)) {
-            Ok((_, report)) => println!("{report}"),
+        let result = if is_zone_file(path) {
+            check_zone_file(path)
+        } else {
+            load(path)
+                .and_then(|ls| validate(&ls))
+                .map(|(_, report)| report.to_string())
+        };
+        match result {
+            Ok(report) => println!("{report}"),
             Err(errors) => {
                 print_errors(&errors);
                 eprintln!(
@@ -61,6 +68,82 @@ pub fn check_command(paths: &[PathBuf]) -> u8 {
         }
     }
     code
+}
+
+/// A slip-zone file rather than a scenario: `[[zone]]` tables and no `name`.
+fn is_zone_file(path: &Path) -> bool {
+    std::fs::read_to_string(path)
+        .ok()
+        .and_then(|t| t.parse::<toml::Table>().ok())
+        .is_some_and(|t| t.contains_key("zone") && !t.contains_key("name"))
+}
+
+/// `slipwatch check zones.toml`: a slip-zone file on its own (geometry, μ, windows).
+fn check_zone_file(path: &Path) -> Result<String, Vec<ConfigError>> {
+    let zones = crate::world::load_zone_file(path).map_err(|e| vec![e])?;
+    let mut errors = Vec::new();
+    let mut out = format!(
+        "{}: ok, slip-zone file with {} zone(s)\n",
+        path.display(),
+        zones.len()
+    );
+    for (spec, zone, origin) in &zones {
+        let bad = |k: &str, m: String| {
+            ConfigError::new(&origin.file, Some(&format!("{}.{k}", origin.key)), m)
+                .located(&origin.text)
+        };
+        for (k, v) in [
+            ("friction", spec.friction),
+            ("friction_black", spec.friction_black),
+            ("friction_white", spec.friction_white),
+        ] {
+            if let Some(v) = v
+                && !(v.is_finite() && v >= 0.0)
+            {
+                errors.push(bad(k, format!("must be a number ≥ 0, got {v}")));
+            }
+        }
+        if let Some(p) = &spec.points
+            && let Some(why) = polygon::problem(p)
+        {
+            errors.push(bad("points", why));
+        }
+        if let Some(r) = spec.radius
+            && !(r.is_finite() && r > 0.0)
+        {
+            errors.push(bad("radius", format!("must be > 0, got {r}")));
+        }
+        if let (Some(a), Some(b)) = (spec.min, spec.max)
+            && !(a[0] < b[0] && a[1] < b[1])
+        {
+            errors.push(bad(
+                "max",
+                format!("must exceed min on both axes, got min {a:?}, max {b:?}"),
+            ));
+        }
+        if let Some([t0, t1]) = spec.active
+            && !(t0.is_finite() && t1.is_finite() && t1 >= t0)
+        {
+            errors.push(bad(
+                "active",
+                format!("must be [t0, t1] with t1 ≥ t0, got [{t0}, {t1}]"),
+            ));
+        }
+        out += &format!(
+            "  {:<18} {:<8} μ {:<6} {:.2} m²  {}\n",
+            format!("{:?}", zone.name),
+            shape_name(spec.shape),
+            zone.friction,
+            zone.area(f64::INFINITY),
+            spec.active
+                .map_or("always".to_string(), |[a, b]| format!("active {a}–{b} s"))
+        );
+    }
+    if errors.is_empty() {
+        Ok(out.trim_end().to_string())
+    } else {
+        Err(errors)
+    }
 }
 
 /// Check everything a run needs; on success the world and a printable summary.
