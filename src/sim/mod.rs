@@ -293,6 +293,9 @@ impl Sim {
             in_contact |= self.contact;
         }
         let t1 = self.time();
+        // A fault that starts within the step's last substep still shapes this step's
+        // encoder reading (which spans [t0, t1)), so the step counts as faulty.
+        fault_active |= self.faults.iter().any(|f| f.overlaps(t0, t1));
         let angles = [self.wheels[0].angle, self.wheels[1].angle];
         let encoders = self.enc.read(angles, t0, t1, &self.faults);
         SimStep {
