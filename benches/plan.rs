@@ -104,7 +104,7 @@ fn plan_default_settings() -> usize {
             "name = \"depot\"\n[map]\nyaml = \"depot.yaml\"\n[task]\nstart = [1.5, 1.5, 0.0]\ngoal = [28.0, 13.5]\n"
         }
         None => {
-            "name = \"d\"\n[map]\nyaml = \"warehouse.yaml\"\n[task]\nstart = [1.0, 1.0, 0.0]\ngoal = [18.0, 10.0]\n"
+            "name = \"d\"\n[map]\nyaml = \"shelves.yaml\"\n[task]\nstart = [1.0, 1.0, 0.0]\ngoal = [18.0, 10.0]\n"
         }
     };
     let sc: slipwatch::scenario::Scenario = toml::from_str(text).unwrap();

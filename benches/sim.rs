@@ -44,7 +44,7 @@ fn load(name: &str) -> Option<(LoadedScenario, World)> {
     let (dir, yaml) = if name == "default" {
         (
             Path::new(env!("CARGO_MANIFEST_DIR")).join("maps"),
-            "warehouse.yaml".to_string(),
+            "shelves.yaml".to_string(),
         )
     } else {
         (nav2_dir()?, format!("{name}.yaml"))

@@ -78,7 +78,7 @@ fn main() {
     }
     c.rect(17.6, 4.8, 18.4, 5.6, 0);
     c.rect(0.15, 10.0, 2.2, 11.85, UNKNOWN);
-    c.save(&dir.join("warehouse.pgm"));
+    c.save(&dir.join("shelves.pgm"));
 
     // Office: 16 × 10 m, a corridor, three rooms with doors.
     let mut c = Canvas::new(16.0, 10.0, 0.05, FREE);

@@ -439,7 +439,7 @@ fn validate_collects_every_error_with_file_key_and_line() {
     let text = r#"name = "many"
 dt = 0.0
 [map]
-yaml = "warehouse.yaml"
+yaml = "shelves.yaml"
 [robot]
 mass = -8.0
 [task]

@@ -58,7 +58,7 @@ const TOKENS: &[&str] = &[
     "é",
     "\u{0}",
     "🦀",
-    "image: warehouse.pgm\n",
+    "image: shelves.pgm\n",
     "resolution: ",
     "origin: [",
     "mode: scale\n",
@@ -169,7 +169,7 @@ proptest! {
             if x > 0.0 { "inf".into() } else { "-inf".into() }
         } else { format!("{x:e}") };
         let text = format!(
-            "name = \"x\"\ndt = {}\nduration = {}\n[map]\nyaml = \"warehouse.yaml\"\n\
+            "name = \"x\"\ndt = {}\nduration = {}\n[map]\nyaml = \"shelves.yaml\"\n\
              [robot]\nradius = {}\nwheel_radius = {}\nmax_wheel_speed = {}\n\
              [task]\nstart = [{}, {}, {}]\ngoal = [{}, {}]\ncruise_speed = {}\n\
              [[floor.zone]]\nshape = \"circle\"\ncenter = [{}, {}]\nradius = {}\nfriction = {}\n\

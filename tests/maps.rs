@@ -232,9 +232,9 @@ fn nav2_counts_by_hand() {
 #[test]
 fn repo_warehouse_map_matches_independent_parse() {
     let src = Source::Dir(root().join("maps"));
-    let p = map::read_yaml(&src, Path::new("warehouse.yaml")).unwrap();
+    let p = map::read_yaml(&src, Path::new("shelves.yaml")).unwrap();
     let grid = map::load_grid(&src, &p).unwrap();
-    let (w, h, px) = parse_p5(&std::fs::read(root().join("maps/warehouse.pgm")).unwrap());
+    let (w, h, px) = parse_p5(&std::fs::read(root().join("maps/shelves.pgm")).unwrap());
     assert_eq!((grid.width, grid.height), (w, h));
     for r in 0..h {
         for c in 0..w {

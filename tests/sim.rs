@@ -29,7 +29,7 @@ fn free_scenario(extra: &str) -> (tempfile::TempDir, LoadedScenario, World) {
 /// The default 20 × 12 m warehouse of maps/ with `extra` TOML.
 fn warehouse(extra: &str) -> (LoadedScenario, World) {
     let maps = Path::new(env!("CARGO_MANIFEST_DIR")).join("maps");
-    let text = format!("name = \"w\"\nseed = 3\n{extra}\n[map]\nyaml = \"warehouse.yaml\"\n");
+    let text = format!("name = \"w\"\nseed = 3\n{extra}\n[map]\nyaml = \"shelves.yaml\"\n");
     let ls = LoadedScenario::from_text(PathBuf::from("w.toml"), Source::Dir(maps), text).unwrap();
     let w = World::build(&ls).unwrap();
     (ls, w)

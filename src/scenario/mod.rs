@@ -29,11 +29,8 @@ pub enum Source {
 /// Files compiled into the binary: the default scenario and what it references.
 pub const EMBEDDED: &[(&str, &[u8])] = &[
     ("default.toml", include_bytes!("../../maps/default.toml")),
-    (
-        "warehouse.yaml",
-        include_bytes!("../../maps/warehouse.yaml"),
-    ),
-    ("warehouse.pgm", include_bytes!("../../maps/warehouse.pgm")),
+    ("shelves.yaml", include_bytes!("../../maps/shelves.yaml")),
+    ("shelves.pgm", include_bytes!("../../maps/shelves.pgm")),
     ("spill.toml", include_bytes!("../../maps/spill.toml")),
 ];
 

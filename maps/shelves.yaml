@@ -1,4 +1,4 @@
-image: warehouse.pgm
+image: shelves.pgm
 mode: trinary
 resolution: 0.05
 origin: [0.0, 0.0, 0.0]
