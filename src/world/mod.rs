@@ -49,6 +49,13 @@ impl World {
         let params =
             map::map_params(&s.map, &ls.source, &ls.file).map_err(|e| e.located(&ls.text))?;
         let grid = map::load_grid(&ls.source, &params)?;
+        Self::with_grid(ls, grid)
+    }
+
+    /// As [`World::build`] with the scenario's map already loaded (validation loads it
+    /// first for its placement checks; decoding a large map twice is wasted work).
+    pub fn with_grid(ls: &LoadedScenario, grid: OccupancyGrid) -> Result<World, ConfigError> {
+        let s = &ls.scenario;
         let mut specs: Vec<(ZoneSpec, ZoneOrigin, Source)> = Vec::new();
         for (k, z) in s.floor.zone.iter().enumerate() {
             let origin = ZoneOrigin {

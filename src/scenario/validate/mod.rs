@@ -167,7 +167,11 @@ pub fn validate(ls: &LoadedScenario) -> Result<(World, Report), Vec<ConfigError>
     if !c.errors.is_empty() {
         return Err(c.errors);
     }
-    let world = World::build(ls).map_err(|e| vec![e])?;
+    let world = match grid {
+        Some(grid) => World::with_grid(ls, grid),
+        None => World::build(ls),
+    }
+    .map_err(|e| vec![e])?;
     // The camera's own limits (frame size, marker resolution), located in this file.
     if let Err(mut e) = crate::camera::Camera::model_for(&ls.scenario, &world) {
         e.file = ls.file.clone();
