@@ -238,26 +238,18 @@ pub fn test_command(paths: &[PathBuf], junit_path: Option<&Path>, jobs: Option<u
     let results = run_all(&files, jobs);
     let (mut pass, mut fail, mut skip) = (0, 0, 0);
     for r in &results {
+        let ran = |tag: &str| {
+            let (file, name, secs, detail) = (r.file.display(), &r.name, r.seconds, &r.detail);
+            println!("{tag} {file} ({name}) {secs:.1} s: {detail}");
+        };
         match &r.outcome {
             Outcome::Pass => {
                 pass += 1;
-                println!(
-                    "PASS {} ({}) {:.1} s: {}",
-                    r.file.display(),
-                    r.name,
-                    r.seconds,
-                    r.detail
-                );
+                ran("PASS");
             }
             Outcome::Fail(f) => {
                 fail += 1;
-                println!(
-                    "FAIL {} ({}) {:.1} s: {}",
-                    r.file.display(),
-                    r.name,
-                    r.seconds,
-                    r.detail
-                );
+                ran("FAIL");
                 for x in f {
                     println!("     {x}");
                 }
@@ -274,7 +266,7 @@ pub fn test_command(paths: &[PathBuf], junit_path: Option<&Path>, jobs: Option<u
     }
     println!("scenarios: {pass} passed, {fail} failed, {skip} skipped");
     if let Some(p) = junit_path
-        && let Err(e) = crate::run::io::write_atomic(p, junit(&results).as_bytes())
+        && let Err(e) = crate::io::write_atomic(p, junit(&results).as_bytes())
     {
         eprintln!("error: writing {}: {e}", p.display());
         return 1;
