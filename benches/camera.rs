@@ -8,7 +8,7 @@ use slipwatch::model::Pose;
 use slipwatch::rng::stream;
 use slipwatch::scenario::{LoadedScenario, Source};
 use slipwatch::world::World;
-use std::path::PathBuf;
+use std::path::Path;
 
 fn main() {
     divan::main();
@@ -34,14 +34,7 @@ fn found(c: &Camera, p: Pose) {
 
 /// Nav2 warehouse (1006 × 1674 @ 0.03 m/px), noise 0.02.
 fn warehouse() -> Option<Camera> {
-    let dir = PathBuf::from("/work/shared/maps/nav2");
-    let dir = [
-        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/maps/nav2"),
-        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared/maps/nav2"),
-        dir,
-    ]
-    .into_iter()
-    .find(|d| d.join("warehouse.yaml").exists())?;
+    let dir = slipwatch::shared_data::nav2_maps(Path::new(env!("CARGO_MANIFEST_DIR")))?;
     let text = "name = \"nav2-warehouse\"\n[map]\nyaml = \"warehouse.yaml\"\n\
                 [task]\nstart = [0.0, 0.0, 0.0]\ngoal = [1.0, 1.0]\n\
                 [camera]\nmeters_per_pixel = 0.03\nnoise = 0.02\n";

@@ -24,12 +24,7 @@ struct Setup {
 }
 
 fn nav2_dir() -> Option<PathBuf> {
-    let mut c = vec![Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/maps/nav2")];
-    if let Ok(s) = std::env::var("SLIPWATCH_SHARED") {
-        c.insert(0, Path::new(&s).join("maps/nav2"));
-    }
-    c.push(PathBuf::from("/work/shared/maps/nav2"));
-    c.into_iter().find(|d| d.join("depot.yaml").is_file())
+    slipwatch::shared_data::nav2_maps(Path::new(env!("CARGO_MANIFEST_DIR")))
 }
 
 static SETUP: LazyLock<Setup> = LazyLock::new(|| {

@@ -30,13 +30,7 @@ fn main() {
 const MAPS: [&str; 4] = ["default", "tb3_sandbox", "depot", "warehouse"];
 
 fn nav2_dir() -> Option<PathBuf> {
-    let here = Path::new(env!("CARGO_MANIFEST_DIR"));
-    [
-        here.join("../shared/maps/nav2"),
-        PathBuf::from("/work/shared/maps/nav2"),
-    ]
-    .into_iter()
-    .find(|p| p.join("warehouse.yaml").exists())
+    slipwatch::shared_data::nav2_maps(Path::new(env!("CARGO_MANIFEST_DIR")))
 }
 
 /// Scenario on map `name`, robot started at the free cell with most clearance near the centre.

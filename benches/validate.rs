@@ -25,12 +25,7 @@ fn validate_office() {
 }
 
 fn nav2() -> Option<PathBuf> {
-    let beside = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/maps/nav2");
-    if beside.is_dir() {
-        return Some(beside);
-    }
-    let d = PathBuf::from(std::env::var_os("SLIPWATCH_SHARED")?).join("maps/nav2");
-    d.is_dir().then_some(d)
+    slipwatch::shared_data::nav2_maps(Path::new(env!("CARGO_MANIFEST_DIR")))
 }
 
 #[divan::bench]

@@ -23,6 +23,7 @@
 //! | [`detect`] | fault detectors |
 //! | [`run`] | the step loop, recorder, summary, plots |
 //! | [`sweep`] | Monte-Carlo sweeps and scenario regression runner |
+//! | [`shared_data`] | where the optional Nav2 test maps live (`../shared`, `$SLIPWATCH_SHARED`) |
 //! | [`io`] | atomic file output shared by the stages that write files |
 
 pub mod camera;
@@ -35,6 +36,7 @@ pub mod plan;
 pub mod rng;
 pub mod run;
 pub mod scenario;
+pub mod shared_data;
 pub mod sim;
 pub mod sweep;
 pub mod world;

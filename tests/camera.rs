@@ -6,7 +6,7 @@ use slipwatch::model::{Pose, wrap_angle};
 use slipwatch::rng::{Stream, stream};
 use slipwatch::scenario::{LoadedScenario, Source};
 use slipwatch::world::World;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 fn default_with(f: impl FnOnce(&mut slipwatch::scenario::Scenario)) -> (LoadedScenario, World) {
     let mut ls = LoadedScenario::embedded_default();
@@ -476,18 +476,10 @@ fn annotate_draws_overlay_and_fault_banner() {
 
 fn nav2_warehouse() -> Option<(LoadedScenario, World)> {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let dir = [
-        root.join("../shared/maps/nav2"),
-        root.join("../../shared/maps/nav2"),
-        PathBuf::from("/work/shared/maps/nav2"),
-    ]
-    .into_iter()
-    .find(|d| d.join("warehouse.yaml").exists())
-    .unwrap_or_else(|| root.join("../shared/maps/nav2"));
-    if !dir.join("warehouse.yaml").exists() {
-        println!("Nav2 warehouse map absent: skipping the real-map camera test");
+    let Some(dir) = slipwatch::shared_data::nav2_maps(root) else {
+        slipwatch::shared_data::report_skip("the real-map camera test");
         return None;
-    }
+    };
     println!(
         "exercising the real Nav2 warehouse map in {}",
         dir.display()

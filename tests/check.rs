@@ -392,18 +392,14 @@ fn one_bad_file_fails_the_run_but_good_ones_still_report() {
 
 /// The Nav2 maps sit in `../shared/maps/nav2` on CI, or under `$SLIPWATCH_SHARED/maps/nav2`.
 fn shared() -> Option<PathBuf> {
-    let beside = root().join("../shared");
-    if beside.join("maps/nav2").is_dir() {
-        return Some(beside);
-    }
-    let env = PathBuf::from(std::env::var_os("SLIPWATCH_SHARED")?);
-    env.join("maps/nav2").is_dir().then_some(env)
+    slipwatch::shared_data::nav2_maps(&root())?;
+    slipwatch::shared_data::shared_dir(&root())
 }
 
 #[test]
 fn nav2_warehouse_scenario_checks_out() {
     let Some(shared) = shared() else {
-        println!("skipped: Nav2 maps not found (../shared/maps/nav2 or $SLIPWATCH_SHARED)");
+        slipwatch::shared_data::report_skip("nav2_warehouse_scenario_checks_out");
         return;
     };
     // The fixture names its map as ../../../shared/… relative to itself, which is

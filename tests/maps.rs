@@ -17,12 +17,7 @@ fn root() -> PathBuf {
 }
 
 fn nav2() -> Option<PathBuf> {
-    let beside = root().join("../shared/maps/nav2");
-    if beside.is_dir() {
-        return Some(beside);
-    }
-    let env = PathBuf::from(std::env::var_os("SLIPWATCH_SHARED")?).join("maps/nav2");
-    env.is_dir().then_some(env)
+    slipwatch::shared_data::nav2_maps(&root())
 }
 
 macro_rules! need_nav2 {
@@ -30,7 +25,7 @@ macro_rules! need_nav2 {
         match nav2() {
             Some(d) => d,
             None => {
-                println!("skipped: Nav2 maps not found (../shared/maps/nav2 or $SLIPWATCH_SHARED)");
+                slipwatch::shared_data::report_skip(module_path!());
                 return;
             }
         }

@@ -124,12 +124,7 @@ fn same_seed_same_path_other_seed_other_roadmap() {
 }
 
 fn nav2_dir() -> Option<PathBuf> {
-    let mut c = vec![manifest().join("../shared/maps/nav2")];
-    if let Ok(s) = std::env::var("SLIPWATCH_SHARED") {
-        c.insert(0, Path::new(&s).join("maps/nav2"));
-    }
-    c.push(PathBuf::from("/work/shared/maps/nav2"));
-    c.into_iter().find(|d| d.join("depot.yaml").is_file())
+    slipwatch::shared_data::nav2_maps(&manifest())
 }
 
 fn nav2_scenario(dir: &Path, yaml: &str) -> (LoadedScenario, World) {
@@ -145,7 +140,7 @@ fn nav2_scenario(dir: &Path, yaml: &str) -> (LoadedScenario, World) {
 #[test]
 fn plans_on_nav2_depot_and_warehouse() {
     let Some(dir) = nav2_dir() else {
-        println!("SKIP: Nav2 maps not found (../shared/maps/nav2 or $SLIPWATCH_SHARED/maps/nav2)");
+        slipwatch::shared_data::report_skip("plans_on_nav2_depot_and_warehouse");
         return;
     };
     println!("using Nav2 maps in {}", dir.display());

@@ -17,7 +17,11 @@ fn regression_suite_passes() {
     for r in &results {
         match &r.outcome {
             Outcome::Pass => println!("PASS {} ({:.1} s): {}", r.name, r.seconds, r.detail),
-            Outcome::Skipped(why) => println!("SKIP {}: {why}", r.file.display()),
+            Outcome::Skipped(why) => {
+                // Past the harness's capture: a passing run still names what it skipped.
+                use std::io::Write;
+                let _ = writeln!(std::io::stderr(), "SKIP {}: {why}", r.file.display());
+            }
             Outcome::Fail(f) => failed.push(format!(
                 "{}: {}",
                 r.file.display(),

@@ -522,16 +522,10 @@ fn one_wheel_slip_fault_breaks_eq1() {
 /// builds and drives. Skipped, with a printed line, when ../shared/maps/nav2 is absent.
 #[test]
 fn nav2_warehouse_smoke() {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/maps/nav2");
-    let dir = if dir.join("warehouse.yaml").exists() {
-        dir
-    } else {
-        PathBuf::from("/work/shared/maps/nav2")
-    };
-    if !dir.join("warehouse.yaml").exists() {
-        println!("nav2 maps not found: skipping nav2_warehouse_smoke");
+    let Some(dir) = slipwatch::shared_data::nav2_maps(Path::new(env!("CARGO_MANIFEST_DIR"))) else {
+        slipwatch::shared_data::report_skip("nav2_warehouse_smoke");
         return;
-    }
+    };
     println!("using the Nav2 warehouse map at {}", dir.display());
     let text = "name = \"n\"\n[map]\nyaml = \"warehouse.yaml\"\n[task]\nstart = [-0.1, 0.25, 0.0]\ngoal = [0.0, 0.0]\n";
     let ls =

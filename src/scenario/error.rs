@@ -13,6 +13,9 @@ pub struct ConfigError {
     pub line: Option<usize>,
     pub col: Option<usize>,
     pub message: String,
+    /// An input file that does not exist (as opposed to one that is malformed):
+    /// lets the regression suite skip scenarios whose optional shared data is absent.
+    pub missing: Option<PathBuf>,
 }
 
 impl ConfigError {
@@ -23,7 +26,22 @@ impl ConfigError {
             line: None,
             col: None,
             message: message.into(),
+            missing: None,
         }
+    }
+
+    /// Mark the error as caused by the absent file `path`.
+    pub fn missing_file(mut self, path: impl Into<PathBuf>) -> Self {
+        self.missing = Some(path.into());
+        self
+    }
+
+    /// Carry `cause`'s missing file over to this (wrapping) error.
+    pub fn caused_by(mut self, cause: &ConfigError) -> Self {
+        if self.missing.is_none() {
+            self.missing.clone_from(&cause.missing);
+        }
+        self
     }
 
     /// Attach the line where `key` is written in `source`, if it can be found.

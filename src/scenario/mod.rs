@@ -66,7 +66,12 @@ impl Source {
             Source::Dir(d) => {
                 let path = d.join(rel);
                 let meta = std::fs::metadata(&path).map_err(|e| {
-                    ConfigError::new(&shown, None, format!("cannot read file: {e}"))
+                    let err = ConfigError::new(&shown, None, format!("cannot read file: {e}"));
+                    if e.kind() == std::io::ErrorKind::NotFound {
+                        err.missing_file(&path)
+                    } else {
+                        err
+                    }
                 })?;
                 if meta.len() > limit {
                     return Err(ConfigError::new(

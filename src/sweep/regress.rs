@@ -66,11 +66,17 @@ fn walk(dir: &Path, out: &mut Vec<PathBuf>) -> std::io::Result<()> {
     Ok(())
 }
 
-/// Missing inputs that mean "skip" rather than "fail": files under a `shared` folder.
+/// Missing inputs that mean "skip" rather than "fail": files under a `shared` folder
+/// (the optional Nav2 maps) that is itself absent.
 fn missing_shared(errors: &[ConfigError]) -> Option<String> {
     errors.iter().find_map(|e| {
-        let f = e.file.to_string_lossy();
-        (f.contains("shared/") && !e.file.exists()).then(|| format!("needs {f}, which is absent"))
+        let missing = e.missing.as_deref()?;
+        let root = crate::shared_data::absent_shared_root(missing)?;
+        Some(format!(
+            "needs the shared data folder {} (for {}), which is absent",
+            root.display(),
+            missing.display()
+        ))
     })
 }
 

@@ -517,10 +517,13 @@ impl Checker<'_> {
             let text = match ls.source.read_text(rel) {
                 Ok(t) => t,
                 Err(e) => {
-                    self.fail(
-                        &format!("floor.zones[{k}]"),
-                        format!("zone file {}: {}", shown.display(), e.message),
-                    );
+                    let wrapped = ls
+                        .error(
+                            &format!("floor.zones[{k}]"),
+                            format!("zone file {}: {}", shown.display(), e.message),
+                        )
+                        .caused_by(&e);
+                    self.errors.push(wrapped);
                     continue;
                 }
             };
@@ -684,11 +687,13 @@ impl Checker<'_> {
     fn mask(&mut self, z: &ZoneEntry, yaml: &Path) -> Option<[f64; 4]> {
         if let Err(e) = z.src.read(yaml, MAX_TEXT_BYTES) {
             let shown = z.src.display(yaml);
-            let e = z.err(
-                "yaml",
-                format!("mask YAML {}: {}", shown.display(), e.message),
-            );
-            self.errors.push(e);
+            let wrapped = z
+                .err(
+                    "yaml",
+                    format!("mask YAML {}: {}", shown.display(), e.message),
+                )
+                .caused_by(&e);
+            self.errors.push(wrapped);
             return None;
         }
         let p = match map::read_yaml(&z.src, yaml) {
@@ -731,10 +736,13 @@ impl Checker<'_> {
             && let Err(e) = ls.source.read(y, MAX_TEXT_BYTES)
         {
             let shown = ls.source.display(y);
-            self.fail(
-                "map.yaml",
-                format!("map YAML {}: {}", shown.display(), e.message),
-            );
+            let wrapped = ls
+                .error(
+                    "map.yaml",
+                    format!("map YAML {}: {}", shown.display(), e.message),
+                )
+                .caused_by(&e);
+            self.errors.push(wrapped);
             return None;
         }
         let p = match map::map_params(spec, &ls.source, &ls.file) {
