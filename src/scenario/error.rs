@@ -15,7 +15,7 @@ pub struct ConfigError {
     pub message: String,
     /// An input file that does not exist (as opposed to one that is malformed):
     /// lets the regression suite skip scenarios whose optional shared data is absent.
-    pub missing: Option<PathBuf>,
+    pub missing: Option<Box<Path>>,
 }
 
 impl ConfigError {
@@ -32,7 +32,7 @@ impl ConfigError {
 
     /// Mark the error as caused by the absent file `path`.
     pub fn missing_file(mut self, path: impl Into<PathBuf>) -> Self {
-        self.missing = Some(path.into());
+        self.missing = Some(path.into().into_boxed_path());
         self
     }
 
