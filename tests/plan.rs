@@ -124,7 +124,7 @@ fn same_seed_same_path_other_seed_other_roadmap() {
 }
 
 fn nav2_dir() -> Option<PathBuf> {
-    slipwatch::shared_data::nav2_maps(&manifest())
+    slipwatch::shared_data::nav2_maps(manifest())
 }
 
 fn nav2_scenario(dir: &Path, yaml: &str) -> (LoadedScenario, World) {
