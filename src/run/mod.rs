@@ -7,8 +7,10 @@
 pub use crate::io;
 pub mod learn;
 pub mod plots;
+pub mod record;
 pub mod step_loop;
 pub mod summary;
+pub mod supervisor;
 pub mod timing;
 pub mod trace;
 

@@ -1,29 +1,36 @@
 //! The step loop of DESIGN.md: control → physics → encoders → camera →
-//! perception → particle filter → detector → halt, recorded every step.
+//! perception → particle filter → detector → supervisor, recorded every step.
 //!
 //! Data flows one way: each stage gets the previous stage's outputs and
-//! returns its own. The filter and detector see only encoder readings and
-//! what perception made of the pixels; ground truth goes to the recorder.
+//! returns its own; [`Stages::step`] reads as the list of them. What happens
+//! after a detection (halt, continue, or brake → diagnose → replan → drive on)
+//! is the [`Supervisor`]'s state machine, not a branch here. The filter,
+//! detector and supervisor see only encoder readings, commands and what
+//! perception made of the pixels; ground truth goes to the recorder.
 
-use super::summary::{Detection, ErrorStats, FaultRecord, Summary};
+use super::record::{FrameInput, FrameRecorder};
+use super::summary::{Detection, ErrorStats, Event, EventKind, FaultRecord, Summary};
+use super::supervisor::{Circle, RoutePlanner, StepReport, Supervisor, Verdict};
 use super::timing::{self, TruthStep};
 use super::trace::TraceRow;
-use crate::camera::{self, Camera, FrameWriter, ViewOverlay};
-use crate::control::Controller;
-use crate::detect::Detector;
-use crate::filter::{Observation, ParticleFilter};
+use crate::camera::{self, Camera, Measurement};
+use crate::detect::{Detector, DetectorStep};
+use crate::filter::{FilterStep, Observation, ParticleFilter};
 use crate::model::{DiffDrive, Pose};
-use crate::plan::{self, Plan, Trajectory};
+use crate::plan::{self, Plan};
 use crate::rng;
 use crate::scenario::{FilterInput, FramesKind, Scenario};
-use crate::sim::{self, ResolvedFault, Sim};
-use crate::world::World;
+use crate::sim::{self, ResolvedFault, Sim, SimStep};
+use crate::world::{World, Zone, ZoneGeometry};
 use std::path::Path;
 
-/// Steps simulated after a halt, so the stop shows in the trace.
+/// Steps simulated after the robot stops for good, so the stop shows in the trace.
 const HALT_TAIL_S: f64 = 2.0;
 /// A detection up to this long after the fault window still counts (DESIGN.md).
 const GRACE_S: f64 = 2.0;
+/// Warm-up of a detector re-armed after a replan, steps (the re-seeded filter
+/// starts at the camera pose, so it converges at once).
+const REARM_WARMUP_STEPS: usize = 5;
 
 /// How to run.
 #[derive(Debug, Clone, Default)]
@@ -39,205 +46,310 @@ pub struct RunData {
     pub summary: Summary,
     pub rows: Vec<TraceRow>,
     pub plan: Plan,
+    /// Every route replanned during the run, in order.
+    pub replanned: Vec<Vec<[f64; 2]>>,
+    /// The slip zones learned and planned around.
+    pub learned: Vec<Circle>,
     pub faults: Vec<ResolvedFault>,
     pub threshold: f64,
     pub detector: String,
+}
+
+/// Replanning by building a fresh roadmap on the world with the learned zones as
+/// keep-out circles, from where the robot stands.
+struct WorldPlanner<'a> {
+    scenario: &'a Scenario,
+    world: &'a World,
+}
+
+impl RoutePlanner for WorldPlanner<'_> {
+    fn replan(&mut self, from: Pose, avoid: &[Circle]) -> Result<Vec<[f64; 2]>, String> {
+        let mut s = self.scenario.clone();
+        s.task.start = [from.x, from.y, from.theta];
+        let mut world = self.world.clone();
+        world.avoid.extend(avoid.iter().enumerate().map(|(k, c)| keep_out(k, c)));
+        plan::plan(&s, &world)
+            .map(|p| p.path)
+            .map_err(|e| e.to_string())
+    }
+}
+
+fn keep_out(k: usize, c: &Circle) -> Zone {
+    let r = c.radius;
+    Zone {
+        name: format!("learned {k}"),
+        friction: 0.0,
+        geometry: ZoneGeometry::Circle {
+            center: c.center,
+            radius: r,
+        },
+        active: None,
+        incline: None,
+        bbox: [c.center[0] - r, c.center[1] - r, c.center[0] + r, c.center[1] + r],
+    }
+}
+
+/// What one step's stages produced, for the record.
+struct StepOutput {
+    cmd: [f64; 2],
+    st: SimStep,
+    frame: Option<image::RgbImage>,
+    measurement: Option<Measurement>,
+    fs: FilterStep,
+    ds: DetectorStep,
+}
+
+/// The stages of the loop and the state they carry from step to step.
+struct Stages<'a> {
+    s: &'a Scenario,
+    robot: DiffDrive,
+    physics: Sim,
+    cam: Camera,
+    cam_rng: rng::Stream,
+    filter: ParticleFilter,
+    filters_made: u64,
+    detector: Detector,
+    supervisor: Supervisor<WorldPlanner<'a>>,
+    estimate: Pose,
+    /// The first detection: (step, the detector's class label).
+    detection: Option<(usize, Option<String>)>,
+    /// The step the robot stopped for good, if it did.
+    stopped_at: Option<usize>,
+    events: Vec<Event>,
+    replanned: Vec<Vec<[f64; 2]>>,
+}
+
+impl<'a> Stages<'a> {
+    fn new(
+        s: &'a Scenario,
+        world: &'a World,
+        faults: &[ResolvedFault],
+        plan: &Plan,
+    ) -> Result<Self, String> {
+        let robot = DiffDrive::new(s.robot.wheel_radius, s.robot.half_axle);
+        let start = Pose::new(s.task.start[0], s.task.start[1], s.task.start[2]);
+        Ok(Stages {
+            s,
+            robot,
+            physics: Sim::new(s, world, faults),
+            cam: Camera::try_new(s, world).map_err(|e| e.to_string())?,
+            cam_rng: rng::stream(s.seed, "camera"),
+            filter: ParticleFilter::new(&s.filter, robot, s.dt, start, rng::derive(s.seed, "filter")),
+            filters_made: 1,
+            detector: Detector::new(&s.detector),
+            supervisor: Supervisor::new(s, &plan.path, WorldPlanner { scenario: s, world }),
+            estimate: start,
+            detection: None,
+            stopped_at: None,
+            events: Vec::new(),
+            replanned: Vec::new(),
+        })
+    }
+
+    /// One control step `k` (1-based), stage by stage.
+    fn step(&mut self, k: usize) -> StepOutput {
+        let t_start = (k - 1) as f64 * self.s.dt;
+        let cmd = self.supervisor.command(t_start, self.estimate);
+        let st = self.physics.step(cmd);
+        let (frame, measurement) = self.sense(&st);
+        let z = measurement.map(|m| Observation {
+            pose: m.pose,
+            cov: Some(m.cov),
+        });
+        let u = match self.s.filter.input {
+            FilterInput::Encoders => st.encoders,
+            FilterInput::Commands => cmd,
+        };
+        let fs = self.filter.step(u, z.as_ref());
+        let ds = self.detector.update(&fs, z.as_ref());
+        self.estimate = fs.estimate;
+        self.supervise(k, &st, &fs, &ds, measurement.map(|m| m.pose));
+        StepOutput {
+            cmd,
+            st,
+            frame,
+            measurement,
+            fs,
+            ds,
+        }
+    }
+
+    /// Camera and perception: the frame, and the pose read from its pixels.
+    fn sense(&mut self, st: &SimStep) -> (Option<image::RgbImage>, Option<Measurement>) {
+        let frame = self.cam.render_at(st.pose, st.t, &mut self.cam_rng);
+        let m = frame
+            .as_ref()
+            .and_then(|f| camera::perceive(f, self.cam.model(), Some(self.estimate)));
+        (frame, m)
+    }
+
+    /// What the robot concludes about a fault, as the supervisor needs it.
+    fn verdict(ds: &DetectorStep) -> Option<Verdict> {
+        use crate::detect::FaultClass;
+        let class = ds.class?;
+        Some(Verdict {
+            exogenous: matches!(
+                class,
+                FaultClass::TractionLoss { .. } | FaultClass::LateralSlide | FaultClass::ExcessMotion
+            ),
+            what: class.to_string(),
+        })
+    }
+
+    /// The supervisor's step, and what it directs the other stages to do.
+    fn supervise(
+        &mut self,
+        k: usize,
+        st: &SimStep,
+        fs: &FilterStep,
+        ds: &DetectorStep,
+        measured: Option<Pose>,
+    ) {
+        if ds.first_alarm && self.detection.is_none() {
+            self.detection = Some((k, ds.class.map(|c| c.to_string())));
+        }
+        let verdict = Self::verdict(ds);
+        let d = self.supervisor.update(&StepReport {
+            step: k,
+            t: st.t,
+            first_alarm: ds.first_alarm,
+            score: ds.score,
+            estimate: fs.estimate,
+            measured,
+            verdict: verdict.as_ref(),
+        });
+        if fs.recovered {
+            self.events.push(Event {
+                step: k,
+                t: st.t,
+                kind: EventKind::Relocked,
+                detail: "particle cloud re-seeded around the camera pose".into(),
+            });
+        }
+        self.events.extend(d.events);
+        if let Some(pose) = d.reseed_filter {
+            self.filter = ParticleFilter::new(
+                &self.s.filter,
+                self.robot,
+                self.s.dt,
+                pose,
+                rng::derive(self.s.seed, &format!("filter-{}", self.filters_made)),
+            );
+            self.filters_made += 1;
+            self.estimate = pose;
+        }
+        if d.rearm_detector {
+            let mut p = self.s.detector.clone();
+            p.warmup_steps = Some(REARM_WARMUP_STEPS);
+            self.detector = Detector::new(&p);
+        }
+        if let Some(path) = d.new_path {
+            self.replanned.push(path);
+        }
+        if self.stopped_at.is_none() && self.supervisor.mode().is_final() {
+            self.stopped_at = Some(k);
+        }
+    }
+
+    /// The caption lines of a view frame.
+    fn caption(&self, out: &StepOutput) -> Vec<String> {
+        let mode = self.supervisor.mode();
+        let status = match &self.detection {
+            Some((step, class)) => format!(
+                "FAULT DECLARED at {:.1} s by {}{}",
+                *step as f64 * self.s.dt,
+                self.s.detector.kind.as_str(),
+                class.as_deref().map_or(String::new(), |c| format!(": {c}"))
+            ),
+            None if out.frame.is_none() => "frame dropped".into(),
+            None => "nominal".into(),
+        };
+        vec![
+            format!("{status}  [{}]", mode.label()),
+            format!(
+                "score {:.2} / {:.2}   N_eff {:.0}   replans {}",
+                out.ds.score,
+                self.detector.threshold(),
+                out.fs.n_eff,
+                self.supervisor.replans()
+            ),
+        ]
+    }
 }
 
 /// Run scenario `s` (already validated) on `world`.
 pub fn simulate(s: &Scenario, world: &World, opts: &LoopOptions) -> Result<RunData, String> {
     let faults = sim::resolve_faults(s);
     let plan = plan::plan(s, world).map_err(|e| format!("planning failed: {e}"))?;
-    let mut controller = Controller::new(s, Trajectory::new(&plan.path, s));
-    let mut physics = Sim::new(s, world, &faults);
-    let cam = Camera::try_new(s, world).map_err(|e| e.to_string())?;
-    let mut cam_rng = rng::stream(s.seed, "camera");
-    let robot = DiffDrive::new(s.robot.wheel_radius, s.robot.half_axle);
-    let start = Pose::new(s.task.start[0], s.task.start[1], s.task.start[2]);
-    let mut filter =
-        ParticleFilter::new(&s.filter, robot, s.dt, start, rng::derive(s.seed, "filter"));
-    let mut detector = Detector::new(&s.detector);
-    let writer = match &opts.frames {
-        Some((kind, dir)) if *kind != FramesKind::None => Some((
-            *kind,
-            FrameWriter::new(&dir.join("frames")).map_err(|e| format!("{}: {e}", dir.display()))?,
-        )),
-        _ => None,
+    let mut stages = Stages::new(s, world, &faults, &plan)?;
+    let mut frames = match &opts.frames {
+        Some((kind, dir)) => FrameRecorder::new(*kind, dir, s.output.every, &s.name)?,
+        None => None,
     };
-    let every = s.output.every.max(1);
-
     let n_steps = (s.duration / s.dt).round() as usize;
-    let grace = (GRACE_S / s.dt).round() as usize;
+    let tail = (HALT_TAIL_S / s.dt).round() as usize;
     let progress = progress_bar(opts.progress, n_steps as u64, "steps");
     let mut rows = Vec::with_capacity(n_steps);
     let mut truth = Vec::with_capacity(n_steps);
-    let mut estimate = start;
-    let mut detection: Option<(usize, Option<String>)> = None;
-    let mut halt_until: Option<usize> = None;
     let mut dropped = 0;
-    let mut frame_index = 0usize;
-    let mut frame_steps = String::from("frame,step\n");
     let mut contacts = 0;
     for k in 1..=n_steps {
-        let t_start = (k - 1) as f64 * s.dt;
-        let halted = halt_until.is_some();
-        let cmd = if halted {
-            [0.0, 0.0]
-        } else {
-            controller.update(t_start, estimate)
-        };
-        let st = physics.step(cmd);
-        contacts = st.contacts;
-        let frame = cam.render_at(st.pose, st.t, &mut cam_rng);
-        let measurement = frame
-            .as_ref()
-            .and_then(|f| camera::perceive(f, cam.model(), Some(estimate)));
-        if frame.is_none() {
-            dropped += 1;
-        }
-        let z = measurement.map(|m| Observation {
-            pose: m.pose,
-            cov: Some(m.cov),
-        });
-        let u = match s.filter.input {
-            FilterInput::Encoders => st.encoders,
-            FilterInput::Commands => cmd,
-        };
-        let fs = filter.step(u, z.as_ref());
-        let ds = detector.update(&fs, z.as_ref());
-        if ds.first_alarm && detection.is_none() {
-            detection = Some((k, ds.class.map(|c| c.to_string())));
-            if s.detector.halt {
-                halt_until = Some(k + (HALT_TAIL_S / s.dt).round() as usize);
-            }
-        }
-        estimate = fs.estimate;
-
-        if let Some((kind, w)) = &writer
-            && k % every == 0
-        {
-            let view = matches!(kind, FramesKind::View | FramesKind::Both);
-            let raw = matches!(kind, FramesKind::Camera | FramesKind::Both);
-            if raw && let Some(f) = &frame {
-                w.submit(format!("camera_{frame_index:05}.png"), f.clone());
-            }
-            if view {
-                let particles = filter.particles();
-                let base = frame
-                    .clone()
-                    .unwrap_or_else(|| cam.render_clean_at(st.pose, st.t));
-                let overlay = ViewOverlay {
-                    true_pose: st.pose,
-                    measured: measurement.map(|m| m.pose),
-                    estimate: Some(fs.estimate),
+        let out = stages.step(k);
+        contacts = out.st.contacts;
+        dropped += usize::from(out.frame.is_none());
+        if let Some(rec) = frames.as_mut() {
+            let particles = if rec.wants_view(k) {
+                stages.filter.particles()
+            } else {
+                Vec::new()
+            };
+            let path = stages.replanned.last().unwrap_or(&plan.path);
+            let caption = stages.caption(&out);
+            rec.record(
+                &stages.cam,
+                &FrameInput {
+                    step: k,
+                    t: k as f64 * s.dt,
+                    frame: out.frame.as_ref(),
+                    true_pose: out.st.pose,
+                    measured: out.measurement.map(|m| m.pose),
+                    estimate: out.fs.estimate,
                     particles: &particles,
-                    path: &plan.path,
-                    fault_declared: detection.is_some(),
-                    fault_active: st.fault_active || st.on_slippery_floor,
-                };
-                let mut img = camera::annotate(&base, cam.model(), &overlay);
-                let status = match &detection {
-                    Some((step, class)) => format!(
-                        "FAULT DECLARED at {:.1} s by {}{}",
-                        *step as f64 * s.dt,
-                        s.detector.kind.as_str(),
-                        class.as_deref().map_or(String::new(), |c| format!(": {c}"))
-                    ),
-                    None if frame.is_none() => "frame dropped".into(),
-                    None => "nominal".into(),
-                };
-                let lines = [
-                    format!("{}  t = {:.1} s  step {k}", s.name, k as f64 * s.dt),
-                    status,
-                    format!(
-                        "score {:.2} / {:.2}   N_eff {:.0}",
-                        ds.score,
-                        detector.threshold(),
-                        fs.n_eff
-                    ),
-                ];
-                super::plots::caption(&mut img, &lines).map_err(|e| format!("view frame: {e}"))?;
-                w.submit(format!("view_{frame_index:05}.png"), img);
-            }
-            if raw || view {
-                frame_steps += &format!("{frame_index},{k}\n");
-                frame_index += 1;
-            }
+                    path,
+                    fault_declared: stages.detection.is_some(),
+                    fault_active: out.st.fault_active || out.st.on_slippery_floor,
+                    caption: &caption,
+                },
+            )?;
         }
-
-        let faulty = st.fault_active || st.on_slippery_floor;
-        rows.push(TraceRow {
-            step: k,
-            t: k as f64 * s.dt,
-            true_pose: [st.pose.x, st.pose.y, st.pose.theta],
-            meas: measurement.map(|m| [m.pose.x, m.pose.y, m.pose.theta]),
-            est: [fs.estimate.x, fs.estimate.y, fs.estimate.theta],
-            error: fs.estimate.distance(&st.pose),
-            n_eff: fs.n_eff,
-            score: ds.score,
-            fault_active: faulty,
-            fault_detected: ds.alarm,
-            enc: st.encoders,
-            cmd,
-            nis: fs.nis,
-            log_likelihood: fs.log_likelihood,
-            on_slippery_floor: st.on_slippery_floor,
-            in_contact: st.in_contact,
-            innovation: fs.innovation,
-        });
+        let faulty = out.st.fault_active || out.st.on_slippery_floor;
+        rows.push(trace_row(k, s.dt, &out, faulty));
         truth.push(TruthStep {
-            pose: st.pose,
-            encoders: st.encoders,
+            pose: out.st.pose,
+            encoders: out.st.encoders,
             faulty,
-            alarm: ds.alarm,
+            alarm: stages.detection.is_some(),
         });
         if let Some(p) = &progress {
             p.inc(1);
         }
-        let goal_done = controller.goal_reached() && st.velocity[0].hypot(st.velocity[1]) < 0.02;
-        if goal_done || halt_until.is_some_and(|h| k >= h) {
+        let v = out.st.velocity;
+        let goal_done = stages.supervisor.goal_reached() && v[0].hypot(v[1]) < 0.02;
+        if goal_done || stages.stopped_at.is_some_and(|h| k >= h + tail) {
             break;
         }
     }
     if let Some(p) = progress {
         p.finish_and_clear();
     }
-    let frames_written = match writer {
-        Some((_, w)) => {
-            if let Some((_, dir)) = &opts.frames {
-                super::io::write_atomic(&dir.join("frames/index.csv"), frame_steps.as_bytes())
-                    .map_err(|e| format!("frames/index.csv: {e}"))?;
-            }
-            w.finish().map_err(|e| format!("writing frames: {e}"))?
-        }
+    let frames_written = match frames {
+        Some(rec) => rec.finish()?,
         None => 0,
     };
-
-    let pixel = cam.model().meters_per_pixel();
-    let timing = timing::compute(&truth, start, robot, s.dt, pixel, grace);
-    let nominal_end = timing.onset_step.map_or(rows.len(), |o| o - 1);
-    let nominal = &rows[..nominal_end.min(rows.len())];
-    let error = ErrorStats {
-        mean_nominal_m: if nominal.is_empty() {
-            0.0
-        } else {
-            nominal.iter().map(|r| r.error).sum::<f64>() / nominal.len() as f64
-        },
-        max_nominal_m: nominal.iter().map(|r| r.error).fold(0.0, f64::max),
-    };
-    let detection = detection.map(|(step, class)| {
-        let latency = timing.onset_step.map(|o| step as i64 - o as i64);
-        Detection {
-            detector: s.detector.kind.as_str().to_string(),
-            step,
-            time_s: step as f64 * s.dt,
-            latency_steps: latency,
-            latency_s: latency.map(|l| l as f64 * s.dt),
-            latency_observable_steps: timing.observable_step.map(|o| step as i64 - o as i64),
-            class,
-        }
-    });
-    let last = rows.last();
+    let start = Pose::new(s.task.start[0], s.task.start[1], s.task.start[2]);
+    let pixel = stages.cam.model().meters_per_pixel();
+    let grace = (GRACE_S / s.dt).round() as usize;
+    let timing = timing::compute(&truth, start, stages.robot, s.dt, pixel, grace);
     let summary = Summary {
         scenario: s.name.clone(),
         seed: s.seed,
@@ -254,28 +366,91 @@ pub fn simulate(s: &Scenario, world: &World, opts: &LoopOptions) -> Result<RunDa
             .collect(),
         fault_onset_step: timing.onset_step,
         observable_step: timing.observable_step,
-        detection,
+        detection: stages
+            .detection
+            .clone()
+            .map(|(step, class)| detection_record(s, &timing, step, class)),
         false_alarm: timing.false_alarm,
         missed: timing.missed,
-        goal_reached: controller.goal_reached(),
-        halted: halt_until.is_some(),
+        goal_reached: stages.supervisor.goal_reached(),
+        halted: stages.stopped_at.is_some(),
         collisions: contacts,
-        error,
+        error: nominal_error(&rows, timing.onset_step),
         fault_end_step: timing.fault_end_step,
-        time_s: last.map_or(0.0, |r| r.t),
+        time_s: rows.last().map_or(0.0, |r| r.t),
         path_length_m: plan.length,
-        filter_recoveries: filter.recoveries(),
+        filter_recoveries: stages.filter.recoveries(),
         dropped_frames: dropped,
         frames_written,
+        on_fault: s.detector.policy().as_str().into(),
+        replans: stages.supervisor.replans(),
+        events: stages.events.clone(),
     };
     Ok(RunData {
         summary,
         rows,
         plan,
+        learned: stages.supervisor.zones().to_vec(),
+        replanned: stages.replanned,
         faults,
-        threshold: detector.threshold(),
-        detector: detector.describe(),
+        threshold: stages.detector.threshold(),
+        detector: stages.detector.describe(),
     })
+}
+
+fn trace_row(k: usize, dt: f64, out: &StepOutput, faulty: bool) -> TraceRow {
+    let (st, fs) = (&out.st, &out.fs);
+    TraceRow {
+        step: k,
+        t: k as f64 * dt,
+        true_pose: [st.pose.x, st.pose.y, st.pose.theta],
+        meas: out.measurement.map(|m| [m.pose.x, m.pose.y, m.pose.theta]),
+        est: [fs.estimate.x, fs.estimate.y, fs.estimate.theta],
+        error: fs.estimate.distance(&st.pose),
+        n_eff: fs.n_eff,
+        score: out.ds.score,
+        fault_active: faulty,
+        fault_detected: out.ds.alarm,
+        enc: st.encoders,
+        cmd: out.cmd,
+        nis: fs.nis,
+        log_likelihood: fs.log_likelihood,
+        on_slippery_floor: st.on_slippery_floor,
+        in_contact: st.in_contact,
+        innovation: fs.innovation,
+    }
+}
+
+fn detection_record(
+    s: &Scenario,
+    timing: &timing::Timing,
+    step: usize,
+    class: Option<String>,
+) -> Detection {
+    let latency = timing.onset_step.map(|o| step as i64 - o as i64);
+    Detection {
+        detector: s.detector.kind.as_str().to_string(),
+        step,
+        time_s: step as f64 * s.dt,
+        latency_steps: latency,
+        latency_s: latency.map(|l| l as f64 * s.dt),
+        latency_observable_steps: timing.observable_step.map(|o| step as i64 - o as i64),
+        class,
+    }
+}
+
+/// Position error of the estimate before onset (the whole run without one).
+fn nominal_error(rows: &[TraceRow], onset: Option<usize>) -> ErrorStats {
+    let end = onset.map_or(rows.len(), |o| o - 1).min(rows.len());
+    let nominal = &rows[..end];
+    ErrorStats {
+        mean_nominal_m: if nominal.is_empty() {
+            0.0
+        } else {
+            nominal.iter().map(|r| r.error).sum::<f64>() / nominal.len() as f64
+        },
+        max_nominal_m: nominal.iter().map(|r| r.error).fold(0.0, f64::max),
+    }
 }
 
 /// A progress bar counting `len` `unit`s, only when enabled and stderr is a terminal

@@ -24,6 +24,40 @@ pub struct Detection {
     pub class: Option<String>,
 }
 
+/// What kind of thing happened (DESIGN.md `events`).
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum EventKind {
+    Detected,
+    Halted,
+    Relocked,
+    Replanned,
+    Resumed,
+    GaveUp,
+}
+
+impl EventKind {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            EventKind::Detected => "detected",
+            EventKind::Halted => "halted",
+            EventKind::Relocked => "relocked",
+            EventKind::Replanned => "replanned",
+            EventKind::Resumed => "resumed",
+            EventKind::GaveUp => "gave_up",
+        }
+    }
+}
+
+/// One thing that happened during a run, at the end of step `step` (time `t`).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct Event {
+    pub step: usize,
+    pub t: f64,
+    pub kind: EventKind,
+    pub detail: String,
+}
+
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct ErrorStats {
     /// Mean absolute position error of the estimate before onset, m.
@@ -54,6 +88,11 @@ pub struct Summary {
     pub filter_recoveries: usize,
     pub dropped_frames: usize,
     pub frames_written: usize,
+    /// The fault policy: halt | replan | continue.
+    pub on_fault: String,
+    /// Routes replanned around learned slip zones.
+    pub replans: usize,
+    pub events: Vec<Event>,
 }
 
 impl Summary {
@@ -99,6 +138,9 @@ impl Summary {
             "  false alarm {}, missed {}, goal reached {}, halted {}, collisions {}\n",
             self.false_alarm, self.missed, self.goal_reached, self.halted, self.collisions
         );
+        for e in &self.events {
+            s += &format!("  event    {:.1} s {}: {}\n", e.t, e.kind.as_str(), e.detail);
+        }
         s += &format!(
             "  nominal error mean {:.4} m, max {:.4} m\n",
             self.error.mean_nominal_m, self.error.max_nominal_m

@@ -505,6 +505,28 @@ impl DetectorKind {
     }
 }
 
+/// What the robot does once a fault is declared (`detector.on_fault`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum OnFault {
+    /// Stop for good (the paper).
+    Halt,
+    /// Stop, diagnose; for an exogenous fault mark the slip region, plan around it, drive on.
+    Replan,
+    /// Only record the detection and drive on.
+    Continue,
+}
+
+impl OnFault {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            OnFault::Halt => "halt",
+            OnFault::Replan => "replan",
+            OnFault::Continue => "continue",
+        }
+    }
+}
+
 /// `[detector]`. Parameter defaults depend on `kind` and are documented in `detect`.
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
@@ -515,7 +537,10 @@ pub struct DetectorParams {
     /// cusum: h (default 30).
     pub threshold: Option<f64>,
     /// Stop the robot once a fault is declared (the paper). Default true.
+    /// Shorthand for `on_fault`: true = "halt", false = "continue".
     pub halt: bool,
+    /// halt | replan | continue. Default: from `halt`.
+    pub on_fault: Option<OnFault>,
     /// nis: steps summed. Default 1.
     pub window: Option<usize>,
     /// cusum: drift subtracted each step. Default 6 (twice the nominal NIS mean).
@@ -525,12 +550,24 @@ pub struct DetectorParams {
     /// Steps after start during which no alarm is raised (filter convergence). Default 20.
     pub warmup_steps: Option<usize>,
 }
+impl DetectorParams {
+    /// The fault policy in force: `on_fault`, else what `halt` means.
+    pub fn policy(&self) -> OnFault {
+        self.on_fault.unwrap_or(if self.halt {
+            OnFault::Halt
+        } else {
+            OnFault::Continue
+        })
+    }
+}
+
 impl Default for DetectorParams {
     fn default() -> Self {
         Self {
             kind: DetectorKind::Threshold,
             threshold: None,
             halt: true,
+            on_fault: None,
             window: None,
             drift: None,
             false_alarm: None,
