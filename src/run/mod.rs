@@ -8,6 +8,7 @@ pub use crate::io;
 pub mod learn;
 pub mod plots;
 pub mod record;
+pub mod replan;
 pub mod step_loop;
 pub mod summary;
 pub mod supervisor;

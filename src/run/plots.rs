@@ -181,6 +181,10 @@ pub struct TrajectorySeries<'a> {
     pub detection: Option<[f64; 2]>,
     pub goal: [f64; 2],
     pub title: String,
+    /// Routes replanned during the run, in order.
+    pub replanned: &'a [Vec<[f64; 2]>],
+    /// Learned keep-out zones: (centre, radius).
+    pub learned: &'a [([f64; 2], f64)],
 }
 
 /// The map as an RGB raster at `px_per_m`, slip zones tinted (row 0 at the top).
@@ -247,8 +251,27 @@ pub fn trajectory_plot(path: &Path, world: &World, d: &TrajectorySeries) -> std:
         let line = |pts: &[[f64; 2]], style: ShapeStyle| {
             PathElement::new(pts.iter().map(|&p| to_px(p)).collect::<Vec<_>>(), style)
         };
+        for (c, r) in d.learned {
+            let px = (r * px_per_m).round().max(1.0) as i32;
+            root.draw(&Circle::new(
+                to_px(*c),
+                px,
+                RGBColor(255, 120, 120).mix(0.35).filled(),
+            ))
+            .map_err(plot_err)?;
+            root.draw(&Circle::new(
+                to_px(*c),
+                px,
+                RGBColor(200, 0, 0).stroke_width(2),
+            ))
+            .map_err(plot_err)?;
+        }
         root.draw(&line(d.path, RGBColor(120, 120, 255).stroke_width(3)))
             .map_err(plot_err)?;
+        for p in d.replanned {
+            root.draw(&line(p, RGBColor(200, 0, 200).stroke_width(2)))
+                .map_err(plot_err)?;
+        }
         root.draw(&line(d.truth, BLACK.stroke_width(2)))
             .map_err(plot_err)?;
         root.draw(&line(d.estimate, RGBColor(0, 160, 0).stroke_width(1)))
@@ -269,6 +292,8 @@ pub fn trajectory_plot(path: &Path, world: &World, d: &TrajectorySeries) -> std:
         }
         let legend = [
             ("planned path", RGBColor(120, 120, 255)),
+            ("replanned", RGBColor(200, 0, 200)),
+            ("learned zone", RGBColor(255, 120, 120)),
             ("true track", BLACK),
             ("estimate", RGBColor(0, 160, 0)),
             ("fault onset", RGBColor(255, 140, 0)),

@@ -99,10 +99,7 @@ impl FrameRecorder {
                 fault_active: f.fault_active,
             };
             let mut img = camera::annotate(&base, cam.model(), &overlay);
-            let mut lines = vec![format!(
-                "{}  t = {:.1} s  step {}",
-                self.title, f.t, f.step
-            )];
+            let mut lines = vec![format!("{}  t = {:.1} s  step {}", self.title, f.t, f.step)];
             lines.extend(f.caption.iter().cloned());
             super::plots::caption(&mut img, &lines).map_err(|e| format!("view frame: {e}"))?;
             self.writer.submit(format!("view_{n:05}.png"), img);

@@ -9,8 +9,9 @@
 //! perception made of the pixels; ground truth goes to the recorder.
 
 use super::record::{FrameInput, FrameRecorder};
+use super::replan::WorldPlanner;
 use super::summary::{Detection, ErrorStats, Event, EventKind, FaultRecord, Summary};
-use super::supervisor::{Circle, RoutePlanner, StepReport, Supervisor, Verdict};
+use super::supervisor::{Circle, StepReport, Supervisor, Verdict};
 use super::timing::{self, TruthStep};
 use super::trace::TraceRow;
 use crate::camera::{self, Camera, Measurement};
@@ -21,7 +22,7 @@ use crate::plan::{self, Plan};
 use crate::rng;
 use crate::scenario::{FilterInput, FramesKind, Scenario};
 use crate::sim::{self, ResolvedFault, Sim, SimStep};
-use crate::world::{World, Zone, ZoneGeometry};
+use crate::world::World;
 use std::path::Path;
 
 /// Steps simulated after the robot stops for good, so the stop shows in the trace.
@@ -53,40 +54,6 @@ pub struct RunData {
     pub faults: Vec<ResolvedFault>,
     pub threshold: f64,
     pub detector: String,
-}
-
-/// Replanning by building a fresh roadmap on the world with the learned zones as
-/// keep-out circles, from where the robot stands.
-struct WorldPlanner<'a> {
-    scenario: &'a Scenario,
-    world: &'a World,
-}
-
-impl RoutePlanner for WorldPlanner<'_> {
-    fn replan(&mut self, from: Pose, avoid: &[Circle]) -> Result<Vec<[f64; 2]>, String> {
-        let mut s = self.scenario.clone();
-        s.task.start = [from.x, from.y, from.theta];
-        let mut world = self.world.clone();
-        world.avoid.extend(avoid.iter().enumerate().map(|(k, c)| keep_out(k, c)));
-        plan::plan(&s, &world)
-            .map(|p| p.path)
-            .map_err(|e| e.to_string())
-    }
-}
-
-fn keep_out(k: usize, c: &Circle) -> Zone {
-    let r = c.radius;
-    Zone {
-        name: format!("learned {k}"),
-        friction: 0.0,
-        geometry: ZoneGeometry::Circle {
-            center: c.center,
-            radius: r,
-        },
-        active: None,
-        incline: None,
-        bbox: [c.center[0] - r, c.center[1] - r, c.center[0] + r, c.center[1] + r],
-    }
 }
 
 /// What one step's stages produced, for the record.
@@ -134,7 +101,13 @@ impl<'a> Stages<'a> {
             physics: Sim::new(s, world, faults),
             cam: Camera::try_new(s, world).map_err(|e| e.to_string())?,
             cam_rng: rng::stream(s.seed, "camera"),
-            filter: ParticleFilter::new(&s.filter, robot, s.dt, start, rng::derive(s.seed, "filter")),
+            filter: ParticleFilter::new(
+                &s.filter,
+                robot,
+                s.dt,
+                start,
+                rng::derive(s.seed, "filter"),
+            ),
             filters_made: 1,
             detector: Detector::new(&s.detector),
             supervisor: Supervisor::new(s, &plan.path, WorldPlanner { scenario: s, world }),
@@ -190,7 +163,9 @@ impl<'a> Stages<'a> {
         Some(Verdict {
             exogenous: matches!(
                 class,
-                FaultClass::TractionLoss { .. } | FaultClass::LateralSlide | FaultClass::ExcessMotion
+                FaultClass::TractionLoss { .. }
+                    | FaultClass::LateralSlide
+                    | FaultClass::ExcessMotion
             ),
             what: class.to_string(),
         })
@@ -531,6 +506,12 @@ pub fn write_outputs(
                 .as_ref()
                 .and_then(|d| pose_at(&data.rows, d.step)),
             goal: s.task.goal,
+            replanned: &data.replanned,
+            learned: &data
+                .learned
+                .iter()
+                .map(|c| (c.center, c.radius))
+                .collect::<Vec<_>>(),
             title: format!(
                 "{} (seed {}): planned path, true and estimated tracks",
                 s.name, s.seed

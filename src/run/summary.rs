@@ -139,7 +139,12 @@ impl Summary {
             self.false_alarm, self.missed, self.goal_reached, self.halted, self.collisions
         );
         for e in &self.events {
-            s += &format!("  event    {:.1} s {}: {}\n", e.t, e.kind.as_str(), e.detail);
+            s += &format!(
+                "  event    {:.1} s {}: {}\n",
+                e.t,
+                e.kind.as_str(),
+                e.detail
+            );
         }
         s += &format!(
             "  nominal error mean {:.4} m, max {:.4} m\n",

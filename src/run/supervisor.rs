@@ -9,10 +9,15 @@
 //! ```text
 //! halt:      Driving ─detected─► Halted
 //! continue:  Driving ─detected─► Driving                         (recorded only)
-//! replan:    Driving ─detected─► Braking ─still─► Diagnosing ─exogenous─► Replanning ─► Driving
+//! replan:    Driving ─detected─► Braking ─still─► Diagnosing ─exogenous─► (replan) ─► Leaving ─► Driving
 //!                                                     └─endogenous─► Stopped
-//!            Replanning ─no route, or more than MAX_REPLANS zones─► GaveUp
+//!            (replan) ─no route, or more than MAX_REPLANS zones─► GaveUp
+//!            Leaving ─not out after LEAVE_TIMEOUT_S─► GaveUp
 //! ```
+//!
+//! *Leaving* drives, slowly, the straight way out of the learned zone when the
+//! robot came to rest inside it (on a slick floor gentle commands keep the wheels
+//! within what the floor can take); the detector is re-armed once it is out.
 //!
 //! Everything here is what the robot itself knows: its estimate, its camera's
 //! poses, the detector's score and the diagnosis. The slip region it plans
@@ -35,8 +40,14 @@ const STILL_STEPS: usize = 3;
 const BRAKE_TIMEOUT_S: f64 = 4.0;
 /// Steps of evidence looked back at before a detection, at most.
 const LOOKBACK: usize = 20;
-/// Margin around the evidence stretch, besides the robot's radius, m.
-const MARGIN: f64 = 0.25;
+/// Margin around the evidence stretch, m.
+const MARGIN: f64 = 0.4;
+/// Speed and acceleration limits while leaving a slip zone (m/s, m/s²): gentle
+/// enough for μ ≈ 0.01 (0.1 m/s²) to supply.
+const LEAVE_SPEED: f64 = 0.1;
+const LEAVE_ACCEL: f64 = 0.05;
+/// Leaving a zone gives up after this long, s.
+const LEAVE_TIMEOUT_S: f64 = 30.0;
 
 /// A circular keep-out zone for the planner.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -54,10 +65,25 @@ pub struct Verdict {
     pub what: String,
 }
 
+/// A replanned route.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Route {
+    /// The straight way out of the zone the robot stands in, if it stands in one.
+    pub exit: Option<Vec<[f64; 2]>>,
+    /// From the end of `exit` (or the robot) to the goal, around every zone.
+    pub path: Vec<[f64; 2]>,
+}
+
 /// Plans a new route to the goal from where the robot stands, around keep-out zones.
 pub trait RoutePlanner {
-    /// Path from `from` to the goal (a polyline, `from` first) avoiding `avoid`.
-    fn replan(&mut self, from: Pose, avoid: &[Circle]) -> Result<Vec<[f64; 2]>, String>;
+    /// A route from `from` to the goal avoiding `avoid`. `back` is where the robot
+    /// last drove on floor that gripped: the preferred way out of a zone.
+    fn replan(
+        &mut self,
+        from: Pose,
+        avoid: &[Circle],
+        back: Option<[f64; 2]>,
+    ) -> Result<Route, String>;
 }
 
 /// What the robot is doing.
@@ -65,9 +91,16 @@ pub trait RoutePlanner {
 pub enum Mode {
     Driving,
     /// Wheels commanded to zero, waiting for the body to come to rest.
-    Braking { since: usize, still: usize },
+    Braking {
+        since: usize,
+        still: usize,
+    },
     /// At rest: the diagnosis is read.
     Diagnosing,
+    /// Driving slowly out of the learned zone.
+    Leaving {
+        since: usize,
+    },
     /// Stopped for good by the paper's policy.
     Halted,
     /// Stopped for good: an endogenous fault, which planning cannot help.
@@ -83,6 +116,7 @@ impl Mode {
             Mode::Driving => "driving",
             Mode::Braking { .. } => "braking",
             Mode::Diagnosing => "diagnosing",
+            Mode::Leaving { .. } => "replanned: leaving the slip zone",
             Mode::Halted => "halted",
             Mode::Stopped => "stopped (endogenous fault)",
             Mode::GaveUp => "gave up",
@@ -129,9 +163,10 @@ pub struct Supervisor<P: RoutePlanner> {
     mode: Mode,
     scenario: Scenario,
     controller: Controller,
+    /// The route to drive once out of the zone, while leaving it.
+    next: Option<Controller>,
     planner: P,
     dt: f64,
-    robot_radius: f64,
     /// Positions (camera pose where there is one, else the estimate) and detector
     /// scores of recent steps, newest last: the evidence a zone is learned from.
     history: Vec<([f64; 2], f64)>,
@@ -150,9 +185,9 @@ impl<P: RoutePlanner> Supervisor<P> {
             mode: Mode::Driving,
             scenario: s.clone(),
             controller: Controller::new(s, Trajectory::new(path, s)),
+            next: None,
             planner,
             dt: s.dt,
-            robot_radius: s.robot.radius,
             history: Vec::new(),
             evidence_from: None,
             last_measured: None,
@@ -166,7 +201,7 @@ impl<P: RoutePlanner> Supervisor<P> {
     }
 
     pub fn goal_reached(&self) -> bool {
-        self.controller.goal_reached()
+        self.mode == Mode::Driving && self.controller.goal_reached()
     }
 
     /// Zones learned and planned around so far.
@@ -181,7 +216,7 @@ impl<P: RoutePlanner> Supervisor<P> {
     /// Wheel-speed commands for the step starting at `t`.
     pub fn command(&mut self, t: f64, estimate: Pose) -> [f64; 2] {
         match self.mode {
-            Mode::Driving => self.controller.update(t, estimate),
+            Mode::Driving | Mode::Leaving { .. } => self.controller.update(t, estimate),
             _ => [0.0, 0.0],
         }
     }
@@ -205,7 +240,8 @@ impl<P: RoutePlanner> Supervisor<P> {
                     OnFault::Continue => {}
                     OnFault::Halt => {
                         self.mode = Mode::Halted;
-                        d.events.push(event(EventKind::Halted, "on_fault = halt".into()));
+                        d.events
+                            .push(event(EventKind::Halted, "on_fault = halt".into()));
                     }
                     OnFault::Replan => {
                         self.evidence_from = Some(self.evidence_start());
@@ -234,6 +270,27 @@ impl<P: RoutePlanner> Supervisor<P> {
                 };
             }
             Mode::Diagnosing => self.diagnose(r, &mut d),
+            Mode::Leaving { since } => {
+                if self.controller.goal_reached() {
+                    if let Some(next) = self.next.take() {
+                        self.controller = next;
+                    }
+                    self.mode = Mode::Driving;
+                    d.rearm_detector = true;
+                    d.events.push(event(
+                        EventKind::Resumed,
+                        "out of the slip zone: driving the new route".into(),
+                    ));
+                } else if (r.step - since) as f64 * self.dt >= LEAVE_TIMEOUT_S {
+                    self.mode = Mode::GaveUp;
+                    d.events.push(event(
+                        EventKind::GaveUp,
+                        format!(
+                            "stranded: still not out of the slip zone after {LEAVE_TIMEOUT_S} s"
+                        ),
+                    ));
+                }
+            }
             _ => {}
         }
         if r.measured.is_some() {
@@ -251,10 +308,14 @@ impl<P: RoutePlanner> Supervisor<P> {
             detail,
         };
         let Some(v) = r.verdict.filter(|v| v.exogenous) else {
-            let why = r.verdict.map_or(
-                "no diagnosis: stopping to be safe".to_string(),
-                |v| format!("{} is endogenous: planning around a place cannot help", v.what),
-            );
+            let why = r
+                .verdict
+                .map_or("no diagnosis: stopping to be safe".to_string(), |v| {
+                    format!(
+                        "{} is endogenous: planning around a place cannot help",
+                        v.what
+                    )
+                });
             d.events.push(event(EventKind::Halted, why));
             self.mode = Mode::Stopped;
             return;
@@ -263,42 +324,97 @@ impl<P: RoutePlanner> Supervisor<P> {
         if self.replans >= MAX_REPLANS {
             d.events.push(event(
                 EventKind::GaveUp,
-                format!("{} slip zones learned already (limit {MAX_REPLANS})", self.replans),
+                format!(
+                    "{} slip zones learned already (limit {MAX_REPLANS})",
+                    self.replans
+                ),
             ));
             self.mode = Mode::GaveUp;
             return;
         }
-        self.zones.push(zone);
+        let zone = self.add_zone(zone);
         let from = r.measured.unwrap_or(r.estimate);
-        match self.planner.replan(from, &self.zones) {
-            Ok(path) => {
+        let back = self
+            .evidence_from
+            .and_then(|i| i.checked_sub(1))
+            .and_then(|i| self.history.get(i))
+            .map(|h| h.0);
+        match self.planner.replan(from, &self.zones, back) {
+            Ok(route) => {
                 self.replans += 1;
-                d.events.push(event(
-                    EventKind::Replanned,
-                    format!(
-                        "{}: around a zone at ({:.2}, {:.2}) m, radius {:.2} m; new route {:.1} m",
-                        v.what,
-                        zone.center[0],
-                        zone.center[1],
-                        zone.radius,
-                        crate::plan::path_length(&path)
-                    ),
-                ));
+                let mut detail = format!(
+                    "{}: around a zone at ({:.2}, {:.2}) m, radius {:.2} m; new route {:.1} m",
+                    v.what,
+                    zone.center[0],
+                    zone.center[1],
+                    zone.radius,
+                    crate::plan::path_length(&route.path)
+                );
                 let mut s = self.scenario.clone();
-                s.task.start = [from.x, from.y, from.theta];
-                self.controller = Controller::new(&s, Trajectory::new(&path, &s));
+                let main_start = route.path.first().copied().unwrap_or([from.x, from.y]);
+                // Out of the zone the robot faces the way it left.
+                let heading = route.exit.as_ref().map_or(from.theta, |e| {
+                    let (a, b) = (e[0], e[e.len() - 1]);
+                    (b[1] - a[1]).atan2(b[0] - a[0])
+                });
+                s.task.start = [main_start[0], main_start[1], heading];
+                let drive = Controller::new(&s, Trajectory::new(&route.path, &s));
+                let mut whole = route.path.clone();
+                match &route.exit {
+                    Some(exit) => {
+                        detail += &format!(
+                            ", leaving the zone first ({:.2} m)",
+                            crate::plan::path_length(exit)
+                        );
+                        let mut slow = self.scenario.clone();
+                        slow.task.start = [from.x, from.y, from.theta];
+                        slow.task.cruise_speed = slow.task.cruise_speed.min(LEAVE_SPEED);
+                        slow.task.max_accel = slow.task.max_accel.min(LEAVE_ACCEL);
+                        self.controller = Controller::new(&slow, Trajectory::new(exit, &slow));
+                        self.next = Some(drive);
+                        self.mode = Mode::Leaving { since: r.step };
+                        whole.splice(0..0, exit.iter().copied());
+                    }
+                    None => {
+                        self.controller = drive;
+                        self.mode = Mode::Driving;
+                        d.rearm_detector = true;
+                    }
+                }
+                d.events.push(event(EventKind::Replanned, detail));
+                if self.mode == Mode::Driving {
+                    d.events
+                        .push(event(EventKind::Resumed, "driving the new route".into()));
+                }
                 d.reseed_filter = Some(from);
-                d.rearm_detector = true;
-                d.new_path = Some(path);
-                d.events.push(event(EventKind::Resumed, "driving the new route".into()));
-                self.mode = Mode::Driving;
+                d.new_path = Some(whole);
                 self.evidence_from = None;
             }
             Err(why) => {
-                d.events.push(event(EventKind::GaveUp, format!("no route around the learned zones: {why}")));
+                d.events.push(event(
+                    EventKind::GaveUp,
+                    format!("no route around the learned zones: {why}"),
+                ));
                 self.mode = Mode::GaveUp;
             }
         }
+    }
+
+    /// Learn `zone`. A slip next to (or in) a zone learned before is more of the same
+    /// patch: the two merge into the circle that encloses both, so a patch larger than
+    /// one slide is covered after a few.
+    fn add_zone(&mut self, zone: Circle) -> Circle {
+        let mut merged = zone;
+        self.zones.retain(|z| {
+            let d = (z.center[0] - merged.center[0]).hypot(z.center[1] - merged.center[1]);
+            if d > z.radius + merged.radius + MARGIN {
+                return true;
+            }
+            merged = enclosing(merged, *z);
+            false
+        });
+        self.zones.push(merged);
+        merged
     }
 
     /// Index in `history` where the evidence for the alarm of the newest step began:
@@ -313,7 +429,7 @@ impl<P: RoutePlanner> Supervisor<P> {
     }
 
     /// A circle over every position from the start of the evidence to now (the slide
-    /// included), widened by the footprint and a margin.
+    /// included), widened by a margin. (The planner keeps its footprint out of it.)
     fn learned_zone(&self) -> Circle {
         let from = self.evidence_from.unwrap_or(0).min(self.history.len());
         let pts: Vec<[f64; 2]> = self.history[from..].iter().map(|h| h.0).collect();
@@ -333,8 +449,29 @@ impl<P: RoutePlanner> Supervisor<P> {
             .fold(0.0, f64::max);
         Circle {
             center,
-            radius: spread + self.robot_radius + MARGIN,
+            radius: spread + MARGIN,
         }
+    }
+}
+
+/// The smallest circle enclosing circles `a` and `b`.
+fn enclosing(a: Circle, b: Circle) -> Circle {
+    let d = (b.center[0] - a.center[0]).hypot(b.center[1] - a.center[1]);
+    if d + b.radius <= a.radius {
+        return a;
+    }
+    if d + a.radius <= b.radius {
+        return b;
+    }
+    let radius = (d + a.radius + b.radius) / 2.0;
+    // From a's centre towards b's, to where the enclosing circle's centre lies.
+    let t = (radius - a.radius) / d;
+    Circle {
+        center: [
+            a.center[0] + (b.center[0] - a.center[0]) * t,
+            a.center[1] + (b.center[1] - a.center[1]) * t,
+        ],
+        radius,
     }
 }
 
@@ -345,9 +482,17 @@ mod tests {
     /// A planner that records its calls and returns a straight line to (9, 0).
     struct Straight(Vec<Vec<Circle>>);
     impl RoutePlanner for Straight {
-        fn replan(&mut self, from: Pose, avoid: &[Circle]) -> Result<Vec<[f64; 2]>, String> {
+        fn replan(
+            &mut self,
+            from: Pose,
+            avoid: &[Circle],
+            _back: Option<[f64; 2]>,
+        ) -> Result<Route, String> {
             self.0.push(avoid.to_vec());
-            Ok(vec![[from.x, from.y], [9.0, 0.0]])
+            Ok(Route {
+                exit: None,
+                path: vec![[from.x, from.y], [9.0, 0.0]],
+            })
         }
     }
 
@@ -407,7 +552,7 @@ mod tests {
         // The zone covers the alarm step and the whole slide.
         let z = sup.zones()[0];
         for x in [0.55, 0.85] {
-            assert!((x - z.center[0]).abs() + s.robot.radius <= z.radius + 1e-9);
+            assert!((x - z.center[0]).abs() < z.radius, "{z:?}");
         }
     }
 
@@ -437,6 +582,21 @@ mod tests {
         let d = halt.update(&report(1, true, 0.0, None));
         assert_eq!(halt.mode(), Mode::Halted);
         assert_eq!(d.events.len(), 2);
+    }
+
+    #[test]
+    fn enclosing_circle_covers_both() {
+        let a = Circle {
+            center: [0.0, 0.0],
+            radius: 1.0,
+        };
+        let b = Circle {
+            center: [3.0, 0.0],
+            radius: 0.5,
+        };
+        let e = enclosing(a, b);
+        assert!((e.radius - 2.25).abs() < 1e-12 && (e.center[0] - 1.25).abs() < 1e-12);
+        assert_eq!(enclosing(e, a), e);
     }
 
     #[test]

@@ -1,0 +1,75 @@
+//! `[detector] on_fault`: the same ice sheet across the route under each policy.
+//! `replan` brakes, learns the patch, plans around it and reaches the goal;
+//! `halt` stops for good at the first detection (the paper).
+
+use serde_json::Value;
+use std::path::Path;
+use std::process::Command;
+
+fn run(dir: &Path, policy: &str) -> Value {
+    let map = Path::new(env!("CARGO_MANIFEST_DIR")).join("maps/office.yaml");
+    let text = format!(
+        "name = \"office-ice-{policy}\"\nseed = 3\nduration = 90.0\n\n[map]\nyaml = {map:?}\n\n\
+         [task]\nstart = [1.0, 1.0, 0.0]\ngoal = [14.5, 4.0]\n\n\
+         [[floor.zone]]\nname = \"ice\"\nshape = \"rect\"\nmin = [6.0, 0.5]\nmax = [8.0, 3.5]\nfriction = 0.02\n\n\
+         [detector]\nkind = \"cusum\"\non_fault = \"{policy}\"\n"
+    );
+    let sc = dir.join(format!("{policy}.toml"));
+    std::fs::write(&sc, text).unwrap();
+    let out = dir.join(policy);
+    let o = Command::new(env!("CARGO_BIN_EXE_slipwatch"))
+        .arg("run")
+        .arg(&sc)
+        .arg("-o")
+        .arg(&out)
+        .args(["--frames", "none"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(out.join("trajectory.png").is_file());
+    serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap()
+}
+
+fn kinds(s: &Value) -> Vec<String> {
+    s["events"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|e| e["kind"].as_str().unwrap().to_string())
+        .collect()
+}
+
+#[test]
+fn replanning_routes_around_the_ice_and_reaches_the_goal() {
+    let dir = tempfile::tempdir().unwrap();
+    let s = run(dir.path(), "replan");
+    let k = kinds(&s);
+    println!("events: {k:?}");
+    assert_eq!(s["on_fault"], "replan");
+    assert!(!s["detection"].is_null(), "the ice is detected");
+    assert_eq!(s["false_alarm"], false);
+    assert_eq!(s["goal_reached"], true, "{:#}", s["events"]);
+    assert_eq!(s["collisions"], 0);
+    let replans = s["replans"].as_u64().unwrap();
+    assert!(replans >= 1);
+    assert_eq!(
+        k.iter().filter(|e| *e == "replanned").count() as u64,
+        replans
+    );
+    // Every replan is preceded by a detection and followed by driving on.
+    let first = k.iter().position(|e| e == "detected").unwrap();
+    let plan = k.iter().position(|e| e == "replanned").unwrap();
+    let resume = k.iter().position(|e| e == "resumed").unwrap();
+    assert!(first < plan && plan < resume, "{k:?}");
+    assert!(!k.contains(&"gave_up".to_string()));
+}
+
+#[test]
+fn halting_stops_at_the_first_detection() {
+    let dir = tempfile::tempdir().unwrap();
+    let s = run(dir.path(), "halt");
+    assert_eq!(kinds(&s), ["detected", "halted"]);
+    assert_eq!(s["goal_reached"], false);
+    assert_eq!(s["halted"], true);
+    assert_eq!(s["replans"], 0);
+}
