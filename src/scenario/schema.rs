@@ -632,6 +632,8 @@ pub struct SweepParams {
     pub friction: [f64; 2],
     /// Fraction of runs with no fault (to measure false alarms). Default 0.2.
     pub fault_free_fraction: f64,
+    /// Random slip zones each run draws, unknown to the planner. Default: none.
+    pub zones: Option<ZoneDraw>,
 }
 impl Default for SweepParams {
     fn default() -> Self {
@@ -641,6 +643,31 @@ impl Default for SweepParams {
             fault_duration: [1.0, 4.0],
             friction: [0.0, 0.05],
             fault_free_fraction: 0.2,
+            zones: None,
+        }
+    }
+}
+
+/// `[sweep] zones = { … }`: each run of a sweep draws its own circular slip zones.
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct ZoneDraw {
+    /// How many zones, drawn uniformly from [low, high]. Default [1, 2].
+    pub count: [usize; 2],
+    /// Radius range, m. Default [0.5, 1.5].
+    pub radius: [f64; 2],
+    /// μ range inside. Default [0.012, 0.03].
+    pub friction: [f64; 2],
+    /// Centre the zones on the planned route (else anywhere free on the map). Default true.
+    pub on_route: bool,
+}
+impl Default for ZoneDraw {
+    fn default() -> Self {
+        Self {
+            count: [1, 2],
+            radius: [0.5, 1.5],
+            friction: [0.012, 0.03],
+            on_route: true,
         }
     }
 }

@@ -4,6 +4,7 @@ pub mod expect;
 pub mod monte_carlo;
 pub mod regress;
 pub mod stats;
+pub mod zones;
 
 pub use monte_carlo::{Shard, SweepOptions, merge_command, sweep_command};
 pub use regress::test_command;

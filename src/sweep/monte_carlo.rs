@@ -106,6 +106,20 @@ pub fn one_run(base: &Scenario, world: &World, index: u64) -> RunRecord {
     let s = run_scenario(base, index);
     let fault = s.faults.first();
     let mut rec = RunRecord::new(index, s.seed, fault);
+    let drawn;
+    let world = match &s.sweep.zones {
+        None => world,
+        Some(d) => {
+            // Zones on the route the robot will plan, unknown to its planner.
+            let path = crate::plan::plan(&s, world)
+                .map(|p| p.path)
+                .unwrap_or_default();
+            let zones = super::zones::draw(&s, world, d, &path, s.seed);
+            rec.route_around = Some(super::zones::route_around(&s, world, &zones));
+            drawn = super::zones::with_zones(world, &zones);
+            &drawn
+        }
+    };
     match simulate(&s, world, &LoopOptions::default()) {
         Ok(data) => rec.fill(&data, s.dt),
         Err(e) => rec.error = Some(e),

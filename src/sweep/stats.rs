@@ -34,9 +34,15 @@ pub struct RunRecord {
     /// Highest score from onset to the end of the window plus 2 s.
     pub max_score_fault: Option<f64>,
     pub error: Option<String>,
+    /// The whole loop: goal reached, wall contacts, routes replanned.
+    pub goal_reached: bool,
+    pub collisions: u64,
+    pub replans: usize,
+    /// With `[sweep] zones`: whether a route around the drawn zones existed.
+    pub route_around: Option<bool>,
 }
 
-pub const CSV_HEADER: &str = "index,seed,fault,wheel,fault_start,fault_duration,onset,observable,detection,latency,latency_observable,false_alarm,missed,mean_error,max_score_nominal,max_score_fault,error";
+pub const CSV_HEADER: &str = "index,seed,fault,wheel,fault_start,fault_duration,onset,observable,detection,latency,latency_observable,false_alarm,missed,mean_error,max_score_nominal,max_score_fault,goal_reached,collisions,replans,route_around,error";
 
 fn o<T: ToString>(v: &Option<T>) -> String {
     v.as_ref().map_or(String::new(), ToString::to_string)
@@ -66,6 +72,10 @@ impl RunRecord {
             max_score_nominal: 0.0,
             max_score_fault: None,
             error: None,
+            goal_reached: false,
+            collisions: 0,
+            replans: 0,
+            route_around: None,
         }
     }
 
@@ -82,6 +92,9 @@ impl RunRecord {
         self.false_alarm = s.false_alarm;
         self.missed = s.missed;
         self.mean_error = s.error.mean_nominal_m;
+        self.goal_reached = s.goal_reached;
+        self.collisions = s.collisions;
+        self.replans = s.replans;
         let nominal_end = s.fault_onset_step.map_or(d.rows.len(), |k| k - 1);
         self.max_score_nominal = d.rows[..nominal_end.min(d.rows.len())]
             .iter()
@@ -108,7 +121,7 @@ impl RunRecord {
             .unwrap_or("")
             .replace([',', '\n'], ";");
         format!(
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             self.index,
             self.seed,
             self.fault,
@@ -125,6 +138,10 @@ impl RunRecord {
             self.mean_error,
             self.max_score_nominal,
             o(&self.max_score_fault),
+            self.goal_reached as u8,
+            self.collisions,
+            self.replans,
+            o(&self.route_around.map(u8::from)),
             err
         )
     }
@@ -152,9 +169,9 @@ pub fn parse_csv(text: &str) -> Result<Vec<RunRecord>, String> {
         .enumerate()
         .map(|(i, l)| {
             let n = i + 2;
-            let f: Vec<&str> = l.splitn(17, ',').collect();
-            if f.len() != 17 {
-                return Err(format!("line {n}: expected 17 fields, got {}", f.len()));
+            let f: Vec<&str> = l.splitn(21, ',').collect();
+            if f.len() != 21 {
+                return Err(format!("line {n}: expected 21 fields, got {}", f.len()));
             }
             Ok(RunRecord {
                 index: req(f[0], n)?,
@@ -173,7 +190,11 @@ pub fn parse_csv(text: &str) -> Result<Vec<RunRecord>, String> {
                 mean_error: req(f[13], n)?,
                 max_score_nominal: req(f[14], n)?,
                 max_score_fault: opt(f[15], n)?,
-                error: (!f[16].is_empty()).then(|| f[16].to_string()),
+                goal_reached: req::<u8>(f[16], n)? != 0,
+                collisions: req(f[17], n)?,
+                replans: req(f[18], n)?,
+                route_around: opt::<u8>(f[19], n)?.map(|v| v != 0),
+                error: (!f[20].is_empty()).then(|| f[20].to_string()),
             })
         })
         .collect()
@@ -543,6 +564,10 @@ mod tests {
             max_score_nominal: 1.5,
             max_score_fault: Some(40.0),
             error: None,
+            goal_reached: i % 2 == 0,
+            collisions: i,
+            replans: 1,
+            route_around: (i > 0).then_some(i == 1),
         }
     }
 

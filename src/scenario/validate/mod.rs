@@ -392,6 +392,19 @@ impl Checker<'_> {
                 format!("must be in [0, 1], got {}", sw.fault_free_fraction),
             );
         }
+        if let Some(z) = &sw.zones {
+            if z.count[0] > z.count[1] || z.count[1] > 100 {
+                self.fail(
+                    "sweep.zones.count",
+                    format!(
+                        "must be [low, high] with low ≤ high ≤ 100, got [{}, {}]",
+                        z.count[0], z.count[1]
+                    ),
+                );
+            }
+            self.interval("sweep.zones.radius", z.radius, 1e-3, 1e3);
+            self.interval("sweep.zones.friction", z.friction, 0.0, f64::MAX);
+        }
         if sw.kinds.is_empty() && sw.fault_free_fraction < 1.0 {
             self.fail("sweep.kinds", "must name at least one fault kind");
         }
