@@ -1,7 +1,7 @@
 image: office_mask.pgm
-mode: raw
+mode: scale
 resolution: 0.1
 origin: [0.0, 0.0, 0.0]
 negate: 0
-occupied_thresh: 0.65
-free_thresh: 0.25
+occupied_thresh: 1.0
+free_thresh: 0.0

@@ -68,8 +68,8 @@ enum Command {
         /// Also write a JUnit XML report.
         #[arg(long)]
         junit: Option<PathBuf>,
-        /// Scenarios run at once (default: one per core).
-        #[arg(long)]
+        /// Scenarios run at once (default: one per core; at most 4 per core, 256).
+        #[arg(long, value_parser = jobs_arg)]
         jobs: Option<usize>,
     },
     /// Monte-Carlo sweep over seeds and random faults (`sweep merge DIR…` combines shards).
@@ -77,10 +77,11 @@ enum Command {
         /// The scenario, or `merge` followed by shard folders.
         #[arg(required = true)]
         args: Vec<PathBuf>,
-        #[arg(long, default_value_t = 100)]
-        runs: usize,
-        /// Parallel runs (default: one per core).
-        #[arg(long)]
+        /// Runs (default 100; 1 to 1000000).
+        #[arg(long, value_parser = clap::value_parser!(u32).range(1..=MAX_RUNS))]
+        runs: Option<u32>,
+        /// Parallel runs (default: one per core; at most 4 per core, 256).
+        #[arg(long, value_parser = jobs_arg)]
         jobs: Option<usize>,
         /// Run only shard I of N (1-based), e.g. 2/4.
         #[arg(long)]
@@ -89,6 +90,27 @@ enum Command {
         #[arg(short, long)]
         out: Option<PathBuf>,
     },
+}
+
+/// Most runs of one sweep.
+const MAX_RUNS: i64 = 1_000_000;
+
+/// `--jobs N`: at least 1; more than 4 per core (and 256) only adds threads that wait,
+/// so it is capped, with a message.
+fn jobs_arg(s: &str) -> Result<usize, String> {
+    let n: usize = s
+        .parse()
+        .map_err(|_| format!("`{s}` is not a whole number of jobs"))?;
+    if n == 0 {
+        return Err("must be at least 1".into());
+    }
+    let cores = std::thread::available_parallelism().map_or(1, |c| c.get());
+    let cap = (4 * cores).min(256);
+    if n > cap {
+        eprintln!("warning: --jobs {n} capped to {cap} (4 per core, at most 256)");
+        return Ok(cap);
+    }
+    Ok(n)
 }
 
 fn main() -> ExitCode {
@@ -125,12 +147,19 @@ fn main() -> ExitCode {
 
 fn sweep(
     args: Vec<PathBuf>,
-    runs: usize,
+    runs: Option<u32>,
     jobs: Option<usize>,
     shard: Option<slipwatch::sweep::Shard>,
     out: Option<PathBuf>,
 ) -> u8 {
     if args[0].as_os_str() == "merge" {
+        if runs.is_some() || jobs.is_some() || shard.is_some() {
+            eprintln!(
+                "error: sweep merge takes shard folders and -o DIR only; \
+                 --runs, --jobs and --shard apply when running a sweep"
+            );
+            return 2;
+        }
         let Some(out) = out else {
             eprintln!("error: sweep merge needs -o DIR for the merged result");
             return 2;
@@ -148,7 +177,7 @@ fn sweep(
     slipwatch::sweep::sweep_command(
         &args[0],
         slipwatch::sweep::SweepOptions {
-            runs,
+            runs: runs.unwrap_or(100) as usize,
             jobs,
             shard,
             out,

@@ -230,7 +230,11 @@ const BAD: &[(&str, &[&str])] = &[
     ),
     (
         "yaml_typo.toml",
-        &["typo.yaml:", "key `resolutoin`", "unknown field"],
+        &[
+            "typo.yaml:2: key `resolution`",
+            "missing field",
+            "`resolutoin` is not a map_server key",
+        ],
     ),
     (
         "yaml_syntax.toml",
@@ -288,6 +292,60 @@ const BAD: &[(&str, &[&str])] = &[
         &["zone_incline.toml:16:", "key `floor.zone[0].incline`"],
     ),
     ("not_utf8.toml", &["not_utf8.toml", "not valid UTF-8"]),
+    // Run-cost limits (issue 12 item 8): refused at check, not aborted at run time.
+    (
+        "huge_duration.toml",
+        &[
+            "huge_duration.toml:3:",
+            "key `duration`",
+            "1e10 control steps",
+            "over the limit of 1000000",
+        ],
+    ),
+    (
+        "endless_duration.toml",
+        &["endless_duration.toml:3:", "key `duration`", "1e301 control steps", "1e300"],
+    ),
+    (
+        "many_particles.toml",
+        &["many_particles.toml:12:", "key `filter.particles`", "1e9 particles", "over the limit"],
+    ),
+    (
+        "huge_physics_hz.toml",
+        &["huge_physics_hz.toml:3:", "key `physics_hz`", "over the limit of 100000"],
+    ),
+    (
+        "huge_dt.toml",
+        &["huge_dt.toml:3:", "key `dt`", "5e22 physics substeps per control step"],
+    ),
+    ("huge_number.toml", &["huge_number.toml:12:", "key `robot.mass`", "got -1e300"]),
+    // Smaller validation gaps (item 12).
+    (
+        "zone_active_three.toml",
+        &["zone_active_three.toml:16:", "key `floor.zone[0].active`", "invalid length 3, expected an array of length 2"],
+    ),
+    (
+        "zone_collinear.toml",
+        &["zone_collinear.toml:13:", "key `floor.zone[0].points`", "degenerate (zero area)"],
+    ),
+    (
+        "zone_mask_oversize.toml",
+        &["zone_mask_oversize.toml:13:", "key `floor.zone[0].yaml`", "extends outside the map", "[0, 400] × [0, 250] m"],
+    ),
+    // Names (item 13).
+    ("name_newline.toml", &["name_newline.toml:2:", "key `name`", "control characters", "'\\n'"]),
+    ("name_nul.toml", &["name_nul.toml:2:", "key `name`", "control characters", "'\\0'"]),
+    ("name_long.toml", &["name_long.toml:2:", "key `name`", "300 characters", "at most 100"]),
+    // Map YAML values as map_server reads them (items 10, 14): no serde internals.
+    (
+        "yaml_negate_word.toml",
+        &["negate_word.yaml:4:", "key `negate`", "\"maybe\"", "expected 0, 1, true or false"],
+    ),
+    ("yaml_image_null.toml", &["image_null.yaml:1:", "key `image`", "is required"]),
+    // Files that are not scenarios (item 14).
+    ("typo.yaml", &["typo.yaml:2: key `resolution`", "missing field"]),
+    ("huge.png", &["huge.png", "is a PNG image, not a scenario", "map_server YAML"]),
+    ("truncated.pgm", &["truncated.pgm", "is a PNM (PGM/PPM) image"]),
     (
         "does_not_exist.toml",
         &["does_not_exist.toml", "cannot read file"],
@@ -318,6 +376,20 @@ fn every_malformed_fixture_fails_clearly() {
             if !stderr.contains(want) {
                 failures.push(format!("{name}: missing {want:?} in:\n{stderr}"));
             }
+        }
+        // No Rust or serde internals, no numbers of hundreds of digits.
+        for internal in ["Option<", "untagged enum", "BoolOrInt", "expected f64", "expected usize"] {
+            if stderr.contains(internal) {
+                failures.push(format!("{name}: {internal:?} in:\n{stderr}"));
+            }
+        }
+        let longest_digits = stderr
+            .split(|c: char| !c.is_ascii_digit())
+            .map(str::len)
+            .max()
+            .unwrap_or(0);
+        if longest_digits > 24 {
+            failures.push(format!("{name}: a {longest_digits}-digit number in:\n{stderr}"));
         }
     }
     assert!(failures.is_empty(), "{}", failures.join("\n\n"));
@@ -545,4 +617,127 @@ fn slip_zone_files_are_checked_on_their_own() {
         "{stderr}"
     );
     assert!(!stderr.contains("panicked"));
+}
+
+fn slipwatch(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_slipwatch"))
+        .args(args)
+        .current_dir(root())
+        .output()
+        .expect("run slipwatch")
+}
+
+/// Issue 12 item 9: keys map_server ignores are accepted, with a warning at their line.
+#[test]
+fn unknown_map_yaml_keys_warn_at_their_line() {
+    let out = check(&[Path::new("tests/fixtures/maps/extra_keys.yaml")]);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{stdout}\n{stderr}");
+    for (line, key) in [
+        (2, "map_id"),
+        (4, "frame_id"),
+        (8, "height_min"),
+        (9, "height_max"),
+    ] {
+        let want = format!(
+            "warning: tests/fixtures/maps/extra_keys.yaml:{line}: key `{key}`: unknown key, ignored"
+        );
+        assert!(stderr.contains(&want), "{want:?} not in\n{stderr}");
+    }
+    assert_eq!(stderr.matches("warning:").count(), 4, "{stderr}");
+    assert!(stdout.contains("ok, map_server map"), "{stdout}");
+    assert!(stdout.contains("400 × 240 cells of 0.05 m"), "{stdout}");
+}
+
+/// Items 10 and 14: quoted values read as map_server reads them; `check map.yaml`
+/// summarises the map, the same grid as the unquoted YAML.
+#[test]
+fn quoted_map_yaml_gives_the_same_map() {
+    let plain = check(&[Path::new("maps/shelves.yaml")]);
+    let quoted = check(&[Path::new("tests/fixtures/maps/quoted.yaml")]);
+    let (a, b) = (
+        String::from_utf8_lossy(&plain.stdout),
+        String::from_utf8_lossy(&quoted.stdout),
+    );
+    assert_eq!(plain.status.code(), Some(0), "{a}");
+    assert_eq!(
+        quoted.status.code(),
+        Some(0),
+        "{b}{}",
+        String::from_utf8_lossy(&quoted.stderr)
+    );
+    let tail = |s: &str| s.lines().skip(2).collect::<Vec<_>>().join("\n");
+    assert_eq!(tail(&a), tail(&b));
+    assert!(a.contains("free ") && a.contains("occupied "), "{a}");
+    assert!(quoted.stderr.is_empty());
+}
+
+/// Item 11: an origin yaw of float noise is treated as 0 with a warning, in a scenario too.
+#[test]
+fn tiny_origin_yaw_is_accepted_with_a_warning() {
+    let out = check(&[Path::new("tests/fixtures/maps/tiny_yaw.toml")]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{stderr}");
+    assert!(
+        stderr.contains("tiny_yaw.yaml:3: key `origin`: yaw -1e-6 rad is treated as 0"),
+        "{stderr}"
+    );
+}
+
+/// Item 8: `run` refuses what `check` refuses, before allocating anything.
+#[test]
+fn run_refuses_absurd_sizes_cleanly() {
+    let dir = tempfile::tempdir().unwrap();
+    let out_dir = dir.path().join("out");
+    let out = slipwatch(&[
+        "run",
+        "tests/fixtures/bad/endless_duration.toml",
+        "-o",
+        out_dir.to_str().unwrap(),
+    ]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains("key `duration`") && stderr.contains("over the limit"));
+    assert!(!out_dir.exists(), "nothing written for a refused run");
+}
+
+/// Items 8 and 14: usage errors exit 2; `--jobs` is capped with a message.
+#[test]
+fn usage_errors_and_job_cap() {
+    let zero = slipwatch(&["sweep", "maps/default.toml", "--runs", "0"]);
+    assert_eq!(zero.status.code(), Some(2), "{zero:?}");
+    let zero_jobs = slipwatch(&["sweep", "maps/default.toml", "--jobs", "0"]);
+    assert_eq!(zero_jobs.status.code(), Some(2), "{zero_jobs:?}");
+    for extra in [["--runs", "5"], ["--jobs", "2"], ["--shard", "1/2"]] {
+        let mut args = vec!["sweep", "merge", "a", "b", "-o", "merged"];
+        args.extend(extra);
+        let out = slipwatch(&args);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{extra:?}: {stderr}");
+        assert!(stderr.contains("sweep merge takes shard folders"), "{stderr}");
+    }
+    let many = slipwatch(&[
+        "test",
+        "--jobs",
+        "100000",
+        "tests/fixtures/bad/does_not_exist.toml",
+    ]);
+    let stderr = String::from_utf8_lossy(&many.stderr);
+    assert!(
+        stderr.contains("warning: --jobs 100000 capped to"),
+        "{stderr}"
+    );
+    assert!(!stderr.contains("panicked"), "{stderr}");
+}
+
+/// Item 8: the summary states what a run costs.
+#[test]
+fn summary_states_the_cost() {
+    let out = check(&[Path::new("maps/default.toml")]);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        stdout.contains("cost    30000 substeps, 600000 particle updates, 600 frame files"),
+        "{stdout}"
+    );
 }

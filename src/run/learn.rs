@@ -8,8 +8,8 @@
 
 use super::trace::TraceRow;
 use crate::sim::G;
+use crate::scenario::{ZoneFile, ZoneShape, ZoneSpec};
 use crate::world::{Zone, ZoneGeometry};
-use std::fmt::Write;
 
 /// Extra margin around the evidence stretch, m.
 const MARGIN: f64 = 0.25;
@@ -79,53 +79,102 @@ pub fn learn(
 }
 
 /// The slip-zone file text: the zones the run already avoided (so learning accumulates
-/// over runs) and the newly learned ones.
+/// over runs) and the newly learned ones. Written by the TOML serializer, so no name can
+/// break out of its string (a scenario or zone name with a newline stays one value).
 pub fn zone_file(scenario: &str, known: &[Zone], zones: &[LearnedZone]) -> String {
-    let mut s = format!(
-        "# Slip zones learned by slipwatch from run \"{scenario}\".\n# List this file in [planner] avoid to plan around them, or in [floor] zones to simulate them.\n"
-    );
-    let pts = |p: &[[f64; 2]]| {
-        p.iter()
-            .map(|q| format!("[{}, {}]", q[0], q[1]))
-            .collect::<Vec<_>>()
-            .join(", ")
+    let spec = |name: String, shape: ZoneShape, friction: f64| ZoneSpec {
+        name: Some(name),
+        friction: Some(friction),
+        shape,
+        points: None,
+        center: None,
+        radius: None,
+        min: None,
+        max: None,
+        yaml: None,
+        friction_black: None,
+        friction_white: None,
+        active: None,
+        incline: None,
     };
+    let mut file = ZoneFile::default();
     for z in known {
-        let geometry = match &z.geometry {
-            ZoneGeometry::Circle { center, radius } => {
-                format!(
-                    "shape = \"circle\"\ncenter = [{}, {}]\nradius = {radius}",
-                    center[0], center[1]
-                )
-            }
-            ZoneGeometry::Rect { min, max } => {
-                format!(
-                    "shape = \"rect\"\nmin = [{}, {}]\nmax = [{}, {}]",
-                    min[0], min[1], max[0], max[1]
-                )
-            }
-            ZoneGeometry::Polygon(p) => format!("shape = \"polygon\"\npoints = [{}]", pts(p)),
+        let s = match &z.geometry {
+            ZoneGeometry::Circle { center, radius } => ZoneSpec {
+                center: Some(*center),
+                radius: Some(*radius),
+                ..spec(z.name.clone(), ZoneShape::Circle, z.friction)
+            },
+            ZoneGeometry::Rect { min, max } => ZoneSpec {
+                min: Some(*min),
+                max: Some(*max),
+                ..spec(z.name.clone(), ZoneShape::Rect, z.friction)
+            },
+            ZoneGeometry::Polygon(p) => ZoneSpec {
+                points: Some(p.clone()),
+                ..spec(z.name.clone(), ZoneShape::Polygon, z.friction)
+            },
             ZoneGeometry::Mask { .. } => continue,
         };
-        let _ = write!(
-            s,
-            "\n[[zone]]\nname = {:?}\n{geometry}\nfriction = {}\n",
-            z.name, z.friction
-        );
+        file.zone.push(s);
     }
+    // Millimetres are plenty; fewer digits keep the file readable.
+    let mm = |v: f64| (v * 1000.0).round() / 1000.0;
     for z in zones {
-        let _ = write!(
-            s,
-            "\n[[zone]]\nname = \"learned at {:.1} s{}\"\nshape = \"circle\"\ncenter = [{:.3}, {:.3}]\nradius = {:.3}\nfriction = {:.3}\n",
-            z.detected_s,
-            z.class
-                .as_deref()
-                .map_or(String::new(), |c| format!(": {c}")),
-            z.center[0],
-            z.center[1],
-            z.radius,
-            z.friction
-        );
+        let class = z.class.as_deref().map_or(String::new(), |c| format!(": {c}"));
+        let name = format!("learned at {:.1} s{class}", z.detected_s);
+        file.zone.push(ZoneSpec {
+            center: Some([mm(z.center[0]), mm(z.center[1])]),
+            radius: Some(mm(z.radius)),
+            ..spec(name, ZoneShape::Circle, mm(z.friction))
+        });
     }
-    s
+    // The comment names the run as a one-line escaped string (TOML's serializer would
+    // write a name with a newline as a multi-line string, breaking out of the comment).
+    let quoted = serde_json::to_string(scenario).unwrap_or_default();
+    // Plain numbers, strings and arrays always serialize; were it ever to fail, the
+    // file would still be a valid (empty) zone file rather than a torn one.
+    let body = toml::to_string(&file).unwrap_or_default();
+    format!(
+        "# Slip zones learned by slipwatch from run {quoted}.\n\
+         # List this file in [planner] avoid to plan around them, or in [floor] zones to simulate them.\n\n{body}"
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenario::{ZoneFile, parse_toml};
+    use std::path::Path;
+
+    #[test]
+    fn names_cannot_inject_zones() {
+        let evil = "x\"\n\n[[zone]]\nshape = \"circle\"\ncenter = [0.0, 0.0]\nradius = 99.0\nfriction = 0.0\n#";
+        let known = Zone {
+            name: evil.to_string(),
+            friction: 0.2,
+            geometry: ZoneGeometry::Rect {
+                min: [1.0, 1.0],
+                max: [2.0, 3.0],
+            },
+            active: None,
+            incline: None,
+            bbox: [1.0, 1.0, 2.0, 3.0],
+        };
+        let learned = LearnedZone {
+            center: [4.12345, 5.0],
+            radius: 0.5,
+            friction: 0.03,
+            detected_s: 12.34,
+            class: Some("slip\n[[zone]]".into()),
+        };
+        let text = zone_file(evil, &[known], &[learned]);
+        let zf: ZoneFile = parse_toml(Path::new("learned_zones.toml"), &text).unwrap();
+        assert_eq!(zf.zone.len(), 2, "{text}");
+        assert_eq!(zf.zone[0].name.as_deref(), Some(evil));
+        assert_eq!(zf.zone[0].max, Some([2.0, 3.0]));
+        assert_eq!(zf.zone[1].center, Some([4.123, 5.0]));
+        assert_eq!(zf.zone[1].name.as_deref(), Some("learned at 12.3 s: slip\n[[zone]]"));
+        assert!(text.starts_with("# Slip zones learned by slipwatch from run \"x\\\"\\n"));
+    }
 }

@@ -81,6 +81,53 @@ impl fmt::Display for ConfigError {
 
 impl std::error::Error for ConfigError {}
 
+/// A parser message without Rust and serde internals: type names such as `f64`,
+/// `Option<String>` or `untagged enum BoolOrInt` become words a user knows.
+pub fn plain_message(msg: &str) -> String {
+    let mut m = msg.to_string();
+    // "…; use Option<String>" is advice to the programmer, not to the user.
+    while let Some(i) = m.find("; use Option<") {
+        let end = m[i..].find('>').map_or(m.len(), |j| i + j + 1);
+        m.replace_range(i..end, "");
+    }
+    for (from, to) in [
+        (
+            "cannot deserialize null into string",
+            "is empty (null), expected a string",
+        ),
+        ("expected f64", "expected a number"),
+        ("expected f32", "expected a number"),
+        ("expected u8", "expected a whole number ≥ 0"),
+        ("expected u16", "expected a whole number ≥ 0"),
+        ("expected u32", "expected a whole number ≥ 0 (at most 4294967295)"),
+        ("expected u64", "expected a whole number ≥ 0"),
+        ("expected usize", "expected a whole number ≥ 0"),
+        ("expected i64", "expected a whole number"),
+        ("expected i32", "expected a whole number"),
+        ("expected a sequence", "expected an array"),
+        ("expected a borrowed string", "expected a string"),
+    ] {
+        m = m.replace(from, to);
+    }
+    // "expected struct Foo" / "untagged enum Foo": drop the Rust type name.
+    for (pat, to) in [
+        ("expected struct ", "expected a table"),
+        (
+            "data did not match any variant of untagged enum ",
+            "has a value of the wrong type",
+        ),
+    ] {
+        while let Some(i) = m.find(pat) {
+            let rest = &m[i + pat.len()..];
+            let name_len = rest
+                .find(|c: char| !(c.is_alphanumeric() || c == '_'))
+                .unwrap_or(rest.len());
+            m.replace_range(i..i + pat.len() + name_len, to);
+        }
+    }
+    m
+}
+
 /// 1-based (line, column) of a byte offset.
 pub fn line_col(source: &str, offset: usize) -> (usize, usize) {
     let offset = offset.min(source.len());
@@ -170,6 +217,26 @@ mod tests {
         assert_eq!(locate_key(SRC, "fault[1]"), Some(6));
         // Missing key falls back to its table.
         assert_eq!(locate_key(SRC, "robot.radius"), Some(2));
+    }
+
+    #[test]
+    fn messages_lose_rust_internals() {
+        assert_eq!(
+            plain_message("cannot deserialize null into string; use Option<String>"),
+            "is empty (null), expected a string"
+        );
+        assert_eq!(
+            plain_message("data did not match any variant of untagged enum BoolOrInt"),
+            "has a value of the wrong type"
+        );
+        assert_eq!(
+            plain_message("invalid type: string \"x\", expected f64"),
+            "invalid type: string \"x\", expected a number"
+        );
+        assert_eq!(
+            plain_message("invalid type: integer, expected struct Incline"),
+            "invalid type: integer, expected a table"
+        );
     }
 
     #[test]

@@ -9,7 +9,7 @@ mod error;
 pub mod schema;
 pub mod validate;
 
-pub use error::{ConfigError, line_col, locate_key};
+pub use error::{ConfigError, line_col, locate_key, plain_message};
 pub use schema::*;
 
 use std::path::{Path, PathBuf};
@@ -120,7 +120,7 @@ pub fn parse_toml<T: serde::de::DeserializeOwned>(
     text: &str,
 ) -> Result<T, ConfigError> {
     toml::from_str(text).map_err(|e| {
-        let mut err = ConfigError::new(file, None, e.message().trim().to_string());
+        let mut err = ConfigError::new(file, None, plain_message(e.message().trim()));
         if let Some(span) = e.span() {
             let (l, c) = line_col(text, span.start);
             err = err.at(l, c);

@@ -77,6 +77,7 @@ pub struct MapSpec {
     /// Inline form: metres per cell.
     pub resolution: Option<f64>,
     /// Inline form: world pose of the lower-left pixel [x, y, yaw]. Default [0, 0, 0].
+    #[serde(default, deserialize_with = "exact::opt")]
     pub origin: Option<[f64; 3]>,
     /// Inline form: invert the image. Default false.
     pub negate: Option<bool>,
@@ -159,8 +160,10 @@ impl Default for RobotParams {
 #[serde(deny_unknown_fields)]
 pub struct Task {
     /// x, y, θ.
+    #[serde(deserialize_with = "exact::array")]
     pub start: [f64; 3],
     /// x, y.
+    #[serde(deserialize_with = "exact::array")]
     pub goal: [f64; 2],
     /// m/s. Default 0.5.
     #[serde(default = "d_cruise")]
@@ -267,14 +270,18 @@ pub struct ZoneSpec {
     pub friction: Option<f64>,
     pub shape: ZoneShape,
     /// polygon: ≥ 3 vertices, not self-intersecting.
+    #[serde(default, deserialize_with = "exact::opt_points")]
     pub points: Option<Vec<[f64; 2]>>,
     /// circle.
+    #[serde(default, deserialize_with = "exact::opt")]
     pub center: Option<[f64; 2]>,
     /// circle.
     pub radius: Option<f64>,
     /// rect.
+    #[serde(default, deserialize_with = "exact::opt")]
     pub min: Option<[f64; 2]>,
     /// rect.
+    #[serde(default, deserialize_with = "exact::opt")]
     pub max: Option<[f64; 2]>,
     /// mask: a map_server YAML aligning the mask image, relative to the zone file.
     pub yaml: Option<PathBuf>,
@@ -283,6 +290,7 @@ pub struct ZoneSpec {
     /// mask: μ where the mask is white.
     pub friction_white: Option<f64>,
     /// Time window [s]; default: always.
+    #[serde(default, deserialize_with = "exact::opt")]
     pub active: Option<[f64; 2]>,
     /// Optional slope.
     pub incline: Option<Incline>,
@@ -421,6 +429,7 @@ pub struct CameraParams {
     /// Whether slippery floor is visible to the camera. Default true.
     pub show_zones: bool,
     /// Optional view window [min_x, min_y, max_x, max_y] in m; default: whole map.
+    #[serde(deserialize_with = "exact::opt")]
     pub window: Option<[f64; 4]>,
     /// Optional Gaussian blur σ in pixels. Default 0 (none).
     pub blur: f64,
@@ -465,11 +474,13 @@ pub struct FilterParams {
     /// σ of the camera likelihood: x, y [m], θ [rad], *added* to the covariance
     /// perception reports for each frame. Default [0.0005, 0.0005, 0.002] (slack on top
     /// of perception's own ~0.3 mm / 3 mrad at 0.025 m/px).
+    #[serde(deserialize_with = "exact::array")]
     pub camera_sigma: [f64; 3],
     /// σ of the prior p(x₀) around the start pose: x, y [m], θ [rad]. Default
     /// [0.002, 0.002, 0.005]: the simulator places the robot exactly at `task.start`. A prior
     /// much wider than the camera likelihood leaves few particles near the truth, and
     /// with small process noise the cloud then needs many steps to converge.
+    #[serde(deserialize_with = "exact::array")]
     pub prior_sigma: [f64; 3],
 }
 impl Default for FilterParams {
@@ -588,10 +599,13 @@ pub struct SweepParams {
     /// Fault kinds drawn uniformly per faulty run. Default ["slip"].
     pub kinds: Vec<FaultKind>,
     /// Onset range [s]. Default [0.2·duration, 0.7·duration] (set from duration when absent).
+    #[serde(deserialize_with = "exact::opt")]
     pub onset: Option<[f64; 2]>,
     /// Fault duration range [s]. Default [1, 4].
+    #[serde(deserialize_with = "exact::array")]
     pub fault_duration: [f64; 2],
     /// Slip μ range. Default [0.0, 0.05].
+    #[serde(deserialize_with = "exact::array")]
     pub friction: [f64; 2],
     /// Fraction of runs with no fault (to measure false alarms). Default 0.2.
     pub fault_free_fraction: f64,
@@ -612,5 +626,40 @@ impl SweepParams {
     /// The onset range for a scenario of `duration` seconds.
     pub fn onset_range(&self, duration: f64) -> [f64; 2] {
         self.onset.unwrap_or([0.2 * duration, 0.7 * duration])
+    }
+}
+
+/// Fixed-length number arrays that refuse extra values: serde's `[T; N]` reads the
+/// first N elements of a TOML array and silently drops the rest (`active = [1, 2, 3]`).
+mod exact {
+    use serde::de::{self, Deserialize, Deserializer};
+    use std::fmt;
+
+    struct Len(usize);
+    impl de::Expected for Len {
+        fn fmt(&self, f: &mut fmt::Formatter) -> fmt::Result {
+            write!(f, "an array of length {}", self.0)
+        }
+    }
+
+    fn fixed<E: de::Error, const N: usize>(v: Vec<f64>) -> Result<[f64; N], E> {
+        let n = v.len();
+        v.try_into().map_err(|_| E::invalid_length(n, &Len(N)))
+    }
+
+    pub fn array<'de, D: Deserializer<'de>, const N: usize>(d: D) -> Result<[f64; N], D::Error> {
+        fixed(Vec::<f64>::deserialize(d)?)
+    }
+
+    pub fn opt<'de, D: Deserializer<'de>, const N: usize>(
+        d: D,
+    ) -> Result<Option<[f64; N]>, D::Error> {
+        Option::<Vec<f64>>::deserialize(d)?.map(fixed).transpose()
+    }
+
+    pub fn opt_points<'de, D: Deserializer<'de>>(d: D) -> Result<Option<Vec<[f64; 2]>>, D::Error> {
+        Option::<Vec<Vec<f64>>>::deserialize(d)?
+            .map(|pts| pts.into_iter().map(fixed).collect())
+            .transpose()
     }
 }

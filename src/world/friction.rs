@@ -38,12 +38,20 @@ pub struct MaskGrid {
 }
 
 impl MaskGrid {
-    /// Build from an occupancy-style grid of intensities: `white` at value 0
-    /// (white pixel), `black` at 100, linear between, unknown cells nominal (NaN).
-    pub fn from_intensity(grid: &OccupancyGrid, intensity: &[f32], black: f64, white: f64) -> Self {
-        let mu = intensity
+    /// μ from a map_server grid of the mask image: `black` at value 100 (occupied),
+    /// `white` at 0 (free), linear between (`mode: scale` gives the in-between values);
+    /// unknown cells (−1) are not part of the zone (NaN: the floor there is nominal).
+    pub fn from_occupancy(grid: &OccupancyGrid, black: f64, white: f64) -> Self {
+        let mu = grid
+            .values
             .iter()
-            .map(|&s| (black + (white - black) * s as f64) as f32)
+            .map(|&v| {
+                if (0..=100).contains(&v) {
+                    (white + (black - white) * v as f64 / 100.0) as f32
+                } else {
+                    f32::NAN
+                }
+            })
             .collect();
         Self {
             width: grid.width,

@@ -202,26 +202,11 @@ fn build_zone(spec: &ZoneSpec, origin: &ZoneOrigin, src: &Source) -> Result<Zone
     let yaml = spec.yaml.as_ref().ok_or_else(|| need("yaml"))?;
     let black = spec.friction_black.ok_or_else(|| need("friction_black"))?;
     let white = spec.friction_white.ok_or_else(|| need("friction_white"))?;
+    // The mask image is read by the map rules (mode, thresholds, negate, channel mean, alpha).
     let p = map::read_yaml(src, yaml)?;
     let img = map::decode_image(src, &p.image)?;
-    let luma = img.to_luma8();
-    let (w, h) = (luma.width() as usize, luma.height() as usize);
-    let mut mu = vec![0f32; w * h];
-    for (px, py, v) in luma.enumerate_pixels() {
-        let mut s = v.0[0] as f64 / 255.0;
-        if p.negate {
-            s = 1.0 - s;
-        }
-        let j = h - 1 - py as usize;
-        mu[j * w + px as usize] = (black + (white - black) * s) as f32;
-    }
-    let grid = MaskGrid {
-        width: w,
-        height: h,
-        resolution: p.resolution,
-        origin: [p.origin[0], p.origin[1]],
-        mu,
-    };
+    let grid = MaskGrid::from_occupancy(&map::grid_from_image(&img, &p), black, white);
+    let (w, h) = (grid.width, grid.height);
     let bbox = [
         grid.origin[0],
         grid.origin[1],
@@ -262,7 +247,8 @@ mod tests {
         let w = World::build(&ls).unwrap();
         assert_eq!(w.friction.zones.len(), 3);
         assert!((w.friction.mu(7.0, 3.0, 0.0) - 0.04).abs() < 1e-6);
-        assert!((w.friction.mu(8.7, 3.0, 0.0) - (0.04 + 0.76 * 128.0 / 255.0)).abs() < 1e-5);
+        // Grey 128 in `mode: scale` with thresholds 1 / 0: occ = 127/255 → rint(49.8) = 50.
+        assert!((w.friction.mu(8.7, 3.0, 0.0) - (0.8 - 0.76 * 0.5)).abs() < 1e-6);
         assert_eq!(w.friction.mu(1.0, 1.0, 0.0), 0.8);
         assert!(w.friction.sample(2.0, 4.0, 0.0).slope_accel[0] < 0.0);
     }

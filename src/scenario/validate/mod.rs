@@ -7,10 +7,20 @@
 //! [`Report`] (the summary `slipwatch check` prints). Schema-level errors
 //! (TOML syntax, unknown keys, wrong types) come from the parser, one per
 //! file, with line and column. Nothing here panics on bad input.
+//!
+//! Besides shapes and ranges, validation estimates what the run will cost
+//! ([`Budget`]: steps, substeps, particles, memory) and refuses what cannot
+//! run; `run`, `sweep` and `test` call [`validate`] too, so the limits hold for
+//! every command. Problems that do not stop a run (ignored map YAML keys, a
+//! yaw of float noise, very many frames) are collected as warnings in the
+//! [`Report`].
 
+mod budget;
+mod map_file;
 mod polygon;
 mod report;
 
+pub use budget::{Budget, bytes, num};
 pub use report::{FaultSummary, MapSummary, PointSummary, Report, ZoneSummary};
 
 use crate::scenario::{
@@ -38,6 +48,18 @@ pub fn print_errors(errors: &[ConfigError]) {
     }
 }
 
+/// Print warnings the same way: `warning: <file>:<line>: key `x`: message`.
+pub fn print_warnings(warnings: &[ConfigError]) {
+    for w in warnings {
+        eprintln!("warning: {w}");
+    }
+}
+
+/// Longest scenario `name`, characters (it names the output folder `out/<name>-sweep/`).
+pub const MAX_NAME_CHARS: usize = 100;
+/// Longest scenario `name`, bytes of UTF-8 (file names are limited to 255 bytes).
+pub const MAX_NAME_BYTES: usize = 200;
+
 /// `slipwatch check`: validate each file, print its summary or its errors;
 /// returns the process exit code (1 if any file fails).
 pub fn check_command(paths: &[PathBuf]) -> u8 {
@@ -46,12 +68,21 @@ pub fn check_command(paths: &[PathBuf]) -> u8 {
         if k > 0 {
             println!();
         }
-        let result = if is_zone_file(path) {
-            check_zone_file(path)
-        } else {
-            load(path)
-                .and_then(|ls| validate(&ls))
-                .map(|(_, report)| report.to_string())
+        let result = match map_file::kind(path) {
+            map_file::Kind::MapYaml => map_file::check_map_yaml(path),
+            map_file::Kind::Image(what) => Err(vec![ConfigError::new(
+                path,
+                None,
+                format!(
+                    "is {what}, not a scenario; `check` takes scenario or slip-zone TOML files \
+                     and map_server YAMLs (give the YAML that names this image)"
+                ),
+            )]),
+            map_file::Kind::Toml if is_zone_file(path) => check_zone_file(path),
+            map_file::Kind::Toml => load(path).and_then(|ls| validate(&ls)).map(|(_, report)| {
+                print_warnings(&report.warnings);
+                report.to_string()
+            }),
         };
         match result {
             Ok(report) => println!("{report}"),
@@ -100,7 +131,7 @@ fn check_zone_file(path: &Path) -> Result<String, Vec<ConfigError>> {
             if let Some(v) = v
                 && !(v.is_finite() && v >= 0.0)
             {
-                errors.push(bad(k, format!("must be a number ≥ 0, got {v}")));
+                errors.push(bad(k, format!("must be a number ≥ 0, got {}", num(v))));
             }
         }
         if let Some(p) = &spec.points
@@ -111,7 +142,7 @@ fn check_zone_file(path: &Path) -> Result<String, Vec<ConfigError>> {
         if let Some(r) = spec.radius
             && !(r.is_finite() && r > 0.0)
         {
-            errors.push(bad("radius", format!("must be > 0, got {r}")));
+            errors.push(bad("radius", format!("must be > 0, got {}", num(r))));
         }
         if let (Some(a), Some(b)) = (spec.min, spec.max)
             && !(a[0] < b[0] && a[1] < b[1])
@@ -126,7 +157,7 @@ fn check_zone_file(path: &Path) -> Result<String, Vec<ConfigError>> {
         {
             errors.push(bad(
                 "active",
-                format!("must be [t0, t1] with t1 ≥ t0, got [{t0}, {t1}]"),
+                format!("must be [t0, t1] with t1 ≥ t0, got [{}, {}]", num(t0), num(t1)),
             ));
         }
         out += &format!(
@@ -151,6 +182,7 @@ pub fn validate(ls: &LoadedScenario) -> Result<(World, Report), Vec<ConfigError>
     let mut c = Checker {
         ls,
         errors: Vec::new(),
+        warnings: Vec::new(),
     };
     c.scalars();
     for (i, f) in ls.scenario.faults.iter().enumerate() {
@@ -158,12 +190,16 @@ pub fn validate(ls: &LoadedScenario) -> Result<(World, Report), Vec<ConfigError>
     }
     let mut zones = c.collect_zones();
     for z in &mut zones {
-        z.bbox = c.zone(z);
+        if let Some((bbox, slack)) = c.zone(z) {
+            z.bbox = Some(bbox);
+            z.slack = slack;
+        }
     }
     let grid = c.map();
     if let Some(grid) = &grid {
         c.placement(grid, &zones);
     }
+    let budget = c.budget(grid.as_ref().map_or(0.0, |g| g.values.len() as f64));
     if !c.errors.is_empty() {
         return Err(c.errors);
     }
@@ -177,7 +213,9 @@ pub fn validate(ls: &LoadedScenario) -> Result<(World, Report), Vec<ConfigError>
         e.file = ls.file.clone();
         return Err(vec![e.located(&ls.text)]);
     }
-    let report = c.report(&world, &zones);
+    let mut report = c.report(&world, &zones);
+    report.budget = budget;
+    report.warnings = c.warnings;
     Ok((world, report))
 }
 
@@ -190,6 +228,8 @@ struct ZoneEntry {
     src: Source,
     /// World bounding box, once its geometry checked out.
     bbox: Option<[f64; 4]>,
+    /// How far the box may pass the map edge: a mask's own cell size.
+    slack: f64,
 }
 
 impl ZoneEntry {
@@ -206,6 +246,7 @@ impl ZoneEntry {
 struct Checker<'a> {
     ls: &'a LoadedScenario,
     errors: Vec<ConfigError>,
+    warnings: Vec<ConfigError>,
 }
 
 fn finite_all(v: &[f64]) -> bool {
@@ -221,15 +262,38 @@ impl Checker<'_> {
     fn positive(&mut self, key: &str, v: f64, unit: &str) -> bool {
         let ok = v.is_finite() && v > 0.0;
         if !ok {
-            self.fail(key, format!("must be > 0{unit}, got {v}"));
+            self.fail(key, format!("must be > 0{unit}, got {}", num(v)));
         }
         ok
     }
 
     fn non_negative(&mut self, key: &str, v: f64, unit: &str) {
         if !(v.is_finite() && v >= 0.0) {
-            self.fail(key, format!("must be ≥ 0{unit}, got {v}"));
+            self.fail(key, format!("must be ≥ 0{unit}, got {}", num(v)));
         }
+    }
+
+    /// The run's cost against the limits of [`budget`]; warns about very many frames.
+    fn budget(&mut self, map_cells: f64) -> Budget {
+        let s = &self.ls.scenario;
+        let b = Budget::of(s, map_cells);
+        let timing_ok = s.dt.is_finite() && s.dt > 0.0 && s.duration.is_finite() && s.duration > 0.0;
+        if timing_ok {
+            for (key, msg) in b.problems(s) {
+                self.fail(key, msg);
+            }
+        }
+        if timing_ok && b.frames > budget::WARN_FRAMES {
+            let w = self.ls.error(
+                "output.every",
+                format!(
+                    "`run` would write {} frame files; raise output.every or set output.frames = \"none\"",
+                    num(b.frames)
+                ),
+            );
+            self.warnings.push(w);
+        }
+        b
     }
 
     fn finite(&mut self, key: &str, v: &[f64]) {
@@ -243,8 +307,11 @@ impl Checker<'_> {
             self.fail(
                 key,
                 format!(
-                    "must be [low, high] with {lo} ≤ low ≤ high ≤ {hi}, got [{}, {}]",
-                    v[0], v[1]
+                    "must be [low, high] with {} ≤ low ≤ high ≤ {}, got [{}, {}]",
+                    num(lo),
+                    num(hi),
+                    num(v[0]),
+                    num(v[1])
                 ),
             );
         }
@@ -253,7 +320,25 @@ impl Checker<'_> {
     /// Numbers of the scenario file itself.
     fn scalars(&mut self) {
         let s = &self.ls.scenario;
-        if s.name.trim().is_empty() {
+        if let Some(c) = s.name.chars().find(|c| c.is_control()) {
+            self.fail(
+                "name",
+                format!(
+                    "must not contain control characters (it names the output folder), found {:?}",
+                    c
+                ),
+            );
+        } else if s.name.chars().count() > MAX_NAME_CHARS || s.name.len() > MAX_NAME_BYTES {
+            self.fail(
+                "name",
+                format!(
+                    "is {} characters ({} bytes) long; at most {MAX_NAME_CHARS} characters and \
+                     {MAX_NAME_BYTES} bytes (it names the output folder)",
+                    s.name.chars().count(),
+                    s.name.len()
+                ),
+            );
+        } else if s.name.trim().is_empty() {
             self.fail("name", "must not be empty (it names the output folder)");
         } else if s.name.contains(['/', '\\']) || s.name == "." || s.name == ".." {
             self.fail(
@@ -265,7 +350,7 @@ impl Checker<'_> {
         if self.positive("duration", s.duration, " s") && dt_ok && s.duration < s.dt {
             self.fail(
                 "duration",
-                format!("is shorter than one step (dt = {} s)", s.dt),
+                format!("is shorter than one step (dt = {} s)", num(s.dt)),
             );
         }
         if s.physics_hz == 0 {
@@ -275,8 +360,8 @@ impl Checker<'_> {
                 "physics_hz",
                 format!(
                     "gives {} substeps per control step of dt = {} s; need at least 1",
-                    s.physics_hz as f64 * s.dt,
-                    s.dt
+                    num(s.physics_hz as f64 * s.dt),
+                    num(s.dt)
                 ),
             );
         }
@@ -305,8 +390,8 @@ impl Checker<'_> {
                 "task.cruise_speed",
                 format!(
                     "{} m/s is faster than the wheels can go (robot.max_wheel_speed × robot.wheel_radius = {} m/s)",
-                    t.cruise_speed,
-                    r.max_wheel_speed * r.wheel_radius
+                    num(t.cruise_speed),
+                    num(r.max_wheel_speed * r.wheel_radius)
                 ),
             );
         }
@@ -330,7 +415,7 @@ impl Checker<'_> {
         if !(c.drop_rate.is_finite() && (0.0..=1.0).contains(&c.drop_rate)) {
             self.fail(
                 "camera.drop_rate",
-                format!("must be a probability in [0, 1], got {}", c.drop_rate),
+                format!("must be a probability in [0, 1], got {}", num(c.drop_rate)),
             );
         }
         self.non_negative("camera.blur", c.blur, " pixels");
@@ -354,7 +439,7 @@ impl Checker<'_> {
         if !(rt.is_finite() && rt > 0.0 && rt <= 1.0) {
             self.fail(
                 "filter.resample_threshold",
-                format!("must be a fraction of N in (0, 1], got {rt}"),
+                format!("must be a fraction of N in (0, 1], got {}", num(rt)),
             );
         }
         self.non_negative("filter.wheel_speed_noise", fl.wheel_speed_noise, " rad/s");
@@ -389,7 +474,7 @@ impl Checker<'_> {
         if !(0.0..=1.0).contains(&sw.fault_free_fraction) {
             self.fail(
                 "sweep.fault_free_fraction",
-                format!("must be in [0, 1], got {}", sw.fault_free_fraction),
+                format!("must be in [0, 1], got {}", num(sw.fault_free_fraction)),
             );
         }
         if sw.kinds.is_empty() && sw.fault_free_fraction < 1.0 {
@@ -434,7 +519,7 @@ impl Checker<'_> {
             } else if !(v > 0.0 && v < 1.0) {
                 self.fail(
                     "detector.false_alarm",
-                    format!("must be a probability in (0, 1), got {v}"),
+                    format!("must be a probability in (0, 1), got {}", num(v)),
                 );
             }
         }
@@ -489,7 +574,11 @@ impl Checker<'_> {
             if t.is_finite() && run.is_finite() && t >= run {
                 self.fail(
                     &key("start"),
-                    format!("{t} s is not before the end of the run (duration = {run} s)"),
+                    format!(
+                        "{} s is not before the end of the run (duration = {} s)",
+                        num(t),
+                        num(run)
+                    ),
                 );
             }
         }
@@ -510,6 +599,7 @@ impl Checker<'_> {
                 text: ls.text.clone(),
                 src: ls.source.clone(),
                 bbox: None,
+                slack: 0.0,
             });
         }
         for (k, rel) in ls.scenario.floor.zones.iter().enumerate() {
@@ -543,14 +633,16 @@ impl Checker<'_> {
                     text: text.clone(),
                     src: src.clone(),
                     bbox: None,
+                    slack: 0.0,
                 });
             }
         }
         out
     }
 
-    /// Check one zone; its bounding box when the geometry is valid.
-    fn zone(&mut self, z: &ZoneEntry) -> Option<[f64; 4]> {
+    /// Check one zone; its bounding box (and how far it may pass the map edge) when
+    /// the geometry is valid.
+    fn zone(&mut self, z: &ZoneEntry) -> Option<([f64; 4], f64)> {
         let s = &z.spec;
         let shape = s.shape;
         let before = self.errors.len();
@@ -608,7 +700,7 @@ impl Checker<'_> {
             if let Some(v) = v
                 && !(v.is_finite() && v >= 0.0)
             {
-                errors.push(z.err(k, format!("friction must be ≥ 0, got {v}")));
+                errors.push(z.err(k, format!("friction must be ≥ 0, got {}", num(v))));
             }
         };
         mu("friction", s.friction, &mut self.errors);
@@ -619,7 +711,11 @@ impl Checker<'_> {
         {
             let e = z.err(
                 "active",
-                format!("window [t0, t1] must have t1 > t0, got [{t0}, {t1}]"),
+                format!(
+                    "window [t0, t1] must have t1 > t0, got [{}, {}]",
+                    num(t0),
+                    num(t1)
+                ),
             );
             self.errors.push(e);
         }
@@ -632,7 +728,8 @@ impl Checker<'_> {
                 "incline",
                 format!(
                     "needs a finite direction and 0 ≤ angle < π/2 rad, got direction {}, angle {}",
-                    inc.direction, inc.angle
+                    num(inc.direction),
+                    num(inc.angle)
                 ),
             );
             self.errors.push(e);
@@ -646,7 +743,7 @@ impl Checker<'_> {
                     self.errors.push(z.err("points", format!("polygon {msg}")));
                     None
                 }
-                None => Some(bbox_of(p)),
+                None => Some((bbox_of(p), 0.0)),
             }),
             ZoneShape::Circle => match (s.center, s.radius) {
                 (Some(c), Some(r)) => {
@@ -657,17 +754,17 @@ impl Checker<'_> {
                     }
                     if !(r.is_finite() && r > 0.0) {
                         self.errors
-                            .push(z.err("radius", format!("must be > 0 m, got {r}")));
+                            .push(z.err("radius", format!("must be > 0 m, got {}", num(r))));
                         ok = false;
                     }
-                    ok.then(|| [c[0] - r, c[1] - r, c[0] + r, c[1] + r])
+                    ok.then(|| ([c[0] - r, c[1] - r, c[0] + r, c[1] + r], 0.0))
                 }
                 _ => None,
             },
             ZoneShape::Rect => match (s.min, s.max) {
                 (Some(a), Some(b)) => {
                     if finite_all(&a) && finite_all(&b) && a[0] < b[0] && a[1] < b[1] {
-                        Some([a[0], a[1], b[0], b[1]])
+                        Some(([a[0], a[1], b[0], b[1]], 0.0))
                     } else {
                         self.errors.push(z.err(
                             "max",
@@ -683,8 +780,8 @@ impl Checker<'_> {
         (self.errors.len() == before).then_some(bbox).flatten()
     }
 
-    /// Load a mask zone's YAML and image; its bounding box.
-    fn mask(&mut self, z: &ZoneEntry, yaml: &Path) -> Option<[f64; 4]> {
+    /// Load a mask zone's YAML and image; its bounding box and cell size.
+    fn mask(&mut self, z: &ZoneEntry, yaml: &Path) -> Option<([f64; 4], f64)> {
         if let Err(e) = z.src.read(yaml, MAX_TEXT_BYTES) {
             let shown = z.src.display(yaml);
             let wrapped = z
@@ -696,20 +793,24 @@ impl Checker<'_> {
             self.errors.push(wrapped);
             return None;
         }
-        let p = match map::read_yaml(&z.src, yaml) {
-            Ok(p) => p,
+        let p = match map::read_yaml_warn(&z.src, yaml) {
+            Ok((p, warnings)) => {
+                self.warnings.extend(warnings);
+                p
+            }
             Err(e) => {
                 self.errors.push(e);
                 return None;
             }
         };
         let img = self.image(&z.src, &p.image, &z.src.display(yaml))?;
-        Some([
+        let bbox = [
             p.origin[0],
             p.origin[1],
             p.origin[0] + img.width() as f64 * p.resolution,
             p.origin[1] + img.height() as f64 * p.resolution,
-        ])
+        ];
+        Some((bbox, p.resolution))
     }
 
     /// Decode an image named by key `image` of `named_by`, with context on failure.
@@ -745,8 +846,18 @@ impl Checker<'_> {
             self.errors.push(wrapped);
             return None;
         }
-        let p = match map::map_params(spec, &ls.source, &ls.file) {
-            Ok(p) => p,
+        let p = match map::map_params_warn(spec, &ls.source, &ls.file) {
+            Ok((p, warnings)) => {
+                let here = |w: ConfigError| {
+                    if w.file == ls.file {
+                        w.located(&ls.text)
+                    } else {
+                        w
+                    }
+                };
+                self.warnings.extend(warnings.into_iter().map(here));
+                p
+            }
             Err(e) => {
                 let e = if e.file == ls.file {
                     e.located(&ls.text)
@@ -774,11 +885,17 @@ impl Checker<'_> {
         Some(map::grid_from_image(&img, &p))
     }
 
-    /// Zones, start and goal against the map.
+    /// Zones, start and goal against the map. One rule for every shape: a zone may
+    /// pass the map edge by at most a cell (the map's, or a mask's own if coarser).
     fn placement(&mut self, grid: &OccupancyGrid, zones: &[ZoneEntry]) {
         let b = grid.bounds();
-        let tol = grid.resolution;
-        let bounds = format!("[{}, {}] × [{}, {}] m", b[0], b[2], b[1], b[3]);
+        let bounds = format!(
+            "[{}, {}] × [{}, {}] m",
+            num(b[0]),
+            num(b[2]),
+            num(b[1]),
+            num(b[3])
+        );
         for z in zones {
             let Some(bb) = z.bbox else { continue };
             let key = match z.spec.shape {
@@ -787,18 +904,22 @@ impl Checker<'_> {
                 ZoneShape::Rect => "min",
                 ZoneShape::Mask => "yaml",
             };
+            let tol = grid.resolution.max(z.slack) * (1.0 + 1e-9);
             let disjoint = bb[2] <= b[0] || bb[0] >= b[2] || bb[3] <= b[1] || bb[1] >= b[3];
             let sticks_out = bb[0] < b[0] - tol
                 || bb[1] < b[1] - tol
                 || bb[2] > b[2] + tol
                 || bb[3] > b[3] + tol;
-            if disjoint || (sticks_out && z.spec.shape != ZoneShape::Mask) {
+            if disjoint || sticks_out {
                 let what = if disjoint { "lies" } else { "extends" };
                 let e = z.err(
                     key,
                     format!(
                         "zone {what} outside the map {bounds} (zone spans [{}, {}] × [{}, {}] m)",
-                        bb[0], bb[2], bb[1], bb[3]
+                        num(bb[0]),
+                        num(bb[2]),
+                        num(bb[1]),
+                        num(bb[3])
                     ),
                 );
                 self.errors.push(e);
@@ -816,7 +937,10 @@ impl Checker<'_> {
                 continue;
             }
             let Some((i, j)) = grid.world_to_cell(x, y) else {
-                self.fail(key, format!("({x}, {y}) is outside the map {bounds}"));
+                self.fail(
+                    key,
+                    format!("({}, {}) is outside the map {bounds}", num(x), num(y)),
+                );
                 continue;
             };
             if grid.blocked(i, j, unknown) {
@@ -899,6 +1023,8 @@ impl Checker<'_> {
             clearance_cap: cap,
         };
         Report {
+            budget: Budget::of(s, g.values.len() as f64),
+            warnings: Vec::new(),
             file: self.ls.file.clone(),
             name: s.name.clone(),
             seed: s.seed,

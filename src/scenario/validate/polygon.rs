@@ -30,6 +30,11 @@ pub fn problem(p: &[[f64; 2]]) -> Option<String> {
             });
         }
     }
+    if collinear(p) {
+        return Some(format!(
+            "is degenerate (zero area): all {n} points lie on one line"
+        ));
+    }
     let edge = |i: usize| (p[i], p[(i + 1) % n]);
     for i in 0..n {
         for j in i + 1..n {
@@ -52,9 +57,21 @@ pub fn problem(p: &[[f64; 2]]) -> Option<String> {
         }
     }
     if crate::world::friction::polygon_area(p) == 0.0 {
-        return Some("has zero area".into());
+        return Some("is degenerate (zero area)".into());
     }
     None
+}
+
+/// Whether every point lies on the line through the first point and the one
+/// farthest from it (to a relative 1e-9 of that distance).
+fn collinear(p: &[[f64; 2]]) -> bool {
+    let a = p[0];
+    let d2 = |q: &[f64; 2]| (q[0] - a[0]).powi(2) + (q[1] - a[1]).powi(2);
+    let Some(b) = p.iter().max_by(|x, y| d2(x).total_cmp(&d2(y))) else {
+        return true;
+    };
+    let len2 = d2(b);
+    len2 == 0.0 || p.iter().all(|&q| orient(a, *b, q).abs() <= 1e-9 * len2)
 }
 
 /// Most vertices accepted (the check is quadratic).
@@ -115,7 +132,9 @@ mod tests {
         let spike = [[0.0, 0.0], [2.0, 0.0], [1.0, 0.0], [1.0, 1.0]];
         assert!(problem(&spike).is_some());
         let flat = [[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]];
-        assert!(problem(&flat).is_some());
+        assert!(problem(&flat).unwrap().contains("degenerate (zero area)"));
+        let diagonal = [[0.0, 0.0], [3.0, 3.0], [1.0, 1.0], [2.0, 2.0]];
+        assert!(problem(&diagonal).unwrap().contains("degenerate (zero area)"));
         // A concave (L-shaped) polygon is fine.
         let l = [
             [0.0, 0.0],

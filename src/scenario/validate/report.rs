@@ -1,6 +1,7 @@
 //! The one-screen summary `slipwatch check` prints for a valid scenario.
 
-use crate::scenario::{FaultKind, Incline, TimeSpec, UnknownAs, WheelSel, ZoneShape};
+use super::budget::{Budget, bytes, num};
+use crate::scenario::{ConfigError, FaultKind, Incline, TimeSpec, UnknownAs, WheelSel, ZoneShape};
 use crate::world::friction::shape_name;
 use std::fmt;
 use std::path::PathBuf;
@@ -21,6 +22,10 @@ pub struct Report {
     pub robot_radius: f64,
     pub start: PointSummary,
     pub goal: PointSummary,
+    /// What one run costs (checked against the limits).
+    pub budget: Budget,
+    /// Problems that do not stop a run, each with file, key and line.
+    pub warnings: Vec<ConfigError>,
 }
 
 #[derive(Debug, Clone)]
@@ -150,10 +155,19 @@ impl fmt::Display for Report {
             f,
             "  run     seed {}, dt {} s, duration {} s ({} steps), physics {} Hz",
             self.seed,
-            self.dt,
-            self.duration,
-            (self.duration / self.dt).round(),
+            num(self.dt),
+            num(self.duration),
+            num((self.duration / self.dt).round()),
             self.physics_hz
+        )?;
+        let b = &self.budget;
+        writeln!(
+            f,
+            "  cost    {} substeps, {} particle updates, {} frame files, ~{} of memory",
+            num(b.substeps),
+            num(b.particle_steps),
+            num(b.frames),
+            bytes(b.memory_bytes)
         )?;
         writeln!(
             f,
