@@ -377,3 +377,177 @@ fn images_over_the_limits_are_refused_clearly() {
     let e = map::decode_image_bytes(Path::new("empty.pgm"), b"P5\n0 4\n255\n").unwrap_err();
     assert!(e.to_string().contains("empty.pgm"), "{e}");
 }
+
+/// Issue 12 item 11: a 16-bit image is thresholded at its full depth. Shades 0.3499 and
+/// 0.3501 straddle occupied_thresh 0.65 (occ = 0.6501 / 0.6499); cut to 8 bits both
+/// become 89/255 and read occupied (66.7 % instead of 33.3 %).
+#[test]
+fn sixteen_bit_images_keep_their_depth() {
+    let shades = [0.3499f64, 0.3501, 1.0];
+    let mut img = image::ImageBuffer::<image::Luma<u16>, Vec<u16>>::new(3, 1);
+    for (i, s) in shades.iter().enumerate() {
+        img.put_pixel(i as u32, 0, image::Luma([(s * 65535.0).round() as u16]));
+    }
+    let mut bytes = std::io::Cursor::new(Vec::new());
+    DynamicImage::ImageLuma16(img.clone())
+        .write_to(&mut bytes, image::ImageFormat::Png)
+        .unwrap();
+    let bytes = bytes.into_inner();
+    let decoded = map::decode_image_bytes(Path::new("deep.png"), &bytes).unwrap();
+    assert_eq!(decoded.color(), image::ColorType::L16);
+    let g = map::grid_from_image(&decoded, &params(MapMode::Trinary));
+    assert_eq!([g.value(0, 0), g.value(1, 0), g.value(2, 0)], [100, -1, 0]);
+    let (_, occupied, _) = g.counts();
+    assert_eq!(occupied, 1, "one of three cells occupied (33.3 %)");
+    // The same with an alpha channel and colour (RGBA16), and in scale mode.
+    let rgba = DynamicImage::ImageLuma16(img).to_rgba16();
+    let g = map::grid_from_image(&DynamicImage::ImageRgba16(rgba), &params(MapMode::Scale));
+    assert_eq!(g.value(0, 0), 100);
+    assert_eq!(g.value(1, 0), rule_scale(0.6499_f64.min(1.0 - 0.3501)));
+}
+
+/// map_server scale rule for an opaque pixel of occupancy `occ` (defaults 0.65 / 0.25).
+fn rule_scale(occ: f64) -> i8 {
+    ((occ - 0.25) / (0.65 - 0.25) * 100.0).round_ties_even() as i8
+}
+
+/// Item 11: BMP and JPEG maps are read (map_server reads them through GraphicsMagick).
+#[test]
+fn bmp_and_jpeg_maps_load() {
+    let pgm = std::fs::read(root().join("maps/shelves.pgm")).unwrap();
+    let reference = map::decode_image_bytes(Path::new("shelves.pgm"), &pgm).unwrap();
+    let p = params(MapMode::Trinary);
+    let want = map::grid_from_image(&reference, &p);
+    let dir = tempfile::tempdir().unwrap();
+    for (name, format) in [
+        ("shelves.bmp", image::ImageFormat::Bmp),
+        ("shelves.jpg", image::ImageFormat::Jpeg),
+    ] {
+        reference
+            .to_rgb8()
+            .save_with_format(dir.path().join(name), format)
+            .unwrap();
+        let yaml = format!(
+            "image: {name}\nresolution: 0.05\norigin: [0.0, 0.0, 0.0]\nnegate: 0\n\
+             occupied_thresh: 0.65\nfree_thresh: 0.25\n"
+        );
+        let yaml_name = format!("{name}.yaml");
+        std::fs::write(dir.path().join(&yaml_name), yaml).unwrap();
+        let src = Source::Dir(dir.path().to_path_buf());
+        let mp = map::read_yaml(&src, Path::new(&yaml_name)).unwrap();
+        let g = map::load_grid(&src, &mp).unwrap();
+        assert_eq!((g.width, g.height), (want.width, want.height), "{name}");
+        let same = g
+            .values
+            .iter()
+            .zip(&want.values)
+            .filter(|(a, b)| a == b)
+            .count();
+        let frac = same as f64 / want.values.len() as f64;
+        // BMP is lossless; JPEG blurs edges of a black-and-white map by a pixel at most.
+        let need = if format == image::ImageFormat::Bmp { 1.0 } else { 0.98 };
+        assert!(frac >= need, "{name}: {:.4} of cells as in the PGM", frac);
+    }
+}
+
+/// Item 10: `negate` as yaml-cpp converts it: integers and YAML booleans, quoted or not.
+#[test]
+fn negate_spellings_follow_map_server() {
+    for (value, negated) in [
+        ("0", false),
+        ("1", true),
+        ("\"0\"", false),
+        ("\"1\"", true),
+        ("true", true),
+        ("false", false),
+        ("\"true\"", true),
+        ("'false'", false),
+        ("yes", true),
+        ("\"no\"", false),
+        ("On", true),
+        ("OFF", false),
+        ("2", true),
+    ] {
+        let text = format!("image: m.pgm\nresolution: 0.05\norigin: [0, 0, 0]\nnegate: {value}\n");
+        let p = map::parse_map_yaml(Path::new("m.yaml"), &text, Path::new(""))
+            .unwrap_or_else(|e| panic!("negate: {value}: {e}"));
+        assert_eq!(p.negate, negated, "negate: {value}");
+    }
+    for value in ["maybe", "0.5", "\"\"", "[1]"] {
+        let text = format!("image: m.pgm\nresolution: 0.05\norigin: [0, 0, 0]\nnegate: {value}\n");
+        let e = map::parse_map_yaml(Path::new("m.yaml"), &text, Path::new("")).unwrap_err();
+        let msg = e.to_string();
+        assert!(msg.starts_with("m.yaml:4: key `negate`"), "negate: {value}: {msg}");
+        assert!(!msg.contains("enum") && !msg.contains("Option<"), "{msg}");
+    }
+}
+
+/// Item 11: mask zones follow the mask YAML's mode, thresholds and negate, with
+/// map_server's channel mean and alpha; unknown mask cells leave the floor nominal.
+#[test]
+fn mask_zones_follow_map_server_rules() {
+    use slipwatch::scenario::LoadedScenario;
+    use slipwatch::world::World;
+    let dir = tempfile::tempdir().unwrap();
+    // The floor: an 8 × 8 m free map.
+    let floor = RgbaImage::from_pixel(8, 8, Rgba([255, 255, 255, 255]));
+    std::fs::write(dir.path().join("floor.png"), png(&floor)).unwrap();
+    // The mask, 1 m cells; image row 0 is the top (y ∈ [1, 2]), row 1 is y ∈ [0, 1].
+    let mut mask = RgbaImage::new(4, 2);
+    mask.put_pixel(0, 1, Rgba([0, 0, 0, 255])); // black
+    mask.put_pixel(1, 1, Rgba([255, 255, 255, 255])); // white
+    mask.put_pixel(2, 1, Rgba([255, 0, 0, 255])); // red: channel mean 85 (luma 76)
+    mask.put_pixel(3, 1, Rgba([128, 128, 128, 255])); // grey
+    mask.put_pixel(0, 0, Rgba([255, 255, 255, 0])); // transparent white
+    mask.put_pixel(1, 0, Rgba([0, 0, 0, 128])); // half-transparent black
+    mask.put_pixel(2, 0, Rgba([0, 0, 0, 255]));
+    mask.put_pixel(3, 0, Rgba([0, 0, 0, 255]));
+    std::fs::write(dir.path().join("mask.png"), png(&mask)).unwrap();
+    let (black, white, nominal) = (0.1, 0.7, 0.8);
+    let mu = |yaml: &str| -> [f64; 6] {
+        std::fs::write(dir.path().join("mask.yaml"), yaml).unwrap();
+        let text = format!(
+            "name = \"m\"\n[map]\nimage = \"floor.png\"\nresolution = 1.0\n\
+             [task]\nstart = [6.5, 6.5, 0.0]\ngoal = [6.5, 4.5]\n\
+             [floor]\nfriction = {nominal}\n[[floor.zone]]\nshape = \"mask\"\nyaml = \"mask.yaml\"\n\
+             friction_black = {black}\nfriction_white = {white}\n"
+        );
+        let ls = LoadedScenario::from_text(
+            dir.path().join("m.toml"),
+            Source::Dir(dir.path().to_path_buf()),
+            text,
+        )
+        .unwrap();
+        let w = World::build(&ls).unwrap();
+        let at = |x: f64, y: f64| w.friction.mu(x, y, 0.0);
+        [
+            at(0.5, 0.5),
+            at(1.5, 0.5),
+            at(2.5, 0.5),
+            at(3.5, 0.5),
+            at(0.5, 1.5),
+            at(1.5, 1.5),
+        ]
+    };
+    let lerp = |v: f64| white + (black - white) * v / 100.0;
+    let close = |a: [f64; 6], b: [f64; 6]| {
+        a.iter().zip(&b).all(|(x, y)| (x - y).abs() < 1e-6)
+    };
+    let base = "resolution: 1.0\norigin: [0.0, 0.0, 0.0]\nimage: mask.png\n";
+    // trinary (default thresholds 0.65 / 0.25) averages alpha in as a fourth channel:
+    // red (255,0,0,255) → occ 0.5 and grey → occ 0.37: unknown; transparent white →
+    // occ 0.25: unknown; (0,0,0,128) → occ 0.87: occupied.
+    let t = mu(&format!("{base}mode: trinary\n"));
+    assert!(close(t, [black, white, nominal, nominal, nominal, black]), "{t:?}");
+    // scale with thresholds 1 / 0: linear in occupancy (red by its channel mean 85, not
+    // its luma 76); non-opaque pixels unknown.
+    let s = mu(&format!("{base}mode: scale\noccupied_thresh: 1.0\nfree_thresh: 0.0\n"));
+    let red = lerp((100.0f64 * (1.0 - 85.0 / 255.0)).round());
+    let grey = lerp((100.0f64 * (1.0 - 128.0 / 255.0)).round());
+    assert!(close(s, [black, white, red, grey, nominal, nominal]), "{s:?}");
+    // negate swaps black and white.
+    let n = mu(&format!(
+        "{base}mode: scale\noccupied_thresh: 1.0\nfree_thresh: 0.0\nnegate: 1\n"
+    ));
+    assert_eq!([n[0], n[1]], [white, black].map(|v: f64| v as f32 as f64), "{n:?}");
+}

@@ -56,7 +56,10 @@ pub fn run_command(scenario: Option<&Path>, o: &RunOverrides) -> u8 {
         ls.scenario.output.frames = f;
     }
     let world = match validate::validate(&ls) {
-        Ok((world, _report)) => world,
+        Ok((world, report)) => {
+            validate::print_warnings(&report.warnings);
+            world
+        }
         Err(errors) => {
             for e in errors {
                 eprintln!("error: {e}");
