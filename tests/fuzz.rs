@@ -234,3 +234,292 @@ proptest! {
         }
     }
 }
+
+// ---------------------------------------------------------------------------
+// Time-bounded mutation of real files (issue 12, "Done when"): the maps and
+// scenarios in maps/ and, when present, the Nav2 maps of ../shared/maps/nav2,
+// mutated byte- and token-wise and fed to the parsers and validation. Each
+// case runs on a worker thread under a deadline, so a hang fails the test
+// (naming the input) instead of stalling the suite. `SLIPWATCH_FUZZ_SECS`
+// lengthens the run (default 3 s per test), `SLIPWATCH_FUZZ_SEED` changes it.
+
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+
+/// Longest a single case may take before it counts as a hang.
+const CASE_DEADLINE: Duration = Duration::from_secs(20);
+
+/// SplitMix64: a small seeded generator for picking mutations.
+struct Mix(u64);
+impl Mix {
+    fn next(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    }
+    fn below(&mut self, n: usize) -> usize {
+        (self.next() % n.max(1) as u64) as usize
+    }
+}
+
+fn fuzz_budget() -> Duration {
+    let secs = std::env::var("SLIPWATCH_FUZZ_SECS")
+        .ok()
+        .and_then(|s| s.parse::<f64>().ok())
+        .unwrap_or(3.0);
+    Duration::from_secs_f64(secs.clamp(0.1, 3600.0))
+}
+
+fn fuzz_seed() -> u64 {
+    std::env::var("SLIPWATCH_FUZZ_SEED")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(12)
+}
+
+/// Mutate `base`: byte flips, token insertions, deletions, duplications, truncation.
+fn mutate_bytes(base: &[u8], rng: &mut Mix, tokens: &[&[u8]]) -> Vec<u8> {
+    let mut b = base.to_vec();
+    for _ in 0..1 + rng.below(4) {
+        let at = rng.below(b.len() + 1);
+        match rng.below(6) {
+            0 if !b.is_empty() => {
+                let i = at.min(b.len() - 1);
+                b[i] ^= 1 << rng.below(8);
+            }
+            1 => {
+                let t = tokens[rng.below(tokens.len())];
+                b.splice(at..at, t.iter().copied());
+            }
+            2 => {
+                let end = (at + 1 + rng.below(64)).min(b.len());
+                b.drain(at.min(end)..end);
+            }
+            3 => {
+                let end = (at + 1 + rng.below(256)).min(b.len());
+                let piece = b[at.min(end)..end].to_vec();
+                b.splice(at..at, piece);
+            }
+            4 => b.truncate(at),
+            _ if !b.is_empty() => {
+                let i = at.min(b.len() - 1);
+                b[i] = rng.next() as u8;
+            }
+            _ => {}
+        }
+    }
+    b
+}
+
+const YAML_TOKENS: &[&[u8]] = &[
+    b": ", b"\n", b"- ", b"[", b"]", b"{", b"}", b",", b"\"", b"'", b"#", b"&a ", b"*a", b"!!str ",
+    b"---\n", b"...\n", b"~", b"null", b"-1", b"0", b"1e309", b".nan", b".inf", b"true", b"\"0\"",
+    b"yes", b"  ", b"\t", b"map_id: x\n", b"mode: scale\n", b"mode: raw\n", b"negate: 1\n",
+    b"origin: [0, 0, 0.0005]\n", b"origin: [0, 0, 0.5]\n", b"resolution: 1e-300\n",
+    b"resolution: 1e300\n", b"image: \n", b"image: /dev/null\n", b"image: ../nope.pgm\n",
+    b"occupied_thresh: 2\n", b"free_thresh: -1\n", b"? [a]\n: 1\n", b"\xff\xfe", b"\0",
+];
+
+const IMAGE_TOKENS: &[&[u8]] = &[
+    b"\0", b"\xff", b"P5\n", b"65535\n", b"99999 99999\n", b"\n", b"#", b"IHDR", b"IDAT",
+    b"IEND", b"\x89PNG\r\n\x1a\n", b"BM", b"\xff\xd8\xff",
+];
+
+const TOML_TOKENS: &[&[u8]] = &[
+    b"[", b"]", b"[[", b"]]", b"=", b"\"", b",", b"\n", b"#", b"1e300", b"-1", b"0", b"nan",
+    b"inf", b"[1.0, 2.0, 3.0]", b"\"random\"", b"duration = 1e9\n", b"physics_hz = 10000000\n",
+    b"[filter]\nparticles = 1000000000\n", b"dt = 1e20\n", b"name = \"a\\nb\"\n",
+    b"[[floor.zone]]\nshape = \"polygon\"\nfriction = 0.1\npoints = [[0,0],[1,1],[2,2]]\n",
+    b"[[floor.zone]]\nshape = \"mask\"\nyaml = \"m.yaml\"\nfriction_black = 0\nfriction_white = 1\n",
+];
+
+/// A real map: its YAML text, its image bytes and the image's file name.
+struct RealMap {
+    name: String,
+    yaml: Vec<u8>,
+    image: Vec<u8>,
+    image_name: String,
+}
+
+fn real_maps() -> Vec<RealMap> {
+    let mut dirs = vec![maps()];
+    match slipwatch::shared_data::nav2_maps(Path::new(env!("CARGO_MANIFEST_DIR"))) {
+        Some(d) => dirs.push(d),
+        None => slipwatch::shared_data::report_skip("fuzzing the Nav2 maps (maps/ only)"),
+    }
+    let mut out = Vec::new();
+    for dir in dirs {
+        let mut entries: Vec<PathBuf> = std::fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .filter(|p| p.extension().is_some_and(|e| e == "yaml"))
+            .collect();
+        entries.sort();
+        for yaml_path in entries {
+            let yaml = std::fs::read(&yaml_path).unwrap();
+            let text = String::from_utf8_lossy(&yaml);
+            let Ok(p) = map::parse_map_yaml(&yaml_path, &text, Path::new("")) else {
+                continue;
+            };
+            let image = std::fs::read(dir.join(&p.image)).unwrap();
+            out.push(RealMap {
+                name: yaml_path.display().to_string(),
+                yaml,
+                image,
+                image_name: p.image.display().to_string(),
+            });
+        }
+    }
+    assert!(out.len() >= 3, "only {} real maps found", out.len());
+    out
+}
+
+/// Run `cases` (each a closure over a fresh temporary folder) on a worker thread until
+/// the time budget is spent; fail on a panic or on a case past the deadline.
+fn fuzz_for<F>(what: &str, mut next_case: F)
+where
+    F: FnMut(&mut Mix) -> (String, Box<dyn FnOnce(&Path) + Send>),
+{
+    let budget = fuzz_budget();
+    let seed = fuzz_seed();
+    let mut rng = Mix(seed ^ what.bytes().fold(0u64, |h, b| h.wrapping_mul(31) ^ b as u64));
+    let dir = tempfile::tempdir().unwrap();
+    let (tx, rx) = mpsc::channel::<(String, Box<dyn FnOnce(&Path) + Send>)>();
+    let (done_tx, done_rx) = mpsc::channel::<Result<(), String>>();
+    let work = dir.path().to_path_buf();
+    let worker = std::thread::spawn(move || {
+        for (label, case) in rx {
+            let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| case(&work)));
+            let failed = r.is_err();
+            let _ = done_tx.send(r.map_err(|_| label));
+            if failed {
+                return;
+            }
+        }
+    });
+    let t0 = Instant::now();
+    let mut n = 0;
+    while t0.elapsed() < budget {
+        let (label, case) = next_case(&mut rng);
+        tx.send((label.clone(), case)).unwrap();
+        match done_rx.recv_timeout(CASE_DEADLINE) {
+            Ok(Ok(())) => n += 1,
+            Ok(Err(label)) => panic!("{what}: panicked on {label} (seed {seed})"),
+            Err(_) => panic!("{what}: {label} took over {CASE_DEADLINE:?} (seed {seed}): a hang"),
+        }
+    }
+    drop(tx);
+    worker.join().unwrap();
+    eprintln!("{what}: {n} mutated inputs in {:.1} s, seed {seed}", t0.elapsed().as_secs_f64());
+    assert!(n > 0);
+}
+
+#[test]
+fn real_map_yamls_survive_mutation_for_a_while() {
+    let maps = real_maps();
+    fuzz_for("map YAML", |rng| {
+        let m = &maps[rng.below(maps.len())];
+        let yaml = mutate_bytes(&m.yaml, rng, YAML_TOKENS);
+        let image = m.image.clone();
+        let image_name = m.image_name.clone();
+        let label = format!("{} mutated to {:?}", m.name, String::from_utf8_lossy(&yaml));
+        (
+            label,
+            Box::new(move |dir: &Path| {
+                std::fs::write(dir.join("m.yaml"), &yaml).unwrap();
+                let _ = std::fs::create_dir_all(dir.join(&image_name).parent().unwrap());
+                std::fs::write(dir.join(&image_name), &image).unwrap();
+                let src = Source::Dir(dir.to_path_buf());
+                if let Ok((p, _warnings)) = map::read_yaml_warn(&src, Path::new("m.yaml")) {
+                    if let Ok(img) = map::decode_image(&src, &p.image) {
+                        let g = map::grid_from_image(&img, &p);
+                        assert_eq!(g.values.len(), g.width * g.height);
+                    }
+                }
+            }),
+        )
+    });
+}
+
+#[test]
+fn real_map_images_survive_mutation_for_a_while() {
+    let maps = real_maps();
+    fuzz_for("map image", |rng| {
+        let m = &maps[rng.below(maps.len())];
+        let image = mutate_bytes(&m.image, rng, IMAGE_TOKENS);
+        let label = format!("{} ({} bytes, mutated)", m.image_name, image.len());
+        let mode = [MapMode::Trinary, MapMode::Scale, MapMode::Raw][rng.below(3)];
+        (
+            label,
+            Box::new(move |_dir: &Path| {
+                if let Ok(img) = map::decode_image_bytes(Path::new("m.img"), &image) {
+                    let p = MapParams {
+                        image: PathBuf::new(),
+                        resolution: 0.05,
+                        origin: [0.0; 3],
+                        negate: false,
+                        occupied_thresh: 0.65,
+                        free_thresh: 0.25,
+                        mode,
+                    };
+                    let g = map::grid_from_image(&img, &p);
+                    assert_eq!(g.values.len(), img.width() as usize * img.height() as usize);
+                }
+            }),
+        )
+    });
+}
+
+#[test]
+fn scenarios_on_real_maps_survive_mutation_for_a_while() {
+    let maps = real_maps();
+    let scenarios: Vec<Vec<u8>> = ["default.toml", "office.toml"]
+        .iter()
+        .map(|n| std::fs::read(self::maps().join(n)).unwrap())
+        .collect();
+    fuzz_for("scenario", |rng| {
+        let m = &maps[rng.below(maps.len())];
+        // A shipped scenario moved onto this map (or one of its zones' masks).
+        let base = String::from_utf8_lossy(&scenarios[rng.below(scenarios.len())])
+            .replace("shelves.yaml", "m.yaml")
+            .replace("office.yaml", "m.yaml")
+            .replace("office_mask.yaml", "mask.yaml");
+        let text = mutate_bytes(base.as_bytes(), rng, TOML_TOKENS);
+        let yaml = if rng.below(3) == 0 {
+            mutate_bytes(&m.yaml, rng, YAML_TOKENS)
+        } else {
+            m.yaml.clone()
+        };
+        let image = m.image.clone();
+        let image_name = m.image_name.clone();
+        let label = format!(
+            "scenario {:?} on {}",
+            String::from_utf8_lossy(&text),
+            m.name
+        );
+        (
+            label,
+            Box::new(move |dir: &Path| {
+                std::fs::write(dir.join("m.yaml"), &yaml).unwrap();
+                std::fs::write(dir.join("mask.yaml"), &yaml).unwrap();
+                let _ = std::fs::create_dir_all(dir.join(&image_name).parent().unwrap());
+                std::fs::write(dir.join(&image_name), &image).unwrap();
+                let text = String::from_utf8_lossy(&text).into_owned();
+                let ls = LoadedScenario::from_text(
+                    dir.join("s.toml"),
+                    Source::Dir(dir.to_path_buf()),
+                    text,
+                );
+                if let Ok(ls) = ls
+                    && let Ok((_, report)) = validate(&ls)
+                {
+                    // What passes validation fits the limits.
+                    assert!(report.budget.steps <= 1e6 && report.budget.memory_bytes <= 4.3e9);
+                    let _ = report.to_string();
+                }
+            }),
+        )
+    });
+}
