@@ -304,48 +304,127 @@ const BAD: &[(&str, &[&str])] = &[
     ),
     (
         "endless_duration.toml",
-        &["endless_duration.toml:3:", "key `duration`", "1e301 control steps", "1e300"],
+        &[
+            "endless_duration.toml:3:",
+            "key `duration`",
+            "1e301 control steps",
+            "1e300",
+        ],
     ),
     (
         "many_particles.toml",
-        &["many_particles.toml:12:", "key `filter.particles`", "1e9 particles", "over the limit"],
+        &[
+            "many_particles.toml:12:",
+            "key `filter.particles`",
+            "1e9 particles",
+            "over the limit",
+        ],
     ),
     (
         "huge_physics_hz.toml",
-        &["huge_physics_hz.toml:3:", "key `physics_hz`", "over the limit of 100000"],
+        &[
+            "huge_physics_hz.toml:3:",
+            "key `physics_hz`",
+            "over the limit of 100000",
+        ],
     ),
     (
         "huge_dt.toml",
-        &["huge_dt.toml:3:", "key `dt`", "5e22 physics substeps per control step"],
+        &[
+            "huge_dt.toml:3:",
+            "key `dt`",
+            "5e22 physics substeps per control step",
+        ],
     ),
-    ("huge_number.toml", &["huge_number.toml:12:", "key `robot.mass`", "got -1e300"]),
+    (
+        "huge_number.toml",
+        &["huge_number.toml:12:", "key `robot.mass`", "got -1e300"],
+    ),
     // Smaller validation gaps (item 12).
     (
         "zone_active_three.toml",
-        &["zone_active_three.toml:16:", "key `floor.zone[0].active`", "invalid length 3, expected an array of length 2"],
+        &[
+            "zone_active_three.toml:16:",
+            "key `floor.zone[0].active`",
+            "invalid length 3, expected an array of length 2",
+        ],
     ),
     (
         "zone_collinear.toml",
-        &["zone_collinear.toml:13:", "key `floor.zone[0].points`", "degenerate (zero area)"],
+        &[
+            "zone_collinear.toml:13:",
+            "key `floor.zone[0].points`",
+            "degenerate (zero area)",
+        ],
     ),
     (
         "zone_mask_oversize.toml",
-        &["zone_mask_oversize.toml:13:", "key `floor.zone[0].yaml`", "extends outside the map", "[0, 400] × [0, 250] m"],
+        &[
+            "zone_mask_oversize.toml:13:",
+            "key `floor.zone[0].yaml`",
+            "extends outside the map",
+            "[0, 400] × [0, 250] m",
+        ],
     ),
     // Names (item 13).
-    ("name_newline.toml", &["name_newline.toml:2:", "key `name`", "control characters", "'\\n'"]),
-    ("name_nul.toml", &["name_nul.toml:2:", "key `name`", "control characters", "'\\0'"]),
-    ("name_long.toml", &["name_long.toml:2:", "key `name`", "300 characters", "at most 100"]),
+    (
+        "name_newline.toml",
+        &[
+            "name_newline.toml:2:",
+            "key `name`",
+            "control characters",
+            "'\\n'",
+        ],
+    ),
+    (
+        "name_nul.toml",
+        &[
+            "name_nul.toml:2:",
+            "key `name`",
+            "control characters",
+            "'\\0'",
+        ],
+    ),
+    (
+        "name_long.toml",
+        &[
+            "name_long.toml:2:",
+            "key `name`",
+            "300 characters",
+            "at most 100",
+        ],
+    ),
     // Map YAML values as map_server reads them (items 10, 14): no serde internals.
     (
         "yaml_negate_word.toml",
-        &["negate_word.yaml:4:", "key `negate`", "\"maybe\"", "expected 0, 1, true or false"],
+        &[
+            "negate_word.yaml:4:",
+            "key `negate`",
+            "\"maybe\"",
+            "expected 0, 1, true or false",
+        ],
     ),
-    ("yaml_image_null.toml", &["image_null.yaml:1:", "key `image`", "is required"]),
+    (
+        "yaml_image_null.toml",
+        &["image_null.yaml:1:", "key `image`", "is required"],
+    ),
     // Files that are not scenarios (item 14).
-    ("typo.yaml", &["typo.yaml:2: key `resolution`", "missing field"]),
-    ("huge.png", &["huge.png", "is a PNG image, not a scenario", "map_server YAML"]),
-    ("truncated.pgm", &["truncated.pgm", "is a PNM (PGM/PPM) image"]),
+    (
+        "typo.yaml",
+        &["typo.yaml:2: key `resolution`", "missing field"],
+    ),
+    (
+        "huge.png",
+        &[
+            "huge.png",
+            "is a PNG image, not a scenario",
+            "map_server YAML",
+        ],
+    ),
+    (
+        "truncated.pgm",
+        &["truncated.pgm", "is a PNM (PGM/PPM) image"],
+    ),
     (
         "does_not_exist.toml",
         &["does_not_exist.toml", "cannot read file"],
@@ -378,7 +457,13 @@ fn every_malformed_fixture_fails_clearly() {
             }
         }
         // No Rust or serde internals, no numbers of hundreds of digits.
-        for internal in ["Option<", "untagged enum", "BoolOrInt", "expected f64", "expected usize"] {
+        for internal in [
+            "Option<",
+            "untagged enum",
+            "BoolOrInt",
+            "expected f64",
+            "expected usize",
+        ] {
             if stderr.contains(internal) {
                 failures.push(format!("{name}: {internal:?} in:\n{stderr}"));
             }
@@ -389,7 +474,9 @@ fn every_malformed_fixture_fails_clearly() {
             .max()
             .unwrap_or(0);
         if longest_digits > 24 {
-            failures.push(format!("{name}: a {longest_digits}-digit number in:\n{stderr}"));
+            failures.push(format!(
+                "{name}: a {longest_digits}-digit number in:\n{stderr}"
+            ));
         }
     }
     assert!(failures.is_empty(), "{}", failures.join("\n\n"));
@@ -715,7 +802,10 @@ fn usage_errors_and_job_cap() {
         let out = slipwatch(&args);
         let stderr = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(2), "{extra:?}: {stderr}");
-        assert!(stderr.contains("sweep merge takes shard folders"), "{stderr}");
+        assert!(
+            stderr.contains("sweep merge takes shard folders"),
+            "{stderr}"
+        );
     }
     let many = slipwatch(&[
         "test",

@@ -314,17 +314,66 @@ fn mutate_bytes(base: &[u8], rng: &mut Mix, tokens: &[&[u8]]) -> Vec<u8> {
 }
 
 const YAML_TOKENS: &[&[u8]] = &[
-    b": ", b"\n", b"- ", b"[", b"]", b"{", b"}", b",", b"\"", b"'", b"#", b"&a ", b"*a", b"!!str ",
-    b"---\n", b"...\n", b"~", b"null", b"-1", b"0", b"1e309", b".nan", b".inf", b"true", b"\"0\"",
-    b"yes", b"  ", b"\t", b"map_id: x\n", b"mode: scale\n", b"mode: raw\n", b"negate: 1\n",
-    b"origin: [0, 0, 0.0005]\n", b"origin: [0, 0, 0.5]\n", b"resolution: 1e-300\n",
-    b"resolution: 1e300\n", b"image: \n", b"image: /dev/null\n", b"image: ../nope.pgm\n",
-    b"occupied_thresh: 2\n", b"free_thresh: -1\n", b"? [a]\n: 1\n", b"\xff\xfe", b"\0",
+    b": ",
+    b"\n",
+    b"- ",
+    b"[",
+    b"]",
+    b"{",
+    b"}",
+    b",",
+    b"\"",
+    b"'",
+    b"#",
+    b"&a ",
+    b"*a",
+    b"!!str ",
+    b"---\n",
+    b"...\n",
+    b"~",
+    b"null",
+    b"-1",
+    b"0",
+    b"1e309",
+    b".nan",
+    b".inf",
+    b"true",
+    b"\"0\"",
+    b"yes",
+    b"  ",
+    b"\t",
+    b"map_id: x\n",
+    b"mode: scale\n",
+    b"mode: raw\n",
+    b"negate: 1\n",
+    b"origin: [0, 0, 0.0005]\n",
+    b"origin: [0, 0, 0.5]\n",
+    b"resolution: 1e-300\n",
+    b"resolution: 1e300\n",
+    b"image: \n",
+    b"image: /dev/null\n",
+    b"image: ../nope.pgm\n",
+    b"occupied_thresh: 2\n",
+    b"free_thresh: -1\n",
+    b"? [a]\n: 1\n",
+    b"\xff\xfe",
+    b"\0",
 ];
 
 const IMAGE_TOKENS: &[&[u8]] = &[
-    b"\0", b"\xff", b"P5\n", b"65535\n", b"99999 99999\n", b"\n", b"#", b"IHDR", b"IDAT",
-    b"IEND", b"\x89PNG\r\n\x1a\n", b"BM", b"\xff\xd8\xff",
+    b"\0",
+    b"\xff",
+    b"P5\n",
+    b"65535\n",
+    b"99999 99999\n",
+    b"\n",
+    b"#",
+    b"IHDR",
+    b"IDAT",
+    b"IEND",
+    b"\x89PNG\r\n\x1a\n",
+    b"BM",
+    b"\xff\xd8\xff",
 ];
 
 const TOML_TOKENS: &[&[u8]] = &[
@@ -384,7 +433,10 @@ where
 {
     let budget = fuzz_budget();
     let seed = fuzz_seed();
-    let mut rng = Mix(seed ^ what.bytes().fold(0u64, |h, b| h.wrapping_mul(31) ^ b as u64));
+    let mut rng = Mix(seed
+        ^ what
+            .bytes()
+            .fold(0u64, |h, b| h.wrapping_mul(31) ^ b as u64));
     let dir = tempfile::tempdir().unwrap();
     let (tx, rx) = mpsc::channel::<(String, Box<dyn FnOnce(&Path) + Send>)>();
     let (done_tx, done_rx) = mpsc::channel::<Result<(), String>>();
@@ -412,7 +464,10 @@ where
     }
     drop(tx);
     worker.join().unwrap();
-    eprintln!("{what}: {n} mutated inputs in {:.1} s, seed {seed}", t0.elapsed().as_secs_f64());
+    eprintln!(
+        "{what}: {n} mutated inputs in {:.1} s, seed {seed}",
+        t0.elapsed().as_secs_f64()
+    );
     assert!(n > 0);
 }
 
@@ -432,11 +487,11 @@ fn real_map_yamls_survive_mutation_for_a_while() {
                 let _ = std::fs::create_dir_all(dir.join(&image_name).parent().unwrap());
                 std::fs::write(dir.join(&image_name), &image).unwrap();
                 let src = Source::Dir(dir.to_path_buf());
-                if let Ok((p, _warnings)) = map::read_yaml_warn(&src, Path::new("m.yaml")) {
-                    if let Ok(img) = map::decode_image(&src, &p.image) {
-                        let g = map::grid_from_image(&img, &p);
-                        assert_eq!(g.values.len(), g.width * g.height);
-                    }
+                if let Ok((p, _warnings)) = map::read_yaml_warn(&src, Path::new("m.yaml"))
+                    && let Ok(img) = map::decode_image(&src, &p.image)
+                {
+                    let g = map::grid_from_image(&img, &p);
+                    assert_eq!(g.values.len(), g.width * g.height);
                 }
             }),
         )

@@ -445,7 +445,11 @@ fn bmp_and_jpeg_maps_load() {
             .count();
         let frac = same as f64 / want.values.len() as f64;
         // BMP is lossless; JPEG blurs edges of a black-and-white map by a pixel at most.
-        let need = if format == image::ImageFormat::Bmp { 1.0 } else { 0.98 };
+        let need = if format == image::ImageFormat::Bmp {
+            1.0
+        } else {
+            0.98
+        };
         assert!(frac >= need, "{name}: {:.4} of cells as in the PGM", frac);
     }
 }
@@ -477,7 +481,10 @@ fn negate_spellings_follow_map_server() {
         let text = format!("image: m.pgm\nresolution: 0.05\norigin: [0, 0, 0]\nnegate: {value}\n");
         let e = map::parse_map_yaml(Path::new("m.yaml"), &text, Path::new("")).unwrap_err();
         let msg = e.to_string();
-        assert!(msg.starts_with("m.yaml:4: key `negate`"), "negate: {value}: {msg}");
+        assert!(
+            msg.starts_with("m.yaml:4: key `negate`"),
+            "negate: {value}: {msg}"
+        );
         assert!(!msg.contains("enum") && !msg.contains("Option<"), "{msg}");
     }
 }
@@ -530,24 +537,34 @@ fn mask_zones_follow_map_server_rules() {
         ]
     };
     let lerp = |v: f64| white + (black - white) * v / 100.0;
-    let close = |a: [f64; 6], b: [f64; 6]| {
-        a.iter().zip(&b).all(|(x, y)| (x - y).abs() < 1e-6)
-    };
+    let close = |a: [f64; 6], b: [f64; 6]| a.iter().zip(&b).all(|(x, y)| (x - y).abs() < 1e-6);
     let base = "resolution: 1.0\norigin: [0.0, 0.0, 0.0]\nimage: mask.png\n";
     // trinary (default thresholds 0.65 / 0.25) averages alpha in as a fourth channel:
     // red (255,0,0,255) → occ 0.5 and grey → occ 0.37: unknown; transparent white →
     // occ 0.25: unknown; (0,0,0,128) → occ 0.87: occupied.
     let t = mu(&format!("{base}mode: trinary\n"));
-    assert!(close(t, [black, white, nominal, nominal, nominal, black]), "{t:?}");
+    assert!(
+        close(t, [black, white, nominal, nominal, nominal, black]),
+        "{t:?}"
+    );
     // scale with thresholds 1 / 0: linear in occupancy (red by its channel mean 85, not
     // its luma 76); non-opaque pixels unknown.
-    let s = mu(&format!("{base}mode: scale\noccupied_thresh: 1.0\nfree_thresh: 0.0\n"));
+    let s = mu(&format!(
+        "{base}mode: scale\noccupied_thresh: 1.0\nfree_thresh: 0.0\n"
+    ));
     let red = lerp((100.0f64 * (1.0 - 85.0 / 255.0)).round());
     let grey = lerp((100.0f64 * (1.0 - 128.0 / 255.0)).round());
-    assert!(close(s, [black, white, red, grey, nominal, nominal]), "{s:?}");
+    assert!(
+        close(s, [black, white, red, grey, nominal, nominal]),
+        "{s:?}"
+    );
     // negate swaps black and white.
     let n = mu(&format!(
         "{base}mode: scale\noccupied_thresh: 1.0\nfree_thresh: 0.0\nnegate: 1\n"
     ));
-    assert_eq!([n[0], n[1]], [white, black].map(|v: f64| v as f32 as f64), "{n:?}");
+    assert_eq!(
+        [n[0], n[1]],
+        [white, black].map(|v: f64| v as f32 as f64),
+        "{n:?}"
+    );
 }

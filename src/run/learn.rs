@@ -7,8 +7,8 @@
 //! `[planner] avoid` makes the next run's roadmap route around it.
 
 use super::trace::TraceRow;
-use crate::sim::G;
 use crate::scenario::{ZoneFile, ZoneShape, ZoneSpec};
+use crate::sim::G;
 use crate::world::{Zone, ZoneGeometry};
 
 /// Extra margin around the evidence stretch, m.
@@ -121,7 +121,10 @@ pub fn zone_file(scenario: &str, known: &[Zone], zones: &[LearnedZone]) -> Strin
     // Millimetres are plenty; fewer digits keep the file readable.
     let mm = |v: f64| (v * 1000.0).round() / 1000.0;
     for z in zones {
-        let class = z.class.as_deref().map_or(String::new(), |c| format!(": {c}"));
+        let class = z
+            .class
+            .as_deref()
+            .map_or(String::new(), |c| format!(": {c}"));
         let name = format!("learned at {:.1} s{class}", z.detected_s);
         file.zone.push(ZoneSpec {
             center: Some([mm(z.center[0]), mm(z.center[1])]),
@@ -174,7 +177,10 @@ mod tests {
         assert_eq!(zf.zone[0].name.as_deref(), Some(evil));
         assert_eq!(zf.zone[0].max, Some([2.0, 3.0]));
         assert_eq!(zf.zone[1].center, Some([4.123, 5.0]));
-        assert_eq!(zf.zone[1].name.as_deref(), Some("learned at 12.3 s: slip\n[[zone]]"));
+        assert_eq!(
+            zf.zone[1].name.as_deref(),
+            Some("learned at 12.3 s: slip\n[[zone]]")
+        );
         assert!(text.starts_with("# Slip zones learned by slipwatch from run \"x\\\"\\n"));
     }
 }

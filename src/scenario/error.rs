@@ -99,7 +99,10 @@ pub fn plain_message(msg: &str) -> String {
         ("expected f32", "expected a number"),
         ("expected u8", "expected a whole number ≥ 0"),
         ("expected u16", "expected a whole number ≥ 0"),
-        ("expected u32", "expected a whole number ≥ 0 (at most 4294967295)"),
+        (
+            "expected u32",
+            "expected a whole number ≥ 0 (at most 4294967295)",
+        ),
         ("expected u64", "expected a whole number ≥ 0"),
         ("expected usize", "expected a whole number ≥ 0"),
         ("expected i64", "expected a whole number"),

@@ -230,7 +230,11 @@ fn similar(a: &str, b: &str) -> bool {
             _ => false,
         };
     }
-    let (short, long) = if a.len() < b.len() { (&a, &b) } else { (&b, &a) };
+    let (short, long) = if a.len() < b.len() {
+        (&a, &b)
+    } else {
+        (&b, &a)
+    };
     long.len() == short.len() + 1
         && (0..long.len()).any(|k| {
             let mut l = long.clone();
@@ -287,7 +291,10 @@ fn yaml_error(shown: &Path, text: &str, e: &serde_saphyr::Error) -> ConfigError 
             err.line = None;
             err.col = None;
             if let Some(typo) = unknown_keys(text).into_iter().find(|k| similar(k, key)) {
-                err.message = format!("{} (`{typo}` is not a map_server key: a typo?)", err.message);
+                err.message = format!(
+                    "{} (`{typo}` is not a map_server key: a typo?)",
+                    err.message
+                );
                 err = err.located_yaml(text, &typo);
             }
         }
@@ -357,7 +364,10 @@ fn check_params(p: &mut MapParams, file: &Path) -> Result<Option<ConfigError>, C
     if !(0.0..=1.0).contains(&p.free_thresh) || p.free_thresh > p.occupied_thresh {
         return bad(
             "free_thresh",
-            format!("must be in [0, occupied_thresh], got {}", num(p.free_thresh)),
+            format!(
+                "must be in [0, occupied_thresh], got {}",
+                num(p.free_thresh)
+            ),
         );
     }
     if yaw != 0.0 {

@@ -254,7 +254,10 @@ mod tests {
         };
         assert_eq!(keys(&|s| s.duration = 1e9), ["duration"]);
         assert_eq!(keys(&|s| s.duration = 1e300), ["duration"]);
-        assert_eq!(keys(&|s| s.filter.particles = 1_000_000_000), ["filter.particles"]);
+        assert_eq!(
+            keys(&|s| s.filter.particles = 1_000_000_000),
+            ["filter.particles"]
+        );
         assert_eq!(keys(&|s| s.physics_hz = 10_000_000), ["physics_hz"]);
         assert!(keys(&|s| s.physics_hz = 100_000).is_empty()); // 6e6 substeps: fine
         let long_fine = |s: &mut Scenario| {
@@ -263,8 +266,14 @@ mod tests {
         };
         assert_eq!(keys(&long_fine), ["physics_hz"]); // 5e8 substeps
         assert_eq!(keys(&|s| s.dt = 1e20), ["dt"]);
-        assert_eq!(keys(&|s| s.planner.neighbors = 1 << 20), ["planner.neighbors"]);
-        assert_eq!(keys(&|s| s.planner.samples = usize::MAX), ["planner.samples"]);
+        assert_eq!(
+            keys(&|s| s.planner.neighbors = 1 << 20),
+            ["planner.neighbors"]
+        );
+        assert_eq!(
+            keys(&|s| s.planner.samples = usize::MAX),
+            ["planner.samples"]
+        );
     }
 
     #[test]

@@ -157,7 +157,11 @@ fn check_zone_file(path: &Path) -> Result<String, Vec<ConfigError>> {
         {
             errors.push(bad(
                 "active",
-                format!("must be [t0, t1] with t1 ≥ t0, got [{}, {}]", num(t0), num(t1)),
+                format!(
+                    "must be [t0, t1] with t1 ≥ t0, got [{}, {}]",
+                    num(t0),
+                    num(t1)
+                ),
             ));
         }
         out += &format!(
@@ -277,7 +281,8 @@ impl Checker<'_> {
     fn budget(&mut self, map_cells: f64) -> Budget {
         let s = &self.ls.scenario;
         let b = Budget::of(s, map_cells);
-        let timing_ok = s.dt.is_finite() && s.dt > 0.0 && s.duration.is_finite() && s.duration > 0.0;
+        let timing_ok =
+            s.dt.is_finite() && s.dt > 0.0 && s.duration.is_finite() && s.duration > 0.0;
         if timing_ok {
             for (key, msg) in b.problems(s) {
                 self.fail(key, msg);

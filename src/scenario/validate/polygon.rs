@@ -134,7 +134,11 @@ mod tests {
         let flat = [[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]];
         assert!(problem(&flat).unwrap().contains("degenerate (zero area)"));
         let diagonal = [[0.0, 0.0], [3.0, 3.0], [1.0, 1.0], [2.0, 2.0]];
-        assert!(problem(&diagonal).unwrap().contains("degenerate (zero area)"));
+        assert!(
+            problem(&diagonal)
+                .unwrap()
+                .contains("degenerate (zero area)")
+        );
         // A concave (L-shaped) polygon is fine.
         let l = [
             [0.0, 0.0],
