@@ -831,3 +831,41 @@ fn summary_states_the_cost() {
         "{stdout}"
     );
 }
+
+/// Item 8: a run that would write very many frames is allowed (sweeps write none) but
+/// `check` says so, naming the key to change.
+#[test]
+fn very_many_frames_warn() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("long.toml");
+    let shelves = root().join("maps/shelves.yaml");
+    std::fs::write(
+        &path,
+        format!(
+            "name = \"long\"\nduration = 20000.0\n[map]\nyaml = {:?}\n[task]\n\
+             start = [1.0, 1.0, 0.0]\ngoal = [18.0, 10.0]\n[[floor.zone]]\nname = \"a\\tb\"\n\
+             shape = \"circle\"\ncenter = [5.0, 5.0]\nradius = 0.5\nfriction = 0.1\n",
+            shelves.display().to_string()
+        ),
+    )
+    .unwrap();
+    let out = check(&[&path]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    // The zone name's tab is a control character: refused like the scenario name's.
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains("key `floor.zone[0].name`: must not contain control"),
+        "{stderr}"
+    );
+    let text = std::fs::read_to_string(&path)
+        .unwrap()
+        .replace("a\\tb", "ab");
+    std::fs::write(&path, text).unwrap();
+    let out = check(&[&path]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{stderr}");
+    assert!(
+        stderr.contains("key `output.every`: `run` would write 200000 frame files"),
+        "{stderr}"
+    );
+}

@@ -741,6 +741,16 @@ impl Checker<'_> {
         }
         if s.name.as_ref().is_some_and(|n| n.trim().is_empty()) {
             self.errors.push(z.err("name", "must not be empty"));
+        } else if let Some(c) = s
+            .name
+            .as_ref()
+            .and_then(|n| n.chars().find(|c| c.is_control()))
+        {
+            let e = z.err(
+                "name",
+                format!("must not contain control characters, found {c:?}"),
+            );
+            self.errors.push(e);
         }
         let bbox = match shape {
             ZoneShape::Polygon => s.points.as_ref().and_then(|p| match polygon::problem(p) {
