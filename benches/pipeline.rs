@@ -49,7 +49,19 @@ fn full_route_camera_frames(b: divan::Bencher) {
     let dir = tempfile::tempdir().unwrap();
     let opts = LoopOptions {
         frames: Some((FramesKind::Camera, dir.path().to_path_buf())),
-        progress: false,
+        ..LoopOptions::default()
     };
     b.bench(|| simulate(&s, &w, &opts).unwrap().summary.frames_written);
+}
+
+/// The cost of `run.mcap` (camera PNGs every step, particles, poses) without frame files.
+#[divan::bench(sample_count = 5)]
+fn full_route_mcap_log(b: divan::Bencher) {
+    let (s, w) = setup(true);
+    let dir = tempfile::tempdir().unwrap();
+    let opts = LoopOptions {
+        mcap: Some(dir.path().join("run.mcap")),
+        ..LoopOptions::default()
+    };
+    b.bench(|| simulate(&s, &w, &opts).unwrap().mcap.map(|m| m.bytes));
 }

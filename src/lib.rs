@@ -22,6 +22,7 @@
 //! | [`filter`] | particle filter (Algorithm 1) |
 //! | [`detect`] | fault detectors |
 //! | [`run`] | the step loop, recorder, summary, plots |
+//! | [`viewer`] | `run.mcap` logs for Foxglove (camera, poses, particles, map, detector, events) |
 //! | [`sweep`] | Monte-Carlo sweeps and scenario regression runner |
 //! | [`shared_data`] | where the optional Nav2 test maps live (`../shared`, `$SLIPWATCH_SHARED`) |
 //! | [`io`] | atomic file output shared by the stages that write files |
@@ -39,4 +40,5 @@ pub mod scenario;
 pub mod shared_data;
 pub mod sim;
 pub mod sweep;
+pub mod viewer;
 pub mod world;

@@ -35,6 +35,13 @@ impl From<Frames> for FramesKind {
     }
 }
 
+/// Extra run logs.
+#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum Log {
+    /// `run.mcap` for Foxglove.
+    Mcap,
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// Run a scenario end to end (no SCENARIO: the embedded default).
@@ -49,6 +56,9 @@ enum Command {
         /// Which frames to write (default: the scenario's output.frames).
         #[arg(long, value_enum)]
         frames: Option<Frames>,
+        /// Also write a viewer log: `mcap` = run.mcap for Foxglove (as `[output] mcap = true`).
+        #[arg(long, value_enum)]
+        log: Vec<Log>,
     },
     /// Validate scenario files and print a summary of each.
     Check {
@@ -99,12 +109,14 @@ fn main() -> ExitCode {
             out,
             seed,
             frames,
+            log,
         } => slipwatch::run::run_command(
             scenario.as_deref(),
             &slipwatch::run::RunOverrides {
                 out,
                 seed,
                 frames: frames.map(Into::into),
+                mcap: log.contains(&Log::Mcap),
             },
         ),
         Command::Check { scenarios } => slipwatch::scenario::validate::check_command(&scenarios),

@@ -25,6 +25,8 @@ pub struct RunOverrides {
     pub out: Option<PathBuf>,
     pub seed: Option<u64>,
     pub frames: Option<FramesKind>,
+    /// `--log mcap`: also write `run.mcap`.
+    pub mcap: bool,
 }
 
 /// Load `scenario` (or the embedded default), printing errors; `None` on failure.
@@ -55,6 +57,7 @@ pub fn run_command(scenario: Option<&Path>, o: &RunOverrides) -> u8 {
     if let Some(f) = o.frames {
         ls.scenario.output.frames = f;
     }
+    ls.scenario.output.mcap |= o.mcap;
     let world = match validate::validate(&ls) {
         Ok((world, _report)) => world,
         Err(errors) => {
@@ -77,6 +80,7 @@ pub fn run_command(scenario: Option<&Path>, o: &RunOverrides) -> u8 {
     let opts = LoopOptions {
         frames: Some((s.output.frames, dir.clone())),
         progress: true,
+        mcap: s.output.mcap.then(|| dir.join(crate::viewer::FILE_NAME)),
     };
     let data = match simulate(s, &world, &opts) {
         Ok(d) => d,
@@ -95,6 +99,16 @@ pub fn run_command(scenario: Option<&Path>, o: &RunOverrides) -> u8 {
         println!(
             "  learned  {} (list it in [planner] avoid to plan around it)",
             dir.join("learned_zones.toml").display()
+        );
+    }
+    if let Some(m) = &data.mcap {
+        println!(
+            "  mcap     {} ({} messages, {:.1} MB; {} frames PNG-encoded in {:.2} s)",
+            dir.join(crate::viewer::FILE_NAME).display(),
+            m.messages,
+            m.bytes as f64 / 1e6,
+            m.camera_frames,
+            m.png_time.as_secs_f64()
         );
     }
     println!(

@@ -17,6 +17,7 @@ use crate::plan::{self, Plan, Trajectory};
 use crate::rng;
 use crate::scenario::{FilterInput, FramesKind, Scenario};
 use crate::sim::{self, ResolvedFault, Sim};
+use crate::viewer;
 use crate::world::World;
 use std::path::Path;
 
@@ -32,6 +33,8 @@ pub struct LoopOptions {
     pub frames: Option<(FramesKind, std::path::PathBuf)>,
     /// Show a progress bar (only when stderr is a terminal).
     pub progress: bool,
+    /// Also write a Foxglove log (`run.mcap`) to this path.
+    pub mcap: Option<std::path::PathBuf>,
 }
 
 /// Everything a run produced.
@@ -42,6 +45,8 @@ pub struct RunData {
     pub faults: Vec<ResolvedFault>,
     pub threshold: f64,
     pub detector: String,
+    /// What the Foxglove log holds, when one was written.
+    pub mcap: Option<viewer::LogStats>,
 }
 
 /// Run scenario `s` (already validated) on `world`.
@@ -65,6 +70,23 @@ pub fn simulate(s: &Scenario, world: &World, opts: &LoopOptions) -> Result<RunDa
         _ => None,
     };
     let every = s.output.every.max(1);
+    let mut log = match &opts.mcap {
+        Some(path) => Some(
+            viewer::McapLog::create(
+                path,
+                &viewer::Scene {
+                    name: &s.name,
+                    seed: s.seed,
+                    world,
+                    path: &plan.path,
+                    camera: cam.model(),
+                    every,
+                },
+            )
+            .map_err(|e| e.to_string())?,
+        ),
+        None => None,
+    };
 
     let n_steps = (s.duration / s.dt).round() as usize;
     let grace = (GRACE_S / s.dt).round() as usize;
@@ -112,6 +134,32 @@ pub fn simulate(s: &Scenario, world: &World, opts: &LoopOptions) -> Result<RunDa
             }
         }
         estimate = fs.estimate;
+        if let Some(log) = &mut log {
+            let particles = if log.logs_frame(k) {
+                filter.particles()
+            } else {
+                Vec::new()
+            };
+            log.step(&viewer::StepView {
+                step: k,
+                t: k as f64 * s.dt,
+                true_pose: st.pose,
+                measured: measurement.map(|m| m.pose),
+                estimate: fs.estimate,
+                particles: &particles,
+                frame: frame.as_ref(),
+                score: ds.score,
+                threshold: detector.threshold(),
+                nis: fs.nis,
+                n_eff: fs.n_eff,
+                alarm: ds.alarm,
+                fault_active: st.fault_active || st.on_slippery_floor,
+            })
+            .map_err(|e| e.to_string())?;
+            for e in step_events(s, k, &ds) {
+                log.event(&e).map_err(|e| e.to_string())?;
+            }
+        }
 
         if let Some((kind, w)) = &writer
             && k % every == 0
@@ -202,6 +250,19 @@ pub fn simulate(s: &Scenario, world: &World, opts: &LoopOptions) -> Result<RunDa
     if let Some(p) = progress {
         p.finish_and_clear();
     }
+    let mut mcap_stats = None;
+    if let Some(mut log) = log {
+        if controller.goal_reached() {
+            log.event(&viewer::Event {
+                t: rows.last().map_or(0.0, |r| r.t),
+                kind: "goal_reached",
+                level: viewer::Level::Info,
+                message: "goal reached".into(),
+            })
+            .map_err(|e| e.to_string())?;
+        }
+        mcap_stats = Some(log.finish().map_err(|e| e.to_string())?);
+    }
     let frames_written = match writer {
         Some((_, w)) => {
             if let Some((_, dir)) = &opts.frames {
@@ -275,7 +336,41 @@ pub fn simulate(s: &Scenario, world: &World, opts: &LoopOptions) -> Result<RunDa
         faults,
         threshold: detector.threshold(),
         detector: detector.describe(),
+        mcap: mcap_stats,
     })
+}
+
+/// The events of step `k` for the viewer log: the first alarm (with the
+/// detector's class guess) and, when the detector halts the robot, the halt.
+fn step_events(
+    s: &Scenario,
+    k: usize,
+    ds: &crate::detect::DetectorStep,
+) -> Vec<viewer::Event<'static>> {
+    let t = k as f64 * s.dt;
+    let mut events = Vec::new();
+    if ds.first_alarm {
+        let class = ds.class.map_or(String::new(), |c| format!(" ({c})"));
+        events.push(viewer::Event {
+            t,
+            kind: "detected",
+            level: viewer::Level::Error,
+            message: format!(
+                "fault detected at step {k} by {}: score {:.3}{class}",
+                s.detector.kind.as_str(),
+                ds.score
+            ),
+        });
+        if s.detector.halt {
+            events.push(viewer::Event {
+                t,
+                kind: "halted",
+                level: viewer::Level::Warning,
+                message: "robot halted: wheel commands set to zero".into(),
+            });
+        }
+    }
+    events
 }
 
 /// A progress bar counting `len` `unit`s, only when enabled and stderr is a terminal

@@ -555,14 +555,18 @@ pub enum FramesKind {
 pub struct OutputParams {
     /// none | camera | view | both. Default camera.
     pub frames: FramesKind,
-    /// Write every n-th frame. Default 1.
+    /// Write every n-th frame. Default 1. Also the cadence of camera frames and
+    /// particles in `run.mcap`.
     pub every: usize,
+    /// Also write `run.mcap` for Foxglove (as `run --log mcap`). Default false.
+    pub mcap: bool,
 }
 impl Default for OutputParams {
     fn default() -> Self {
         Self {
             frames: FramesKind::Camera,
             every: 1,
+            mcap: false,
         }
     }
 }
