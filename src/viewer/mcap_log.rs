@@ -4,9 +4,10 @@
 //! dropped unfinished, the temporary file is removed).
 //!
 //! Messages are serialised on the caller's thread and handed, in order, to one
-//! writer thread that PNG-encodes camera frames and writes records, so the
-//! heavy part (PNG, I/O) overlaps the simulation and the file is still
-//! deterministic (one writer, one order).
+//! writer thread; camera frames go to [`ENCODERS`] PNG threads, and the writer
+//! waits for each frame's bytes in its place in the order. The heavy part
+//! (PNG, I/O) overlaps the simulation, and the file is still deterministic
+//! (one writer, one order).
 
 use super::msg::{self, Time, ns};
 use super::scene::{self, CAMERA_FRAME, MAP_FRAME, ROBOT_FRAME};
@@ -131,9 +132,15 @@ pub struct LogStats {
     pub camera_frames: u64,
     /// Bytes of the finished file.
     pub bytes: u64,
-    /// Wall time spent PNG-encoding frames (on the writer thread).
+    /// Time spent PNG-encoding frames, summed over the encoder threads.
     pub png_time: Duration,
 }
+
+/// PNG encoder threads (a noisy frame takes ~10 ms, several simulation steps).
+pub const ENCODERS: usize = 2;
+
+/// An encoded `/camera/image` message and the time its PNG took.
+type Encoded = Result<(Vec<u8>, Duration), String>;
 
 enum Job {
     Json {
@@ -141,17 +148,32 @@ enum Job {
         ns: u64,
         data: Vec<u8>,
     },
-    Png {
-        ns: u64,
-        frame: RgbImage,
-    },
+    /// A frame being encoded; its message arrives on the receiver.
+    Png { ns: u64, encoded: Receiver<Encoded> },
 }
 
 type McapWriter = mcap::Writer<BufWriter<File>>;
+type PngJob = (u64, RgbImage, SyncSender<Encoded>);
 
 struct Worker {
     tx: SyncSender<Job>,
     handle: JoinHandle<Result<(McapWriter, LogStats), String>>,
+    png_tx: SyncSender<PngJob>,
+    encoders: Vec<JoinHandle<()>>,
+}
+
+impl Worker {
+    /// Stop the encoders and the writer; the writer's result.
+    fn close(self) -> Result<(McapWriter, LogStats), String> {
+        drop(self.png_tx);
+        drop(self.tx);
+        for e in self.encoders {
+            let _ = e.join();
+        }
+        self.handle
+            .join()
+            .map_err(|_| "the writer thread panicked".to_string())?
+    }
 }
 
 /// The open log; see the module doc.
@@ -216,19 +238,38 @@ impl McapLog {
                 return Err(err(&e));
             }
         };
-        // A few steps of slack: the loop runs ahead while a frame is encoded.
-        let (tx, rx) = sync_channel(16);
-        let handle = std::thread::Builder::new()
-            .name("mcap-writer".into())
-            .spawn(move || write_loop(rx, writer, channels))
-            .map_err(|e| {
-                let _ = std::fs::remove_file(&tmp);
-                err(&e)
-            })?;
+        // A few steps of slack: the loop runs ahead while frames are encoded.
+        let (tx, rx) = sync_channel(64);
+        let (png_tx, png_rx) = sync_channel::<PngJob>(ENCODERS);
+        let png_rx = std::sync::Arc::new(std::sync::Mutex::new(png_rx));
+        let spawned = (|| -> std::io::Result<_> {
+            let mut encoders = Vec::with_capacity(ENCODERS);
+            for k in 0..ENCODERS {
+                let rx = png_rx.clone();
+                encoders.push(
+                    std::thread::Builder::new()
+                        .name(format!("mcap-png-{k}"))
+                        .spawn(move || encode_loop(&rx))?,
+                );
+            }
+            let handle = std::thread::Builder::new()
+                .name("mcap-writer".into())
+                .spawn(move || write_loop(rx, writer, channels))?;
+            Ok((encoders, handle))
+        })();
+        let (encoders, handle) = spawned.map_err(|e| {
+            let _ = std::fs::remove_file(&tmp);
+            err(&e)
+        })?;
         let mut log = McapLog {
             path: path.to_path_buf(),
             tmp,
-            worker: Some(Worker { tx, handle }),
+            worker: Some(Worker {
+                tx,
+                handle,
+                png_tx,
+                encoders,
+            }),
             camera: scene.camera.clone(),
             plan: scene.path.to_vec(),
             every: scene.every.max(1),
@@ -300,10 +341,15 @@ impl McapLog {
             )?;
         }
         if let Some(frame) = v.frame {
-            self.send(Job::Png {
-                ns: t,
-                frame: frame.clone(),
-            })?;
+            let (done, encoded) = sync_channel(1);
+            let queued = match &self.worker {
+                Some(w) => w.png_tx.send((t, frame.clone(), done)).is_ok(),
+                None => false,
+            };
+            if !queued {
+                return Err(self.error("the PNG encoders stopped".into()));
+            }
+            self.send(Job::Png { ns: t, encoded })?;
             let caption = format!(
                 "t = {:.1} s  step {}   score {:.2} / {:.2}   N_eff {:.0}{}",
                 v.t,
@@ -361,18 +407,12 @@ impl McapLog {
     /// Flush, write the summary and index, and rename to the final name.
     pub fn finish(mut self) -> Result<LogStats, LogError> {
         let worker = self.worker.take().expect("finish runs once");
-        drop(worker.tx);
-        let result = worker
-            .handle
-            .join()
-            .map_err(|_| "the writer thread panicked".to_string())
-            .and_then(|r| r)
-            .and_then(|(mut w, stats)| {
-                w.finish().map_err(|e| e.to_string())?;
-                let mut buf = w.into_inner();
-                buf.flush().map_err(|e| e.to_string())?;
-                Ok(stats)
-            });
+        let result = worker.close().and_then(|(mut w, stats)| {
+            w.finish().map_err(|e| e.to_string())?;
+            let mut buf = w.into_inner();
+            buf.flush().map_err(|e| e.to_string())?;
+            Ok(stats)
+        });
         let mut stats = result.map_err(|msg| self.error(msg))?;
         std::fs::rename(&self.tmp, &self.path).map_err(|e| self.error(e.to_string()))?;
         stats.bytes = std::fs::metadata(&self.path).map_or(0, |m| m.len());
@@ -407,10 +447,9 @@ impl McapLog {
         }
         // The writer thread stopped on an error: report it.
         let w = self.worker.take().expect("checked above");
-        let msg = match w.handle.join() {
-            Ok(Err(msg)) => msg,
-            Ok(Ok(_)) => "the writer thread stopped early".into(),
-            Err(_) => "the writer thread panicked".into(),
+        let msg = match w.close() {
+            Err(msg) => msg,
+            Ok(_) => "the writer thread stopped early".into(),
         };
         Err(self.error(msg))
     }
@@ -419,14 +458,42 @@ impl McapLog {
 impl Drop for McapLog {
     fn drop(&mut self) {
         if let Some(w) = self.worker.take() {
-            drop(w.tx);
-            let _ = w.handle.join();
+            let _ = w.close();
             let _ = std::fs::remove_file(&self.tmp);
         }
     }
 }
 
-/// The writer thread: PNG-encode frames, number messages per channel, write.
+/// An encoder thread: frame → PNG → `/camera/image` JSON, sent back to the writer.
+fn encode_loop(rx: &std::sync::Mutex<Receiver<PngJob>>) {
+    let mut png = Vec::new();
+    loop {
+        let job = match rx.lock() {
+            Ok(rx) => rx.recv(),
+            Err(_) => return,
+        };
+        let Ok((ns, frame, done)) = job else {
+            return;
+        };
+        let start = Instant::now();
+        let encoded = encode_png(&frame, &mut png)
+            .map_err(|e| format!("PNG frame: {e}"))
+            .and_then(|()| {
+                let img = msg::CompressedImage {
+                    timestamp: Time::from_ns(ns),
+                    frame_id: CAMERA_FRAME,
+                    data: msg::b64(&png),
+                    format: "png",
+                };
+                serde_json::to_vec(&img).map_err(|e| e.to_string())
+            })
+            .map(|data| (data, start.elapsed()));
+        // The writer may have stopped on an error; nothing to do then.
+        let _ = done.send(encoded);
+    }
+}
+
+/// The writer thread: number messages per channel, write, in arrival order.
 fn write_loop(
     rx: Receiver<Job>,
     mut w: McapWriter,
@@ -434,21 +501,14 @@ fn write_loop(
 ) -> Result<(McapWriter, LogStats), String> {
     let mut seq = [0u32; TOPICS.len()];
     let mut stats = LogStats::default();
-    let mut png = Vec::new();
     for job in rx {
         let (topic, ns, data) = match job {
             Job::Json { topic, ns, data } => (topic, ns, data),
-            Job::Png { ns, frame } => {
-                let start = Instant::now();
-                encode_png(&frame, &mut png).map_err(|e| format!("PNG frame: {e}"))?;
-                let img = msg::CompressedImage {
-                    timestamp: Time::from_ns(ns),
-                    frame_id: CAMERA_FRAME,
-                    data: msg::b64(&png),
-                    format: "png",
-                };
-                let data = serde_json::to_vec(&img).map_err(|e| e.to_string())?;
-                stats.png_time += start.elapsed();
+            Job::Png { ns, encoded } => {
+                let (data, took) = encoded
+                    .recv()
+                    .map_err(|_| "a PNG encoder stopped".to_string())??;
+                stats.png_time += took;
                 stats.camera_frames += 1;
                 (Topic::Image, ns, data)
             }

@@ -327,6 +327,7 @@ pub struct TextAnnotation {
 
 #[derive(Serialize, Clone, Debug)]
 pub struct ImageAnnotations {
+    pub timestamp: Time,
     pub circles: Vec<CircleAnnotation>,
     pub points: Vec<PointsAnnotation>,
     pub texts: Vec<TextAnnotation>,

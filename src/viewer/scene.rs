@@ -337,6 +337,7 @@ pub fn image_annotations(model: &CameraModel, o: &Overlay, stamp: Time) -> msg::
         metadata: Vec::new(),
     }];
     msg::ImageAnnotations {
+        timestamp: stamp,
         circles,
         points,
         texts,

@@ -25,6 +25,15 @@ fn object(title: &str, props: &[(&str, Value)]) -> Value {
     json!({"title": title, "type": "object", "properties": p, "required": required})
 }
 
+/// `schema` with `keys` taken off its `required` list (fields the published
+/// schema added later as optional).
+fn optional(mut schema: Value, keys: &[&str]) -> Value {
+    if let Some(req) = schema.get_mut("required").and_then(Value::as_array_mut) {
+        req.retain(|k| !keys.iter().any(|o| k == *o));
+    }
+    schema
+}
+
 fn number() -> Value {
     json!({"type": "number"})
 }
@@ -58,9 +67,9 @@ fn enumeration(title: &str, values: &[(&str, u32)]) -> Value {
     json!({"title": title, "oneOf": one_of})
 }
 
-/// `time` and `duration`: `{sec, nsec}`.
+/// `time` and `duration`: `{sec, nsec}` (published without a `required` list).
 fn time(title: &str) -> Value {
-    object(
+    let mut t = object(
         title,
         &[
             ("sec", uint()),
@@ -69,7 +78,11 @@ fn time(title: &str) -> Value {
                 json!({"type": "integer", "minimum": 0, "maximum": 999_999_999}),
             ),
         ],
-    )
+    );
+    if let Some(o) = t.as_object_mut() {
+        o.remove("required");
+    }
+    t
 }
 
 fn xyz(title: &str) -> Value {
@@ -391,15 +404,22 @@ pub fn log() -> SchemaDef {
 }
 
 pub fn image_annotations() -> SchemaDef {
+    let mut def = image_annotations_all();
+    def.json = optional(def.json, &["timestamp", "metadata"]);
+    def
+}
+
+fn image_annotations_all() -> SchemaDef {
     let stamped = |title: &str, extra: &[(&str, Value)]| {
         let mut props = vec![("timestamp", time("time"))];
         props.extend(extra.iter().cloned());
         props.push(("metadata", key_values()));
-        object(title, &props)
+        optional(object(title, &props), &["metadata"])
     };
     top(
         "foxglove.ImageAnnotations",
         &[
+            ("timestamp", time("time")),
             (
                 "circles",
                 array(stamped(
