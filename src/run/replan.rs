@@ -145,7 +145,8 @@ fn exit_distance(from: [f64; 2], dir: [f64; 2], zones: &[Circle], reach: f64) ->
     None
 }
 
-fn keep_out(k: usize, c: &Circle) -> Zone {
+/// A learned circle as a planner keep-out zone.
+pub(crate) fn keep_out(k: usize, c: &Circle) -> Zone {
     let r = c.radius;
     Zone {
         name: format!("learned {k}"),

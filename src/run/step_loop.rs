@@ -22,6 +22,7 @@ use crate::plan::{self, Plan};
 use crate::rng;
 use crate::scenario::{FilterInput, FramesKind, Scenario};
 use crate::sim::{self, ResolvedFault, Sim, SimStep};
+use crate::viewer;
 use crate::world::World;
 use std::path::Path;
 
@@ -40,6 +41,8 @@ pub struct LoopOptions {
     pub frames: Option<(FramesKind, std::path::PathBuf)>,
     /// Show a progress bar (only when stderr is a terminal).
     pub progress: bool,
+    /// Also write a Foxglove log (`run.mcap`) to this path.
+    pub mcap: Option<std::path::PathBuf>,
 }
 
 /// Everything a run produced.
@@ -54,6 +57,8 @@ pub struct RunData {
     pub faults: Vec<ResolvedFault>,
     pub threshold: f64,
     pub detector: String,
+    /// What the Foxglove log holds, when one was written.
+    pub mcap: Option<viewer::LogStats>,
 }
 
 /// What one step's stages produced, for the record.
@@ -83,6 +88,7 @@ struct Stages<'a> {
     /// The step the robot stopped for good, if it did.
     stopped_at: Option<usize>,
     events: Vec<Event>,
+    goal_logged: bool,
     replanned: Vec<Vec<[f64; 2]>>,
 }
 
@@ -115,6 +121,7 @@ impl<'a> Stages<'a> {
             detection: None,
             stopped_at: None,
             events: Vec::new(),
+            goal_logged: false,
             replanned: Vec::new(),
         })
     }
@@ -224,6 +231,15 @@ impl<'a> Stages<'a> {
         if self.stopped_at.is_none() && self.supervisor.mode().is_final() {
             self.stopped_at = Some(k);
         }
+        if self.supervisor.goal_reached() && !self.goal_logged {
+            self.goal_logged = true;
+            self.events.push(Event {
+                step: k,
+                t: st.t,
+                kind: EventKind::GoalReached,
+                detail: "goal reached".into(),
+            });
+        }
     }
 
     /// The caption lines of a view frame.
@@ -259,6 +275,10 @@ pub fn simulate(s: &Scenario, world: &World, opts: &LoopOptions) -> Result<RunDa
     let mut stages = Stages::new(s, world, &faults, &plan)?;
     let mut frames = match &opts.frames {
         Some((kind, dir)) => FrameRecorder::new(*kind, dir, s.output.every, &s.name)?,
+        None => None,
+    };
+    let mut log = match &opts.mcap {
+        Some(path) => Some(ViewerLog::create(path, s, world, &plan, &stages)?),
         None => None,
     };
     let n_steps = (s.duration / s.dt).round() as usize;
@@ -297,6 +317,9 @@ pub fn simulate(s: &Scenario, world: &World, opts: &LoopOptions) -> Result<RunDa
                 },
             )?;
         }
+        if let Some(log) = log.as_mut() {
+            log.step(k, &out, &stages)?;
+        }
         let faulty = out.st.fault_active || out.st.on_slippery_floor;
         rows.push(trace_row(k, s.dt, &out, faulty));
         truth.push(TruthStep {
@@ -321,6 +344,7 @@ pub fn simulate(s: &Scenario, world: &World, opts: &LoopOptions) -> Result<RunDa
         Some(rec) => rec.finish()?,
         None => 0,
     };
+    let mcap = log.map(|l| l.finish()).transpose()?;
     let start = Pose::new(s.task.start[0], s.task.start[1], s.task.start[2]);
     let pixel = stages.cam.model().meters_per_pixel();
     let grace = (GRACE_S / s.dt).round() as usize;
@@ -370,7 +394,106 @@ pub fn simulate(s: &Scenario, world: &World, opts: &LoopOptions) -> Result<RunDa
         faults,
         threshold: stages.detector.threshold(),
         detector: stages.detector.describe(),
+        mcap,
     })
+}
+
+/// The Foxglove log of a run: every step, and the events, routes and learned zones
+/// as they come.
+struct ViewerLog<'w> {
+    log: viewer::McapLog,
+    world: &'w World,
+    events_logged: usize,
+    paths_logged: usize,
+}
+
+impl<'w> ViewerLog<'w> {
+    fn create(
+        path: &Path,
+        s: &Scenario,
+        world: &'w World,
+        plan: &Plan,
+        stages: &Stages,
+    ) -> Result<Self, String> {
+        let scene = viewer::Scene {
+            name: &s.name,
+            seed: s.seed,
+            world,
+            path: &plan.path,
+            camera: stages.cam.model(),
+            every: s.output.every.max(1),
+        };
+        Ok(ViewerLog {
+            log: viewer::McapLog::create(path, &scene).map_err(|e| e.to_string())?,
+            world,
+            events_logged: 0,
+            paths_logged: 0,
+        })
+    }
+
+    fn step(&mut self, k: usize, out: &StepOutput, stages: &Stages) -> Result<(), String> {
+        let err = |e: viewer::LogError| e.to_string();
+        let particles = if self.log.logs_frame(k) {
+            stages.filter.particles()
+        } else {
+            Vec::new()
+        };
+        let t = k as f64 * stages.s.dt;
+        self.log
+            .step(&viewer::StepView {
+                step: k,
+                t,
+                true_pose: out.st.pose,
+                measured: out.measurement.map(|m| m.pose),
+                estimate: out.fs.estimate,
+                particles: &particles,
+                frame: out.frame.as_ref(),
+                score: out.ds.score,
+                threshold: stages.detector.threshold(),
+                nis: out.fs.nis,
+                n_eff: out.fs.n_eff,
+                alarm: out.ds.alarm,
+                fault_active: out.st.fault_active || out.st.on_slippery_floor,
+            })
+            .map_err(err)?;
+        for e in &stages.events[self.events_logged..] {
+            let level = match e.kind {
+                EventKind::Detected => viewer::Level::Error,
+                EventKind::Halted | EventKind::GaveUp => viewer::Level::Warning,
+                _ => viewer::Level::Info,
+            };
+            self.log
+                .event(&viewer::Event {
+                    t: e.t,
+                    kind: e.kind.as_str(),
+                    level,
+                    message: e.detail.clone(),
+                })
+                .map_err(err)?;
+        }
+        self.events_logged = stages.events.len();
+        if stages.replanned.len() > self.paths_logged {
+            self.paths_logged = stages.replanned.len();
+            if let Some(p) = stages.replanned.last() {
+                self.log.path(t, p).map_err(err)?;
+            }
+            let mut w = self.world.clone();
+            w.avoid.extend(
+                stages
+                    .supervisor
+                    .zones()
+                    .iter()
+                    .enumerate()
+                    .map(|(i, c)| super::replan::keep_out(i, c)),
+            );
+            self.log.zones(t, &w).map_err(err)?;
+        }
+        Ok(())
+    }
+
+    fn finish(self) -> Result<viewer::LogStats, String> {
+        self.log.finish().map_err(|e| e.to_string())
+    }
 }
 
 fn trace_row(k: usize, dt: f64, out: &StepOutput, faulty: bool) -> TraceRow {

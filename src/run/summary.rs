@@ -34,6 +34,7 @@ pub enum EventKind {
     Replanned,
     Resumed,
     GaveUp,
+    GoalReached,
 }
 
 impl EventKind {
@@ -45,6 +46,7 @@ impl EventKind {
             EventKind::Replanned => "replanned",
             EventKind::Resumed => "resumed",
             EventKind::GaveUp => "gave_up",
+            EventKind::GoalReached => "goal_reached",
         }
     }
 }

@@ -235,7 +235,10 @@ impl<P: RoutePlanner> Supervisor<P> {
         match self.mode {
             Mode::Driving if r.first_alarm => {
                 let what = r.verdict.map_or("fault".to_string(), |v| v.what.clone());
-                d.events.push(event(EventKind::Detected, what));
+                d.events.push(event(
+                    EventKind::Detected,
+                    format!("fault detected at step {}: {what}", r.step),
+                ));
                 match self.policy {
                     OnFault::Continue => {}
                     OnFault::Halt => {
