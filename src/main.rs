@@ -77,8 +77,9 @@ enum Command {
         /// The scenario, or `merge` followed by shard folders.
         #[arg(required = true)]
         args: Vec<PathBuf>,
-        #[arg(long, default_value_t = 100)]
-        runs: usize,
+        /// Runs (at every `[sweep.grid]` point); default 100.
+        #[arg(long)]
+        runs: Option<usize>,
         /// Parallel runs (default: one per core).
         #[arg(long)]
         jobs: Option<usize>,
@@ -88,6 +89,9 @@ enum Command {
         /// Output folder (default out/<name>-sweep/).
         #[arg(short, long)]
         out: Option<PathBuf>,
+        /// Continue the interrupted sweep in the output folder from its finished runs.
+        #[arg(long)]
+        resume: bool,
     },
 }
 
@@ -118,41 +122,78 @@ fn main() -> ExitCode {
             jobs,
             shard,
             out,
-        } => sweep(args, runs, jobs, shard, out),
-    };
-    ExitCode::from(code)
-}
-
-fn sweep(
-    args: Vec<PathBuf>,
-    runs: usize,
-    jobs: Option<usize>,
-    shard: Option<slipwatch::sweep::Shard>,
-    out: Option<PathBuf>,
-) -> u8 {
-    if args[0].as_os_str() == "merge" {
-        let Some(out) = out else {
-            eprintln!("error: sweep merge needs -o DIR for the merged result");
-            return 2;
-        };
-        if args.len() < 2 {
-            eprintln!("error: sweep merge needs the shard folders");
-            return 2;
-        }
-        return slipwatch::sweep::merge_command(&args[1..], &out);
-    }
-    if args.len() != 1 {
-        eprintln!("error: sweep takes one scenario (or `merge DIR…`)");
-        return 2;
-    }
-    slipwatch::sweep::sweep_command(
-        &args[0],
-        slipwatch::sweep::SweepOptions {
+            resume,
+        } => sweep(SweepArgs {
+            args,
             runs,
             jobs,
             shard,
             out,
+            resume,
+        }),
+    };
+    ExitCode::from(code)
+}
+
+struct SweepArgs {
+    args: Vec<PathBuf>,
+    runs: Option<usize>,
+    jobs: Option<usize>,
+    shard: Option<slipwatch::sweep::Shard>,
+    out: Option<PathBuf>,
+    resume: bool,
+}
+
+fn sweep(a: SweepArgs) -> u8 {
+    if a.args[0].as_os_str() == "merge" {
+        let Some(out) = a.out else {
+            eprintln!("error: sweep merge needs -o DIR for the merged result");
+            return 2;
+        };
+        if a.args.len() < 2 {
+            eprintln!("error: sweep merge needs the shard folders");
+            return 2;
+        }
+        let given: Vec<&str> = [
+            ("--runs", a.runs.is_some()),
+            ("--jobs", a.jobs.is_some()),
+            ("--shard", a.shard.is_some()),
+            ("--resume", a.resume),
+        ]
+        .into_iter()
+        .filter_map(|(n, g)| g.then_some(n))
+        .collect();
+        if !given.is_empty() {
+            eprintln!(
+                "error: sweep merge takes only shard folders and -o; {} would be ignored",
+                given.join(", ")
+            );
+            return 2;
+        }
+        return slipwatch::sweep::merge_command(&a.args[1..], &out);
+    }
+    if a.args.len() != 1 {
+        eprintln!("error: sweep takes one scenario (or `merge DIR…`)");
+        return 2;
+    }
+    let runs = a.runs.unwrap_or(100);
+    if runs == 0 {
+        eprintln!("error: --runs must be at least 1");
+        return 2;
+    }
+    if a.jobs == Some(0) || a.jobs.is_some_and(|j| j > 1024) {
+        eprintln!("error: --jobs must be between 1 and 1024");
+        return 2;
+    }
+    slipwatch::sweep::sweep_command(
+        &a.args[0],
+        slipwatch::sweep::SweepOptions {
+            runs,
+            jobs: a.jobs,
+            shard: a.shard,
+            out: a.out,
             progress: true,
+            resume: a.resume,
         },
     )
 }

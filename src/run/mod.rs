@@ -2,7 +2,10 @@
 //!
 //! [`step_loop::simulate`] runs one scenario and returns the summary and the
 //! per-step trace; [`run_command`] is the CLI around it (validate, simulate,
-//! write `out/<name>/`, print a one-screen result).
+//! write `out/<name>/`, print a one-screen result). A run owns its folder while
+//! it works (see [`crate::io`]): it takes the folder's lock, removes its own
+//! earlier outputs ([`RUN_OUTPUTS`], the frames in `frames/`), marks the folder
+//! `INCOMPLETE` and removes the marker when every output is whole.
 
 pub use crate::io;
 pub mod learn;
@@ -18,6 +21,32 @@ pub use summary::Summary;
 use crate::scenario::{FramesKind, LoadedScenario, validate};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
+
+/// Every file a run writes into its folder (besides `frames/`): what a new run
+/// into the same folder clears first.
+pub const RUN_OUTPUTS: &[&str] = &[
+    "summary.json",
+    "trace.csv",
+    "error.png",
+    "trajectory.png",
+    "roadmap.png",
+    "learned_zones.toml",
+    "run.mcap",
+];
+
+/// Take `dir` for a run: lock it, clear an earlier run's outputs, mark it incomplete.
+pub fn own_run_folder(dir: &Path) -> Result<io::DirLock, String> {
+    let lock = io::DirLock::acquire(dir)?;
+    io::clear_outputs(
+        dir,
+        RUN_OUTPUTS,
+        &[("frames", crate::camera::frames::is_frame_output)],
+    )
+    .map_err(|e| format!("clearing earlier outputs in {}: {e}", dir.display()))?;
+    io::mark_incomplete(dir, "run in progress or interrupted\n")
+        .map_err(|e| format!("{}: {e}", dir.display()))?;
+    Ok(lock)
+}
 
 /// Overrides from the command line.
 #[derive(Debug, Clone, Default)]
@@ -69,10 +98,14 @@ pub fn run_command(scenario: Option<&Path>, o: &RunOverrides) -> u8 {
         .out
         .clone()
         .unwrap_or_else(|| Path::new("out").join(&s.name));
-    if let Err(e) = std::fs::create_dir_all(&dir) {
-        eprintln!("error: cannot create {}: {e}", dir.display());
-        return 1;
-    }
+    let _lock = match own_run_folder(&dir) {
+        Ok(l) => l,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return 1;
+        }
+    };
+    io::handle_interrupts(false);
     let wall = Instant::now();
     let opts = LoopOptions {
         frames: Some((s.output.frames, dir.clone())),
@@ -85,7 +118,7 @@ pub fn run_command(scenario: Option<&Path>, o: &RunOverrides) -> u8 {
             return 1;
         }
     };
-    if let Err(e) = write_outputs(&dir, &world, s, &data) {
+    if let Err(e) = write_outputs(&dir, &world, s, &data).and_then(|()| io::mark_complete(&dir)) {
         eprintln!("error: writing outputs to {}: {e}", dir.display());
         return 1;
     }

@@ -76,7 +76,7 @@ pub fn simulate(s: &Scenario, world: &World, opts: &LoopOptions) -> Result<RunDa
     let mut halt_until: Option<usize> = None;
     let mut dropped = 0;
     let mut frame_index = 0usize;
-    let mut frame_steps = String::from("frame,step\n");
+    let mut frame_steps: Vec<(usize, usize)> = Vec::new();
     let mut contacts = 0;
     for k in 1..=n_steps {
         let t_start = (k - 1) as f64 * s.dt;
@@ -160,7 +160,7 @@ pub fn simulate(s: &Scenario, world: &World, opts: &LoopOptions) -> Result<RunDa
                 w.submit(format!("view_{frame_index:05}.png"), img);
             }
             if raw || view {
-                frame_steps += &format!("{frame_index},{k}\n");
+                frame_steps.push((frame_index, k));
                 frame_index += 1;
             }
         }
@@ -204,11 +204,14 @@ pub fn simulate(s: &Scenario, world: &World, opts: &LoopOptions) -> Result<RunDa
     }
     let frames_written = match writer {
         Some((_, w)) => {
-            if let Some((_, dir)) = &opts.frames {
-                super::io::write_atomic(&dir.join("frames/index.csv"), frame_steps.as_bytes())
-                    .map_err(|e| format!("frames/index.csv: {e}"))?;
-            }
-            w.finish().map_err(|e| format!("writing frames: {e}"))?
+            // The index last, listing only frames on disk.
+            let dir = w.dir().to_path_buf();
+            let names = w
+                .finish_with_names()
+                .map_err(|e| format!("writing frames: {e}"))?;
+            crate::camera::frames::write_index(&dir, &frame_steps, &names)
+                .map_err(|e| format!("{}: {e}", dir.join("index.csv").display()))?;
+            names.len()
         }
         None => 0,
     };

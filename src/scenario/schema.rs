@@ -595,6 +595,9 @@ pub struct SweepParams {
     pub friction: [f64; 2],
     /// Fraction of runs with no fault (to measure false alarms). Default 0.2.
     pub fault_free_fraction: f64,
+    /// `[sweep.grid]`: dotted scenario key → values; the sweep runs `--runs` runs at
+    /// every point of the cartesian product (see `sweep::grid`). Default none.
+    pub grid: std::collections::BTreeMap<String, Vec<toml::Value>>,
 }
 impl Default for SweepParams {
     fn default() -> Self {
@@ -604,6 +607,7 @@ impl Default for SweepParams {
             fault_duration: [1.0, 4.0],
             friction: [0.0, 0.05],
             fault_free_fraction: 0.2,
+            grid: Default::default(),
         }
     }
 }

@@ -1,6 +1,9 @@
-//! Scenario regression tests (`slipwatch test`) and Monte-Carlo sweeps (`slipwatch sweep`).
+//! Scenario regression tests (`slipwatch test`), Monte-Carlo sweeps (`slipwatch sweep`)
+//! and their parameter grids (`[sweep.grid]`).
 
 pub mod expect;
+pub mod grid;
+pub mod grid_plot;
 pub mod monte_carlo;
 pub mod regress;
 pub mod stats;

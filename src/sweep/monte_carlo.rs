@@ -6,9 +6,25 @@
 //! shard it lands in. Shard `I/N` runs the indices `i ≡ I−1 (mod N)`;
 //! `sweep merge` concatenates shards, sorts by index and recomputes the
 //! summary with the same code, so merged shards equal the unsharded sweep.
-//! Results stream to `runs.csv` chunk by chunk: memory stays flat in N.
+//!
+//! With a `[sweep.grid]` of P points and `--runs R`, run `i` (0 ≤ i < P·R) is run
+//! `i mod R` of point `i div R`: its seed and fault depend on `i mod R` only, so
+//! every point sees the same seeds and faults (paired comparisons).
+//!
+//! A sweep owns its folder while it works (see [`crate::io`]): lock, `INCOMPLETE`
+//! marker (holding the sweep's metadata), earlier outputs cleared. Workers take run
+//! indices in order from a counter; each finished row is written and flushed in
+//! index order as soon as the rows before it are, so an interrupted sweep leaves a
+//! prefix of its rows and `--resume` continues after it, giving the same bytes as an
+//! uninterrupted sweep. `summary.json` and the plots come last. SIGINT stops taking
+//! new runs, writes the ones under way, keeps the marker and releases the lock.
+//!
+//! `scenario.json` holds the normalised scenario (every key, defaults filled in)
+//! and `summary.json` its hash, so `sweep merge` refuses shards of different
+//! scenarios and names the keys that differ.
 
-use super::stats::{self, RunRecord};
+use super::grid::{self, GridPoint};
+use super::stats::{self, RunRecord, SweepMeta};
 use crate::rng;
 use crate::run::{LoopOptions, io, simulate};
 use crate::scenario::{
@@ -16,12 +32,22 @@ use crate::scenario::{
 };
 use crate::world::World;
 use rand::RngExt;
-use rayon::prelude::*;
+use std::collections::BTreeMap;
 use std::io::Write;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
-/// Runs simulated in parallel before their rows are written.
-const CHUNK: usize = 32;
+/// Files a sweep (or merge) writes into its folder: what a fresh sweep clears first.
+const SWEEP_OUTPUTS: &[&str] = &[
+    "runs.csv",
+    "scenario.json",
+    "summary.json",
+    "latency.png",
+    "roc.png",
+    "grid.csv",
+    "grid.png",
+    "confusion.png",
+];
 
 /// Which runs of a sweep this process does.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -103,7 +129,12 @@ pub fn run_scenario(base: &Scenario, index: u64) -> Scenario {
 
 /// Simulate run `index` and reduce it to a record.
 pub fn one_run(base: &Scenario, world: &World, index: u64) -> RunRecord {
-    let s = run_scenario(base, index);
+    record_run(base, world, index, index)
+}
+
+/// Run `r` of a point's scenario `base`, recorded as sweep run `index`.
+fn record_run(base: &Scenario, world: &World, index: u64, r: u64) -> RunRecord {
+    let s = run_scenario(base, r);
     let fault = s.faults.first();
     let mut rec = RunRecord::new(index, s.seed, fault);
     match simulate(&s, world, &LoopOptions::default()) {
@@ -113,145 +144,468 @@ pub fn one_run(base: &Scenario, world: &World, index: u64) -> RunRecord {
     rec
 }
 
+/// Sweep run `index` over grid `points` with `per` runs per point.
+fn grid_run(points: &[GridPoint], per: u64, index: u64) -> RunRecord {
+    let p = &points[(index / per) as usize];
+    let mut rec = record_run(&p.scenario.scenario, &p.world, index, index % per);
+    rec.grid = p.labels();
+    rec
+}
+
 /// Options of a sweep.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Default)]
 pub struct SweepOptions {
+    /// Runs (per grid point).
     pub runs: usize,
     pub jobs: Option<usize>,
     pub shard: Option<Shard>,
     /// Output folder; `None` in [`sweep_command`] means `out/<name>-sweep/`.
     pub out: Option<PathBuf>,
     pub progress: bool,
+    /// Continue an interrupted sweep in `out` from its finished rows.
+    pub resume: bool,
 }
 
-/// Run a sweep and write `runs.csv`, `summary.json`, `latency.png`, `roc.png`.
+/// The scenario with every key and default, as JSON: what two sweeps must share.
+pub fn normalised(s: &Scenario) -> serde_json::Value {
+    serde_json::to_value(s).unwrap_or(serde_json::Value::Null)
+}
+
+/// FNV-1a (64 bit) of the normalised scenario's JSON text, as hex.
+pub fn scenario_hash(v: &serde_json::Value) -> String {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in v.to_string().bytes() {
+        h ^= b as u64;
+        h = h.wrapping_mul(0x0100_0000_01b3);
+    }
+    format!("{h:016x}")
+}
+
+fn flatten(v: &serde_json::Value, prefix: &str, out: &mut BTreeMap<String, String>) {
+    let key = |k: &str| {
+        if prefix.is_empty() {
+            k.to_string()
+        } else {
+            format!("{prefix}.{k}")
+        }
+    };
+    match v {
+        serde_json::Value::Object(m) => {
+            for (k, x) in m {
+                flatten(x, &key(k), out);
+            }
+        }
+        serde_json::Value::Array(a) if a.iter().any(|x| x.is_object()) => {
+            for (i, x) in a.iter().enumerate() {
+                flatten(x, &format!("{prefix}[{i}]"), out);
+            }
+            out.insert(format!("{prefix}.len"), a.len().to_string());
+        }
+        _ => {
+            out.insert(prefix.to_string(), v.to_string());
+        }
+    }
+}
+
+/// The keys in which two normalised scenarios differ, with both values.
+pub fn scenario_differences(a: &serde_json::Value, b: &serde_json::Value) -> Vec<String> {
+    let (mut fa, mut fb) = (BTreeMap::new(), BTreeMap::new());
+    flatten(a, "", &mut fa);
+    flatten(b, "", &mut fb);
+    let none = "(absent)".to_string();
+    let mut keys: Vec<&String> = fa.keys().chain(fb.keys()).collect();
+    keys.sort();
+    keys.dedup();
+    keys.into_iter()
+        .filter(|k| fa.get(*k) != fb.get(*k))
+        .map(|k| {
+            format!(
+                "{k} ({} vs {})",
+                fa.get(k).unwrap_or(&none),
+                fb.get(k).unwrap_or(&none)
+            )
+        })
+        .collect()
+}
+
+fn meta_differences(a: &SweepMeta, b: &SweepMeta) -> Vec<String> {
+    let (ja, jb) = (
+        serde_json::to_value(a).unwrap_or_default(),
+        serde_json::to_value(b).unwrap_or_default(),
+    );
+    scenario_differences(&ja, &jb)
+}
+
+fn io_err(p: &Path) -> impl Fn(std::io::Error) -> String + '_ {
+    move |e| format!("{}: {e}", p.display())
+}
+
+/// Start a fresh sweep in `out`: clear earlier outputs, mark, write the scenario and header.
+fn start_fresh(out: &Path, meta: &SweepMeta, scenario: &serde_json::Value) -> Result<(), String> {
+    io::clear_outputs(out, SWEEP_OUTPUTS, &[])
+        .map_err(|e| format!("clearing earlier outputs in {}: {e}", out.display()))?;
+    let m = serde_json::to_string_pretty(meta).map_err(|e| e.to_string())? + "\n";
+    io::mark_incomplete(out, &m).map_err(io_err(out))?;
+    let sj = serde_json::to_string_pretty(scenario).map_err(|e| e.to_string())? + "\n";
+    let p = out.join("scenario.json");
+    io::write_atomic(&p, sj.as_bytes()).map_err(io_err(&p))?;
+    let p = out.join("runs.csv");
+    io::write_atomic(&p, &stats::csv_line(&stats::csv_header(&meta.grid))).map_err(io_err(&p))
+}
+
+/// What a resumed sweep finds in `out`.
+enum Resumed {
+    /// The finished rows (a prefix of this shard's runs).
+    Partial(Vec<RunRecord>),
+    /// The sweep there already finished.
+    Complete(stats::SweepSummary),
+}
+
+/// Read an interrupted sweep in `out`: check it is this sweep, keep its whole rows
+/// (a torn last line is cut off), and return them.
+fn resume_state(out: &Path, meta: &SweepMeta, indices: &[u64]) -> Result<Resumed, String> {
+    let dir = out.display();
+    let marker = out.join(io::INCOMPLETE);
+    if !marker.exists() {
+        let p = out.join("summary.json");
+        let text = std::fs::read_to_string(&p).map_err(|e| {
+            format!(
+                "{dir}: no interrupted sweep to resume ({}: {e})",
+                p.display()
+            )
+        })?;
+        let s: stats::SweepSummary =
+            serde_json::from_str(&text).map_err(|e| format!("{}: {e}", p.display()))?;
+        if s.meta != *meta {
+            return Err(format!(
+                "{dir}: holds a finished sweep of other settings, not this one: {}",
+                meta_differences(&s.meta, meta).join(", ")
+            ));
+        }
+        return Ok(Resumed::Complete(s));
+    }
+    let text = std::fs::read_to_string(&marker).map_err(io_err(&marker))?;
+    let theirs: SweepMeta = serde_json::from_str(&text).map_err(|e| {
+        format!(
+            "{}: not a sweep's marker ({e}); it may be a run's folder",
+            marker.display()
+        )
+    })?;
+    if theirs != *meta {
+        return Err(format!(
+            "{dir}: the interrupted sweep there has other settings, so it cannot be resumed with these: {}",
+            meta_differences(&theirs, meta).join(", ")
+        ));
+    }
+    let p = out.join("runs.csv");
+    let bytes = std::fs::read(&p).map_err(io_err(&p))?;
+    let keep = bytes.iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1);
+    let text =
+        std::str::from_utf8(&bytes[..keep]).map_err(|_| format!("{}: not UTF-8", p.display()))?;
+    let (keys, recs) = if text.is_empty() {
+        (meta.grid.clone(), Vec::new())
+    } else {
+        stats::parse_csv(text).map_err(|e| format!("{}: {e}", p.display()))?
+    };
+    if keys != meta.grid {
+        return Err(format!(
+            "{}: its grid columns differ from this sweep's",
+            p.display()
+        ));
+    }
+    let got: Vec<u64> = recs.iter().map(|r| r.index).collect();
+    if got.len() > indices.len() || got[..] != indices[..got.len()] {
+        return Err(format!(
+            "{}: its rows are not the first runs of this shard in order, so it cannot be resumed",
+            p.display()
+        ));
+    }
+    // Cut a torn last line; rewrite the header if even that was lost.
+    let f = std::fs::OpenOptions::new()
+        .write(true)
+        .open(&p)
+        .map_err(io_err(&p))?;
+    f.set_len(keep as u64).map_err(io_err(&p))?;
+    if text.is_empty() {
+        io::write_atomic(&p, &stats::csv_line(&stats::csv_header(&meta.grid)))
+            .map_err(io_err(&p))?;
+    }
+    Ok(Resumed::Partial(recs))
+}
+
+/// Run a sweep and write `runs.csv`, `summary.json`, `latency.png`, `roc.png`
+/// (and `grid.csv`, `grid.png` for a grid).
 pub fn sweep(
     ls: &LoadedScenario,
     world: &World,
     o: &SweepOptions,
 ) -> Result<stats::SweepSummary, String> {
+    if o.runs == 0 {
+        return Err("a sweep needs at least one run (--runs ≥ 1)".into());
+    }
     let out = o
         .out
         .clone()
         .unwrap_or_else(|| Path::new("out").join(format!("{}-sweep", ls.scenario.name)));
-    let o = &SweepOptions {
-        out: Some(out.clone()),
-        ..o.clone()
-    };
     let out_dir = out.as_path();
-    std::fs::create_dir_all(out_dir).map_err(|e| format!("{}: {e}", out_dir.display()))?;
+    let points = grid::points(ls, world).map_err(|errors| {
+        errors
+            .iter()
+            .map(ToString::to_string)
+            .collect::<Vec<_>>()
+            .join("\n")
+    })?;
+    let per = o.runs as u64;
+    let total = o.runs * points.len();
     let shard = o.shard.unwrap_or(Shard { index: 1, count: 1 });
-    let indices: Vec<u64> = (0..o.runs as u64)
+    let indices: Vec<u64> = (0..total as u64)
         .filter(|i| *i as usize % shard.count == shard.index - 1)
         .collect();
-    let runs_path = out_dir.join("runs.csv");
-    let tmp = out_dir.join(".runs.csv.partial");
-    let mut file = std::io::BufWriter::new(
-        std::fs::File::create(&tmp).map_err(|e| format!("{}: {e}", tmp.display()))?,
-    );
-    writeln!(file, "{}", stats::CSV_HEADER).map_err(|e| e.to_string())?;
-    let bar = crate::run::step_loop::progress_bar(o.progress, indices.len() as u64, "runs");
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(o.jobs.unwrap_or(0))
-        .build()
-        .map_err(|e| e.to_string())?;
-    let mut acc = stats::Accumulator::default();
-    for chunk in indices.chunks(CHUNK) {
-        let recs: Vec<RunRecord> = pool.install(|| {
-            chunk
-                .par_iter()
-                .map(|&i| {
-                    let r = one_run(&ls.scenario, world, i);
-                    if let Some(b) = &bar {
-                        b.inc(1);
-                    }
-                    r
-                })
-                .collect()
-        });
-        for r in &recs {
-            writeln!(file, "{}", r.csv_row()).map_err(|e| e.to_string())?;
-            acc.add(r);
-        }
-    }
-    if let Some(b) = bar {
-        b.finish_and_clear();
-    }
-    file.flush().map_err(|e| e.to_string())?;
-    drop(file);
-    std::fs::rename(&tmp, &runs_path).map_err(|e| format!("{}: {e}", runs_path.display()))?;
-    let meta = stats::SweepMeta {
+    let scenario = normalised(&ls.scenario);
+    let meta = SweepMeta {
         scenario: ls.scenario.name.clone(),
         seed: ls.scenario.seed,
         detector: ls.scenario.detector.kind.as_str().into(),
         dt: ls.scenario.dt,
-        runs: o.runs,
+        runs: total,
         shard: format!("{}/{}", shard.index, shard.count),
+        scenario_hash: scenario_hash(&scenario),
+        grid: grid::keys(ls),
+        points: points.len(),
     };
+    let _lock = io::DirLock::acquire(out_dir)?;
+    let mut acc = stats::Accumulator::default();
+    let mut done = 0;
+    if o.resume {
+        match resume_state(out_dir, &meta, &indices)? {
+            Resumed::Complete(s) => return Ok(s),
+            Resumed::Partial(recs) => {
+                done = recs.len();
+                for r in &recs {
+                    acc.add(r);
+                }
+            }
+        }
+    } else {
+        start_fresh(out_dir, &meta, &scenario)?;
+    }
+    let runs_path = out_dir.join("runs.csv");
+    // Unbuffered: each row is one write, flushed as it is made.
+    let mut file = std::fs::OpenOptions::new()
+        .append(true)
+        .open(&runs_path)
+        .map_err(io_err(&runs_path))?;
+    let todo = &indices[done..];
+    let bar = crate::run::step_loop::progress_bar(o.progress, todo.len() as u64, "runs");
+    let jobs = o
+        .jobs
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
+        .max(1);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(jobs)
+        .build()
+        .map_err(|e| e.to_string())?;
+    let next = AtomicUsize::new(0);
+    let stop = AtomicBool::new(false);
+    let mut written = 0usize;
+    let mut write_error = None;
+    std::thread::scope(|sc| {
+        let (tx, rx) = std::sync::mpsc::channel::<(usize, RunRecord)>();
+        for _ in 0..jobs.min(todo.len()) {
+            let (tx, next, stop, pool, points) = (tx.clone(), &next, &stop, &pool, &points);
+            sc.spawn(move || {
+                while !stop.load(Ordering::SeqCst) && !io::interrupted() {
+                    let k = next.fetch_add(1, Ordering::SeqCst);
+                    let Some(&g) = todo.get(k) else { break };
+                    let rec = pool.install(|| grid_run(points, per, g));
+                    if tx.send((k, rec)).is_err() {
+                        break;
+                    }
+                }
+            });
+        }
+        drop(tx);
+        // Rows in index order: hold early finishers until the rows before them are in.
+        let mut pending = BTreeMap::new();
+        for (k, rec) in rx {
+            pending.insert(k, rec);
+            while let Some(rec) = pending.remove(&written) {
+                if write_error.is_none()
+                    && let Err(e) = file.write_all(&stats::csv_line(&rec.csv_fields()))
+                {
+                    write_error = Some(format!("{}: {e}", runs_path.display()));
+                    stop.store(true, Ordering::SeqCst);
+                }
+                acc.add(&rec);
+                written += 1;
+                if let Some(b) = &bar {
+                    b.inc(1);
+                }
+            }
+        }
+    });
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    drop(file);
+    if let Some(e) = write_error {
+        return Err(e);
+    }
+    if written < todo.len() {
+        return Err(format!(
+            "interrupted after {} of this shard's {} runs; {} is marked INCOMPLETE; \
+             continue with the same command and --resume",
+            done + written,
+            indices.len(),
+            out_dir.display()
+        ));
+    }
     let summary = acc.summary(meta);
     stats::write_reports(out_dir, &summary, &acc)
         .map_err(|e| format!("{}: {e}", out_dir.display()))?;
+    io::mark_complete(out_dir).map_err(io_err(out_dir))?;
     Ok(summary)
+}
+
+/// One shard folder as `sweep merge` reads it.
+struct ShardDir {
+    dir: PathBuf,
+    meta: SweepMeta,
+    scenario: serde_json::Value,
+    records: Vec<RunRecord>,
+}
+
+fn read_shard(d: &Path) -> Result<ShardDir, String> {
+    if io::is_incomplete(d) {
+        return Err(format!(
+            "{}: the sweep there is incomplete (interrupted, or still running); \
+             finish it with the same command and --resume before merging",
+            d.display()
+        ));
+    }
+    let read = |name: &str| {
+        let p = d.join(name);
+        std::fs::read_to_string(&p).map_err(|e| format!("{}: {e}", p.display()))
+    };
+    let (keys, records) = stats::parse_csv(&read("runs.csv")?)
+        .map_err(|e| format!("{}: {e}", d.join("runs.csv").display()))?;
+    let s: stats::SweepSummary = serde_json::from_str(&read("summary.json")?)
+        .map_err(|e| format!("{}: {e}", d.join("summary.json").display()))?;
+    let scenario: serde_json::Value = serde_json::from_str(&read("scenario.json")?)
+        .map_err(|e| format!("{}: {e}", d.join("scenario.json").display()))?;
+    if scenario_hash(&scenario) != s.meta.scenario_hash {
+        return Err(format!(
+            "{}: scenario.json does not match the hash in summary.json",
+            d.display()
+        ));
+    }
+    if keys != s.meta.grid {
+        return Err(format!(
+            "{}: the grid columns of runs.csv differ from summary.json",
+            d.display()
+        ));
+    }
+    Ok(ShardDir {
+        dir: d.to_path_buf(),
+        meta: s.meta,
+        scenario,
+        records,
+    })
 }
 
 /// `sweep merge DIR…`: combine shard folders into `out`.
 pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<stats::SweepSummary, String> {
-    let mut records = Vec::new();
-    let mut meta: Option<stats::SweepMeta> = None;
-    for d in dirs {
-        let text = std::fs::read_to_string(d.join("runs.csv"))
-            .map_err(|e| format!("{}: {e}", d.join("runs.csv").display()))?;
-        records.extend(
-            stats::parse_csv(&text)
-                .map_err(|e| format!("{}: {e}", d.join("runs.csv").display()))?,
-        );
-        let m: stats::SweepSummary = serde_json::from_str(
-            &std::fs::read_to_string(d.join("summary.json"))
-                .map_err(|e| format!("{}: {e}", d.join("summary.json").display()))?,
-        )
-        .map_err(|e| format!("{}: {e}", d.join("summary.json").display()))?;
-        if let Some(prev) = &meta
-            && (prev.scenario != m.meta.scenario
-                || prev.seed != m.meta.seed
-                || prev.runs != m.meta.runs)
-        {
+    let shards = dirs
+        .iter()
+        .map(|d| read_shard(d))
+        .collect::<Result<Vec<_>, _>>()?;
+    let first = shards.first().ok_or("no shard folders given")?;
+    for s in &shards[1..] {
+        if s.meta.scenario_hash != first.meta.scenario_hash {
+            let diff = scenario_differences(&first.scenario, &s.scenario);
             return Err(format!(
-                "{}: belongs to another sweep ({} seed {})",
-                d.display(),
-                m.meta.scenario,
-                m.meta.seed
+                "{}: belongs to another sweep than {}: their scenarios differ in {}",
+                s.dir.display(),
+                first.dir.display(),
+                if diff.is_empty() {
+                    "their hash only".to_string()
+                } else {
+                    diff.join(", ")
+                }
             ));
         }
-        meta = Some(m.meta);
+        let (mut a, mut b) = (first.meta.clone(), s.meta.clone());
+        a.shard.clear();
+        b.shard.clear();
+        if a != b {
+            return Err(format!(
+                "{}: belongs to another sweep than {}: {}",
+                s.dir.display(),
+                first.dir.display(),
+                meta_differences(&a, &b).join(", ")
+            ));
+        }
     }
-    let mut meta = meta.ok_or("no shard folders given")?;
-    records.sort_by_key(|r| r.index);
-    let n = records.len();
-    records.dedup_by_key(|r| r.index);
-    if records.len() != n {
-        return Err("the same run appears in two shards".into());
+    let mut meta = first.meta.clone();
+    let scenario = first.scenario.clone();
+    let mut owner: BTreeMap<u64, &Path> = BTreeMap::new();
+    for s in &shards {
+        for r in &s.records {
+            if let Some(prev) = owner.insert(r.index, &s.dir) {
+                return Err(format!(
+                    "run {} appears in both {} and {}",
+                    r.index,
+                    prev.display(),
+                    s.dir.display()
+                ));
+            }
+        }
     }
-    if records.len() != meta.runs {
+    if owner.len() != meta.runs {
+        let missing: Vec<String> = (0..meta.runs as u64)
+            .filter(|i| !owner.contains_key(i))
+            .take(5)
+            .map(|i| i.to_string())
+            .collect();
         return Err(format!(
-            "shards hold {} of the sweep's {} runs",
-            records.len(),
-            meta.runs
+            "the shards hold {} of the sweep's {} runs (missing runs {}…); is a shard folder left out?",
+            owner.len(),
+            meta.runs,
+            missing.join(", ")
         ));
     }
+    let mut records: Vec<RunRecord> = shards.into_iter().flat_map(|s| s.records).collect();
+    records.sort_by_key(|r| r.index);
     meta.shard = "1/1".into();
-    std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
-    let mut csv = String::from(stats::CSV_HEADER);
-    csv.push('\n');
+    let _lock = io::DirLock::acquire(out)?;
+    start_fresh(out, &meta, &scenario)?;
+    let mut csv = stats::csv_line(&stats::csv_header(&meta.grid));
     let mut acc = stats::Accumulator::default();
     for r in &records {
-        csv += &r.csv_row();
-        csv.push('\n');
+        csv.extend(stats::csv_line(&r.csv_fields()));
         acc.add(r);
     }
-    io::write_atomic(&out.join("runs.csv"), csv.as_bytes()).map_err(|e| e.to_string())?;
+    let p = out.join("runs.csv");
+    io::write_atomic(&p, &csv).map_err(io_err(&p))?;
     let summary = acc.summary(meta);
-    stats::write_reports(out, &summary, &acc).map_err(|e| e.to_string())?;
+    stats::write_reports(out, &summary, &acc).map_err(|e| format!("{}: {e}", out.display()))?;
+    io::mark_complete(out).map_err(io_err(out))?;
     Ok(summary)
+}
+
+/// Print a finished sweep; exit code 1 when runs failed.
+fn report(s: &stats::SweepSummary, what: &str) -> u8 {
+    print!("{}", s.text());
+    println!("  {what}");
+    if s.failed > 0 {
+        eprintln!(
+            "error: {} of {} runs failed to complete (see the status and error columns of runs.csv)",
+            s.failed, s.runs
+        );
+        1
+    } else {
+        0
+    }
 }
 
 /// `slipwatch sweep`: returns the process exit code.
@@ -268,26 +622,28 @@ pub fn sweep_command(scenario: &Path, o: SweepOptions) -> u8 {
             return 1;
         }
     };
+    io::handle_interrupts(true);
     let t0 = std::time::Instant::now();
+    let out = o
+        .out
+        .clone()
+        .unwrap_or_else(|| Path::new("out").join(format!("{}-sweep", ls.scenario.name)));
     match sweep(&ls, &world, &o) {
         Ok(s) => {
-            print!("{}", s.text());
             let secs = t0.elapsed().as_secs_f64();
-            let out = o
-                .out
-                .clone()
-                .unwrap_or_else(|| Path::new("out").join(format!("{}-sweep", ls.scenario.name)));
-            println!(
-                "  {} runs in {secs:.1} s ({:.2} runs/s); outputs in {}",
-                s.runs,
-                s.runs as f64 / secs,
-                out.display()
-            );
-            0
+            report(
+                &s,
+                &format!(
+                    "{} runs in {secs:.1} s ({:.2} runs/s); outputs in {}",
+                    s.runs,
+                    s.runs as f64 / secs,
+                    out.display()
+                ),
+            )
         }
         Err(e) => {
             eprintln!("error: {e}");
-            1
+            if io::interrupted() { 130 } else { 1 }
         }
     }
 }
@@ -295,11 +651,7 @@ pub fn sweep_command(scenario: &Path, o: SweepOptions) -> u8 {
 /// `slipwatch sweep merge`: returns the process exit code.
 pub fn merge_command(dirs: &[PathBuf], out: &Path) -> u8 {
     match merge(dirs, out) {
-        Ok(s) => {
-            print!("{}", s.text());
-            println!("  merged into {}", out.display());
-            0
-        }
+        Ok(s) => report(&s, &format!("merged into {}", out.display())),
         Err(e) => {
             eprintln!("error: {e}");
             1

@@ -1,7 +1,10 @@
 //! `slipwatch test PATH…`: scenario regression tests.
 //!
-//! Every scenario file with an `[expect]` table under the given files or
-//! folders is run (in parallel, with rayon) and its expectations checked;
+//! Every `*.toml` under the given files or folders is parsed as TOML; one with
+//! an `expect` table (in any TOML spelling: `[expect]`, `[ expect ]`,
+//! `expect = { … }`, dotted `expect.x = …`) is run (in parallel, with rayon)
+//! and its expectations checked; one without is reported as skipped, never
+//! dropped silently;
 //! results print in a fixed order whatever the scheduling. `--junit FILE`
 //! writes a JUnit XML report.
 
@@ -34,8 +37,9 @@ pub struct CaseResult {
     pub detail: String,
 }
 
-/// Scenario files under `paths`: files as given, folders searched recursively for `*.toml`
-/// that have an `[expect]` table; sorted for a stable order.
+/// Scenario files under `paths`: files as given, folders searched recursively for
+/// `*.toml`; sorted for a stable order. Whether a file has expectations is decided by
+/// [`has_expect`] when it runs.
 pub fn collect(paths: &[PathBuf]) -> Result<Vec<PathBuf>, String> {
     let mut out = Vec::new();
     for p in paths {
@@ -57,13 +61,20 @@ fn walk(dir: &Path, out: &mut Vec<PathBuf>) -> std::io::Result<()> {
         let p = entry?.path();
         if p.is_dir() {
             walk(&p, out)?;
-        } else if p.extension().is_some_and(|e| e == "toml")
-            && std::fs::read_to_string(&p).is_ok_and(|t| t.lines().any(|l| l.trim() == "[expect]"))
-        {
+        } else if p.extension().is_some_and(|e| e == "toml") {
             out.push(p);
         }
     }
     Ok(())
+}
+
+/// Whether `file` parses as TOML with a top-level `expect` key (a wrong type is
+/// then a load error); `None` when it
+/// cannot be read or parsed (then loading it reports the error with its line).
+pub fn has_expect(file: &Path) -> Option<bool> {
+    let text = std::fs::read_to_string(file).ok()?;
+    let table = text.parse::<toml::Table>().ok()?;
+    Some(table.contains_key("expect"))
 }
 
 /// Missing inputs that mean "skip" rather than "fail": files under a `shared` folder
@@ -84,6 +95,15 @@ fn missing_shared(errors: &[ConfigError]) -> Option<String> {
 pub fn run_case(file: &Path) -> CaseResult {
     let t0 = Instant::now();
     let mut name = file.display().to_string();
+    if has_expect(file) == Some(false) {
+        return CaseResult {
+            file: file.to_path_buf(),
+            name,
+            outcome: Outcome::Skipped("no [expect] table, so nothing to check".into()),
+            seconds: t0.elapsed().as_secs_f64(),
+            detail: String::new(),
+        };
+    }
     let (outcome, detail) = match validate::load(file) {
         Err(errors) => match missing_shared(&errors) {
             Some(why) => (Outcome::Skipped(why), String::new()),
@@ -237,7 +257,13 @@ pub fn test_command(paths: &[PathBuf], junit_path: Option<&Path>, jobs: Option<u
             return 1;
         }
     };
-    if files.is_empty() {
+    if !files.iter().any(|f| has_expect(f) != Some(false)) {
+        for f in &files {
+            println!(
+                "SKIP {}: no [expect] table, so nothing to check",
+                f.display()
+            );
+        }
         eprintln!("error: no scenario with an [expect] table under the given paths");
         return 1;
     }

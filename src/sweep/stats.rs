@@ -1,4 +1,10 @@
 //! Per-run records of a sweep, their CSV form, and the statistics over them.
+//!
+//! `runs.csv` is written and read with the `csv` crate: the fixed columns
+//! [`CSV_COLUMNS`], then one column per `[sweep.grid]` key. A run that could not
+//! complete (e.g. no path) has `status = failed`; it is counted in `failed` and
+//! left out of every rate, latency and error statistic, so it can never count as
+//! detected or as a clean run.
 
 use crate::run::{RunData, io, plots::register_font};
 use crate::scenario::FaultSpec;
@@ -33,10 +39,50 @@ pub struct RunRecord {
     pub max_score_nominal: f64,
     /// Highest score from onset to the end of the window plus 2 s.
     pub max_score_fault: Option<f64>,
+    /// Why the run could not complete; `None` for a run that did.
     pub error: Option<String>,
+    /// Its `[sweep.grid]` values (TOML text), in the order of the grid keys.
+    pub grid: Vec<String>,
 }
 
-pub const CSV_HEADER: &str = "index,seed,fault,wheel,fault_start,fault_duration,onset,observable,detection,latency,latency_observable,false_alarm,missed,mean_error,max_score_nominal,max_score_fault,error";
+/// The fixed columns of `runs.csv`; grid key columns follow.
+pub const CSV_COLUMNS: &[&str] = &[
+    "index",
+    "seed",
+    "fault",
+    "wheel",
+    "fault_start",
+    "fault_duration",
+    "onset",
+    "observable",
+    "detection",
+    "latency",
+    "latency_observable",
+    "false_alarm",
+    "missed",
+    "mean_error",
+    "max_score_nominal",
+    "max_score_fault",
+    "status",
+    "error",
+];
+
+/// The header of `runs.csv` for a grid over `keys`.
+pub fn csv_header(keys: &[String]) -> Vec<String> {
+    CSV_COLUMNS
+        .iter()
+        .map(|c| c.to_string())
+        .chain(keys.iter().cloned())
+        .collect()
+}
+
+/// One CSV record (with its line end) of `fields`.
+pub fn csv_line<S: AsRef<[u8]>>(fields: &[S]) -> Vec<u8> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    // Writing into memory cannot fail.
+    let _ = w.write_record(fields);
+    w.into_inner().unwrap_or_default()
+}
 
 fn o<T: ToString>(v: &Option<T>) -> String {
     v.as_ref().map_or(String::new(), ToString::to_string)
@@ -66,7 +112,13 @@ impl RunRecord {
             max_score_nominal: 0.0,
             max_score_fault: None,
             error: None,
+            grid: Vec::new(),
         }
+    }
+
+    /// Whether the run could not complete.
+    pub fn failed(&self) -> bool {
+        self.error.is_some()
     }
 
     pub fn fill(&mut self, d: &RunData, dt: f64) {
@@ -98,21 +150,26 @@ impl RunRecord {
     }
 
     pub fn detected(&self) -> bool {
-        self.detection.is_some() && !self.false_alarm && self.onset.is_some() && !self.missed
+        !self.failed()
+            && self.detection.is_some()
+            && !self.false_alarm
+            && self.onset.is_some()
+            && !self.missed
     }
 
-    pub fn csv_row(&self) -> String {
+    /// Its `runs.csv` fields, in the order of [`csv_header`].
+    pub fn csv_fields(&self) -> Vec<String> {
+        // One record per line, so a resumed sweep can cut a torn last line.
         let err = self
             .error
             .as_deref()
             .unwrap_or("")
-            .replace([',', '\n'], ";");
-        format!(
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
-            self.index,
-            self.seed,
-            self.fault,
-            self.wheel,
+            .replace(['\n', '\r'], " ");
+        let mut f = vec![
+            self.index.to_string(),
+            self.seed.to_string(),
+            self.fault.clone(),
+            self.wheel.clone(),
             o(&self.fault_start),
             o(&self.fault_duration),
             o(&self.onset),
@@ -120,63 +177,87 @@ impl RunRecord {
             o(&self.detection),
             o(&self.latency),
             o(&self.latency_observable),
-            self.false_alarm as u8,
-            self.missed as u8,
-            self.mean_error,
-            self.max_score_nominal,
+            (self.false_alarm as u8).to_string(),
+            (self.missed as u8).to_string(),
+            self.mean_error.to_string(),
+            self.max_score_nominal.to_string(),
             o(&self.max_score_fault),
-            err
-        )
+            if self.failed() { "failed" } else { "ok" }.to_string(),
+            err,
+        ];
+        f.extend(self.grid.iter().cloned());
+        f
     }
 }
 
-/// Parse `runs.csv` text back into records.
-pub fn parse_csv(text: &str) -> Result<Vec<RunRecord>, String> {
-    let mut lines = text.lines();
-    if lines.next() != Some(CSV_HEADER) {
+/// Parse `runs.csv` text: the grid keys of its header and the records.
+pub fn parse_csv(text: &str) -> Result<(Vec<String>, Vec<RunRecord>), String> {
+    let mut r = csv::ReaderBuilder::new()
+        .has_headers(true)
+        .from_reader(text.as_bytes());
+    let header: Vec<String> = r
+        .headers()
+        .map_err(|e| format!("line 1: {e}"))?
+        .iter()
+        .map(str::to_string)
+        .collect();
+    if header.len() < CSV_COLUMNS.len() || header[..CSV_COLUMNS.len()] != *CSV_COLUMNS {
         return Err("not a slipwatch runs.csv (header differs)".into());
     }
-    fn opt<T: std::str::FromStr>(s: &str, line: usize) -> Result<Option<T>, String> {
+    let keys = header[CSV_COLUMNS.len()..].to_vec();
+    fn opt<T: std::str::FromStr>(s: &str, line: u64, col: &str) -> Result<Option<T>, String> {
         if s.is_empty() {
             Ok(None)
         } else {
             s.parse()
                 .map(Some)
-                .map_err(|_| format!("line {line}: bad value `{s}`"))
+                .map_err(|_| format!("line {line}: {col}: bad value `{s}`"))
         }
     }
-    fn req<T: std::str::FromStr>(s: &str, line: usize) -> Result<T, String> {
-        opt(s, line)?.ok_or_else(|| format!("line {line}: missing value"))
+    fn req<T: std::str::FromStr>(s: &str, line: u64, col: &str) -> Result<T, String> {
+        opt(s, line, col)?.ok_or_else(|| format!("line {line}: {col}: missing value"))
     }
-    lines
-        .enumerate()
-        .map(|(i, l)| {
-            let n = i + 2;
-            let f: Vec<&str> = l.splitn(17, ',').collect();
-            if f.len() != 17 {
-                return Err(format!("line {n}: expected 17 fields, got {}", f.len()));
-            }
-            Ok(RunRecord {
-                index: req(f[0], n)?,
-                seed: req(f[1], n)?,
-                fault: f[2].to_string(),
-                wheel: f[3].to_string(),
-                fault_start: opt(f[4], n)?,
-                fault_duration: opt(f[5], n)?,
-                onset: opt(f[6], n)?,
-                observable: opt(f[7], n)?,
-                detection: opt(f[8], n)?,
-                latency: opt(f[9], n)?,
-                latency_observable: opt(f[10], n)?,
-                false_alarm: req::<u8>(f[11], n)? != 0,
-                missed: req::<u8>(f[12], n)? != 0,
-                mean_error: req(f[13], n)?,
-                max_score_nominal: req(f[14], n)?,
-                max_score_fault: opt(f[15], n)?,
-                error: (!f[16].is_empty()).then(|| f[16].to_string()),
-            })
-        })
-        .collect()
+    let mut out = Vec::new();
+    for rec in r.records() {
+        let rec = rec.map_err(|e| e.to_string())?;
+        let n = rec.position().map_or(0, |p| p.line());
+        if rec.len() != header.len() {
+            return Err(format!(
+                "line {n}: expected {} fields, got {}",
+                header.len(),
+                rec.len()
+            ));
+        }
+        let f = |i: usize| &rec[i];
+        let c = |i: usize| CSV_COLUMNS[i];
+        let status = f(16);
+        if status != "ok" && status != "failed" {
+            return Err(format!("line {n}: status: bad value `{status}`"));
+        }
+        out.push(RunRecord {
+            index: req(f(0), n, c(0))?,
+            seed: req(f(1), n, c(1))?,
+            fault: f(2).to_string(),
+            wheel: f(3).to_string(),
+            fault_start: opt(f(4), n, c(4))?,
+            fault_duration: opt(f(5), n, c(5))?,
+            onset: opt(f(6), n, c(6))?,
+            observable: opt(f(7), n, c(7))?,
+            detection: opt(f(8), n, c(8))?,
+            latency: opt(f(9), n, c(9))?,
+            latency_observable: opt(f(10), n, c(10))?,
+            false_alarm: req::<u8>(f(11), n, c(11))? != 0,
+            missed: req::<u8>(f(12), n, c(12))? != 0,
+            mean_error: req(f(13), n, c(13))?,
+            max_score_nominal: req(f(14), n, c(14))?,
+            max_score_fault: opt(f(15), n, c(15))?,
+            error: (status == "failed").then(|| f(17).to_string()),
+            grid: (CSV_COLUMNS.len()..header.len())
+                .map(|i| f(i).to_string())
+                .collect(),
+        });
+    }
+    Ok((keys, out))
 }
 
 /// Mean, median and 95th percentile.
@@ -239,7 +320,7 @@ fn ratio(a: usize, b: usize) -> Option<f64> {
 }
 
 impl GroupStats {
-    fn of(recs: &[&RunRecord]) -> GroupStats {
+    pub(crate) fn of(recs: &[&RunRecord]) -> GroupStats {
         let with_onset = recs.iter().filter(|r| r.onset.is_some()).count();
         let detected = recs.iter().filter(|r| r.detected()).count();
         let false_alarms = recs.iter().filter(|r| r.false_alarm).count();
@@ -289,17 +370,52 @@ pub struct SweepMeta {
     pub runs: usize,
     /// Which shard this is: "I/N".
     pub shard: String,
+    /// FNV-1a hash of the normalised scenario (every key, defaults filled in);
+    /// `scenario.json` beside it holds the scenario itself.
+    #[serde(default)]
+    pub scenario_hash: String,
+    /// `[sweep.grid]` keys; empty without a grid.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub grid: Vec<String>,
+    /// Grid points (1 without a grid); `runs` = points × runs per point.
+    #[serde(default = "one")]
+    pub points: usize,
+}
+
+fn one() -> usize {
+    1
+}
+
+impl SweepMeta {
+    /// Runs at each grid point.
+    pub fn runs_per_point(&self) -> usize {
+        self.runs / self.points.max(1)
+    }
+}
+
+/// The statistics of one grid point.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct GridPointStats {
+    pub point: usize,
+    /// Grid key → value (TOML text).
+    pub values: BTreeMap<String, String>,
+    pub failed: usize,
+    pub stats: GroupStats,
 }
 
 /// `summary.json` of a sweep.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct SweepSummary {
     pub meta: SweepMeta,
-    /// Runs in this result.
+    /// Runs in this result, failed ones included.
     pub runs: usize,
-    pub failed_runs: usize,
+    /// Runs that could not complete; left out of every statistic below.
+    pub failed: usize,
     pub all: GroupStats,
     pub per_fault_kind: BTreeMap<String, GroupStats>,
+    /// One entry per `[sweep.grid]` point (empty without a grid).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub grid: Vec<GridPointStats>,
 }
 
 impl SweepSummary {
@@ -327,10 +443,19 @@ impl SweepSummary {
         for (k, g) in &self.per_fault_kind {
             line(k, g);
         }
-        if self.failed_runs > 0 {
+        for g in &self.grid {
+            let name = g
+                .values
+                .iter()
+                .map(|(k, v)| format!("{k}={v}"))
+                .collect::<Vec<_>>()
+                .join(" ");
+            line(&name, &g.stats);
+        }
+        if self.failed > 0 {
             s += &format!(
-                "  {} runs failed to complete (see the error column of runs.csv)\n",
-                self.failed_runs
+                "  {} runs FAILED to complete and are not counted above (status and error columns of runs.csv)\n",
+                self.failed
             );
         }
         s
@@ -353,20 +478,46 @@ impl Accumulator {
     }
 
     pub fn summary(&self, meta: SweepMeta) -> SweepSummary {
-        let all: Vec<&RunRecord> = self.records.iter().collect();
+        // Failed runs count apart and nowhere else.
+        let ok: Vec<&RunRecord> = self.records.iter().filter(|r| !r.failed()).collect();
         let mut kinds: BTreeMap<String, Vec<&RunRecord>> = BTreeMap::new();
-        for r in &self.records {
+        for r in &ok {
             kinds.entry(r.fault.clone()).or_default().push(r);
         }
+        let mut points: BTreeMap<usize, Vec<&RunRecord>> = BTreeMap::new();
+        if !meta.grid.is_empty() {
+            let per = meta.runs_per_point().max(1) as u64;
+            for r in &self.records {
+                points.entry((r.index / per) as usize).or_default().push(r);
+            }
+        }
+        let grid = points
+            .into_iter()
+            .map(|(point, recs)| {
+                let done: Vec<&RunRecord> = recs.iter().copied().filter(|r| !r.failed()).collect();
+                GridPointStats {
+                    point,
+                    values: meta
+                        .grid
+                        .iter()
+                        .cloned()
+                        .zip(recs[0].grid.iter().cloned())
+                        .collect(),
+                    failed: recs.len() - done.len(),
+                    stats: GroupStats::of(&done),
+                }
+            })
+            .collect();
         SweepSummary {
-            meta,
-            runs: all.len(),
-            failed_runs: self.records.iter().filter(|r| r.error.is_some()).count(),
-            all: GroupStats::of(&all),
+            runs: self.records.len(),
+            failed: self.records.len() - ok.len(),
+            all: GroupStats::of(&ok),
             per_fault_kind: kinds
                 .iter()
                 .map(|(k, v)| (k.clone(), GroupStats::of(v)))
                 .collect(),
+            grid,
+            meta,
         }
     }
 
@@ -376,29 +527,24 @@ impl Accumulator {
     /// does. Scores after a real alarm come from a halted robot, so this is the ROC of
     /// the statistic, read off the recorded runs rather than re-simulated per `h`.
     pub fn roc(&self) -> Vec<(f64, f64)> {
-        let mut th: Vec<f64> = self
-            .records
+        let done: Vec<&RunRecord> = self.records.iter().filter(|r| !r.failed()).collect();
+        let mut th: Vec<f64> = done
             .iter()
             .flat_map(|r| std::iter::once(r.max_score_nominal).chain(r.max_score_fault))
             .filter(|v| v.is_finite())
             .collect();
         th.sort_by(f64::total_cmp);
         th.dedup();
-        let n = self.records.len().max(1) as f64;
-        let faulty: Vec<&RunRecord> = self
-            .records
+        let n = done.len().max(1) as f64;
+        let faulty: Vec<&RunRecord> = done
             .iter()
+            .copied()
             .filter(|r| r.max_score_fault.is_some())
             .collect();
         let nf = faulty.len().max(1) as f64;
         let mut pts = vec![(1.0, 1.0)];
         for &h in &th {
-            let fa = self
-                .records
-                .iter()
-                .filter(|r| r.max_score_nominal > h)
-                .count() as f64
-                / n;
+            let fa = done.iter().filter(|r| r.max_score_nominal > h).count() as f64 / n;
             let pd = faulty
                 .iter()
                 .filter(|r| r.max_score_fault.is_some_and(|m| m > h))
@@ -410,21 +556,85 @@ impl Accumulator {
         pts
     }
 
+    /// The records added so far.
+    pub fn records(&self) -> &[RunRecord] {
+        &self.records
+    }
+
     fn latencies(&self) -> Vec<i64> {
         self.records
             .iter()
-            .filter(|r| r.detected())
+            .filter(|r| r.detected() && !r.failed())
             .filter_map(|r| r.latency)
             .collect()
     }
 }
 
-/// Write `summary.json`, `latency.png` and `roc.png`.
+/// Files [`write_reports`] writes.
+pub const REPORTS: &[&str] = &[
+    "summary.json",
+    "latency.png",
+    "roc.png",
+    "grid.csv",
+    "grid.png",
+];
+
+/// Write `summary.json`, `latency.png` and `roc.png` (and for a grid `grid.csv`,
+/// `grid.png`); `summary.json` last, so its presence means the reports are whole.
 pub fn write_reports(dir: &Path, s: &SweepSummary, acc: &Accumulator) -> std::io::Result<()> {
-    let json = serde_json::to_string_pretty(s).map_err(std::io::Error::other)?;
-    io::write_atomic(&dir.join("summary.json"), (json + "\n").as_bytes())?;
     latency_png(&dir.join("latency.png"), &acc.latencies(), &s.meta)?;
-    roc_png(&dir.join("roc.png"), &acc.roc(), &s.meta)
+    roc_png(&dir.join("roc.png"), &acc.roc(), &s.meta)?;
+    if !s.grid.is_empty() {
+        io::write_atomic(&dir.join("grid.csv"), &grid_csv(s))?;
+        super::grid_plot::grid_png(&dir.join("grid.png"), s, acc.records())?;
+    }
+    let json = serde_json::to_string_pretty(s).map_err(std::io::Error::other)?;
+    io::write_atomic(&dir.join("summary.json"), (json + "\n").as_bytes())
+}
+
+/// The columns of `grid.csv` after the point number and the grid keys.
+pub const GRID_COLUMNS: &[&str] = &[
+    "runs",
+    "failed",
+    "detected_rate",
+    "false_alarm_rate",
+    "latency_median",
+    "latency_p95",
+    "latency_observable_median",
+    "mean_nominal_error",
+];
+
+/// `grid.csv`: one row per grid point (rates over runs that completed; latencies in steps).
+pub fn grid_csv(s: &SweepSummary) -> Vec<u8> {
+    let o = |v: Option<f64>| v.map_or(String::new(), |v| v.to_string());
+    let mut out = csv_line(
+        &std::iter::once("point".to_string())
+            .chain(s.meta.grid.iter().cloned())
+            .chain(GRID_COLUMNS.iter().map(|c| c.to_string()))
+            .collect::<Vec<_>>(),
+    );
+    for g in &s.grid {
+        let st = &g.stats;
+        let mut row = vec![g.point.to_string()];
+        row.extend(
+            s.meta
+                .grid
+                .iter()
+                .map(|k| g.values.get(k).cloned().unwrap_or_default()),
+        );
+        row.extend([
+            (st.runs + g.failed).to_string(),
+            g.failed.to_string(),
+            o(st.detection_rate),
+            o(st.false_alarm_rate),
+            o(st.latency_steps.median),
+            o(st.latency_steps.p95),
+            o(st.latency_observable_steps.median),
+            o(st.mean_nominal_error_m),
+        ]);
+        out.extend(csv_line(&row));
+    }
+    out
 }
 
 fn err<E: std::fmt::Debug>(e: E) -> std::io::Error {
@@ -543,6 +753,7 @@ mod tests {
             max_score_nominal: 1.5,
             max_score_fault: Some(40.0),
             error: None,
+            grid: Vec::new(),
         }
     }
 
@@ -557,16 +768,84 @@ mod tests {
                 max_score_fault: None,
                 ..rec(2, None)
             },
+            RunRecord {
+                error: Some("planning failed: no path, \"quoted\"".into()),
+                ..rec(3, None)
+            },
         ];
-        let text = format!(
-            "{CSV_HEADER}\n{}\n",
-            rs.iter()
-                .map(RunRecord::csv_row)
-                .collect::<Vec<_>>()
-                .join("\n")
-        );
-        assert_eq!(parse_csv(&text).unwrap(), rs);
+        let keys = vec!["filter.particles".to_string()];
+        let rs: Vec<RunRecord> = rs
+            .into_iter()
+            .map(|r| RunRecord {
+                grid: vec!["100".into()],
+                ..r
+            })
+            .collect();
+        let mut text = csv_line(&csv_header(&keys));
+        for r in &rs {
+            text.extend(csv_line(&r.csv_fields()));
+        }
+        let text = String::from_utf8(text).unwrap();
+        assert_eq!(parse_csv(&text).unwrap(), (keys, rs));
         assert!(parse_csv("x\n").is_err());
+        assert!(text.lines().nth(4).unwrap().contains(",failed,"), "{text}");
+    }
+
+    #[test]
+    fn failed_runs_count_apart_and_never_as_detected() {
+        let mut acc = Accumulator::default();
+        acc.add(&rec(0, Some(2)));
+        // A failed run that somehow carries a detection still does not count.
+        acc.add(&RunRecord {
+            error: Some("planning failed".into()),
+            ..rec(1, Some(1))
+        });
+        let s = acc.summary(meta(2));
+        assert_eq!((s.runs, s.failed), (2, 1));
+        assert_eq!((s.all.runs, s.all.detected), (1, 1));
+        assert_eq!(s.all.detection_rate, Some(1.0));
+        assert_eq!(s.per_fault_kind["slip"].runs, 1);
+    }
+
+    fn meta(runs: usize) -> SweepMeta {
+        SweepMeta {
+            scenario: "x".into(),
+            seed: 1,
+            detector: "nis".into(),
+            dt: 0.1,
+            runs,
+            shard: "1/1".into(),
+            scenario_hash: String::new(),
+            grid: Vec::new(),
+            points: 1,
+        }
+    }
+
+    #[test]
+    fn grid_points_get_their_own_rows() {
+        let mut acc = Accumulator::default();
+        for i in 0..4u64 {
+            acc.add(&RunRecord {
+                grid: vec![if i < 2 { "10" } else { "1000" }.into()],
+                ..rec(i, (i != 1).then_some(i as i64))
+            });
+        }
+        let s = acc.summary(SweepMeta {
+            grid: vec!["filter.particles".into()],
+            points: 2,
+            ..meta(4)
+        });
+        assert_eq!(s.grid.len(), 2);
+        assert_eq!(s.grid[0].stats.detection_rate, Some(0.5));
+        assert_eq!(s.grid[1].values["filter.particles"], "1000");
+        let csv = String::from_utf8(grid_csv(&s)).unwrap();
+        let lines: Vec<&str> = csv.lines().collect();
+        assert_eq!(
+            lines[0],
+            "point,filter.particles,runs,failed,detected_rate,false_alarm_rate,latency_median,latency_p95,latency_observable_median,mean_nominal_error"
+        );
+        assert!(lines[1].starts_with("0,10,2,0,0.5,0,"), "{csv}");
+        assert_eq!(lines.len(), 3);
     }
 
     #[test]
@@ -577,15 +856,7 @@ mod tests {
         for (i, l) in [Some(1), Some(2), None, Some(3)].into_iter().enumerate() {
             acc.add(&rec(i as u64, l));
         }
-        let meta = SweepMeta {
-            scenario: "x".into(),
-            seed: 1,
-            detector: "nis".into(),
-            dt: 0.1,
-            runs: 4,
-            shard: "1/1".into(),
-        };
-        let s = acc.summary(meta);
+        let s = acc.summary(meta(4));
         assert_eq!(s.all.detected, 3);
         assert_eq!(s.all.detection_rate, Some(0.75));
         assert_eq!(s.all.latency_steps.median, Some(2.0));
