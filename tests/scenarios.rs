@@ -77,3 +77,68 @@ fn a_broken_expectation_fails_readably() {
         "{xml}"
     );
 }
+
+#[test]
+fn every_spelling_of_expect_is_run_and_files_without_one_are_skipped() {
+    let dir = tempfile::tempdir().unwrap();
+    let clean = std::fs::read_to_string(suite().join("clean.toml"))
+        .unwrap()
+        .replace(
+            "../../maps/",
+            &format!("{}/maps/", env!("CARGO_MANIFEST_DIR")),
+        );
+    let (body, _) = clean.split_once("[expect]").unwrap();
+    // Each expects a detection on a clean route, so each must FAIL.
+    let spellings = [
+        ("a_comment.toml", "[expect]  # comment\ndetected = true\n"),
+        ("b_spaces.toml", "[ expect ]\ndetected = true\n"),
+        ("c_inline.toml", "expect = { detected = true }\n"),
+        ("d_dotted.toml", "expect.detected = true\n"),
+        ("e_quoted.toml", "[\"expect\"]\ndetected = true\n"),
+    ];
+    for (name, table) in spellings {
+        // A key-value spelling belongs before the first table, or it lands in that table.
+        let text = if table.starts_with('[') {
+            format!("{body}{table}")
+        } else {
+            format!("{table}{body}")
+        };
+        std::fs::write(dir.path().join(name), text).unwrap();
+    }
+    std::fs::write(dir.path().join("f_none.toml"), body).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_slipwatch"))
+        .arg("test")
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(1), "{stdout}");
+    for (name, _) in spellings {
+        assert!(
+            stdout
+                .lines()
+                .any(|l| l.starts_with("FAIL") && l.contains(name)),
+            "{name}: {stdout}"
+        );
+    }
+    assert!(
+        stdout.lines().any(|l| l.starts_with("SKIP")
+            && l.contains("f_none.toml")
+            && l.contains("no [expect]")),
+        "{stdout}"
+    );
+    assert!(stdout.contains("0 passed, 5 failed, 1 skipped"), "{stdout}");
+}
+
+#[test]
+fn a_folder_without_any_expectation_is_an_error() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("x.toml"), "name = \"x\"\n").unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_slipwatch"))
+        .arg("test")
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stdout).contains("SKIP"));
+}

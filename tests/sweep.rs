@@ -1,8 +1,12 @@
-//! Sweeps: shards merge to the unsharded result, and results do not depend on --jobs.
+//! Sweeps: shards merge to the unsharded sweep, results do not depend on --jobs,
+//! failed runs count apart, folders are owned by one writer, interrupted sweeps
+//! resume to the same bytes, merges refuse other scenarios, grids run and merge.
 
 use slipwatch::scenario::{LoadedScenario, validate};
 use slipwatch::sweep::{Shard, SweepOptions, monte_carlo};
-use std::path::Path;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
 
 fn short_default() -> LoadedScenario {
     let mut ls = LoadedScenario::embedded_default();
@@ -12,8 +16,46 @@ fn short_default() -> LoadedScenario {
     ls
 }
 
+/// The short default scenario as a file (map paths made absolute), plus `extra` TOML.
+fn scenario_file(dir: &Path, name: &str, edit: &[(&str, &str)], extra: &str) -> PathBuf {
+    let maps = Path::new(env!("CARGO_MANIFEST_DIR")).join("maps");
+    let mut text = LoadedScenario::embedded_default()
+        .text
+        .replace(
+            "\"shelves.yaml\"",
+            &format!("{:?}", maps.join("shelves.yaml")),
+        )
+        .replace("\"spill.toml\"", &format!("{:?}", maps.join("spill.toml")))
+        .replace("duration = 60.0", "duration = 20.0")
+        .replace(
+            "onset = [5.0, 25.0]",
+            "onset = [5.0, 12.0]\nfault_free_fraction = 0.25",
+        );
+    for (from, to) in edit {
+        assert!(text.contains(from), "{from}");
+        text = text.replace(from, to);
+    }
+    let p = dir.join(name);
+    std::fs::write(&p, text + extra).unwrap();
+    p
+}
+
 fn read(p: &Path) -> String {
     std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+}
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_slipwatch"))
+}
+
+fn opts(out: PathBuf, runs: usize, jobs: usize, shard: Option<Shard>) -> SweepOptions {
+    SweepOptions {
+        runs,
+        jobs: Some(jobs),
+        shard,
+        out: Some(out),
+        ..Default::default()
+    }
 }
 
 #[test]
@@ -21,51 +63,320 @@ fn shards_merge_to_the_unsharded_sweep_and_jobs_do_not_matter() {
     let ls = short_default();
     let (world, _) = validate::validate(&ls).unwrap();
     let dir = tempfile::tempdir().unwrap();
-    let opts = |out: &str, jobs, shard| SweepOptions {
-        runs: 8,
-        jobs: Some(jobs),
-        shard,
-        out: Some(dir.path().join(out)),
-        progress: false,
-    };
-    let whole = monte_carlo::sweep(&ls, &world, &opts("whole", 2, None)).unwrap();
-    monte_carlo::sweep(&ls, &world, &opts("one-job", 1, None)).unwrap();
-    monte_carlo::sweep(
-        &ls,
-        &world,
-        &opts("s1", 2, Some(Shard { index: 1, count: 2 })),
-    )
-    .unwrap();
-    monte_carlo::sweep(
-        &ls,
-        &world,
-        &opts("s2", 1, Some(Shard { index: 2, count: 2 })),
-    )
-    .unwrap();
-    let merged = monte_carlo::merge(
-        &[dir.path().join("s2"), dir.path().join("s1")],
-        &dir.path().join("merged"),
-    )
-    .unwrap();
+    let d = |s: &str| dir.path().join(s);
+    let whole = monte_carlo::sweep(&ls, &world, &opts(d("whole"), 8, 2, None)).unwrap();
+    monte_carlo::sweep(&ls, &world, &opts(d("one-job"), 8, 1, None)).unwrap();
+    let s1 = Some(Shard { index: 1, count: 2 });
+    let s2 = Some(Shard { index: 2, count: 2 });
+    monte_carlo::sweep(&ls, &world, &opts(d("s1"), 8, 2, s1)).unwrap();
+    monte_carlo::sweep(&ls, &world, &opts(d("s2"), 8, 1, s2)).unwrap();
+    let merged = monte_carlo::merge(&[d("s2"), d("s1")], &d("merged")).unwrap();
     assert_eq!(whole, merged);
-    for f in ["runs.csv", "summary.json"] {
+    for f in ["runs.csv", "summary.json", "scenario.json"] {
+        assert_eq!(read(&d("whole").join(f)), read(&d("merged").join(f)), "{f}");
         assert_eq!(
-            read(&dir.path().join("whole").join(f)),
-            read(&dir.path().join("merged").join(f)),
-            "{f}"
-        );
-        assert_eq!(
-            read(&dir.path().join("whole").join(f)),
-            read(&dir.path().join("one-job").join(f)),
+            read(&d("whole").join(f)),
+            read(&d("one-job").join(f)),
             "{f}"
         );
     }
     for f in ["latency.png", "roc.png"] {
-        assert!(dir.path().join("whole").join(f).exists(), "{f}");
+        assert!(d("whole").join(f).exists(), "{f}");
+    }
+    for f in ["INCOMPLETE", ".slipwatch.lock"] {
+        assert!(!d("whole").join(f).exists(), "{f}");
     }
     assert_eq!(whole.runs, 8);
-    // Half-merged sweeps are refused.
-    assert!(monte_carlo::merge(&[dir.path().join("s1")], &dir.path().join("bad")).is_err());
+    // Half-merged sweeps are refused, naming what is missing.
+    let e = monte_carlo::merge(&[d("s1")], &d("bad")).unwrap_err();
+    assert!(e.contains("hold 4 of the sweep's 8 runs"), "{e}");
+    let e = monte_carlo::merge(&[d("s1"), d("s1")], &d("bad")).unwrap_err();
+    assert!(e.contains("appears in both"), "{e}");
+}
+
+#[test]
+fn merge_refuses_shards_of_different_scenarios_and_names_the_keys() {
+    let ls = short_default();
+    let (world, _) = validate::validate(&ls).unwrap();
+    let mut other = short_default();
+    other.scenario.detector.warmup_steps = Some(25);
+    other.scenario.filter.particles = 200;
+    let (world2, _) = validate::validate(&other).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let d = |s: &str| dir.path().join(s);
+    monte_carlo::sweep(
+        &ls,
+        &world,
+        &opts(d("a"), 4, 2, Some(Shard { index: 1, count: 2 })),
+    )
+    .unwrap();
+    monte_carlo::sweep(
+        &other,
+        &world2,
+        &opts(d("b"), 4, 2, Some(Shard { index: 2, count: 2 })),
+    )
+    .unwrap();
+    let e = monte_carlo::merge(&[d("a"), d("b")], &d("m")).unwrap_err();
+    assert!(e.contains(&d("b").display().to_string()), "{e}");
+    assert!(e.contains("detector.warmup_steps (20 vs 25)"), "{e}");
+    assert!(e.contains("filter.particles (1000 vs 200)"), "{e}");
+    assert!(!d("m").join("summary.json").exists());
+}
+
+#[test]
+fn failed_runs_count_apart_and_fail_the_sweep() {
+    let dir = tempfile::tempdir().unwrap();
+    // So few roadmap samples that most runs find no path.
+    let sc = scenario_file(
+        dir.path(),
+        "s.toml",
+        &[("samples = 500", "samples = 12")],
+        "",
+    );
+    let out = dir.path().join("out");
+    let o = bin()
+        .args(["sweep", "--runs", "10", "--jobs", "2", "-o"])
+        .arg(&out)
+        .arg(&sc)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains("runs failed to complete"), "{stderr}");
+    let s: serde_json::Value = serde_json::from_str(&read(&out.join("summary.json"))).unwrap();
+    let failed = s["failed"].as_u64().unwrap();
+    let csv = read(&out.join("runs.csv"));
+    assert_eq!(csv.matches(",failed,").count() as u64, failed, "{csv}");
+    assert!(failed > 0 && failed < 10, "{failed}");
+    // Failed runs are not in any statistic: `all` holds the runs that completed.
+    assert_eq!(s["all"]["runs"].as_u64().unwrap(), 10 - failed);
+    assert!(s["all"]["detected"].as_u64().unwrap() <= 10 - failed);
+}
+
+fn rows(p: &Path) -> usize {
+    std::fs::read_to_string(p).map_or(0, |t| t.lines().count().saturating_sub(1))
+}
+
+/// Wait until `out/runs.csv` has at least `n` rows (or the child ended).
+fn wait_rows(child: &mut std::process::Child, out: &Path, n: usize) {
+    let t0 = Instant::now();
+    while rows(&out.join("runs.csv")) < n && child.try_wait().unwrap().is_none() {
+        assert!(t0.elapsed() < Duration::from_secs(300), "sweep too slow");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
+#[test]
+fn killed_and_interrupted_sweeps_resume_to_the_same_bytes() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = scenario_file(dir.path(), "s.toml", &[], "");
+    let d = |s: &str| dir.path().join(s);
+    let sweep = |out: &Path, resume: bool| {
+        let mut c = bin();
+        c.args(["sweep", "--runs", "16", "--jobs", "1", "-o"])
+            .arg(out)
+            .arg(&sc);
+        if resume {
+            c.arg("--resume");
+        }
+        c.stdout(Stdio::null()).stderr(Stdio::piped());
+        c
+    };
+    let o = sweep(&d("whole"), false).output().unwrap();
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let whole_csv = read(&d("whole").join("runs.csv"));
+    // A random kill point (the row count to wait for), from the clock.
+    let nanos = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .subsec_nanos() as usize;
+    let k = 2 + nanos % 10;
+
+    // SIGKILL: no chance to clean up.
+    let mut child = sweep(&d("killed"), false).spawn().unwrap();
+    wait_rows(&mut child, &d("killed"), k);
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let part = read(&d("killed").join("runs.csv"));
+    let whole_lines: Vec<&str> = whole_csv.lines().collect();
+    let n = part.lines().count();
+    assert!(
+        n < whole_lines.len(),
+        "killed after {k} rows, but it had finished"
+    );
+    assert!(d("killed").join("INCOMPLETE").exists());
+    assert!(!d("killed").join("summary.json").exists());
+    // Whole lines are a prefix of the uninterrupted sweep's.
+    for (a, b) in part.lines().take(n - 1).zip(&whole_lines) {
+        assert_eq!(a, *b);
+    }
+    // The lock of the killed process is stale and is reclaimed.
+    let o = sweep(&d("killed"), true).output().unwrap();
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+
+    // SIGINT: stop, flush, keep the marker, release the lock, exit 130.
+    let mut child = sweep(&d("int"), false).spawn().unwrap();
+    wait_rows(&mut child, &d("int"), 3);
+    let st = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let o = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    if o.status.code() != Some(0) {
+        assert_eq!(o.status.code(), Some(130), "{stderr}");
+        assert!(stderr.contains("--resume"), "{stderr}");
+        assert!(d("int").join("INCOMPLETE").exists());
+        assert!(!d("int").join(".slipwatch.lock").exists());
+        let part = read(&d("int").join("runs.csv"));
+        assert!(part.ends_with('\n'));
+        assert!(whole_csv.starts_with(&part));
+        // A merge refuses the unfinished folder.
+        let e = monte_carlo::merge(&[d("int")], &d("m")).unwrap_err();
+        assert!(e.contains("incomplete"), "{e}");
+        let o = sweep(&d("int"), true).output().unwrap();
+        assert_eq!(
+            o.status.code(),
+            Some(0),
+            "{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+    }
+    for out in ["killed", "int"] {
+        for f in ["runs.csv", "summary.json"] {
+            assert_eq!(
+                read(&d("whole").join(f)),
+                read(&d(out).join(f)),
+                "{out}/{f}"
+            );
+        }
+        assert!(!d(out).join("INCOMPLETE").exists());
+    }
+    // Resuming a finished sweep changes nothing; resuming with other settings is refused.
+    let o = sweep(&d("int"), true).output().unwrap();
+    assert_eq!(o.status.code(), Some(0));
+    assert_eq!(
+        read(&d("whole").join("runs.csv")),
+        read(&d("int").join("runs.csv"))
+    );
+    let o = bin()
+        .args(["sweep", "--runs", "17", "--resume", "-o"])
+        .arg(d("int"))
+        .arg(&sc)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("runs (16 vs 17)"));
+}
+
+#[test]
+fn two_sweeps_into_one_folder_one_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = scenario_file(dir.path(), "s.toml", &[], "");
+    let out = dir.path().join("out");
+    // Different run counts, so mixed outputs would show.
+    let spawn = |runs: &str| {
+        bin()
+            .args(["sweep", "--jobs", "1", "--runs", runs, "-o"])
+            .arg(&out)
+            .arg(&sc)
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap()
+    };
+    let (a, b) = (spawn("12"), spawn("13"));
+    let (a, b) = (a.wait_with_output().unwrap(), b.wait_with_output().unwrap());
+    let codes = (a.status.code(), b.status.code());
+    let refused = [&a, &b]
+        .iter()
+        .filter(|o| String::from_utf8_lossy(&o.stderr).contains("in use by another slipwatch"))
+        .count();
+    // Both may succeed only one after the other; normally the second is refused.
+    assert!(
+        refused == 1 && (codes == (Some(0), Some(1)) || codes == (Some(1), Some(0)))
+            || codes == (Some(0), Some(0)),
+        "{codes:?}"
+    );
+    let s: serde_json::Value = serde_json::from_str(&read(&out.join("summary.json"))).unwrap();
+    assert_eq!(
+        s["runs"].as_u64().unwrap() as usize,
+        rows(&out.join("runs.csv"))
+    );
+    assert!(!out.join(".slipwatch.lock").exists());
+}
+
+#[test]
+fn a_grid_sweep_runs_every_point_shards_and_merges() {
+    let dir = tempfile::tempdir().unwrap();
+    let grid =
+        "\n[sweep.grid]\n\"filter.particles\" = [30, 300]\n\"detector.warmup_steps\" = [10, 20]\n";
+    let sc = scenario_file(dir.path(), "g.toml", &[], grid);
+    let ls = validate::load(&sc).unwrap();
+    let (world, _) = validate::validate(&ls).unwrap();
+    let d = |s: &str| dir.path().join(s);
+    let whole = monte_carlo::sweep(&ls, &world, &opts(d("whole"), 3, 2, None)).unwrap();
+    assert_eq!((whole.runs, whole.grid.len()), (12, 4));
+    assert_eq!(
+        whole.meta.grid,
+        ["detector.warmup_steps", "filter.particles"]
+    );
+    let csv = read(&d("whole").join("runs.csv"));
+    let header = csv.lines().next().unwrap();
+    assert!(
+        header.ends_with(",status,error,detector.warmup_steps,filter.particles"),
+        "{header}"
+    );
+    // Runs 3..6 are point 1: warmup 10, 300 particles.
+    assert!(csv.lines().nth(4).unwrap().ends_with(",10,300"), "{csv}");
+    let grid_csv = read(&d("whole").join("grid.csv"));
+    assert_eq!(grid_csv.lines().count(), 5, "{grid_csv}");
+    assert!(
+        grid_csv.lines().nth(3).unwrap().starts_with("2,20,30,3,"),
+        "{grid_csv}"
+    );
+    assert!(d("whole").join("grid.png").exists());
+    // Every point sees the same seeds (paired comparison).
+    let seeds: Vec<&str> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(1).unwrap())
+        .collect();
+    assert_eq!(seeds[0..3], seeds[9..12]);
+    for i in 1..=3 {
+        let sh = Some(Shard { index: i, count: 3 });
+        monte_carlo::sweep(&ls, &world, &opts(d(&format!("s{i}")), 3, 1, sh)).unwrap();
+    }
+    monte_carlo::merge(&[d("s3"), d("s1"), d("s2")], &d("merged")).unwrap();
+    for f in ["runs.csv", "summary.json", "grid.csv"] {
+        assert_eq!(read(&d("whole").join(f)), read(&d("merged").join(f)), "{f}");
+    }
+}
+
+#[test]
+fn usage_errors_of_sweep() {
+    let o = bin()
+        .args(["sweep", "default", "--runs", "0"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    let o = bin()
+        .args(["sweep", "merge", "a", "-o", "b", "--runs", "5"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--runs"));
 }
 
 #[test]

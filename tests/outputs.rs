@@ -1,0 +1,158 @@
+//! A run owns its output folder: a second writer is refused, an earlier run's
+//! outputs are cleared (and nothing else), unfinished runs are marked, and
+//! `frames/index.csv` lists exactly the frames on disk.
+
+use std::path::Path;
+use std::process::Command;
+
+fn clean_scenario(dir: &Path) -> std::path::PathBuf {
+    let root = env!("CARGO_MANIFEST_DIR");
+    let text = std::fs::read_to_string(Path::new(root).join("tests/scenarios/clean.toml"))
+        .unwrap()
+        .replace("../../maps/", &format!("{root}/maps/"))
+        .replace("duration = 60.0", "duration = 8.0");
+    let p = dir.join("clean.toml");
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+fn run(scenario: &Path, out: &Path, frames: &str) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_slipwatch"))
+        .arg("run")
+        .arg(scenario)
+        .arg("-o")
+        .arg(out)
+        .args(["--frames", frames])
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn a_run_clears_its_own_earlier_outputs_and_nothing_else() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = clean_scenario(dir.path());
+    let out = dir.path().join("out");
+    std::fs::create_dir_all(out.join("frames")).unwrap();
+    // What an earlier run that detected (and wrote more frames) would have left.
+    for f in [
+        "learned_zones.toml",
+        "run.mcap",
+        "frames/camera_00999.png",
+        "frames/view_00000.png",
+        "frames/.camera_00001.png.77-3.tmp",
+        "notes.txt",
+        "frames/keep.txt",
+    ] {
+        std::fs::write(out.join(f), "old").unwrap();
+    }
+    let o = run(&sc, &out, "camera");
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    for gone in [
+        "learned_zones.toml",
+        "run.mcap",
+        "frames/camera_00999.png",
+        "frames/view_00000.png",
+        "frames/.camera_00001.png.77-3.tmp",
+        "INCOMPLETE",
+        ".slipwatch.lock",
+    ] {
+        assert!(!out.join(gone).exists(), "{gone} left behind");
+    }
+    for kept in [
+        "notes.txt",
+        "frames/keep.txt",
+        "summary.json",
+        "frames/camera_00000.png",
+    ] {
+        assert!(out.join(kept).exists(), "{kept} missing");
+    }
+    // The index lists exactly the frames on disk.
+    let index = std::fs::read_to_string(out.join("frames/index.csv")).unwrap();
+    let listed = index.lines().count() - 1;
+    let on_disk = std::fs::read_dir(out.join("frames"))
+        .unwrap()
+        .filter(|e| {
+            let n = e.as_ref().unwrap().file_name();
+            let n = n.to_string_lossy();
+            n.starts_with("camera_") && n.ends_with(".png")
+        })
+        .count();
+    assert_eq!(listed, on_disk);
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["frames_written"].as_u64().unwrap() as usize, on_disk);
+}
+
+#[test]
+fn a_second_writer_is_refused_and_a_stale_lock_reclaimed() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = clean_scenario(dir.path());
+    let out = dir.path().join("out");
+    std::fs::create_dir_all(&out).unwrap();
+    // Held by a live process (this test).
+    std::fs::write(
+        out.join(".slipwatch.lock"),
+        format!("{}\n", std::process::id()),
+    )
+    .unwrap();
+    std::fs::write(out.join("summary.json"), "{\"kept\": true}").unwrap();
+    let o = run(&sc, &out, "none");
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains("in use by another slipwatch process"),
+        "{stderr}"
+    );
+    // The refused writer touched nothing.
+    assert_eq!(
+        std::fs::read_to_string(out.join("summary.json")).unwrap(),
+        "{\"kept\": true}"
+    );
+    // Left by a process that no longer runs.
+    std::fs::write(out.join(".slipwatch.lock"), "4294967295\n").unwrap();
+    let o = run(&sc, &out, "none");
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(!out.join(".slipwatch.lock").exists());
+}
+
+#[test]
+fn two_concurrent_runs_never_mix_frames() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = clean_scenario(dir.path());
+    let out = dir.path().join("out");
+    let spawn = |seed: &str| {
+        Command::new(env!("CARGO_BIN_EXE_slipwatch"))
+            .arg("run")
+            .arg(&sc)
+            .arg("-o")
+            .arg(&out)
+            .args(["--frames", "camera", "--seed", seed])
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap()
+    };
+    let (a, b) = (spawn("1"), spawn("2"));
+    let (a, b) = (a.wait_with_output().unwrap(), b.wait_with_output().unwrap());
+    let ok = [&a, &b].iter().filter(|o| o.status.success()).count();
+    let refused = [&a, &b]
+        .iter()
+        .filter(|o| String::from_utf8_lossy(&o.stderr).contains("in use by another"))
+        .count();
+    assert!(ok + refused == 2 && ok >= 1, "{ok} ok, {refused} refused");
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let frames = std::fs::read_dir(out.join("frames")).unwrap().count() - 1; // index.csv
+    assert_eq!(s["frames_written"].as_u64().unwrap() as usize, frames);
+    assert!(!out.join("INCOMPLETE").exists());
+}
