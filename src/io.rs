@@ -211,14 +211,13 @@ pub fn is_incomplete(dir: &Path) -> bool {
     dir.join(INCOMPLETE).exists()
 }
 
+/// Which files of a folder are a writer's own (by name).
+pub type Owns = fn(&str) -> bool;
+
 /// Remove earlier outputs from `dir`: the files named in `files`, and in each folder of
 /// `folders` the files for which `ours(name)` holds (plus our temporary files), then
 /// the folder itself if that left it empty. Other files are never touched.
-pub fn clear_outputs(
-    dir: &Path,
-    files: &[&str],
-    folders: &[(&str, fn(&str) -> bool)],
-) -> std::io::Result<()> {
+pub fn clear_outputs(dir: &Path, files: &[&str], folders: &[(&str, Owns)]) -> std::io::Result<()> {
     let gone = |r: std::io::Result<()>| match r {
         Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(e),
         _ => Ok(()),

@@ -156,3 +156,49 @@ fn two_concurrent_runs_never_mix_frames() {
     assert_eq!(s["frames_written"].as_u64().unwrap() as usize, frames);
     assert!(!out.join("INCOMPLETE").exists());
 }
+
+#[test]
+fn an_interrupted_run_is_marked_incomplete_and_releases_its_lock() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = clean_scenario(dir.path()).with_file_name("long.toml");
+    let root = env!("CARGO_MANIFEST_DIR");
+    let text = std::fs::read_to_string(Path::new(root).join("tests/scenarios/clean.toml"))
+        .unwrap()
+        .replace("../../maps/", &format!("{root}/maps/"));
+    std::fs::write(&sc, text).unwrap();
+    let out = dir.path().join("out");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_slipwatch"))
+        .arg("run")
+        .arg(&sc)
+        .arg("-o")
+        .arg(&out)
+        .args(["--frames", "both"])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let t0 = std::time::Instant::now();
+    let frames = |d: &Path| std::fs::read_dir(d.join("frames")).map_or(0, |r| r.count());
+    while frames(&out) < 6 && child.try_wait().unwrap().is_none() {
+        assert!(t0.elapsed().as_secs() < 300);
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    let st = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let code = child.wait().unwrap().code();
+    if code != Some(0) {
+        // Cut short: says so, frees the folder, and has no summary or index.
+        assert_eq!(code, Some(130));
+        assert!(out.join("INCOMPLETE").exists());
+        assert!(!out.join(".slipwatch.lock").exists());
+        assert!(!out.join("summary.json").exists());
+        assert!(!out.join("frames/index.csv").exists());
+    }
+    // The next run into the folder replaces all of it.
+    let o = run(&sc.with_file_name("clean.toml"), &out, "none");
+    assert_eq!(o.status.code(), Some(0));
+    assert!(!out.join("INCOMPLETE").exists() && !out.join("frames").exists());
+}

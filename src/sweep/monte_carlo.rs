@@ -258,7 +258,7 @@ enum Resumed {
     /// The finished rows (a prefix of this shard's runs).
     Partial(Vec<RunRecord>),
     /// The sweep there already finished.
-    Complete(stats::SweepSummary),
+    Complete(Box<stats::SweepSummary>),
 }
 
 /// Read an interrupted sweep in `out`: check it is this sweep, keep its whole rows
@@ -282,7 +282,7 @@ fn resume_state(out: &Path, meta: &SweepMeta, indices: &[u64]) -> Result<Resumed
                 meta_differences(&s.meta, meta).join(", ")
             ));
         }
-        return Ok(Resumed::Complete(s));
+        return Ok(Resumed::Complete(Box::new(s)));
     }
     let text = std::fs::read_to_string(&marker).map_err(io_err(&marker))?;
     let theirs: SweepMeta = serde_json::from_str(&text).map_err(|e| {
@@ -378,7 +378,7 @@ pub fn sweep(
     let mut done = 0;
     if o.resume {
         match resume_state(out_dir, &meta, &indices)? {
-            Resumed::Complete(s) => return Ok(s),
+            Resumed::Complete(s) => return Ok(*s),
             Resumed::Partial(recs) => {
                 done = recs.len();
                 for r in &recs {
