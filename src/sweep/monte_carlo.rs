@@ -298,7 +298,11 @@ fn resume_state(out: &Path, meta: &SweepMeta, indices: &[u64]) -> Result<Resumed
         ));
     }
     let p = out.join("runs.csv");
-    let bytes = std::fs::read(&p).map_err(io_err(&p))?;
+    // Killed before even the header was written: no rows yet.
+    let bytes = match std::fs::read(&p) {
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Vec::new(),
+        r => r.map_err(io_err(&p))?,
+    };
     let keep = bytes.iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1);
     let text =
         std::str::from_utf8(&bytes[..keep]).map_err(|_| format!("{}: not UTF-8", p.display()))?;
@@ -321,14 +325,15 @@ fn resume_state(out: &Path, meta: &SweepMeta, indices: &[u64]) -> Result<Resumed
         ));
     }
     // Cut a torn last line; rewrite the header if even that was lost.
-    let f = std::fs::OpenOptions::new()
-        .write(true)
-        .open(&p)
-        .map_err(io_err(&p))?;
-    f.set_len(keep as u64).map_err(io_err(&p))?;
     if text.is_empty() {
         io::write_atomic(&p, &stats::csv_line(&stats::csv_header(&meta.grid)))
             .map_err(io_err(&p))?;
+    } else {
+        let f = std::fs::OpenOptions::new()
+            .write(true)
+            .open(&p)
+            .map_err(io_err(&p))?;
+        f.set_len(keep as u64).map_err(io_err(&p))?;
     }
     Ok(Resumed::Partial(recs))
 }

@@ -228,32 +228,32 @@ pub fn parse_csv(text: &str) -> Result<(Vec<String>, Vec<RunRecord>), String> {
                 rec.len()
             ));
         }
-        let f = |i: usize| &rec[i];
-        let c = |i: usize| CSV_COLUMNS[i];
-        let status = f(16);
+        // By column name, so columns can be added anywhere among the fixed ones.
+        let f = |name: &str| &rec[CSV_COLUMNS.iter().position(|c| *c == name).unwrap_or(0)];
+        let status = f("status");
         if status != "ok" && status != "failed" {
             return Err(format!("line {n}: status: bad value `{status}`"));
         }
         out.push(RunRecord {
-            index: req(f(0), n, c(0))?,
-            seed: req(f(1), n, c(1))?,
-            fault: f(2).to_string(),
-            wheel: f(3).to_string(),
-            fault_start: opt(f(4), n, c(4))?,
-            fault_duration: opt(f(5), n, c(5))?,
-            onset: opt(f(6), n, c(6))?,
-            observable: opt(f(7), n, c(7))?,
-            detection: opt(f(8), n, c(8))?,
-            latency: opt(f(9), n, c(9))?,
-            latency_observable: opt(f(10), n, c(10))?,
-            false_alarm: req::<u8>(f(11), n, c(11))? != 0,
-            missed: req::<u8>(f(12), n, c(12))? != 0,
-            mean_error: req(f(13), n, c(13))?,
-            max_score_nominal: req(f(14), n, c(14))?,
-            max_score_fault: opt(f(15), n, c(15))?,
-            error: (status == "failed").then(|| f(17).to_string()),
+            index: req(f("index"), n, "index")?,
+            seed: req(f("seed"), n, "seed")?,
+            fault: f("fault").to_string(),
+            wheel: f("wheel").to_string(),
+            fault_start: opt(f("fault_start"), n, "fault_start")?,
+            fault_duration: opt(f("fault_duration"), n, "fault_duration")?,
+            onset: opt(f("onset"), n, "onset")?,
+            observable: opt(f("observable"), n, "observable")?,
+            detection: opt(f("detection"), n, "detection")?,
+            latency: opt(f("latency"), n, "latency")?,
+            latency_observable: opt(f("latency_observable"), n, "latency_observable")?,
+            false_alarm: req::<u8>(f("false_alarm"), n, "false_alarm")? != 0,
+            missed: req::<u8>(f("missed"), n, "missed")? != 0,
+            mean_error: req(f("mean_error"), n, "mean_error")?,
+            max_score_nominal: req(f("max_score_nominal"), n, "max_score_nominal")?,
+            max_score_fault: opt(f("max_score_fault"), n, "max_score_fault")?,
+            error: (status == "failed").then(|| f("error").to_string()),
             grid: (CSV_COLUMNS.len()..header.len())
-                .map(|i| f(i).to_string())
+                .map(|i| rec[i].to_string())
                 .collect(),
         });
     }
