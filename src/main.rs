@@ -87,7 +87,7 @@ enum Command {
         /// The scenario, or `merge` followed by shard folders.
         #[arg(required = true)]
         args: Vec<PathBuf>,
-        /// Runs (default 100; 1 to 1000000).
+        /// Runs (at every `[sweep.grid]` point; default 100; 1 to 1000000).
         #[arg(long, value_parser = clap::value_parser!(u32).range(1..=MAX_RUNS))]
         runs: Option<u32>,
         /// Parallel runs (default: one per core; at most 4 per core, 256).
@@ -99,6 +99,9 @@ enum Command {
         /// Output folder (default out/<name>-sweep/).
         #[arg(short, long)]
         out: Option<PathBuf>,
+        /// Continue the interrupted sweep in the output folder from its finished runs.
+        #[arg(long)]
+        resume: bool,
     },
 }
 
@@ -152,48 +155,71 @@ fn main() -> ExitCode {
             jobs,
             shard,
             out,
-        } => sweep(args, runs, jobs, shard, out),
+            resume,
+        } => sweep(SweepArgs {
+            args,
+            runs,
+            jobs,
+            shard,
+            out,
+            resume,
+        }),
     };
     ExitCode::from(code)
 }
 
-fn sweep(
+struct SweepArgs {
     args: Vec<PathBuf>,
     runs: Option<u32>,
     jobs: Option<usize>,
     shard: Option<slipwatch::sweep::Shard>,
     out: Option<PathBuf>,
-) -> u8 {
-    if args[0].as_os_str() == "merge" {
-        if runs.is_some() || jobs.is_some() || shard.is_some() {
-            eprintln!(
-                "error: sweep merge takes shard folders and -o DIR only; \
-                 --runs, --jobs and --shard apply when running a sweep"
-            );
-            return 2;
-        }
-        let Some(out) = out else {
+    resume: bool,
+}
+
+fn sweep(a: SweepArgs) -> u8 {
+    if a.args[0].as_os_str() == "merge" {
+        let Some(out) = a.out else {
             eprintln!("error: sweep merge needs -o DIR for the merged result");
             return 2;
         };
-        if args.len() < 2 {
+        if a.args.len() < 2 {
             eprintln!("error: sweep merge needs the shard folders");
             return 2;
         }
-        return slipwatch::sweep::merge_command(&args[1..], &out);
+        let given: Vec<&str> = [
+            ("--runs", a.runs.is_some()),
+            ("--jobs", a.jobs.is_some()),
+            ("--shard", a.shard.is_some()),
+            ("--resume", a.resume),
+        ]
+        .into_iter()
+        .filter_map(|(n, g)| g.then_some(n))
+        .collect();
+        if !given.is_empty() {
+            eprintln!(
+                "error: sweep merge takes only shard folders and -o; {} would be ignored",
+                given.join(", ")
+            );
+            return 2;
+        }
+        return slipwatch::sweep::merge_command(&a.args[1..], &out);
     }
-    if args.len() != 1 {
+    if a.args.len() != 1 {
         eprintln!("error: sweep takes one scenario (or `merge DIR…`)");
         return 2;
     }
+    // clap has checked --runs (1 to MAX_RUNS) and --jobs (at least 1, capped).
+    let runs = a.runs.unwrap_or(100) as usize;
     slipwatch::sweep::sweep_command(
-        &args[0],
+        &a.args[0],
         slipwatch::sweep::SweepOptions {
-            runs: runs.unwrap_or(100) as usize,
-            jobs,
-            shard,
-            out,
+            runs,
+            jobs: a.jobs,
+            shard: a.shard,
+            out: a.out,
             progress: true,
+            resume: a.resume,
         },
     )
 }

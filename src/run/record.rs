@@ -111,19 +111,15 @@ impl FrameRecorder {
         Ok(())
     }
 
-    /// Wait for every frame, then write `frames/index.csv` (last, so it never lists a
-    /// frame that is not on disk). Frames written.
+    /// Wait for every frame, then write `frames/index.csv` (last, and listing only the
+    /// frames that are on disk). Frames written.
     pub fn finish(self) -> Result<usize, String> {
-        let written = self
+        let names = self
             .writer
-            .finish()
+            .finish_with_names()
             .map_err(|e| format!("writing frames: {e}"))?;
-        let mut text = String::from("frame,step\n");
-        for (n, k) in &self.index {
-            text += &format!("{n},{k}\n");
-        }
-        super::io::write_atomic(&self.dir.join("index.csv"), text.as_bytes())
-            .map_err(|e| format!("frames/index.csv: {e}"))?;
-        Ok(written)
+        crate::camera::frames::write_index(&self.dir, &self.index, &names)
+            .map_err(|e| format!("{}: {e}", self.dir.join("index.csv").display()))?;
+        Ok(names.len())
     }
 }
