@@ -21,6 +21,7 @@
 //! | [`camera`] | renderer and perception from pixels |
 //! | [`filter`] | particle filter (Algorithm 1) |
 //! | [`detect`] | fault detectors |
+//! | [`diagnose`] | hypothesis bank: slip / actuator / encoder / external, which wheel |
 //! | [`run`] | the step loop, recorder, summary, plots |
 //! | [`sweep`] | Monte-Carlo sweeps and scenario regression runner |
 //! | [`shared_data`] | where the optional Nav2 test maps live (`../shared`, `$SLIPWATCH_SHARED`) |
@@ -29,6 +30,7 @@
 pub mod camera;
 pub mod control;
 pub mod detect;
+pub mod diagnose;
 pub mod filter;
 pub mod io;
 pub mod model;

@@ -29,6 +29,7 @@ pub mod classify;
 pub mod cusum;
 pub mod nis;
 pub mod threshold;
+pub mod wheel_loop;
 
 pub use crate::scenario::DetectorKind;
 pub use classify::{FaultClass, Wheel, classify};
@@ -54,6 +55,10 @@ pub struct DetectorStep {
     pub held: bool,
     /// Still inside the warm-up (alarms suppressed).
     pub warmup: bool,
+    /// The wheel-loop CUSUM g ([`wheel_loop`]), 0 when not fed.
+    pub loop_score: f64,
+    /// The alarm was raised by the wheel-loop test (not the camera statistic).
+    pub by_loop: bool,
 }
 
 #[derive(Clone, Debug)]
@@ -80,6 +85,7 @@ pub struct Detector {
     alarm: bool,
     class: Option<FaultClass>,
     score: f64,
+    wheel_loop: wheel_loop::LoopCusum,
 }
 
 fn pos_or(v: Option<f64>, default: f64) -> f64 {
@@ -160,11 +166,23 @@ impl Detector {
             alarm: false,
             class: None,
             score: 0.0,
+            wheel_loop: wheel_loop::LoopCusum::default(),
         }
     }
 
     /// Feed one filter step (and the measurement it used, if any).
     pub fn update(&mut self, fs: &FilterStep, z: Option<&Observation>) -> DetectorStep {
+        self.update_with_loop(fs, z, None)
+    }
+
+    /// As [`Detector::update`], also feeding the wheel-loop statistic of this step
+    /// (`diagnose::DiagStep::loop_nis`) to the [`wheel_loop`] test; either test raises the alarm.
+    pub fn update_with_loop(
+        &mut self,
+        fs: &FilterStep,
+        z: Option<&Observation>,
+        loop_nis: Option<f64>,
+    ) -> DetectorStep {
         self.steps += 1;
         let warmup = self.steps <= self.warmup;
         // A measurement counts only if the filter used it (it drops non-finite ones).
@@ -179,8 +197,14 @@ impl Detector {
         if let Some(s) = fresh.filter(|s| !s.is_nan()) {
             self.score = s;
         }
+        let loop_score = match loop_nis {
+            Some(x) if !warmup => self.wheel_loop.push(x),
+            _ => self.wheel_loop.g,
+        };
         let mut first_alarm = false;
-        if !held && !warmup && !self.alarm && self.score > self.threshold {
+        let camera = !held && self.score > self.threshold;
+        let by_loop = !camera && loop_score > wheel_loop::H;
+        if !warmup && !self.alarm && (camera || by_loop) {
             self.alarm = true;
             first_alarm = true;
             self.class = classify(fs);
@@ -192,6 +216,8 @@ impl Detector {
             class: self.class,
             held,
             warmup,
+            loop_score,
+            by_loop: first_alarm && by_loop,
         }
     }
 

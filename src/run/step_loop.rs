@@ -11,6 +11,7 @@ use super::trace::TraceRow;
 use crate::camera::{self, Camera, FrameWriter, ViewOverlay};
 use crate::control::Controller;
 use crate::detect::Detector;
+use crate::diagnose::{DiagInput, Diagnoser};
 use crate::filter::{Observation, ParticleFilter};
 use crate::model::{DiffDrive, Pose};
 use crate::plan::{self, Plan, Trajectory};
@@ -57,6 +58,7 @@ pub fn simulate(s: &Scenario, world: &World, opts: &LoopOptions) -> Result<RunDa
     let mut filter =
         ParticleFilter::new(&s.filter, robot, s.dt, start, rng::derive(s.seed, "filter"));
     let mut detector = Detector::new(&s.detector);
+    let mut diagnoser = Diagnoser::new(s);
     let writer = match &opts.frames {
         Some((kind, dir)) if *kind != FramesKind::None => Some((
             *kind,
@@ -104,7 +106,26 @@ pub fn simulate(s: &Scenario, world: &World, opts: &LoopOptions) -> Result<RunDa
             FilterInput::Commands => cmd,
         };
         let fs = filter.step(u, z.as_ref());
-        let ds = detector.update(&fs, z.as_ref());
+        let dg = diagnoser.observe(&DiagInput {
+            camera: z.as_ref(),
+            encoders: st.encoders,
+            commands: cmd,
+            effort: st.effort,
+        });
+        if std::env::var_os("SLIPWATCH_DIAG_DEBUG").is_some() {
+            let mut post = diagnoser.posterior();
+            post.sort_by(|a, b| b.1.total_cmp(&a.1));
+            eprintln!(
+                "DBG {k} loop {:.1} eff [{:.3} {:.3}] enc [{:.2} {:.2}] cmd [{:.2} {:.2}] {}",
+                dg.loop_nis.unwrap_or(-1.0),
+                st.effort[0], st.effort[1], st.encoders[0], st.encoders[1], cmd[0], cmd[1],
+                post.iter().take(3).map(|(n, p)| format!("{n}:{p:.2}")).collect::<Vec<_>>().join(" ")
+            );
+        }
+        let ds = detector.update_with_loop(&fs, z.as_ref(), dg.loop_nis);
+        if ds.first_alarm {
+            diagnoser.alarm();
+        }
         if ds.first_alarm && detection.is_none() {
             detection = Some((k, ds.class.map(|c| c.to_string())));
             if s.detector.halt {
@@ -190,6 +211,9 @@ pub fn simulate(s: &Scenario, world: &World, opts: &LoopOptions) -> Result<RunDa
             encoders: st.encoders,
             faulty,
             alarm: ds.alarm,
+            effort_deficit: (0..2)
+                .map(|i| (st.effort[i] - st.effort_delivered[i]).abs())
+                .fold(0.0, f64::max),
         });
         if let Some(p) = &progress {
             p.inc(1);
@@ -235,6 +259,7 @@ pub fn simulate(s: &Scenario, world: &World, opts: &LoopOptions) -> Result<RunDa
             latency_s: latency.map(|l| l as f64 * s.dt),
             latency_observable_steps: timing.observable_step.map(|o| step as i64 - o as i64),
             class,
+            diagnosis: Some(diagnoser.current()),
         }
     });
     let last = rows.last();

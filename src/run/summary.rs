@@ -22,6 +22,9 @@ pub struct Detection {
     pub latency_observable_steps: Option<i64>,
     /// The detector's guess of what went wrong.
     pub class: Option<String>,
+    /// The hypothesis bank's diagnosis (`crate::diagnose`), settled after the alarm.
+    #[serde(default)]
+    pub diagnosis: Option<crate::diagnose::Diagnosis>,
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
@@ -92,6 +95,9 @@ impl Summary {
                     s += &format!(", looks like: {c}");
                 }
                 s += "\n";
+                if let Some(g) = &d.diagnosis {
+                    s += &format!("  {}\n", g.caption());
+                }
             }
             None => s += "  detected no\n",
         }

@@ -4,6 +4,21 @@
 //! after the run, never from what the detector saw. Step `k` (from 1) spans
 //! simulated time `[(k−1)·dt, k·dt)`; its frame is taken and its decision
 //! made at `k·dt`.
+//!
+//! **Observable.** A fault becomes observable at the first step, from onset to the end of
+//! its window plus the grace period, at which the robot's own account of its motion is
+//! contradicted by more than a sensor can resolve — judged from ground truth:
+//! - *the body departs from the wheels* (slip, encoder faults, pushes): dead reckoning with
+//!   Eq. 1 from the encoder readings, started at the true pose at onset, departs from the true
+//!   pose by one camera pixel (DESIGN.md). An over-reading encoder shows this way at once: the
+//!   loop turns the wheel at reading/g, and the body follows the true wheel, not the reading.
+//! - *the motor departs from its command* (actuator faults): a weak motor leaves the body
+//!   moving exactly as the encoders say, so the first rule never fires; it becomes observable
+//!   at the first step whose delivered motor torque, averaged over the step, falls short of
+//!   the torque the wheel loop commanded by more than [`EFFORT_RESOLUTION`] of max torque on
+//!   either wheel — the resolution of a motor-current reading, as a pixel is the camera's.
+//!   While the loop asks for little torque (steady cruise on a strong enough weak motor)
+//!   the fault is, rightly, not observable.
 
 use crate::model::{DiffDrive, Pose};
 
@@ -16,7 +31,14 @@ pub struct TruthStep {
     /// A `[[fault]]` was active, or a wheel stood on an active zone below nominal μ.
     pub faulty: bool,
     pub alarm: bool,
+    /// Ground truth: max over the wheels of |commanded − delivered| motor torque over the
+    /// step, / max torque (`SimStep::effort` − `SimStep::effort_delivered`).
+    pub effort_deficit: f64,
 }
+
+/// Torque shortfall (fraction of max torque, per step) at which an actuator fault counts as
+/// observable: 5 %, a motor-current reading's resolution.
+pub const EFFORT_RESOLUTION: f64 = 0.05;
 
 /// Timing of a run.
 #[derive(Debug, Clone, PartialEq)]
@@ -97,7 +119,7 @@ fn observable_step(
     };
     for (i, s) in steps.iter().enumerate().skip(onset - 1) {
         dr = model.propagate(dr, s.encoders, dt);
-        if dr.distance(&s.pose) > pixel {
+        if dr.distance(&s.pose) > pixel || s.effort_deficit > EFFORT_RESOLUTION {
             return Some(i + 1);
         }
     }
@@ -132,6 +154,7 @@ mod tests {
                     encoders: [10.0, 10.0],
                     faulty,
                     alarm: alarm_at.is_some_and(|a| k >= a),
+                    effort_deficit: 0.0,
                 }
             })
             .collect()
@@ -204,5 +227,9 @@ mod tests {
         let t = compute(&steps, Pose::default(), DD, 0.1, 0.025, 20);
         assert_eq!(t.onset_step, Some(21));
         assert_eq!(t.observable_step, None);
+        // A weak motor falling short of its command by more than the current resolution.
+        steps[24].effort_deficit = 2.0 * EFFORT_RESOLUTION;
+        let t = compute(&steps, Pose::default(), DD, 0.1, 0.025, 20);
+        assert_eq!(t.observable_step, Some(25));
     }
 }

@@ -102,6 +102,13 @@ pub struct SimStep {
     pub in_contact: bool,
     /// Motor torques of the last substep (after actuator faults) `[left, right]`, N m.
     pub torques: [f64; 2],
+    /// Motor effort `[left, right]`: the wheel loop's torque command (PI output after the
+    /// speed limit, before actuator faults) averaged over the step, / `max_torque`. What a
+    /// motor-current reading tells a real robot; the diagnosis uses it.
+    pub effort: [f64; 2],
+    /// Ground truth: the torque the motors really delivered (after actuator faults),
+    /// averaged over the step, / `max_torque`. Recorder and timing only.
+    pub effort_delivered: [f64; 2],
 }
 
 /// The simulated robot in its world.
@@ -132,6 +139,8 @@ pub struct Sim {
     /// Caster rolling-resistance force scale μ_c·m·g, N, and slip speed s₀.
     caster_force: f64,
     slip_speed: f64,
+    /// Sums over the current step's substeps of commanded and delivered torque, N m.
+    effort_acc: [[f64; 2]; 2],
 }
 
 impl Sim {
@@ -205,6 +214,7 @@ impl Sim {
             contact: false,
             caster_force,
             slip_speed: sp.slip_speed,
+            effort_acc: [[0.0; 2]; 2],
         }
     }
 
@@ -298,6 +308,8 @@ impl Sim {
         fault_active |= self.faults.iter().any(|f| f.overlaps(t0, t1));
         let angles = [self.wheels[0].angle, self.wheels[1].angle];
         let encoders = self.enc.read(angles, t0, t1, &self.faults);
+        let scale = 1.0 / (self.n_sub as f64 * self.robot.max_torque.max(1e-9));
+        let [cmd_sum, del_sum] = std::mem::take(&mut self.effort_acc);
         SimStep {
             t: t1,
             pose: self.pose(),
@@ -309,6 +321,8 @@ impl Sim {
             contacts: self.phys.contacts(),
             in_contact,
             torques: [self.wheels[0].torque, self.wheels[1].torque],
+            effort: cmd_sum.map(|v| v * scale),
+            effort_delivered: del_sum.map(|v| v * scale),
         }
     }
 
@@ -370,7 +384,9 @@ impl Sim {
                 }
                 Drive::Torque(tq) => tq[i],
             };
+            self.effort_acc[0][i] += tau;
             let tau = faults::actuate(&self.faults, i, t, tau);
+            self.effort_acc[1][i] += tau;
             let spin_pred =
                 wheel.speed + h * (tau + wheel::rolling_torque(&wp, wheel.speed)) / wp.inertia;
             let slip = [wp.radius * spin_pred - v_long, -v_lat];

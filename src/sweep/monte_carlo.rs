@@ -64,6 +64,8 @@ pub fn draw_fault(s: &Scenario, seed: u64) -> Option<FaultSpec> {
     let [d0, d1] = p.fault_duration;
     let duration = d0 + (d1 - d0) * r.random::<f64>();
     let u = r.random::<f64>();
+    // Drawn last so the earlier draws (and older sweeps' faults) keep their values.
+    let side = [WheelSel::Left, WheelSel::Right][r.random_range(0..2usize)];
     let kind = *p.kinds.get(kind_index)?;
     if !faulty {
         return None;
@@ -81,14 +83,18 @@ pub fn draw_fault(s: &Scenario, seed: u64) -> Option<FaultSpec> {
         stuck: None,
     };
     match kind {
-        FaultKind::Slip => {
-            f.wheel = WheelSel::Both;
-            f.friction = Some(p.friction[0] + (p.friction[1] - p.friction[0]) * u);
+        // Slip under the left, the right or both wheels.
+        FaultKind::Slip => f.friction = Some(p.friction[0] + (p.friction[1] - p.friction[0]) * u),
+        // A weak motor on one wheel: 0–30 % of the commanded torque.
+        FaultKind::Actuator => {
+            f.wheel = side;
+            f.torque_gain = Some(0.3 * u);
         }
-        // A weak motor: 0–30 % of the commanded torque.
-        FaultKind::Actuator => f.torque_gain = Some(0.3 * u),
-        // A miscalibrated encoder: reads 30–60 % high.
-        FaultKind::Encoder => f.speed_gain = Some(1.3 + 0.3 * u),
+        // A miscalibrated encoder on one wheel: reads 30–60 % high.
+        FaultKind::Encoder => {
+            f.wheel = side;
+            f.speed_gain = Some(1.3 + 0.3 * u);
+        }
     }
     Some(f)
 }

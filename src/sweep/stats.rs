@@ -19,6 +19,9 @@ pub struct RunRecord {
     /// slip | actuator | encoder | none.
     pub fault: String,
     pub wheel: String,
+    /// The diagnosis bank's verdict (`detection.diagnosis`); empty when undetected.
+    pub diagnosis_kind: String,
+    pub diagnosis_wheel: String,
     pub fault_start: Option<f64>,
     pub fault_duration: Option<f64>,
     pub onset: Option<usize>,
@@ -36,7 +39,7 @@ pub struct RunRecord {
     pub error: Option<String>,
 }
 
-pub const CSV_HEADER: &str = "index,seed,fault,wheel,fault_start,fault_duration,onset,observable,detection,latency,latency_observable,false_alarm,missed,mean_error,max_score_nominal,max_score_fault,error";
+pub const CSV_HEADER: &str = "index,seed,fault,wheel,diagnosis_kind,diagnosis_wheel,fault_start,fault_duration,onset,observable,detection,latency,latency_observable,false_alarm,missed,mean_error,max_score_nominal,max_score_fault,error";
 
 fn o<T: ToString>(v: &Option<T>) -> String {
     v.as_ref().map_or(String::new(), ToString::to_string)
@@ -53,6 +56,8 @@ impl RunRecord {
             seed,
             fault: fault.map_or("none".into(), |f| f.kind.as_str().into()),
             wheel: fault.map_or(String::new(), |f| f.wheel.as_str().into()),
+            diagnosis_kind: String::new(),
+            diagnosis_wheel: String::new(),
             fault_start: fault.and_then(|f| time(f.start)),
             fault_duration: fault.and_then(|f| time(f.duration)),
             onset: None,
@@ -81,6 +86,10 @@ impl RunRecord {
             .and_then(|x| x.latency_observable_steps);
         self.false_alarm = s.false_alarm;
         self.missed = s.missed;
+        if let Some(g) = s.detection.as_ref().and_then(|x| x.diagnosis.as_ref()) {
+            self.diagnosis_kind = g.kind.as_str().into();
+            self.diagnosis_wheel = g.wheel.map_or(String::new(), |w| w.as_str().into());
+        }
         self.mean_error = s.error.mean_nominal_m;
         let nominal_end = s.fault_onset_step.map_or(d.rows.len(), |k| k - 1);
         self.max_score_nominal = d.rows[..nominal_end.min(d.rows.len())]
@@ -108,11 +117,13 @@ impl RunRecord {
             .unwrap_or("")
             .replace([',', '\n'], ";");
         format!(
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             self.index,
             self.seed,
             self.fault,
             self.wheel,
+            self.diagnosis_kind,
+            self.diagnosis_wheel,
             o(&self.fault_start),
             o(&self.fault_duration),
             o(&self.onset),
@@ -152,15 +163,19 @@ pub fn parse_csv(text: &str) -> Result<Vec<RunRecord>, String> {
         .enumerate()
         .map(|(i, l)| {
             let n = i + 2;
-            let f: Vec<&str> = l.splitn(17, ',').collect();
-            if f.len() != 17 {
-                return Err(format!("line {n}: expected 17 fields, got {}", f.len()));
+            let f: Vec<&str> = l.splitn(19, ',').collect();
+            if f.len() != 19 {
+                return Err(format!("line {n}: expected 19 fields, got {}", f.len()));
             }
+            let (dk, dw) = (f[4].to_string(), f[5].to_string());
+            let f: Vec<&str> = f[..4].iter().chain(&f[6..]).copied().collect();
             Ok(RunRecord {
                 index: req(f[0], n)?,
                 seed: req(f[1], n)?,
                 fault: f[2].to_string(),
                 wheel: f[3].to_string(),
+                diagnosis_kind: dk,
+                diagnosis_wheel: dw,
                 fault_start: opt(f[4], n)?,
                 fault_duration: opt(f[5], n)?,
                 onset: opt(f[6], n)?,
@@ -300,6 +315,88 @@ pub struct SweepSummary {
     pub failed_runs: usize,
     pub all: GroupStats,
     pub per_fault_kind: BTreeMap<String, GroupStats>,
+    /// Detection per injected `kind/wheel` (e.g. `slip/left`; `none` = no injected fault).
+    #[serde(default)]
+    pub per_fault_wheel: BTreeMap<String, GroupStats>,
+    /// Injected `kind/wheel` → diagnosed `kind/wheel` (`undetected` when not detected) → runs.
+    #[serde(default)]
+    pub confusion: BTreeMap<String, BTreeMap<String, usize>>,
+    /// Diagnosis accuracy over detected faults, per injected kind and over all.
+    #[serde(default)]
+    pub diagnosis: BTreeMap<String, DiagnosisStats>,
+}
+
+/// How often the diagnosis of detected faults was right.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq, Default)]
+pub struct DiagnosisStats {
+    /// Detected runs with a known injected fault.
+    pub detected: usize,
+    pub kind_right: usize,
+    /// Kind and wheel right (runs whose wheel is known: injected faults).
+    pub kind_and_wheel_right: usize,
+    pub wheel_scored: usize,
+    /// Exogenous (slip, floor zone) vs endogenous (actuator, encoder) right.
+    pub exogenous_right: usize,
+    pub kind_rate: Option<f64>,
+    pub kind_and_wheel_rate: Option<f64>,
+    pub exogenous_rate: Option<f64>,
+}
+
+/// The truth a run's diagnosis is scored against: (kind, wheel) — a run without an injected
+/// fault whose onset came from a slip zone on the floor is slip, wheel not scored.
+fn injected(r: &RunRecord) -> Option<(String, Option<String>)> {
+    match r.fault.as_str() {
+        "none" => r.onset.map(|_| ("slip".to_string(), None)),
+        k => Some((k.to_string(), Some(r.wheel.clone()))),
+    }
+}
+
+fn row_label(r: &RunRecord) -> String {
+    if r.fault == "none" {
+        if r.onset.is_some() {
+            "none (floor zone)".into()
+        } else {
+            "none".into()
+        }
+    } else {
+        format!("{}/{}", r.fault, r.wheel)
+    }
+}
+
+fn diagnosed_label(r: &RunRecord) -> String {
+    if r.false_alarm {
+        "false alarm".into()
+    } else if !r.detected() {
+        "undetected".into()
+    } else if r.diagnosis_wheel.is_empty() {
+        r.diagnosis_kind.clone()
+    } else {
+        format!("{}/{}", r.diagnosis_kind, r.diagnosis_wheel)
+    }
+}
+
+impl DiagnosisStats {
+    fn of(recs: &[&RunRecord]) -> DiagnosisStats {
+        let mut d = DiagnosisStats::default();
+        let exo = |k: &str| matches!(k, "slip" | "external");
+        for r in recs.iter().filter(|r| r.detected()) {
+            let Some((kind, wheel)) = injected(r) else {
+                continue;
+            };
+            d.detected += 1;
+            let kind_ok = r.diagnosis_kind == kind;
+            d.kind_right += kind_ok as usize;
+            d.exogenous_right += (exo(&r.diagnosis_kind) == exo(&kind)) as usize;
+            if let Some(w) = wheel {
+                d.wheel_scored += 1;
+                d.kind_and_wheel_right += (kind_ok && r.diagnosis_wheel == w) as usize;
+            }
+        }
+        d.kind_rate = ratio(d.kind_right, d.detected);
+        d.kind_and_wheel_rate = ratio(d.kind_and_wheel_right, d.wheel_scored);
+        d.exogenous_rate = ratio(d.exogenous_right, d.detected);
+        d
+    }
 }
 
 impl SweepSummary {
@@ -326,6 +423,18 @@ impl SweepSummary {
         line("all", &self.all);
         for (k, g) in &self.per_fault_kind {
             line(k, g);
+        }
+        for (k, g) in &self.per_fault_wheel {
+            line(k, g);
+        }
+        for (k, d) in &self.diagnosis {
+            s += &format!(
+                "  diagnosis {k:<9} detected {:>5}  kind right {:>8}  kind and wheel right {:>8}  exogenous right {:>8}\n",
+                d.detected,
+                pct(d.kind_rate),
+                pct(d.kind_and_wheel_rate),
+                pct(d.exogenous_rate)
+            );
         }
         if self.failed_runs > 0 {
             s += &format!(
@@ -358,6 +467,21 @@ impl Accumulator {
         for r in &self.records {
             kinds.entry(r.fault.clone()).or_default().push(r);
         }
+        let mut wheels: BTreeMap<String, Vec<&RunRecord>> = BTreeMap::new();
+        let mut confusion: BTreeMap<String, BTreeMap<String, usize>> = BTreeMap::new();
+        for r in &self.records {
+            wheels.entry(row_label(r)).or_default().push(r);
+            *confusion
+                .entry(row_label(r))
+                .or_default()
+                .entry(diagnosed_label(r))
+                .or_default() += 1;
+        }
+        let mut diagnosis: BTreeMap<String, DiagnosisStats> = kinds
+            .iter()
+            .map(|(k, v)| (k.clone(), DiagnosisStats::of(v)))
+            .collect();
+        diagnosis.insert("all".into(), DiagnosisStats::of(&all));
         SweepSummary {
             meta,
             runs: all.len(),
@@ -367,6 +491,12 @@ impl Accumulator {
                 .iter()
                 .map(|(k, v)| (k.clone(), GroupStats::of(v)))
                 .collect(),
+            per_fault_wheel: wheels
+                .iter()
+                .map(|(k, v)| (k.clone(), GroupStats::of(v)))
+                .collect(),
+            confusion,
+            diagnosis,
         }
     }
 
@@ -424,7 +554,77 @@ pub fn write_reports(dir: &Path, s: &SweepSummary, acc: &Accumulator) -> std::io
     let json = serde_json::to_string_pretty(s).map_err(std::io::Error::other)?;
     io::write_atomic(&dir.join("summary.json"), (json + "\n").as_bytes())?;
     latency_png(&dir.join("latency.png"), &acc.latencies(), &s.meta)?;
-    roc_png(&dir.join("roc.png"), &acc.roc(), &s.meta)
+    roc_png(&dir.join("roc.png"), &acc.roc(), &s.meta)?;
+    confusion_png(&dir.join("confusion.png"), &s.confusion, &s.meta)
+}
+
+/// The confusion matrix as a table: rows injected, columns diagnosed, counts in the cells
+/// (shaded by the fraction of the row).
+fn confusion_png(
+    path: &Path,
+    m: &BTreeMap<String, BTreeMap<String, usize>>,
+    meta: &SweepMeta,
+) -> std::io::Result<()> {
+    register_font();
+    let rows: Vec<&String> = m.keys().collect();
+    let mut cols: Vec<&String> = m.values().flat_map(|r| r.keys()).collect();
+    cols.sort();
+    cols.dedup();
+    let (cell_w, cell_h, left, top) = (96i32, 30i32, 170i32, 110i32);
+    let w = (left + cell_w * cols.len().max(1) as i32 + 20) as u32;
+    let h = (top + cell_h * rows.len().max(1) as i32 + 20) as u32;
+    let mut buf = vec![255u8; (w * h * 3) as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
+        root.fill(&WHITE).map_err(err)?;
+        let font = ("sans-serif", 14).into_font();
+        let title = format!(
+            "Diagnosis confusion, {} (rows injected, columns diagnosed)",
+            meta.scenario
+        );
+        root.draw(&Text::new(title, (10, 10), ("sans-serif", 18).into_font()))
+            .map_err(err)?;
+        for (j, c) in cols.iter().enumerate() {
+            let x = left + cell_w * j as i32 + 4;
+            // Two lines: kind, then wheel.
+            let (a, b) = c.split_once('/').unwrap_or((c.as_str(), ""));
+            root.draw(&Text::new(a.to_string(), (x, top - 44), font.clone()))
+                .map_err(err)?;
+            root.draw(&Text::new(b.to_string(), (x, top - 24), font.clone()))
+                .map_err(err)?;
+        }
+        for (i, r) in rows.iter().enumerate() {
+            let y = top + cell_h * i as i32;
+            root.draw(&Text::new(r.to_string(), (8, y + 8), font.clone()))
+                .map_err(err)?;
+            let row = &m[*r];
+            let total = row.values().sum::<usize>().max(1) as f64;
+            for (j, c) in cols.iter().enumerate() {
+                let x = left + cell_w * j as i32;
+                let n = row.get(*c).copied().unwrap_or(0);
+                let shade = BLUE.mix(0.75 * n as f64 / total);
+                root.draw(&Rectangle::new(
+                    [(x, y), (x + cell_w, y + cell_h)],
+                    shade.filled(),
+                ))
+                .map_err(err)?;
+                root.draw(&Rectangle::new(
+                    [(x, y), (x + cell_w, y + cell_h)],
+                    BLACK.mix(0.3),
+                ))
+                .map_err(err)?;
+                if n > 0 {
+                    root.draw(&Text::new(n.to_string(), (x + 8, y + 8), font.clone()))
+                        .map_err(err)?;
+                }
+            }
+        }
+        root.present().map_err(err)?;
+    }
+    io::write_png(
+        path,
+        &image::RgbImage::from_raw(w, h, buf).ok_or_else(|| err("buffer"))?,
+    )
 }
 
 fn err<E: std::fmt::Debug>(e: E) -> std::io::Error {
@@ -530,6 +730,8 @@ mod tests {
             seed: i * 7,
             fault: "slip".into(),
             wheel: "both".into(),
+            diagnosis_kind: latency.map_or(String::new(), |_| "slip".into()),
+            diagnosis_wheel: latency.map_or(String::new(), |_| "both".into()),
             fault_start: Some(12.5),
             fault_duration: Some(2.0),
             onset: Some(126),

@@ -1,0 +1,24 @@
+//! Hypothesis *actuator* on one wheel: a weak motor delivers `g·τ` of the commanded torque τ
+//! (g unknown: a uniform grid [`GRID`], marginalised). The wheels still grip and the encoders
+//! read true, so the body moves exactly as the encoders say (kinematic channel as nominal);
+//! the loop's torque command is 1/g times what the measured accelerations need — effort high,
+//! saturating, while the wheel lags its command.
+
+use super::nominal::{grip_kin, grip_loop_residual};
+use super::score::tight;
+use super::signals::{Channels, Physics};
+
+/// Torque gains of a weak motor considered.
+pub const GRID: &[f64] = &[0.0, 0.05, 0.1, 0.15, 0.2, 0.25, 0.3, 0.4, 0.5, 0.6];
+
+/// Step log-likelihood with torque gain `g` on wheel `i`.
+pub fn loglik(c: &Channels, ph: &Physics, i: usize, g: f64) -> f64 {
+    let kin = c.kin.map_or(0.0, |k| grip_kin(c, k.enc));
+    let mut gain = [1.0; 2];
+    gain[i] = g;
+    let lp = match (grip_loop_residual(c, ph, [1.0; 2], gain), c.wheel_loop) {
+        (Some(r), Some(l)) => tight(r[0], l.sigma) + tight(r[1], l.sigma),
+        _ => 0.0,
+    };
+    kin + lp
+}

@@ -1,0 +1,366 @@
+//! Diagnosis: after (and while) the detector sees a fault, tell *what* failed — the floor or
+//! the robot, which wheel, which kind — from every signal a real robot has at once: camera
+//! poses z_t, encoder speeds, commanded wheel speeds a_t and motor effort (the wheel loop's
+//! torque command; motor current on a real robot). Goes past the paper, where diagnosis is
+//! out of scope. Never uses ground truth, and does not depend on `filter.input`.
+//!
+//! **Method: a Bayesian bank of hypotheses** scored by the predictive likelihood of the same
+//! per-step residual channels ([`signals`]): the camera-vs-encoder kinematic residual at each
+//! wheel, the axle's lateral speed, and the wheel-loop torque residual (effort vs what the
+//! encoder-measured motion needs under Newton–Euler, Eq. 5–8 in wheel coordinates). Each
+//! hypothesis predicts each channel either *tightly* (with the calibrated sensor σ) or leaves
+//! it *diffuse* ([`score`]):
+//!
+//! | hypothesis | kinematic (body at wheel vs encoder) | lateral | torque (effort vs load) | file |
+//! |---|---|---|---|---|
+//! | nominal | = encoder | 0 | grip load | [`nominal`] |
+//! | slip_{left,right} | free at the slipping wheel | 0 | free wheel (μ grid) / unknown | [`slip`] |
+//! | slip_both | free | free | free wheels (μ grid) | [`slip`] |
+//! | actuator_{left,right} | = encoder | 0 | g·effort = grip load (g grid) | [`actuator`] |
+//! | encoder_{left,right} | = encoder / g | 0 | grip load at encoder / g (g grid) | [`encoder`] |
+//! | external | free | free | unknown | [`external`] |
+//!
+//! **Onset.** A fault switches on at an unknown step τ (prior probability [`ONSET_PRIOR`] per
+//! step); before it the robot is nominal. Each fault hypothesis h (and grid point) is scored
+//! by its Bayes factor against *nominal* marginalised over τ, kept by the exact recursion
+//! `a_t = logaddexp(a_{t−1}, ln ρ) + ℓ_h(t) − ℓ_nominal(t)` (Shiryaev–Roberts in log form: the
+//! change-point posterior of a bank of alternatives). Unknown fault parameters (μ, gains) are
+//! marginalised over uniform grids; the posterior is prior × evidence, normalised, with
+//! nominal at Bayes factor 1.
+//!
+//! **Settling.** From the alarm ([`Diagnoser::alarm`]) evidence is gathered for
+//! [`SETTLE_STEPS`] more steps (the robot halts: braking with a slipping, weak or lying wheel
+//! is the most telling manoeuvre), then the diagnosis freezes — the fault window may close
+//! while the robot stands. Steps at rest (wheels and body still, no effort) carry no
+//! information about any hypothesis and are skipped.
+//!
+//! The wheel-loop residual of the nominal hypothesis is also handed to the detector
+//! ([`DiagStep::loop_nis`]): a weak motor under an encoder-driven filter leaves the camera
+//! consistent with the encoders, and only the effort shows it.
+
+pub mod actuator;
+pub mod encoder;
+pub mod external;
+pub mod nominal;
+pub mod score;
+pub mod signals;
+pub mod slip;
+
+use crate::filter::Observation;
+use crate::scenario::Scenario;
+use serde::{Deserialize, Serialize};
+use signals::{Channels, Extractor, Physics};
+use std::collections::BTreeMap;
+
+/// Prior probability ρ that a fault starts at any given step.
+pub const ONSET_PRIOR: f64 = 1e-3;
+/// Steps of evidence gathered after the alarm before the diagnosis freezes (1.5 s at 0.1 s).
+pub const SETTLE_STEPS: usize = 15;
+/// Prior of the catch-all *external* hypothesis relative to each structured fault.
+const EXTERNAL_PRIOR: f64 = 0.25;
+
+/// What failed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum DiagKind {
+    Slip,
+    Actuator,
+    Encoder,
+    External,
+    Unknown,
+}
+
+impl DiagKind {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            DiagKind::Slip => "slip",
+            DiagKind::Actuator => "actuator",
+            DiagKind::Encoder => "encoder",
+            DiagKind::External => "external",
+            DiagKind::Unknown => "unknown",
+        }
+    }
+    /// Caused by the environment (planning around the place helps).
+    pub fn exogenous(self) -> bool {
+        matches!(self, DiagKind::Slip | DiagKind::External)
+    }
+}
+
+/// Which wheel(s).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum WheelSide {
+    Left,
+    Right,
+    Both,
+}
+
+impl WheelSide {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            WheelSide::Left => "left",
+            WheelSide::Right => "right",
+            WheelSide::Both => "both",
+        }
+    }
+}
+
+/// The bank's verdict (`detection.diagnosis` in summary.json).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Diagnosis {
+    pub kind: DiagKind,
+    pub wheel: Option<WheelSide>,
+    /// Environment (slip, external) rather than the robot's hardware.
+    pub exogenous: bool,
+    /// Posterior of the diagnosed hypothesis given that there is a fault.
+    pub confidence: f64,
+    /// Posterior of every hypothesis (nominal included), keys as in the module table.
+    pub posterior: BTreeMap<String, f64>,
+}
+
+impl Diagnosis {
+    /// One line for view frames and text summaries.
+    pub fn caption(&self) -> String {
+        let wheel = self
+            .wheel
+            .map_or(String::new(), |w| format!(" ({} wheel{})", w.as_str(), if w == WheelSide::Both { "s" } else { "" }));
+        format!(
+            "diagnosis: {}{}, {}, p = {:.2}",
+            self.kind.as_str(),
+            wheel,
+            if self.exogenous {
+                "exogenous (floor/environment)"
+            } else {
+                "endogenous (robot hardware)"
+            },
+            self.confidence
+        )
+    }
+}
+
+/// What the robot has at one step.
+#[derive(Debug, Clone, Copy)]
+pub struct DiagInput<'a> {
+    /// This step's camera pose (from perception of the pixels), if any.
+    pub camera: Option<&'a Observation>,
+    /// Encoder readings [left, right], rad/s.
+    pub encoders: [f64; 2],
+    /// Commanded wheel speeds [left, right], rad/s (the paper's a_t).
+    pub commands: [f64; 2],
+    /// Motor effort [left, right]: torque command / max torque (`SimStep::effort`).
+    pub effort: [f64; 2],
+}
+
+/// What one [`Diagnoser::observe`] step gives the detector.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct DiagStep {
+    /// Nominal wheel-loop residual, χ²(2) under no fault (see [`nominal::loop_nis`]).
+    pub loop_nis: Option<f64>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Member {
+    Nominal,
+    Slip([bool; 2]),
+    Actuator(usize),
+    Encoder(usize),
+    External,
+}
+
+impl Member {
+    fn name(self) -> &'static str {
+        match self {
+            Member::Nominal => "nominal",
+            Member::Slip([true, false]) => "slip_left",
+            Member::Slip([false, true]) => "slip_right",
+            Member::Slip(_) => "slip_both",
+            Member::Actuator(0) => "actuator_left",
+            Member::Actuator(_) => "actuator_right",
+            Member::Encoder(0) => "encoder_left",
+            Member::Encoder(_) => "encoder_right",
+            Member::External => "external",
+        }
+    }
+    fn grid(self) -> &'static [f64] {
+        match self {
+            Member::Nominal | Member::External => &[1.0],
+            Member::Slip(_) => slip::GRID,
+            Member::Actuator(_) => actuator::GRID,
+            Member::Encoder(_) => encoder::GRID,
+        }
+    }
+    fn loglik(self, c: &Channels, ph: &Physics, p: f64) -> f64 {
+        match self {
+            Member::Nominal => nominal::loglik(c, ph),
+            Member::Slip(w) => slip::loglik(c, ph, w, p),
+            Member::Actuator(i) => actuator::loglik(c, ph, i, p),
+            Member::Encoder(i) => encoder::loglik(c, ph, i, p),
+            Member::External => external::loglik(c, ph),
+        }
+    }
+    fn prior(self) -> f64 {
+        match self {
+            Member::External => EXTERNAL_PRIOR,
+            _ => 1.0,
+        }
+    }
+    fn verdict(self) -> (DiagKind, Option<WheelSide>) {
+        let side = |i: usize| if i == 0 { WheelSide::Left } else { WheelSide::Right };
+        match self {
+            Member::Nominal => (DiagKind::Unknown, None),
+            Member::Slip([true, true]) => (DiagKind::Slip, Some(WheelSide::Both)),
+            Member::Slip([l, _]) => (DiagKind::Slip, Some(side(if l { 0 } else { 1 }))),
+            Member::Actuator(i) => (DiagKind::Actuator, Some(side(i))),
+            Member::Encoder(i) => (DiagKind::Encoder, Some(side(i))),
+            Member::External => (DiagKind::External, None),
+        }
+    }
+}
+
+const MEMBERS: [Member; 9] = [
+    Member::Nominal,
+    Member::Slip([true, false]),
+    Member::Slip([false, true]),
+    Member::Slip([true, true]),
+    Member::Actuator(0),
+    Member::Actuator(1),
+    Member::Encoder(0),
+    Member::Encoder(1),
+    Member::External,
+];
+
+/// The hypothesis bank (see the module docs).
+#[derive(Debug, Clone)]
+pub struct Diagnoser {
+    extractor: Extractor,
+    /// Log Bayes factor against nominal per member per grid point (nominal: 0).
+    ll: Vec<Vec<f64>>,
+    /// Steps gathered since the alarm (`None`: no alarm yet).
+    since_alarm: Option<usize>,
+}
+
+impl Diagnoser {
+    pub fn new(s: &Scenario) -> Self {
+        Self {
+            extractor: Extractor::new(Physics::new(s)),
+            ll: MEMBERS
+                .iter()
+                .enumerate()
+                .map(|(i, m)| vec![if i == 0 { 0.0 } else { f64::NEG_INFINITY }; m.grid().len()])
+                .collect(),
+            since_alarm: None,
+        }
+    }
+
+    /// Feed one step's signals.
+    pub fn observe(&mut self, x: &DiagInput) -> DiagStep {
+        let c = self.extractor.push(x.camera, x.encoders, x.effort);
+        let ph = *self.extractor.physics();
+        let out = DiagStep {
+            loop_nis: nominal::loop_nis(&c, &ph),
+        };
+        if self.settled() || at_rest(&c, x) {
+            return out;
+        }
+        if std::env::var_os("SLIPWATCH_DIAG_DEBUG").is_some() {
+            let best = |m: Member| {
+                m.grid()
+                    .iter()
+                    .map(|&p| (m.loglik(&c, &ph, p), p))
+                    .fold((f64::NEG_INFINITY, 0.0), |a, b| if b.0 > a.0 { b } else { a })
+            };
+            eprintln!(
+                "  ch {:?}\n  ll: {}",
+                c,
+                MEMBERS
+                    .iter()
+                    .map(|m| {
+                        let (l, p) = best(*m);
+                        format!("{}={:.1}@{}", m.name(), l, p)
+                    })
+                    .collect::<Vec<_>>()
+                    .join(" ")
+            );
+        }
+        let nominal = nominal::loglik(&c, &ph);
+        let ln_rho = ONSET_PRIOR.ln();
+        for (m, ll) in MEMBERS.iter().zip(&mut self.ll).skip(1) {
+            for (v, &p) in ll.iter_mut().zip(m.grid()) {
+                let hi = v.max(ln_rho);
+                let prev = hi + ((*v - hi).exp() + (ln_rho - hi).exp()).ln();
+                *v = prev + m.loglik(&c, &ph, p) - nominal;
+            }
+        }
+        if let Some(n) = &mut self.since_alarm {
+            *n += 1;
+        }
+        out
+    }
+
+    /// The detector declared a fault: gather [`SETTLE_STEPS`] more steps, then freeze.
+    pub fn alarm(&mut self) {
+        self.since_alarm.get_or_insert(0);
+    }
+
+    /// Whether the diagnosis is frozen.
+    pub fn settled(&self) -> bool {
+        self.since_alarm.is_some_and(|n| n >= SETTLE_STEPS)
+    }
+
+    /// Posterior over the bank, normalised (keys as in the module table).
+    pub fn posterior(&self) -> Vec<(&'static str, f64)> {
+        let lw: Vec<f64> = MEMBERS
+            .iter()
+            .zip(&self.ll)
+            .map(|(m, ll)| m.prior().ln() + score::log_mean_exp(ll))
+            .collect();
+        let mx = lw.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        let w: Vec<f64> = lw
+            .iter()
+            .map(|v| if mx.is_finite() { (v - mx).exp() } else { 1.0 })
+            .collect();
+        let total: f64 = w.iter().sum();
+        MEMBERS
+            .iter()
+            .zip(w)
+            .map(|(m, v)| (m.name(), v / total))
+            .collect()
+    }
+
+    /// The current verdict: the most probable fault hypothesis (given that there is a fault);
+    /// `unknown` while the bank itself finds *nominal* more probable than all faults together.
+    pub fn current(&self) -> Diagnosis {
+        let post = self.posterior();
+        let p_nominal = post[0].1;
+        let (best, p) = MEMBERS[1..]
+            .iter()
+            .zip(&post[1..])
+            .map(|(m, (_, p))| (*m, *p))
+            .fold((Member::External, -1.0), |a, b| if b.1 > a.1 { b } else { a });
+        let fault_mass = (1.0 - p_nominal).max(1e-300);
+        let (kind, wheel) = if p_nominal > 0.5 {
+            (DiagKind::Unknown, None)
+        } else {
+            best.verdict()
+        };
+        Diagnosis {
+            kind,
+            wheel,
+            exogenous: kind.exogenous(),
+            confidence: if kind == DiagKind::Unknown {
+                p_nominal
+            } else {
+                (p / fault_mass).min(1.0)
+            },
+            posterior: post.into_iter().map(|(k, v)| (k.to_string(), v)).collect(),
+        }
+    }
+}
+
+/// Wheels and body still and no effort: no hypothesis predicts anything different.
+fn at_rest(c: &Channels, x: &DiagInput) -> bool {
+    let still = |v: f64| v.abs() < 0.05;
+    x.encoders.iter().all(|&e| still(e))
+        && x.effort.iter().all(|&e| e.abs() < 0.01)
+        && c.kin.is_none_or(|k| k.body.iter().all(|&b| b.abs() < 0.3) && k.lat.abs() < 0.3)
+}

@@ -1,0 +1,66 @@
+//! Densities the hypotheses score their residuals with.
+//!
+//! A *tight* channel is what a hypothesis predicts: Gaussian with the channel's calibrated σ,
+//! mixed with a 1 % outlier component 20σ wide (a single bad camera frame must not decide a
+//! diagnosis). A *diffuse* channel is one the hypothesis does not constrain (the body under a
+//! wheel on ice; the torque of a wheel whose load is unknown): a zero-mean Gaussian as wide
+//! as the signal's physical range. Comparing the two is Occam's razor in Bayesian form: a
+//! hypothesis that leaves a channel free pays log(σ_diffuse/σ) on every step that the channel
+//! behaves nominally, and wins once the channel's residual is many σ from every tight
+//! prediction.
+
+use std::f64::consts::PI;
+
+/// Outlier fraction and width (in σ) of the tight density.
+const OUTLIER: f64 = 0.01;
+const OUTLIER_WIDTH: f64 = 20.0;
+/// Diffuse widths: kinematic channels (rad/s of wheel speed) and torque (fraction of max).
+pub const DIFFUSE_KIN: f64 = 6.0;
+pub const DIFFUSE_TORQUE: f64 = 0.4;
+
+fn ln_gauss(x: f64, s: f64) -> f64 {
+    -0.5 * (x / s) * (x / s) - s.ln() - 0.5 * (2.0 * PI).ln()
+}
+
+/// log density of residual `x` under a tight prediction of σ `s`.
+pub fn tight(x: f64, s: f64) -> f64 {
+    if !x.is_finite() {
+        return ln_gauss(0.0, s * OUTLIER_WIDTH) + OUTLIER.ln() - 50.0;
+    }
+    let a = (1.0 - OUTLIER).ln() + ln_gauss(x, s);
+    let b = OUTLIER.ln() + ln_gauss(x, s * OUTLIER_WIDTH);
+    let m = a.max(b);
+    m + ((a - m).exp() + (b - m).exp()).ln()
+}
+
+/// log density of residual `x` under a diffuse channel of width `s`.
+pub fn diffuse(x: f64, s: f64) -> f64 {
+    if x.is_finite() {
+        ln_gauss(x, s)
+    } else {
+        ln_gauss(0.0, s) - 50.0
+    }
+}
+
+/// log Σ exp(v) − log n (a uniform mixture over a parameter grid).
+pub fn log_mean_exp(v: &[f64]) -> f64 {
+    let m = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    if !m.is_finite() {
+        return m;
+    }
+    m + (v.iter().map(|x| (x - m).exp()).sum::<f64>() / v.len() as f64).ln()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tight_beats_diffuse_near_zero_and_loses_far_out() {
+        assert!(tight(0.1, 0.1) > diffuse(0.1, DIFFUSE_KIN));
+        assert!(tight(3.0, 0.1) < diffuse(3.0, DIFFUSE_KIN));
+        // The outlier component bounds the penalty of one wild value.
+        assert!(tight(100.0, 0.1) > ln_gauss(100.0, 0.1));
+        assert!((log_mean_exp(&[0.0, 0.0]) - 0.0).abs() < 1e-12);
+    }
+}
