@@ -54,8 +54,11 @@ use std::collections::BTreeMap;
 
 /// Prior probability ρ that a fault starts at any given step.
 pub const ONSET_PRIOR: f64 = 1e-3;
-/// Steps of evidence gathered after the alarm before the diagnosis freezes (1.5 s at 0.1 s).
-pub const SETTLE_STEPS: usize = 15;
+/// Steps of evidence gathered after the alarm before the diagnosis freezes (0.8 s at 0.1 s:
+/// the halt's braking and the first coasting; short faults end soon after).
+pub const SETTLE_STEPS: usize = 8;
+/// Below this conditional posterior the verdict is `unknown`.
+pub const MIN_CONFIDENCE: f64 = 0.5;
 /// Prior of the catch-all *external* hypothesis relative to each structured fault.
 const EXTERNAL_PRIOR: f64 = 0.25;
 
@@ -262,26 +265,6 @@ impl Diagnoser {
         if self.settled() || at_rest(&c, x) {
             return out;
         }
-        if std::env::var_os("SLIPWATCH_DIAG_DEBUG").is_some() {
-            let best = |m: Member| {
-                m.grid()
-                    .iter()
-                    .map(|&p| (m.loglik(&c, &ph, p), p))
-                    .fold((f64::NEG_INFINITY, 0.0), |a, b| if b.0 > a.0 { b } else { a })
-            };
-            eprintln!(
-                "  ch {:?}\n  ll: {}",
-                c,
-                MEMBERS
-                    .iter()
-                    .map(|m| {
-                        let (l, p) = best(*m);
-                        format!("{}={:.1}@{}", m.name(), l, p)
-                    })
-                    .collect::<Vec<_>>()
-                    .join(" ")
-            );
-        }
         let nominal = nominal::loglik(&c, &ph);
         let ln_rho = ONSET_PRIOR.ln();
         for (m, ll) in MEMBERS.iter().zip(&mut self.ll).skip(1) {
@@ -327,8 +310,10 @@ impl Diagnoser {
             .collect()
     }
 
-    /// The current verdict: the most probable fault hypothesis (given that there is a fault);
-    /// `unknown` while the bank itself finds *nominal* more probable than all faults together.
+    /// The current verdict: the most probable fault hypothesis given that there is a fault
+    /// (the detector says so; its false-alarm rate is far below any posterior here), with its
+    /// conditional posterior as confidence; `unknown` when no fault hypothesis reaches
+    /// [`MIN_CONFIDENCE`] or the bank has no evidence for any fault at all.
     pub fn current(&self) -> Diagnosis {
         let post = self.posterior();
         let p_nominal = post[0].1;
@@ -337,8 +322,13 @@ impl Diagnoser {
             .zip(&post[1..])
             .map(|(m, (_, p))| (*m, *p))
             .fold((Member::External, -1.0), |a, b| if b.1 > a.1 { b } else { a });
-        let fault_mass = (1.0 - p_nominal).max(1e-300);
-        let (kind, wheel) = if p_nominal > 0.5 {
+        let fault_mass = 1.0 - p_nominal;
+        let confidence = if fault_mass > 1e-12 {
+            (p / fault_mass).min(1.0)
+        } else {
+            0.0
+        };
+        let (kind, wheel) = if confidence < MIN_CONFIDENCE {
             (DiagKind::Unknown, None)
         } else {
             best.verdict()
@@ -347,20 +337,18 @@ impl Diagnoser {
             kind,
             wheel,
             exogenous: kind.exogenous(),
-            confidence: if kind == DiagKind::Unknown {
-                p_nominal
-            } else {
-                (p / fault_mass).min(1.0)
-            },
+            confidence,
             posterior: post.into_iter().map(|(k, v)| (k.to_string(), v)).collect(),
         }
     }
 }
 
-/// Wheels and body still and no effort: no hypothesis predicts anything different.
+/// Wheels still, no effort, and the body still within 3 σ of the camera: no hypothesis
+/// predicts anything different.
 fn at_rest(c: &Channels, x: &DiagInput) -> bool {
-    let still = |v: f64| v.abs() < 0.05;
-    x.encoders.iter().all(|&e| still(e))
+    x.encoders.iter().all(|&e| e.abs() < 0.05)
         && x.effort.iter().all(|&e| e.abs() < 0.01)
-        && c.kin.is_none_or(|k| k.body.iter().all(|&b| b.abs() < 0.3) && k.lat.abs() < 0.3)
+        && c.kin.is_none_or(|k| {
+            (0..2).all(|i| k.body[i].abs() < 3.0 * k.sigma[i]) && k.lat.abs() < 3.0 * k.sigma_lat
+        })
 }

@@ -37,7 +37,7 @@ pub const CAMERA_INFLATE: f64 = 1.5;
 pub const LOOP_SIGMA: f64 = 0.01;
 /// Extra σ of the wheel-loop residual per unit change of the torque command between
 /// consecutive steps (fraction): the timing uncertainty inside a step.
-pub const LOOP_TRANSIENT: f64 = 0.5;
+pub const LOOP_TRANSIENT: f64 = 0.4;
 /// Caster drag and rolling resistance constants of the simulation (`sim::SimParams`
 /// defaults): the robot knows its own rolling losses.
 const CASTER: f64 = 0.01;

@@ -112,16 +112,6 @@ pub fn simulate(s: &Scenario, world: &World, opts: &LoopOptions) -> Result<RunDa
             commands: cmd,
             effort: st.effort,
         });
-        if std::env::var_os("SLIPWATCH_DIAG_DEBUG").is_some() {
-            let mut post = diagnoser.posterior();
-            post.sort_by(|a, b| b.1.total_cmp(&a.1));
-            eprintln!(
-                "DBG {k} loop {:.1} eff [{:.3} {:.3}] enc [{:.2} {:.2}] cmd [{:.2} {:.2}] {}",
-                dg.loop_nis.unwrap_or(-1.0),
-                st.effort[0], st.effort[1], st.encoders[0], st.encoders[1], cmd[0], cmd[1],
-                post.iter().take(3).map(|(n, p)| format!("{n}:{p:.2}")).collect::<Vec<_>>().join(" ")
-            );
-        }
         let ds = detector.update_with_loop(&fs, z.as_ref(), dg.loop_nis);
         if ds.first_alarm {
             diagnoser.alarm();
@@ -167,7 +157,7 @@ pub fn simulate(s: &Scenario, world: &World, opts: &LoopOptions) -> Result<RunDa
                     None if frame.is_none() => "frame dropped".into(),
                     None => "nominal".into(),
                 };
-                let lines = [
+                let mut lines = vec![
                     format!("{}  t = {:.1} s  step {k}", s.name, k as f64 * s.dt),
                     status,
                     format!(
@@ -177,6 +167,9 @@ pub fn simulate(s: &Scenario, world: &World, opts: &LoopOptions) -> Result<RunDa
                         fs.n_eff
                     ),
                 ];
+                if detection.is_some() {
+                    lines.push(diagnoser.current().caption());
+                }
                 super::plots::caption(&mut img, &lines).map_err(|e| format!("view frame: {e}"))?;
                 w.submit(format!("view_{frame_index:05}.png"), img);
             }
