@@ -1,0 +1,207 @@
+//! The diagnosis bank end to end: each hypothesis (every kind on a wheel of each side) on a
+//! short run of the default scenario, checked in `detection.diagnosis` of summary.json.
+
+use slipwatch::run::{LoopOptions, simulate};
+use slipwatch::scenario::{FaultKind, FaultSpec, LoadedScenario, Scenario, TimeSpec, WheelSel};
+use slipwatch::world::World;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn default() -> (Scenario, World) {
+    let ls = LoadedScenario::embedded_default();
+    let (world, _) = slipwatch::scenario::validate::validate(&ls).expect("valid default");
+    (ls.scenario, world)
+}
+
+/// A fault at 6 s for 2.5 s while the robot cruises the front aisle; 12 s runs.
+fn fault(kind: FaultKind, wheel: WheelSel) -> FaultSpec {
+    FaultSpec {
+        kind,
+        wheel,
+        start: TimeSpec::Fixed(6.0),
+        duration: TimeSpec::Fixed(2.5),
+        friction: (kind == FaultKind::Slip).then_some(0.0),
+        torque_gain: (kind == FaultKind::Actuator).then_some(0.1),
+        torque_bias: None,
+        speed_gain: (kind == FaultKind::Encoder).then_some(1.45),
+        speed_bias: None,
+        stuck: None,
+    }
+}
+
+/// `detection.diagnosis` of the run's summary.json text.
+fn diagnosis_of(kind: FaultKind, wheel: WheelSel, seed: u64) -> serde_json::Value {
+    let (mut s, world) = default();
+    s.seed = seed;
+    s.duration = 12.0;
+    s.faults = vec![fault(kind, wheel)];
+    let d = simulate(&s, &world, &LoopOptions::default()).unwrap();
+    println!("{}", d.summary.text());
+    assert!(!d.summary.false_alarm && !d.summary.missed);
+    let json: serde_json::Value =
+        serde_json::from_str(&serde_json::to_string_pretty(&d.summary).unwrap()).unwrap();
+    json["detection"]["diagnosis"].clone()
+}
+
+fn check(kind: FaultKind, wheel: WheelSel, exogenous: bool) {
+    for seed in [3, 4] {
+        let g = diagnosis_of(kind, wheel, seed);
+        assert_eq!(g["kind"], kind.as_str(), "{g}");
+        assert_eq!(g["wheel"], wheel.as_str(), "{g}");
+        assert_eq!(g["exogenous"], exogenous, "{g}");
+        let p = &g["posterior"];
+        let key = format!("{}_{}", kind.as_str(), wheel.as_str());
+        assert!(g["confidence"].as_f64().unwrap() > 0.9, "{g}");
+        // Every hypothesis is in the posterior, and it sums to 1.
+        let sum: f64 = p.as_object().unwrap().values().map(|v| v.as_f64().unwrap()).sum();
+        assert!((sum - 1.0).abs() < 1e-9 && p.as_object().unwrap().len() == 9, "{p}");
+        let best = p
+            .as_object()
+            .unwrap()
+            .iter()
+            .filter(|(k, _)| *k != "nominal")
+            .max_by(|a, b| a.1.as_f64().unwrap().total_cmp(&b.1.as_f64().unwrap()))
+            .unwrap();
+        assert_eq!(best.0, &key, "{p}");
+    }
+}
+
+#[test]
+fn slip_left() {
+    check(FaultKind::Slip, WheelSel::Left, true);
+}
+
+#[test]
+fn slip_right() {
+    check(FaultKind::Slip, WheelSel::Right, true);
+}
+
+#[test]
+fn slip_both() {
+    check(FaultKind::Slip, WheelSel::Both, true);
+}
+
+#[test]
+fn weak_motor_left() {
+    check(FaultKind::Actuator, WheelSel::Left, false);
+}
+
+#[test]
+fn weak_motor_right() {
+    check(FaultKind::Actuator, WheelSel::Right, false);
+}
+
+#[test]
+fn encoder_left() {
+    check(FaultKind::Encoder, WheelSel::Left, false);
+}
+
+#[test]
+fn encoder_right() {
+    check(FaultKind::Encoder, WheelSel::Right, false);
+}
+
+#[test]
+fn weak_motor_is_detected_with_an_encoder_driven_filter() {
+    // The body moves as the encoders say; only the wheel-loop test can see this.
+    let (mut s, world) = default();
+    assert_eq!(s.filter.input, slipwatch::scenario::FilterInput::Encoders);
+    s.duration = 12.0;
+    let mut f = fault(FaultKind::Actuator, WheelSel::Right);
+    f.torque_gain = Some(0.25);
+    s.faults = vec![f];
+    let d = simulate(&s, &world, &LoopOptions::default()).unwrap();
+    let det = d.summary.detection.as_ref().expect("weak motor detected");
+    assert!(d.summary.observable_step.is_some());
+    assert!(det.latency_steps.unwrap() <= 10, "{}", d.summary.text());
+}
+
+#[test]
+fn no_fault_no_alarm_and_no_diagnosis() {
+    let (mut s, world) = default();
+    s.duration = 20.0;
+    s.faults.clear();
+    let d = simulate(&s, &world, &LoopOptions::default()).unwrap();
+    assert!(d.summary.detection.is_none(), "{}", d.summary.text());
+}
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// The CLI writes the diagnosis into summary.json and shows it in the text summary.
+#[test]
+fn cli_summary_json_carries_the_diagnosis() {
+    let dir = tempfile::tempdir().unwrap();
+    let map = root().join("maps/shelves.yaml");
+    let text = format!(
+        r#"name = "diag-encoder-right"
+seed = 5
+duration = 12.0
+[map]
+yaml = {map:?}
+[task]
+start = [1.0, 1.0, 0.0]
+goal = [18.0, 10.0]
+[[fault]]
+kind = "encoder"
+wheel = "right"
+start = 6.0
+duration = 2.5
+speed_gain = 1.4
+"#,
+        map = map.display().to_string()
+    );
+    let scenario = dir.path().join("s.toml");
+    std::fs::write(&scenario, text).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_slipwatch"))
+        .arg("run")
+        .arg(&scenario)
+        .arg("-o")
+        .arg(dir.path().join("out"))
+        .args(["--frames", "none"])
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{stdout}{}", String::from_utf8_lossy(&out.stderr));
+    assert!(stdout.contains("diagnosis: encoder (right wheel), endogenous"), "{stdout}");
+    let json: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.path().join("out/summary.json")).unwrap(),
+    )
+    .unwrap();
+    let g = &json["detection"]["diagnosis"];
+    assert_eq!(g["kind"], "encoder");
+    assert_eq!(g["wheel"], "right");
+    assert_eq!(g["exogenous"], false);
+}
+
+/// Hold-out map (Nav2 depot, slower robot, coarser camera): one-wheel slip and a weak motor.
+#[test]
+fn nav2_holdout_diagnoses_slip_and_weak_motor() {
+    let shared = root().join("../shared/maps/nav2");
+    if !shared.is_dir() {
+        slipwatch::shared_data::report_skip("nav2_holdout_diagnoses_slip_and_weak_motor");
+        return;
+    }
+    let path = root().join("tests/fixtures/nav2_diagnose.toml");
+    let ls = slipwatch::run::load_or_report(Some(Path::new(&path))).unwrap();
+    let (world, _) = slipwatch::scenario::validate::validate(&ls).unwrap();
+    for (kind, wheel, exo) in [
+        (FaultKind::Slip, WheelSel::Left, true),
+        (FaultKind::Actuator, WheelSel::Right, false),
+    ] {
+        let mut s = ls.scenario.clone();
+        s.faults = vec![fault(kind, wheel)];
+        s.duration = 14.0;
+        let d = simulate(&s, &world, &LoopOptions::default()).unwrap();
+        let g = d
+            .summary
+            .detection
+            .as_ref()
+            .and_then(|x| x.diagnosis.as_ref())
+            .unwrap_or_else(|| panic!("{}", d.summary.text()));
+        assert_eq!(g.kind.as_str(), kind.as_str(), "{}", d.summary.text());
+        assert_eq!(g.wheel.map(|w| w.as_str()), Some(wheel.as_str()));
+        assert_eq!(g.exogenous, exo);
+    }
+}
