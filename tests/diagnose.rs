@@ -53,8 +53,16 @@ fn check(kind: FaultKind, wheel: WheelSel, exogenous: bool) {
         let key = format!("{}_{}", kind.as_str(), wheel.as_str());
         assert!(g["confidence"].as_f64().unwrap() > 0.9, "{g}");
         // Every hypothesis is in the posterior, and it sums to 1.
-        let sum: f64 = p.as_object().unwrap().values().map(|v| v.as_f64().unwrap()).sum();
-        assert!((sum - 1.0).abs() < 1e-9 && p.as_object().unwrap().len() == 9, "{p}");
+        let sum: f64 = p
+            .as_object()
+            .unwrap()
+            .values()
+            .map(|v| v.as_f64().unwrap())
+            .sum();
+        assert!(
+            (sum - 1.0).abs() < 1e-9 && p.as_object().unwrap().len() == 9,
+            "{p}"
+        );
         let best = p
             .as_object()
             .unwrap()
@@ -163,8 +171,15 @@ speed_gain = 1.4
         .output()
         .unwrap();
     let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(out.status.success(), "{stdout}{}", String::from_utf8_lossy(&out.stderr));
-    assert!(stdout.contains("diagnosis: encoder (right wheel), endogenous"), "{stdout}");
+    assert!(
+        out.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        stdout.contains("diagnosis: encoder (right wheel), endogenous"),
+        "{stdout}"
+    );
     let json: serde_json::Value = serde_json::from_str(
         &std::fs::read_to_string(dir.path().join("out/summary.json")).unwrap(),
     )

@@ -11,6 +11,10 @@
 //! `threshold` (when given) overrides the default bound of every kind. Each
 //! module documents how to calibrate its parameters.
 //!
+//! Beside the camera statistic runs the [`wheel_loop`] test (a CUSUM on the diagnosis bank's
+//! nominal wheel-loop residual, fed through [`Detector::update_with_loop`]); either raises the
+//! alarm. It sees what the camera cannot: a weak motor under an encoder-driven filter.
+//!
 //! Common rules:
 //! - **Warm-up**: no alarm during the first `warmup_steps` (default 20: the filter
 //!   converges from its prior and the robot starts moving in the first two seconds) calls
@@ -237,7 +241,13 @@ impl Detector {
 
     /// One line naming the detector and its parameters.
     pub fn describe(&self) -> String {
-        let tail = format!("warmup {} steps, halt {}", self.warmup, self.halt);
+        let tail = format!(
+            "warmup {} steps, halt {}; wheel-loop CUSUM (drift {}, h {}) beside it",
+            self.warmup,
+            self.halt,
+            wheel_loop::DRIFT,
+            wheel_loop::H
+        );
         match self.kind {
             DetectorKind::Threshold => format!(
                 "threshold: |estimate - camera pose| > {} m; {tail}",

@@ -124,9 +124,13 @@ pub struct Diagnosis {
 impl Diagnosis {
     /// One line for view frames and text summaries.
     pub fn caption(&self) -> String {
-        let wheel = self
-            .wheel
-            .map_or(String::new(), |w| format!(" ({} wheel{})", w.as_str(), if w == WheelSide::Both { "s" } else { "" }));
+        let wheel = self.wheel.map_or(String::new(), |w| {
+            format!(
+                " ({} wheel{})",
+                w.as_str(),
+                if w == WheelSide::Both { "s" } else { "" }
+            )
+        });
         format!(
             "diagnosis: {}{}, {}, p = {:.2}",
             self.kind.as_str(),
@@ -208,7 +212,13 @@ impl Member {
         }
     }
     fn verdict(self) -> (DiagKind, Option<WheelSide>) {
-        let side = |i: usize| if i == 0 { WheelSide::Left } else { WheelSide::Right };
+        let side = |i: usize| {
+            if i == 0 {
+                WheelSide::Left
+            } else {
+                WheelSide::Right
+            }
+        };
         match self {
             Member::Nominal => (DiagKind::Unknown, None),
             Member::Slip([true, true]) => (DiagKind::Slip, Some(WheelSide::Both)),
@@ -321,7 +331,10 @@ impl Diagnoser {
             .iter()
             .zip(&post[1..])
             .map(|(m, (_, p))| (*m, *p))
-            .fold((Member::External, -1.0), |a, b| if b.1 > a.1 { b } else { a });
+            .fold(
+                (Member::External, -1.0),
+                |a, b| if b.1 > a.1 { b } else { a },
+            );
         let fault_mass = 1.0 - p_nominal;
         let confidence = if fault_mass > 1e-12 {
             (p / fault_mass).min(1.0)

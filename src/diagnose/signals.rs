@@ -195,7 +195,8 @@ impl Extractor {
     pub fn push(&mut self, z: Option<&Observation>, enc: [f64; 2], effort: [f64; 2]) -> Channels {
         let p = self.phys;
         let enc_var = p.quant * p.quant / 6.0 + p.enc_noise * p.enc_noise;
-        let z = z.filter(|z| z.pose.x.is_finite() && z.pose.y.is_finite() && z.pose.theta.is_finite());
+        let z =
+            z.filter(|z| z.pose.x.is_finite() && z.pose.y.is_finite() && z.pose.theta.is_finite());
         let kin = match (self.prev_z, z) {
             (Some(a), Some(b)) => {
                 let dth = crate::model::wrap_angle(b.pose.theta - a.pose.theta);

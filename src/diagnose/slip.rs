@@ -19,9 +19,9 @@ pub fn loglik(c: &Channels, ph: &Physics, slipping: [bool; 2], mu: f64) -> f64 {
     let both = slipping[0] && slipping[1];
     let mut ll = 0.0;
     if let Some(k) = c.kin {
-        for i in 0..2 {
+        for (i, &free) in slipping.iter().enumerate() {
             let r = k.body[i] - k.enc[i];
-            ll += if slipping[i] {
+            ll += if free {
                 diffuse(r, DIFFUSE_KIN)
             } else {
                 tight(r, k.sigma[i])
@@ -34,8 +34,8 @@ pub fn loglik(c: &Channels, ph: &Physics, slipping: [bool; 2], mu: f64) -> f64 {
         };
     }
     if let Some(lp) = c.wheel_loop {
-        for i in 0..2 {
-            ll += if slipping[i] {
+        for (i, &free) in slipping.iter().enumerate() {
+            ll += if free {
                 // The tyre slides forward when the wheel outruns the body.
                 let slip = c.kin.map_or(0.0, |k| ph.r * (k.enc[i] - k.body[i]));
                 let need = ph.free_torque(lp.w[i], lp.acc[i], mu, slip);
