@@ -6,11 +6,12 @@
 //! far more torque than the motion needs.
 //!
 //! g_t = max(0, g_{t−1} + s_t − [`DRIFT`]); alarm when g_t > [`H`]. The statistic is scaled
-//! by a conservative σ (1 % of max torque, against a measured nominal RMS well below it), so
-//! its nominal mean is under 1; the drift and bound were chosen on fault-free runs of the
-//! default scenario (no crossing in 1000 runs; the highest nominal g is reported by the sweep
-//! as part of `max_score_nominal` only for the camera test) and leave a weak motor at 30 %
-//! torque in steady cruise (s ≈ 40 per step) detected within one or two steps.
+//! by a conservative σ (1 % of max torque, plus the transient term of
+//! `diagnose::signals::LOOP_TRANSIENT`), so its nominal values after the warm-up stay below
+//! ~0.5 on the default scenario (measured, seed 42); drift 6 and h = 60 are far above that.
+//! Measured (README, 1000-run sweep of maps/diagnose.toml): weak motors at 0–30 % torque
+//! detected in 100 % of runs, median 5 steps from onset; no false alarm there or in the
+//! fault-free runs.
 
 /// Drift k of the loop CUSUM.
 pub const DRIFT: f64 = 6.0;

@@ -152,7 +152,10 @@ pub struct DiagInput<'a> {
     pub camera: Option<&'a Observation>,
     /// Encoder readings [left, right], rad/s.
     pub encoders: [f64; 2],
-    /// Commanded wheel speeds [left, right], rad/s (the paper's a_t).
+    /// Commanded wheel speeds [left, right], rad/s (the paper's a_t). The current channels
+    /// read the command through the effort (the loop's response to command − sensed speed)
+    /// and do not use it directly; it is part of the input so a channel on it needs no new
+    /// hook.
     pub commands: [f64; 2],
     /// Motor effort [left, right]: torque command / max torque (`SimStep::effort`).
     pub effort: [f64; 2],
@@ -293,6 +296,15 @@ impl Diagnoser {
     /// The detector declared a fault: gather [`SETTLE_STEPS`] more steps, then freeze.
     pub fn alarm(&mut self) {
         self.since_alarm.get_or_insert(0);
+    }
+
+    /// Start over for the next fault (after a replan resumes driving): evidence and alarm are
+    /// cleared; the previous step's signals are kept, so the channels stay continuous.
+    pub fn reset(&mut self) {
+        for (i, ll) in self.ll.iter_mut().enumerate() {
+            ll.fill(if i == 0 { 0.0 } else { f64::NEG_INFINITY });
+        }
+        self.since_alarm = None;
     }
 
     /// Whether the diagnosis is frozen.
