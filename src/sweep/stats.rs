@@ -366,6 +366,8 @@ fn row_label(r: &RunRecord) -> String {
 fn diagnosed_label(r: &RunRecord) -> String {
     if r.false_alarm {
         "false alarm".into()
+    } else if r.onset.is_none() {
+        "no alarm".into()
     } else if !r.detected() {
         "undetected".into()
     } else if r.diagnosis_wheel.is_empty() {
@@ -791,6 +793,16 @@ mod tests {
         assert_eq!(s.all.detected, 3);
         assert_eq!(s.all.detection_rate, Some(0.75));
         assert_eq!(s.all.latency_steps.median, Some(2.0));
+        // Rows injected, columns diagnosed; the undetected run has its own column.
+        assert_eq!(s.confusion["slip/both"]["slip/both"], 3);
+        assert_eq!(s.confusion["slip/both"]["undetected"], 1);
+        assert_eq!(s.diagnosis["all"].kind_and_wheel_rate, Some(1.0));
+        let mut wrong = rec(9, Some(1));
+        wrong.diagnosis_kind = "actuator".into();
+        acc.add(&wrong);
+        let s = acc.summary(s.meta.clone());
+        assert_eq!(s.diagnosis["slip"].kind_and_wheel_right, 3);
+        assert_eq!(s.diagnosis["slip"].exogenous_rate, Some(0.75));
         let roc = acc.roc();
         assert!(
             roc.iter()
