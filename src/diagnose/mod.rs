@@ -279,11 +279,11 @@ impl Diagnoser {
             return out;
         }
         let nominal = nominal::loglik(&c, &ph);
-        let ln_rho = ONSET_PRIOR.ln();
+        let ln_rho = libm::log(ONSET_PRIOR);
         for (m, ll) in MEMBERS.iter().zip(&mut self.ll).skip(1) {
             for (v, &p) in ll.iter_mut().zip(m.grid()) {
                 let hi = v.max(ln_rho);
-                let prev = hi + ((*v - hi).exp() + (ln_rho - hi).exp()).ln();
+                let prev = hi + libm::log(libm::exp(*v - hi) + libm::exp(ln_rho - hi));
                 *v = prev + m.loglik(&c, &ph, p) - nominal;
             }
         }
@@ -317,12 +317,18 @@ impl Diagnoser {
         let lw: Vec<f64> = MEMBERS
             .iter()
             .zip(&self.ll)
-            .map(|(m, ll)| m.prior().ln() + score::log_mean_exp(ll))
+            .map(|(m, ll)| libm::log(m.prior()) + score::log_mean_exp(ll))
             .collect();
         let mx = lw.iter().copied().fold(f64::NEG_INFINITY, f64::max);
         let w: Vec<f64> = lw
             .iter()
-            .map(|v| if mx.is_finite() { (v - mx).exp() } else { 1.0 })
+            .map(|v| {
+                if mx.is_finite() {
+                    libm::exp(v - mx)
+                } else {
+                    1.0
+                }
+            })
             .collect();
         let total: f64 = w.iter().sum();
         MEMBERS

@@ -1,4 +1,5 @@
-//! Densities the hypotheses score their residuals with.
+//! Densities the hypotheses score their residuals with (`libm` log/exp, so a diagnosis is
+//! the same on every machine).
 //!
 //! A *tight* channel is what a hypothesis predicts: Gaussian with the channel's calibrated σ,
 //! mixed with a 1 % outlier component 20σ wide (a single bad camera frame must not decide a
@@ -19,18 +20,18 @@ pub const DIFFUSE_KIN: f64 = 6.0;
 pub const DIFFUSE_TORQUE: f64 = 0.4;
 
 fn ln_gauss(x: f64, s: f64) -> f64 {
-    -0.5 * (x / s) * (x / s) - s.ln() - 0.5 * (2.0 * PI).ln()
+    -0.5 * (x / s) * (x / s) - libm::log(s) - 0.5 * libm::log(2.0 * PI)
 }
 
 /// log density of residual `x` under a tight prediction of σ `s`.
 pub fn tight(x: f64, s: f64) -> f64 {
     if !x.is_finite() {
-        return ln_gauss(0.0, s * OUTLIER_WIDTH) + OUTLIER.ln() - 50.0;
+        return ln_gauss(0.0, s * OUTLIER_WIDTH) + libm::log(OUTLIER) - 50.0;
     }
-    let a = (1.0 - OUTLIER).ln() + ln_gauss(x, s);
-    let b = OUTLIER.ln() + ln_gauss(x, s * OUTLIER_WIDTH);
+    let a = libm::log(1.0 - OUTLIER) + ln_gauss(x, s);
+    let b = libm::log(OUTLIER) + ln_gauss(x, s * OUTLIER_WIDTH);
     let m = a.max(b);
-    m + ((a - m).exp() + (b - m).exp()).ln()
+    m + libm::log(libm::exp(a - m) + libm::exp(b - m))
 }
 
 /// log density of residual `x` under a diffuse channel of width `s`.
@@ -48,7 +49,7 @@ pub fn log_mean_exp(v: &[f64]) -> f64 {
     if !m.is_finite() {
         return m;
     }
-    m + (v.iter().map(|x| (x - m).exp()).sum::<f64>() / v.len() as f64).ln()
+    m + libm::log(v.iter().map(|x| libm::exp(x - m)).sum::<f64>() / v.len() as f64)
 }
 
 #[cfg(test)]
