@@ -29,11 +29,14 @@ use crate::filter::Observation;
 use crate::scenario::Scenario;
 use crate::sim::G;
 
-/// Scale on the perception's covariance (its σ is slightly optimistic; calibrated so the
-/// nominal kinematic residual has unit variance on the default scenario).
+/// Scale on the perception's covariance: a safety margin on its σ (chosen, not fitted; with
+/// it nominal kinematic residuals on the default scenario sit around 1 σ, e.g. 0.05–0.26 rad/s
+/// against σ ≈ 0.3 rad/s while cruising).
 pub const CAMERA_INFLATE: f64 = 1.5;
-/// σ of the wheel-loop residual as a fraction of max torque (fault-free runs of the default
-/// scenario: RMS residual ≈ 0.4 %; taken at 1 %, tails are heavier in turns).
+/// σ of the wheel-loop residual as a fraction of max torque. Measured on the default
+/// scenario (seed 42, after the 2 s warm-up): the nominal χ²(2) statistic at this σ stays
+/// below ~0.5 outside command steps, i.e. residuals of a few tenths of a percent; 1 % is a
+/// deliberate margin for other maps and speeds.
 pub const LOOP_SIGMA: f64 = 0.01;
 /// Extra σ of the wheel-loop residual per unit change of the torque command between
 /// consecutive steps (fraction): the timing uncertainty inside a step.
