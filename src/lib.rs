@@ -21,6 +21,7 @@
 //! | [`camera`] | renderer and perception from pixels |
 //! | [`filter`] | particle filter (Algorithm 1) |
 //! | [`detect`] | fault detectors |
+//! | [`diagnose`] | hypothesis bank: slip / actuator / encoder / external, which wheel |
 //! | [`run`] | the step loop, recorder, summary, plots |
 //! | [`viewer`] | `run.mcap` logs for Foxglove (camera, poses, particles, map, detector, events) |
 //! | [`sweep`] | Monte-Carlo sweeps and scenario regression runner |
@@ -30,6 +31,7 @@
 pub mod camera;
 pub mod control;
 pub mod detect;
+pub mod diagnose;
 pub mod filter;
 pub mod io;
 pub mod model;

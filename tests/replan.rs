@@ -73,3 +73,38 @@ fn halting_stops_at_the_first_detection() {
     assert_eq!(s["halted"], true);
     assert_eq!(s["replans"], 0);
 }
+
+#[test]
+fn an_endogenous_fault_stops_the_robot_and_says_why() {
+    let dir = tempfile::tempdir().unwrap();
+    let map = Path::new(env!("CARGO_MANIFEST_DIR")).join("maps/office.yaml");
+    // A weak left motor on a clean floor: planning around a place cannot help.
+    let text = format!(
+        "name = \"office-weak-motor\"\nseed = 3\nduration = 40.0\n\n[map]\nyaml = {map:?}\n\n\
+         [task]\nstart = [1.0, 1.0, 0.0]\ngoal = [14.5, 4.0]\n\n\
+         [[fault]]\nkind = \"actuator\"\nwheel = \"left\"\nstart = 8.0\nduration = 30.0\ntorque_gain = 0.1\n\n\
+         [detector]\nkind = \"cusum\"\non_fault = \"replan\"\n"
+    );
+    let sc = dir.path().join("motor.toml");
+    std::fs::write(&sc, text).unwrap();
+    let out = dir.path().join("out");
+    let o = Command::new(env!("CARGO_BIN_EXE_slipwatch"))
+        .arg("run")
+        .arg(&sc)
+        .arg("-o")
+        .arg(&out)
+        .args(["--frames", "none"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let k = kinds(&s);
+    assert_eq!(k, ["detected", "diagnosed", "halted"], "{:#}", s["events"]);
+    assert_eq!(s["detection"]["diagnosis"]["kind"], "actuator");
+    assert_eq!(s["detection"]["diagnosis"]["exogenous"], false);
+    assert_eq!(s["replans"], 0);
+    assert_eq!(s["goal_reached"], false);
+    let why = s["events"][2]["detail"].as_str().unwrap();
+    assert!(why.contains("endogenous"), "{why}");
+}

@@ -16,6 +16,7 @@ use super::timing::{self, TruthStep};
 use super::trace::TraceRow;
 use crate::camera::{self, Camera, Measurement};
 use crate::detect::{Detector, DetectorStep};
+use crate::diagnose::{DiagInput, DiagKind, Diagnoser, Diagnosis};
 use crate::filter::{FilterStep, Observation, ParticleFilter};
 use crate::model::{DiffDrive, Pose};
 use crate::plan::{self, Plan};
@@ -81,6 +82,9 @@ struct Stages<'a> {
     filter: ParticleFilter,
     filters_made: u64,
     detector: Detector,
+    diagnoser: Diagnoser,
+    /// The diagnosis of the first detection, once settled.
+    first_diagnosis: Option<Diagnosis>,
     supervisor: Supervisor<WorldPlanner<'a>>,
     estimate: Pose,
     /// The first detection: (step, the detector's class label).
@@ -116,6 +120,8 @@ impl<'a> Stages<'a> {
             ),
             filters_made: 1,
             detector: Detector::new(&s.detector),
+            diagnoser: Diagnoser::new(s),
+            first_diagnosis: None,
             supervisor: Supervisor::new(s, &plan.path, WorldPlanner { scenario: s, world }),
             estimate: start,
             detection: None,
@@ -141,7 +147,16 @@ impl<'a> Stages<'a> {
             FilterInput::Commands => cmd,
         };
         let fs = self.filter.step(u, z.as_ref());
-        let ds = self.detector.update(&fs, z.as_ref());
+        let dg = self.diagnoser.observe(&DiagInput {
+            camera: z.as_ref(),
+            encoders: st.encoders,
+            commands: cmd,
+            effort: st.effort,
+        });
+        let ds = self.detector.update_with_loop(&fs, z.as_ref(), dg.loop_nis);
+        if ds.first_alarm {
+            self.diagnoser.alarm();
+        }
         self.estimate = fs.estimate;
         self.supervise(k, &st, &fs, &ds, measurement.map(|m| m.pose));
         StepOutput {
@@ -163,18 +178,19 @@ impl<'a> Stages<'a> {
         (frame, m)
     }
 
-    /// What the robot concludes about a fault, as the supervisor needs it.
-    fn verdict(ds: &DetectorStep) -> Option<Verdict> {
-        use crate::detect::FaultClass;
-        let class = ds.class?;
-        Some(Verdict {
-            exogenous: matches!(
-                class,
-                FaultClass::TractionLoss { .. }
-                    | FaultClass::LateralSlide
-                    | FaultClass::ExcessMotion
-            ),
-            what: class.to_string(),
+    /// What the robot concludes about a fault, as the supervisor needs it: the
+    /// diagnosis (final once settled), from the first detection on.
+    fn verdict(&self) -> Option<Verdict> {
+        self.detection.is_some().then(|| {
+            let d = self.diagnoser.current();
+            // Only a diagnosed hardware fault stops the robot: an unclear one may still be
+            // the floor, and planning around the place is then worth a try.
+            let endogenous = matches!(d.kind, DiagKind::Actuator | DiagKind::Encoder);
+            Verdict {
+                exogenous: !endogenous,
+                what: d.caption().trim_start_matches("diagnosis: ").to_string(),
+                settled: self.diagnoser.settled(),
+            }
         })
     }
 
@@ -190,7 +206,10 @@ impl<'a> Stages<'a> {
         if ds.first_alarm && self.detection.is_none() {
             self.detection = Some((k, ds.class.map(|c| c.to_string())));
         }
-        let verdict = Self::verdict(ds);
+        if self.detection.is_some() && self.first_diagnosis.is_none() && self.diagnoser.settled() {
+            self.first_diagnosis = Some(self.diagnoser.current());
+        }
+        let verdict = self.verdict();
         let d = self.supervisor.update(&StepReport {
             step: k,
             t: st.t,
@@ -224,6 +243,7 @@ impl<'a> Stages<'a> {
             let mut p = self.s.detector.clone();
             p.warmup_steps = Some(REARM_WARMUP_STEPS);
             self.detector = Detector::new(&p);
+            self.diagnoser.reset();
         }
         if let Some(path) = d.new_path {
             self.replanned.push(path);
@@ -255,7 +275,7 @@ impl<'a> Stages<'a> {
             None if out.frame.is_none() => "frame dropped".into(),
             None => "nominal".into(),
         };
-        vec![
+        let mut lines = vec![
             format!("{status}  [{}]", mode.label()),
             format!(
                 "score {:.2} / {:.2}   N_eff {:.0}   replans {}",
@@ -264,7 +284,11 @@ impl<'a> Stages<'a> {
                 out.fs.n_eff,
                 self.supervisor.replans()
             ),
-        ]
+        ];
+        if self.detection.is_some() {
+            lines.push(self.diagnoser.current().caption());
+        }
+        lines
     }
 }
 
@@ -327,6 +351,9 @@ pub fn simulate(s: &Scenario, world: &World, opts: &LoopOptions) -> Result<RunDa
             encoders: out.st.encoders,
             faulty,
             alarm: stages.detection.is_some(),
+            effort_deficit: (0..2)
+                .map(|i| (out.st.effort[i] - out.st.effort_delivered[i]).abs())
+                .fold(0.0, f64::max),
         });
         if let Some(p) = &progress {
             p.inc(1);
@@ -365,10 +392,13 @@ pub fn simulate(s: &Scenario, world: &World, opts: &LoopOptions) -> Result<RunDa
             .collect(),
         fault_onset_step: timing.onset_step,
         observable_step: timing.observable_step,
-        detection: stages
-            .detection
-            .clone()
-            .map(|(step, class)| detection_record(s, &timing, step, class)),
+        detection: stages.detection.clone().map(|(step, class)| {
+            let diagnosis = stages
+                .first_diagnosis
+                .clone()
+                .unwrap_or_else(|| stages.diagnoser.current());
+            detection_record(s, &timing, step, class, diagnosis)
+        }),
         false_alarm: timing.false_alarm,
         missed: timing.missed,
         goal_reached: stages.supervisor.goal_reached(),
@@ -524,6 +554,7 @@ fn detection_record(
     timing: &timing::Timing,
     step: usize,
     class: Option<String>,
+    diagnosis: Diagnosis,
 ) -> Detection {
     let latency = timing.onset_step.map(|o| step as i64 - o as i64);
     Detection {
@@ -534,6 +565,7 @@ fn detection_record(
         latency_s: latency.map(|l| l as f64 * s.dt),
         latency_observable_steps: timing.observable_step.map(|o| step as i64 - o as i64),
         class,
+        diagnosis: Some(diagnosis),
     }
 }
 

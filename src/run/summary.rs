@@ -22,6 +22,9 @@ pub struct Detection {
     pub latency_observable_steps: Option<i64>,
     /// The detector's guess of what went wrong.
     pub class: Option<String>,
+    /// The hypothesis bank's diagnosis (`crate::diagnose`), settled after the alarm.
+    #[serde(default)]
+    pub diagnosis: Option<crate::diagnose::Diagnosis>,
 }
 
 /// What kind of thing happened (DESIGN.md `events`).
@@ -29,6 +32,7 @@ pub struct Detection {
 #[serde(rename_all = "snake_case")]
 pub enum EventKind {
     Detected,
+    Diagnosed,
     Halted,
     Relocked,
     Replanned,
@@ -41,6 +45,7 @@ impl EventKind {
     pub fn as_str(self) -> &'static str {
         match self {
             EventKind::Detected => "detected",
+            EventKind::Diagnosed => "diagnosed",
             EventKind::Halted => "halted",
             EventKind::Relocked => "relocked",
             EventKind::Replanned => "replanned",
@@ -133,6 +138,9 @@ impl Summary {
                     s += &format!(", looks like: {c}");
                 }
                 s += "\n";
+                if let Some(g) = &d.diagnosis {
+                    s += &format!("  {}\n", g.caption());
+                }
             }
             None => s += "  detected no\n",
         }

@@ -38,6 +38,8 @@ const STILL_M: f64 = 0.002;
 const STILL_STEPS: usize = 3;
 /// Braking gives up waiting for stillness after this long, s.
 const BRAKE_TIMEOUT_S: f64 = 4.0;
+/// Diagnosing gives up waiting for a settled diagnosis after this long, s.
+const DIAGNOSE_TIMEOUT_S: f64 = 3.0;
 /// Steps of evidence looked back at before a detection, at most.
 const LOOKBACK: usize = 20;
 /// Margin around the evidence stretch, m.
@@ -63,6 +65,9 @@ pub struct Verdict {
     pub exogenous: bool,
     /// Human-readable, e.g. "slip (both wheels)".
     pub what: String,
+    /// The diagnosis has gathered all the evidence it waits for; before that it is the
+    /// best guess so far.
+    pub settled: bool,
 }
 
 /// A replanned route.
@@ -95,8 +100,10 @@ pub enum Mode {
         since: usize,
         still: usize,
     },
-    /// At rest: the diagnosis is read.
-    Diagnosing,
+    /// At rest: waiting for the diagnosis to settle, then acting on it.
+    Diagnosing {
+        since: usize,
+    },
     /// Driving slowly out of the learned zone.
     Leaving {
         since: usize,
@@ -115,7 +122,7 @@ impl Mode {
         match self {
             Mode::Driving => "driving",
             Mode::Braking { .. } => "braking",
-            Mode::Diagnosing => "diagnosing",
+            Mode::Diagnosing { .. } => "diagnosing",
             Mode::Leaving { .. } => "replanned: leaving the slip zone",
             Mode::Halted => "halted",
             Mode::Stopped => "stopped (endogenous fault)",
@@ -234,10 +241,9 @@ impl<P: RoutePlanner> Supervisor<P> {
         };
         match self.mode {
             Mode::Driving if r.first_alarm => {
-                let what = r.verdict.map_or("fault".to_string(), |v| v.what.clone());
                 d.events.push(event(
                     EventKind::Detected,
-                    format!("fault detected at step {}: {what}", r.step),
+                    format!("fault detected at step {}", r.step),
                 ));
                 match self.policy {
                     OnFault::Continue => {}
@@ -267,12 +273,17 @@ impl<P: RoutePlanner> Supervisor<P> {
                 };
                 let waited = (r.step - since) as f64 * self.dt;
                 self.mode = if still >= STILL_STEPS || waited >= BRAKE_TIMEOUT_S {
-                    Mode::Diagnosing
+                    Mode::Diagnosing { since: r.step }
                 } else {
                     Mode::Braking { since, still }
                 };
             }
-            Mode::Diagnosing => self.diagnose(r, &mut d),
+            Mode::Diagnosing { since } => {
+                let waited = (r.step - since) as f64 * self.dt;
+                if r.verdict.is_some_and(|v| v.settled) || waited >= DIAGNOSE_TIMEOUT_S {
+                    self.diagnose(r, &mut d);
+                }
+            }
             Mode::Leaving { since } => {
                 if self.controller.goal_reached() {
                     if let Some(next) = self.next.take() {
@@ -310,6 +321,15 @@ impl<P: RoutePlanner> Supervisor<P> {
             kind,
             detail,
         };
+        if let Some(v) = r.verdict {
+            let guess = if v.settled {
+                ""
+            } else {
+                " (unsettled: best guess)"
+            };
+            d.events
+                .push(event(EventKind::Diagnosed, format!("{}{guess}", v.what)));
+        }
         let Some(v) = r.verdict.filter(|v| v.exogenous) else {
             let why = r
                 .verdict
@@ -528,6 +548,7 @@ mod tests {
         let slip = Verdict {
             exogenous: true,
             what: "slip (both wheels)".into(),
+            settled: true,
         };
         let mut k = 0;
         for _ in 0..10 {
@@ -544,13 +565,20 @@ mod tests {
             k += 1;
             sup.update(&report(k, false, x, Some(&slip)));
         }
-        assert_eq!(sup.mode(), Mode::Diagnosing);
+        assert!(matches!(sup.mode(), Mode::Diagnosing { .. }));
         k += 1;
         let d = sup.update(&report(k, false, 0.85, Some(&slip)));
         assert_eq!(sup.mode(), Mode::Driving);
         assert_eq!(sup.replans(), 1);
         let kinds: Vec<_> = d.events.iter().map(|e| e.kind).collect();
-        assert_eq!(kinds, [EventKind::Replanned, EventKind::Resumed]);
+        assert_eq!(
+            kinds,
+            [
+                EventKind::Diagnosed,
+                EventKind::Replanned,
+                EventKind::Resumed
+            ]
+        );
         assert!(d.rearm_detector && d.reseed_filter.is_some() && d.new_path.is_some());
         // The zone covers the alarm step and the whole slide.
         let z = sup.zones()[0];
@@ -566,6 +594,7 @@ mod tests {
         let motor = Verdict {
             exogenous: false,
             what: "actuator (left wheel)".into(),
+            settled: true,
         };
         let mut events = sup.update(&report(1, true, 0.0, Some(&motor))).events;
         for k in 2..10 {
@@ -573,8 +602,11 @@ mod tests {
         }
         assert_eq!(sup.mode(), Mode::Stopped);
         let kinds: Vec<_> = events.iter().map(|e| e.kind).collect();
-        assert_eq!(kinds, [EventKind::Detected, EventKind::Halted]);
-        assert!(events[1].detail.contains("endogenous"), "{events:?}");
+        assert_eq!(
+            kinds,
+            [EventKind::Detected, EventKind::Diagnosed, EventKind::Halted]
+        );
+        assert!(events[2].detail.contains("endogenous"), "{events:?}");
         assert_eq!(sup.command(1.0, Pose::new(0.0, 0.0, 0.0)), [0.0, 0.0]);
 
         let mut halt = Supervisor::new(
@@ -609,6 +641,7 @@ mod tests {
         let slip = Verdict {
             exogenous: true,
             what: "slip".into(),
+            settled: true,
         };
         let mut k = 0;
         for _ in 0..=MAX_REPLANS {
