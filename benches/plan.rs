@@ -1,7 +1,15 @@
 //! PRM benchmarks on the Nav2 depot map (falls back to maps/default.toml when
-//! ../shared/maps/nav2 is absent): roadmap build (fixed sample count, no early
-//! stop) + A* query, with the kiddo k-d tree vs a brute-force neighbour
-//! baseline, for 250 … 4000 samples, k = 10.
+//! ../shared/maps/nav2 is absent), footprint 0.27 m, start (1.5, 1.5), goal
+//! (28, 13.5):
+//!
+//! - `prm` / `prm_star`: roadmap build (the full budget) + the planner's query
+//!   (Lazy Theta* on the roadmap), at 500 and 4000 samples — the figure to
+//!   compare with OMPL 1.5.2's PRM on depot with the same disc, measured on
+//!   this machine type: 4.4 ms at 500, 29.9 ms at 4000 samples.
+//! - `planner_new` / `planner_new_star`: everything `plan()` does (collider,
+//!   roadmap, query, taut pulling, corner arcs).
+//! - `kdtree` / `brute_force`: build + A* with the kiddo k-d tree vs a
+//!   brute-force neighbour baseline, 250 … 4000 samples, k = 10.
 //!
 //! `cargo bench --bench plan`
 
@@ -59,16 +67,63 @@ static SETUP: LazyLock<Setup> = LazyLock::new(|| {
 fn build_and_query(samples: usize, search: NeighborSearch) -> Option<Vec<usize>> {
     let s = &*SETUP;
     let cfg = PrmConfig {
-        star: false,
-        samples,
-        k: 10,
-        batch: PrmConfig::default_batch(samples),
-        stop_when_connected: false,
         search,
+        ..PrmConfig::new(false, samples, 10, false)
     };
     let mut rng = slipwatch::rng::stream(42, "planner");
     let b = prm::build(&s.collider, s.start, s.goal, &cfg, &mut rng);
     astar::astar(&b.nodes, &b.edges, 0, 1)
+}
+
+/// Roadmap build + the planner's any-angle query.
+fn build_and_theta(samples: usize, star: bool) -> Option<Vec<usize>> {
+    let s = &*SETUP;
+    let cfg = PrmConfig::new(star, samples, 10, false);
+    let mut rng = slipwatch::rng::stream(42, "planner");
+    let b = prm::build(&s.collider, s.start, s.goal, &cfg, &mut rng);
+    astar::lazy_theta_star(&b.nodes, &b.edges, 0, 1, &s.collider)
+}
+
+const OMPL_SIZES: [usize; 2] = [500, 4000];
+
+#[divan::bench(args = OMPL_SIZES, sample_count = 30)]
+fn prm(samples: usize) -> Option<Vec<usize>> {
+    build_and_theta(divan::black_box(samples), false)
+}
+
+#[divan::bench(args = OMPL_SIZES, sample_count = 30)]
+fn prm_star(samples: usize) -> Option<Vec<usize>> {
+    build_and_theta(divan::black_box(samples), true)
+}
+
+fn scenario_text(samples: usize, kind: &str) -> String {
+    match nav2_dir() {
+        Some(_) => format!(
+            "name = \"depot\"\n[map]\nyaml = \"depot.yaml\"\n[task]\nstart = [1.5, 1.5, 0.0]\ngoal = [28.0, 13.5]\n[planner]\nsamples = {samples}\nkind = \"{kind}\"\n"
+        ),
+        None => format!(
+            "name = \"d\"\n[map]\nyaml = \"shelves.yaml\"\n[task]\nstart = [1.0, 1.0, 0.0]\ngoal = [18.0, 10.0]\n[planner]\nsamples = {samples}\nkind = \"{kind}\"\n"
+        ),
+    }
+}
+
+fn planner_new_with(samples: usize, kind: &str) -> usize {
+    let s = &*SETUP;
+    let sc: slipwatch::scenario::Scenario = toml::from_str(&scenario_text(samples, kind)).unwrap();
+    slipwatch::plan::Planner::new(&sc, &s.world)
+        .map(|p| p.plan().path.len())
+        .unwrap_or(0)
+}
+
+/// The whole `plan()`: collider, roadmap, query, taut pulling, corner arcs.
+#[divan::bench(args = OMPL_SIZES, sample_count = 20)]
+fn planner_new(samples: usize) -> usize {
+    planner_new_with(divan::black_box(samples), "prm")
+}
+
+#[divan::bench(args = OMPL_SIZES, sample_count = 20)]
+fn planner_new_star(samples: usize) -> usize {
+    planner_new_with(divan::black_box(samples), "prm-star")
 }
 
 const SIZES: [usize; 5] = [250, 500, 1000, 2000, 4000];
@@ -88,24 +143,6 @@ fn brute_force(samples: usize) -> Option<Vec<usize>> {
 fn collider_build() -> Collider {
     let s = &*SETUP;
     Collider::new(&s.world, 0.27)
-}
-
-/// The whole `plan()` on depot with the default settings (stops when connected, smoothing).
-#[divan::bench(sample_count = 20)]
-fn plan_default_settings() -> usize {
-    let s = &*SETUP;
-    let text = match nav2_dir() {
-        Some(_) => {
-            "name = \"depot\"\n[map]\nyaml = \"depot.yaml\"\n[task]\nstart = [1.5, 1.5, 0.0]\ngoal = [28.0, 13.5]\n"
-        }
-        None => {
-            "name = \"d\"\n[map]\nyaml = \"shelves.yaml\"\n[task]\nstart = [1.0, 1.0, 0.0]\ngoal = [18.0, 10.0]\n"
-        }
-    };
-    let sc: slipwatch::scenario::Scenario = toml::from_str(text).unwrap();
-    slipwatch::plan::plan(&sc, &s.world)
-        .map(|p| p.path.len())
-        .unwrap_or(0)
 }
 
 fn random_nodes(n: usize) -> Vec<[f64; 2]> {

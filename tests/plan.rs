@@ -196,55 +196,67 @@ fn walled(gap: f64, samples: usize) -> (tempfile::TempDir, LoadedScenario, World
 }
 
 #[test]
-fn no_path_says_different_regions() {
+fn no_path_says_different_regions_after_growing_to_the_cap() {
     let (_d, ls, w) = walled(0.0, 200);
     let e = plan::plan(&ls.scenario, &w).unwrap_err();
     let msg = e.to_string();
     println!("{msg}");
+    // Not connected at the budget: the roadmap grew to GROWTH_CAP × samples first.
+    let cap = 200 * plan::prm::GROWTH_CAP;
     assert!(matches!(
         e,
         PlanError::NoPath {
-            samples: 200,
+            samples,
             same_region: Some(false),
             ..
-        }
+        } if samples == cap
     ));
     assert!(
-        msg.contains("200 samples") && msg.contains("different free regions"),
+        msg.contains(&format!("{cap} samples")) && msg.contains("different free regions"),
         "{msg}"
     );
 }
 
 #[test]
-fn narrow_gap_with_few_samples_says_same_region() {
-    // Gap 0.7 m, footprint diameter 0.5 m; 3 samples almost surely miss it.
+fn narrow_gap_is_found_without_raising_samples() {
+    // Gap 0.7 m, footprint diameter 0.5 m: 3 uniform samples almost surely miss it, so
+    // the roadmap grows (uniform + bridge-test samples) until it goes through.
     let (_d, ls, w) = walled(0.7, 3);
-    match plan::plan(&ls.scenario, &w) {
-        Err(e) => {
-            let msg = e.to_string();
-            println!("{msg}");
-            assert!(
-                matches!(
-                    e,
-                    PlanError::NoPath {
-                        same_region: Some(true),
-                        ..
-                    }
-                ),
-                "{msg}"
-            );
-            assert!(msg.contains("same free region"), "{msg}");
-        }
-        Ok(p) => panic!("unexpectedly found {:?}", p.path),
-    }
-    // With enough samples it goes through the gap.
-    let (_d, ls, w) = walled(0.7, 2000);
     let p = plan::plan(&ls.scenario, &w).expect("plans through the gap");
+    println!("{} samples, {} draws", p.samples_tried, p.draws);
+    assert!(p.samples_tried > 3 && p.samples_tried <= 3 * plan::prm::GROWTH_CAP);
     assert_collision_free(&w, &ls.scenario, &p);
     assert!(
         p.path
             .iter()
             .any(|q| q[1] < 0.7 && (q[0] - 2.1).abs() < 1.0)
+    );
+    // With a large budget it goes through too, and the early stop is honoured when asked.
+    let (_d, ls, w) = walled(0.7, 2000);
+    let full = plan::plan(&ls.scenario, &w).expect("plans through the gap");
+    assert_eq!(full.samples_tried, 2000);
+    assert_collision_free(&w, &ls.scenario, &full);
+    let mut s = ls.scenario.clone();
+    s.planner.stop_when_connected = true;
+    let early = plan::plan(&s, &w).expect("plans through the gap");
+    assert!(early.samples_tried < 2000, "{}", early.samples_tried);
+    assert_collision_free(&w, &s, &early);
+}
+
+#[test]
+fn same_region_failure_explains_itself() {
+    let e = PlanError::NoPath {
+        samples: 4000,
+        draws: 9000,
+        nodes: 4002,
+        edges: 20000,
+        footprint: 0.27,
+        same_region: Some(true),
+    };
+    let msg = e.to_string();
+    assert!(
+        msg.contains("same free region") && msg.contains("4000 samples"),
+        "{msg}"
     );
 }
 
@@ -303,4 +315,176 @@ fn trajectory_follows_path_and_starts_with_heading() {
     // Duration is at least length / cruise speed.
     assert!(tr.duration() >= p.length / s.task.cruise_speed);
     println!("trajectory: {:.1} s for {:.2} m", tr.duration(), p.length);
+}
+
+/// Point at arc length `s` along a polyline.
+fn point_at(path: &[[f64; 2]], mut s: f64) -> [f64; 2] {
+    for w in path.windows(2) {
+        let l = (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]);
+        if s <= l {
+            let t = s / l;
+            return [
+                w[0][0] + (w[1][0] - w[0][0]) * t,
+                w[0][1] + (w[1][1] - w[0][1]) * t,
+            ];
+        }
+        s -= l;
+    }
+    *path.last().unwrap()
+}
+
+/// Smallest distance (dense samples every 5 mm) from the path's segments to `c`.
+fn min_distance_to(path: &[[f64; 2]], c: [f64; 2]) -> f64 {
+    let mut best = f64::INFINITY;
+    for w in path.windows(2) {
+        let d = (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]);
+        let n = (d / 0.005).ceil().max(1.0) as usize;
+        for i in 0..=n {
+            let t = i as f64 / n as f64;
+            let p = [
+                w[0][0] + (w[1][0] - w[0][0]) * t,
+                w[0][1] + (w[1][1] - w[0][1]) * t,
+            ];
+            best = best.min((p[0] - c[0]).hypot(p[1] - c[1]));
+        }
+    }
+    best
+}
+
+#[test]
+fn replan_routes_around_a_zone_across_the_route() {
+    let (ls, w) = load("maps/default.toml");
+    let s = &ls.scenario;
+    let planner = plan::Planner::new(s, &w).expect("plans");
+    let first = planner.plan();
+    assert_eq!(first, plan::plan(s, &w).unwrap());
+    let fp = first.footprint;
+    // A zone on the middle of the route, from the start.
+    let zone = plan::Circle {
+        center: point_at(&first.path, 0.5 * first.length),
+        radius: 0.6,
+    };
+    assert!(min_distance_to(&first.path, zone.center) < 0.003);
+    let from = [s.task.start[0], s.task.start[1]];
+    let p = planner
+        .replan(from, &[zone])
+        .expect("replans around the zone");
+    println!(
+        "replanned: {:.2} m (was {:.2} m), {} nodes",
+        p.length,
+        first.length,
+        p.roadmap.nodes.len()
+    );
+    assert_eq!(p.path.first(), Some(&from));
+    assert_eq!(p.path.last(), Some(&s.task.goal));
+    let d = min_distance_to(&p.path, zone.center);
+    assert!(
+        d >= zone.radius + fp,
+        "path comes {d:.4} m from the zone centre"
+    );
+    assert_collision_free(&w, s, &p);
+    assert!(p.length > first.length);
+    // Reuses the roadmap: its nodes are the first ones plus the new start (plus growth).
+    assert_eq!(
+        &p.roadmap.nodes[..first.roadmap.nodes.len()],
+        &first.roadmap.nodes[..]
+    );
+    // Deterministic.
+    assert_eq!(p, planner.replan(from, &[zone]).unwrap());
+    // Halfway along the first route, as after a detection there.
+    let mid = point_at(&first.path, 0.3 * first.length);
+    let q = planner
+        .replan(mid, &[zone])
+        .expect("replans from mid-route");
+    assert_eq!(q.path.first(), Some(&mid));
+    assert!(min_distance_to(&q.path, zone.center) >= zone.radius + fp);
+    assert_collision_free(&w, s, &q);
+}
+
+#[test]
+fn replan_from_inside_a_zone_leaves_it_by_the_shortest_way_first() {
+    let (ls, w) = load("maps/default.toml");
+    let s = &ls.scenario;
+    let planner = plan::Planner::new(s, &w).expect("plans");
+    let first = planner.plan();
+    let fp = first.footprint;
+    // Where the route has room around it: a zone there, the robot 0.1 m off its centre.
+    let mut at = None;
+    let mut t = 0.0;
+    while t < first.length {
+        let c = point_at(&first.path, t);
+        if w.clearance(c[0], c[1], 2.0) >= 1.2 {
+            at = Some(c);
+            break;
+        }
+        t += 0.1;
+    }
+    let c = at.expect("an open stretch on the route");
+    let zone = plan::Circle {
+        center: c,
+        radius: 0.3,
+    };
+    let from = [c[0] + 0.1, c[1]];
+    let p = planner
+        .replan(from, &[zone])
+        .expect("replans out of the zone");
+    assert_eq!(p.path[0], from);
+    // The first segment is the radial way out: straight away from the centre, to
+    // where the footprint clears the zone (1 mm bisection, 1 mm f32 margin).
+    let exit = p.path[1];
+    let r_out = (exit[0] - c[0]).hypot(exit[1] - c[1]);
+    assert!(
+        r_out >= zone.radius + fp && r_out <= zone.radius + fp + 0.003,
+        "exit at {r_out:.4} m from the centre"
+    );
+    assert!(
+        (exit[1] - c[1]).abs() < 1e-9 && exit[0] > from[0],
+        "{exit:?}"
+    );
+    // After it, the path stays out of the zone and reaches the goal.
+    assert!(min_distance_to(&p.path[1..], c) >= zone.radius + fp);
+    assert_eq!(p.path.last(), Some(&s.task.goal));
+    assert_collision_free(
+        &w,
+        s,
+        &plan::Plan {
+            path: p.path[1..].to_vec(),
+            ..p.clone()
+        },
+    );
+}
+
+#[test]
+fn replan_errors_are_clear() {
+    let (ls, w) = load("maps/default.toml");
+    let s = &ls.scenario;
+    let planner = plan::Planner::new(s, &w).expect("plans");
+    let from = [s.task.start[0], s.task.start[1]];
+    let on_goal = plan::Circle {
+        center: s.task.goal,
+        radius: 0.2,
+    };
+    let e = planner.replan(from, &[on_goal]).unwrap_err();
+    assert!(matches!(e, PlanError::GoalInZone { .. }), "{e}");
+    assert!(e.to_string().contains("task.goal"), "{e}");
+    let nan = plan::Circle {
+        center: [5.0, 5.0],
+        radius: f64::NAN,
+    };
+    let e = planner.replan(from, &[nan]).unwrap_err();
+    assert!(matches!(e, PlanError::BadParams(_)), "{e}");
+    // A zone around the start that covers the whole map: no way out.
+    let huge = plan::Circle {
+        center: from,
+        radius: 100.0,
+    };
+    let e = planner.replan(from, &[huge]).unwrap_err();
+    assert!(matches!(e, PlanError::GoalInZone { .. }), "{e}");
+    let ring = plan::Circle {
+        center: from,
+        radius: 8.0,
+    };
+    let e = planner.replan(from, &[ring]).unwrap_err();
+    assert!(matches!(e, PlanError::NoExit { .. }), "{e}");
+    println!("{e}");
 }

@@ -12,6 +12,11 @@
 //!
 //! parry2d works in `f32`; the radius carries a 1 mm margin so that rounding
 //! never lets a checked path come closer than the footprint in `f64`.
+//!
+//! Keep-out circles ([`Circle`], e.g. a detected slip region handed to
+//! [`crate::plan::Planner::replan`]) are extra obstacles checked exactly in
+//! `f64` (point/segment distance to the centre against zone radius + footprint),
+//! so adding them needs no rebuild of the compound: [`Collider::with_keep_out`].
 
 use crate::world::{World, Zone, ZoneGeometry};
 use parry2d::math::{Pose, Vector};
@@ -21,15 +26,47 @@ use parry2d::shape::{Ball, Capsule, Compound, ConvexPolygon, Cuboid, SharedShape
 /// Margin added to the footprint radius to absorb `f32` rounding, m.
 pub const F32_MARGIN: f64 = 1e-3;
 
+/// A circular keep-out zone: the footprint may not overlap it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Circle {
+    pub center: [f64; 2],
+    /// m
+    pub radius: f64,
+}
+
+impl Circle {
+    /// Whether a footprint of radius `r` centred at `p` overlaps the circle.
+    pub fn hits_point(&self, p: [f64; 2], r: f64) -> bool {
+        (p[0] - self.center[0]).hypot(p[1] - self.center[1]) < self.radius + r
+    }
+
+    /// Whether a footprint of radius `r` swept along `a → b` overlaps the circle.
+    pub fn hits_segment(&self, a: [f64; 2], b: [f64; 2], r: f64) -> bool {
+        let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+        let l2 = dx * dx + dy * dy;
+        let t = if l2 > 0.0 {
+            (((self.center[0] - a[0]) * dx + (self.center[1] - a[1]) * dy) / l2).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        self.hits_point([a[0] + t * dx, a[1] + t * dy], r)
+    }
+}
+
 /// Collision checker for a disc footprint on one map.
+#[derive(Clone)]
 pub struct Collider {
     compound: Option<Compound>,
     /// Footprint radius as checked (with margin), m.
     radius: f64,
     /// Free box for the footprint centre: map bounds shrunk by `radius`.
     inner: [f64; 4],
+    /// Map bounds.
+    bounds: [f64; 4],
     /// Shapes are placed relative to this point (keeps f32 coordinates small).
     origin: [f64; 2],
+    /// Extra circular obstacles, checked in f64.
+    keep_out: Vec<Circle>,
 }
 
 impl Collider {
@@ -99,8 +136,32 @@ impl Collider {
                 bounds[2] - radius,
                 bounds[3] - radius,
             ],
+            bounds,
             origin,
+            keep_out: Vec::new(),
         }
+    }
+
+    /// This checker for another footprint radius (same obstacles and zones).
+    pub fn with_radius(&self, radius: f64) -> Collider {
+        let mut c = self.clone();
+        let r = radius + F32_MARGIN;
+        let b = self.bounds;
+        c.radius = r;
+        c.inner = [b[0] + r, b[1] + r, b[2] - r, b[3] - r];
+        c
+    }
+
+    /// This checker with `zones` as extra obstacles (on top of any it already has).
+    pub fn with_keep_out(&self, zones: &[Circle]) -> Collider {
+        let mut c = self.clone();
+        c.keep_out.extend_from_slice(zones);
+        c
+    }
+
+    /// The keep-out circles this checker avoids.
+    pub fn keep_out(&self) -> &[Circle] {
+        &self.keep_out
     }
 
     /// Footprint radius as checked (including the f32 margin), m.
@@ -129,7 +190,7 @@ impl Collider {
 
     /// Whether the footprint centred at `p` touches no obstacle and stays in the map.
     pub fn point_free(&self, p: [f64; 2]) -> bool {
-        if !self.inside(p) {
+        if !self.inside(p) || self.keep_out.iter().any(|z| z.hits_point(p, self.radius)) {
             return false;
         }
         let Some(c) = &self.compound else {
@@ -148,7 +209,13 @@ impl Collider {
 
     /// Whether the footprint swept along the segment `a → b` (a capsule) touches no obstacle.
     pub fn segment_free(&self, a: [f64; 2], b: [f64; 2]) -> bool {
-        if !self.inside(a) || !self.inside(b) {
+        if !self.inside(a)
+            || !self.inside(b)
+            || self
+                .keep_out
+                .iter()
+                .any(|z| z.hits_segment(a, b, self.radius))
+        {
             return false;
         }
         let Some(c) = &self.compound else {

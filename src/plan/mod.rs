@@ -1,19 +1,31 @@
 //! Path planning: a Probabilistic Roadmap (PRM / PRM*) over the occupancy
-//! map, A* on the roadmap, shortcut smoothing and a timed trajectory.
+//! map, an any-angle query on the roadmap, taut-string post-processing and a
+//! timed trajectory.
 //!
 //! The paper plans with a PRM (its Fig. 3); this module reproduces that and
-//! explains failures. Pipeline of [`plan`]:
+//! explains failures. Pipeline of [`Planner::new`] (and [`plan`]):
 //!
 //! 1. [`collision`]: the footprint (`robot.radius + planner.clearance`) against
 //!    the merged obstacle rectangles as parry2d cuboids; edges are swept
 //!    (capsule) checks, so no obstacle can be stepped over.
-//! 2. [`prm`]: uniform samples in free space from `stream(seed, "planner")`,
-//!    batches, k nearest neighbours via a kiddo k-d tree (k fixed, or PRM*'s
-//!    k(n) = ⌈e·(1 + 1/d)·ln n⌉), union-find components; stops as soon as
-//!    start and goal are connected or `planner.samples` are used.
-//! 3. [`astar`] on the roadmap, then [`smooth`] (collision-checked shortcuts)
-//!    and [`corners`] (sharp corners replaced by collision-checked arcs).
-//! 4. [`trajectory`]: the smoothed polyline as a timed reference.
+//! 2. [`prm`]: `planner.samples` uniform samples in free space from
+//!    `stream(seed, "planner")`, k nearest neighbours via a kiddo k-d tree
+//!    (k fixed, or PRM*'s k(n) = ⌈e·(1 + 1/d)·ln n⌉), union-find components.
+//!    The full budget is used unless `planner.stop_when_connected`; when start
+//!    and goal are still apart, growth goes on (bridge-test samples for narrow
+//!    passages) up to [`prm::GROWTH_CAP`] × `samples`.
+//! 3. [`astar::lazy_theta_star`] (any-angle, so the route is chosen by
+//!    near-taut lengths) and [`astar::astar`] on the roadmap, each then pulled
+//!    taut ([`taut`]: corner cutting and pulling against the inflated
+//!    obstacles); the shorter wins; then [`corners`] (sharp corners replaced
+//!    by collision-checked arcs). Every segment is a swept check, so the
+//!    footprint + clearance of the roadmap edges is kept.
+//! 4. [`trajectory`]: the polyline as a timed reference.
+//!
+//! [`Planner::replan`] reuses the roadmap after a fault: it drops the nodes and
+//! edges that keep-out circles cover, links the robot's position in, re-queries
+//! (growing a copy of the roadmap if the zones cut every route) and, when the
+//! robot stands inside a zone, first leaves it by the shortest straight way.
 //!
 //! When there is no path, [`PlanError::NoPath`] says how many samples were
 //! tried and — by a flood fill over the footprint-inflated grid
@@ -26,10 +38,11 @@ pub mod prm;
 pub mod regions;
 pub mod render;
 pub mod smooth;
+pub mod taut;
 pub mod trajectory;
 pub mod unionfind;
 
-pub use collision::Collider;
+pub use collision::{Circle, Collider};
 pub use render::render_roadmap;
 pub use trajectory::{RefState, Trajectory};
 
@@ -50,7 +63,8 @@ pub struct Roadmap {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Plan {
     pub roadmap: Roadmap,
-    /// A* path over roadmap nodes, start..goal.
+    /// Any-angle search path over roadmap nodes, start..goal (a replan that had to
+    /// leave a zone first starts with its `from`).
     pub raw_path: Vec<[f64; 2]>,
     /// Smoothed path, start..goal.
     pub path: Vec<[f64; 2]>,
@@ -76,8 +90,24 @@ pub enum PlanError {
         /// Distance to the nearest obstacle or map edge, m.
         clearance: f64,
     },
-    /// Planner settings that cannot work.
+    /// Planner settings (or replan inputs) that cannot work.
     BadParams(String),
+    /// A replan's `from` lies in a keep-out zone or too close to an obstacle, and no
+    /// straight way out is free even for the bare robot disc.
+    NoExit {
+        at: [f64; 2],
+        /// The bare robot radius the way out was checked with, m.
+        radius: f64,
+    },
+    /// The goal lies inside a keep-out zone given to a replan.
+    GoalInZone { goal: [f64; 2], zone: Circle },
+    /// No route from a replan's `from` around the keep-out zones.
+    NoReplan {
+        from: [f64; 2],
+        zones: usize,
+        samples: usize,
+        nodes: usize,
+    },
     /// The roadmap did not connect start and goal.
     NoPath {
         samples: usize,
@@ -106,6 +136,31 @@ impl fmt::Display for PlanError {
                 at[0], at[1], footprint, clearance
             ),
             PlanError::BadParams(m) => write!(f, "{m}"),
+            PlanError::NoExit { at, radius } => write!(
+                f,
+                "replanning from ({:.3}, {:.3}): the robot stands in a keep-out zone or an \
+                 obstacle's clearance, and no straight way out is free for the robot disc \
+                 (radius {radius:.3} m) within {ESCAPE_MAX} m",
+                at[0], at[1]
+            ),
+            PlanError::GoalInZone { goal, zone } => write!(
+                f,
+                "replanning: task.goal ({:.3}, {:.3}) lies in the keep-out zone at ({:.3}, {:.3}) \
+                 of radius {:.3} m (plus the footprint), so no route can reach it",
+                goal[0], goal[1], zone.center[0], zone.center[1], zone.radius
+            ),
+            PlanError::NoReplan {
+                from,
+                zones,
+                samples,
+                nodes,
+            } => write!(
+                f,
+                "replanning: no path from ({:.3}, {:.3}) to task.goal around {zones} keep-out \
+                 zone(s), even after growing the roadmap by {samples} samples to {nodes} nodes: \
+                 the zones likely close every route",
+                from[0], from[1]
+            ),
             PlanError::NoPath {
                 samples,
                 draws,
@@ -129,8 +184,9 @@ impl fmt::Display for PlanError {
                     Some(true) => write!(
                         f,
                         "start and goal are in the same free region of the map inflated by the \
-                         footprint, so a path likely exists through a narrow passage; raise \
-                         planner.samples (or planner.neighbors)"
+                         footprint, so a path likely exists through a passage too narrow for \
+                         the roadmap even after growing it (narrow-passage samples included); \
+                         raise planner.samples (or planner.neighbors)"
                     ),
                     None => write!(
                         f,
@@ -154,71 +210,321 @@ pub fn path_length(p: &[[f64; 2]]) -> f64 {
 
 /// Plan a path for scenario `s` on `world` (deterministic in `s.seed`).
 pub fn plan(s: &Scenario, world: &World) -> Result<Plan, PlanError> {
-    let p = &s.planner;
-    if p.kind == PlannerKind::Prm && p.neighbors == 0 {
-        return Err(PlanError::BadParams(
-            "planner.neighbors must be at least 1 for kind = \"prm\"".into(),
-        ));
-    }
-    let finite_ok = p.clearance.is_finite() && s.robot.radius.is_finite();
-    if !finite_ok || p.clearance < 0.0 || s.robot.radius <= 0.0 {
-        return Err(PlanError::BadParams(
-            "robot.radius must be > 0 and planner.clearance ≥ 0".into(),
-        ));
-    }
-    let footprint = s.robot.radius + p.clearance;
-    let col = Collider::new(world, footprint);
-    let start = [s.task.start[0], s.task.start[1]];
-    let goal = s.task.goal;
-    for (key, at) in [("task.start", start), ("task.goal", goal)] {
-        if !col.point_free(at) {
-            return Err(PlanError::Blocked {
-                key,
-                at,
+    Planner::new(s, world).map(Planner::into_plan)
+}
+
+/// Longest straight way out of a keep-out zone [`Planner::replan`] looks for, m.
+pub const ESCAPE_MAX: f64 = 5.0;
+/// Directions tried for the way out (besides straight away from each zone's centre).
+const ESCAPE_DIRECTIONS: usize = 72;
+
+/// A roadmap built once for a scenario, queried at the start ([`Planner::plan`])
+/// and again from wherever the robot is, around keep-out zones ([`Planner::replan`]).
+pub struct Planner {
+    /// Footprint checker: robot.radius + planner.clearance against the map and `[planner] avoid`.
+    col: Collider,
+    /// The bare robot radius, for the way out of a zone.
+    robot_radius: f64,
+    cfg: prm::PrmConfig,
+    seed: u64,
+    goal: [f64; 2],
+    roadmap: Roadmap,
+    initial: Plan,
+}
+
+impl Planner {
+    /// Build the roadmap for `s` on `world` and plan from `task.start` to `task.goal`.
+    pub fn new(s: &Scenario, world: &World) -> Result<Planner, PlanError> {
+        let p = &s.planner;
+        if p.kind == PlannerKind::Prm && p.neighbors == 0 {
+            return Err(PlanError::BadParams(
+                "planner.neighbors must be at least 1 for kind = \"prm\"".into(),
+            ));
+        }
+        let finite_ok = p.clearance.is_finite() && s.robot.radius.is_finite();
+        if !finite_ok || p.clearance < 0.0 || s.robot.radius <= 0.0 {
+            return Err(PlanError::BadParams(
+                "robot.radius must be > 0 and planner.clearance ≥ 0".into(),
+            ));
+        }
+        let footprint = s.robot.radius + p.clearance;
+        let col = Collider::new(world, footprint);
+        let start = [s.task.start[0], s.task.start[1]];
+        let goal = s.task.goal;
+        for (key, at) in [("task.start", start), ("task.goal", goal)] {
+            if !col.point_free(at) {
+                return Err(PlanError::Blocked {
+                    key,
+                    at,
+                    footprint,
+                    clearance: world.clearance(at[0], at[1], footprint * 4.0),
+                });
+            }
+        }
+        let cfg = prm::PrmConfig::new(
+            p.kind == PlannerKind::PrmStar,
+            p.samples,
+            p.neighbors,
+            p.stop_when_connected,
+        );
+        let mut rng = crate::rng::stream(s.seed, "planner");
+        let built = prm::build(&col, start, goal, &cfg, &mut rng);
+        let roadmap = Roadmap {
+            nodes: built.nodes,
+            edges: built.edges,
+        };
+        let query = built
+            .connected
+            .then(|| query(&col, &roadmap.nodes, &roadmap.edges, 0, 1))
+            .flatten();
+        let Some((raw_path, path)) = query else {
+            return Err(PlanError::NoPath {
+                samples: built.samples,
+                draws: built.draws,
+                nodes: roadmap.nodes.len(),
+                edges: roadmap.edges.len(),
                 footprint,
-                clearance: world.clearance(at[0], at[1], footprint * 4.0),
+                same_region: regions::same_region(world, footprint, start, goal),
+            });
+        };
+        let initial = Plan {
+            length: path_length(&path),
+            roadmap: roadmap.clone(),
+            raw_path,
+            path,
+            samples_tried: built.samples,
+            draws: built.draws,
+            footprint,
+        };
+        Ok(Planner {
+            col,
+            robot_radius: s.robot.radius,
+            cfg,
+            seed: s.seed,
+            goal,
+            roadmap,
+            initial,
+        })
+    }
+
+    /// The plan from `task.start`.
+    pub fn plan(&self) -> Plan {
+        self.initial.clone()
+    }
+
+    /// The plan from `task.start`, consuming the planner.
+    pub fn into_plan(self) -> Plan {
+        self.initial
+    }
+
+    /// The roadmap built at the start.
+    pub fn roadmap(&self) -> &Roadmap {
+        &self.roadmap
+    }
+
+    /// Plan again from `from` to `task.goal`, keeping the footprint out of the
+    /// `avoid` circles (as obstacles: the footprint may not overlap them). The
+    /// roadmap built at the start is reused: nodes and edges the circles cover
+    /// are dropped, `from` is linked to its nearest remaining nodes, and only if
+    /// that leaves `from` and the goal apart is a copy grown (as in [`prm`], from
+    /// `stream(seed, "planner.replan")`). If `from` is not free (inside a
+    /// circle, or within the clearance of an obstacle) the path starts with the
+    /// shortest straight way out that the bare robot disc can drive; `Plan.path`
+    /// then begins at `from`, and its first segment is the only one that enters
+    /// a circle. Deterministic in (scenario, `from`, `avoid`).
+    pub fn replan(&self, from: [f64; 2], avoid: &[Circle]) -> Result<Plan, PlanError> {
+        let bad = |z: &Circle| {
+            !(z.center[0].is_finite() && z.center[1].is_finite() && z.radius.is_finite())
+                || z.radius < 0.0
+        };
+        if let Some(z) = avoid.iter().find(|z| bad(z)) {
+            return Err(PlanError::BadParams(format!(
+                "replanning: keep-out zone {z:?} needs a finite centre and a radius ≥ 0"
+            )));
+        }
+        if !(from[0].is_finite() && from[1].is_finite()) {
+            return Err(PlanError::BadParams(format!(
+                "replanning: position {from:?} is not finite"
+            )));
+        }
+        let col = self.col.with_keep_out(avoid);
+        let r = col.radius();
+        if let Some(zone) = avoid.iter().find(|z| z.hits_point(self.goal, r)) {
+            return Err(PlanError::GoalInZone {
+                goal: self.goal,
+                zone: *zone,
             });
         }
+        let (start, lead) = if col.point_free(from) {
+            (from, None)
+        } else {
+            (self.way_out(&col, from, avoid)?, Some(from))
+        };
+        // The roadmap without what the circles cover.
+        let rm = &self.roadmap;
+        let covered = |p: [f64; 2]| avoid.iter().any(|z| z.hits_point(p, r));
+        let edges: Vec<(usize, usize)> = rm
+            .edges
+            .iter()
+            .copied()
+            .filter(|&(a, b)| {
+                !avoid
+                    .iter()
+                    .any(|z| z.hits_segment(rm.nodes[a], rm.nodes[b], r))
+            })
+            .collect();
+        let mut prm = prm::Prm::from_graph(rm.nodes.clone(), edges);
+        let s = prm.add_node(start);
+        // Link `start` to its k nearest uncovered nodes (among the 3k nearest tried).
+        let k = if self.cfg.star {
+            prm::k_star(prm.nodes.len())
+        } else {
+            self.cfg.k
+        };
+        let mut near: Vec<(f64, usize)> = (0..s)
+            .filter(|&i| !covered(rm.nodes[i]))
+            .map(|i| {
+                (
+                    (rm.nodes[i][0] - start[0]).hypot(rm.nodes[i][1] - start[1]),
+                    i,
+                )
+            })
+            .collect();
+        near.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        let mut linked = 0;
+        for &(_, i) in near.iter().take(3 * k) {
+            if linked >= k {
+                break;
+            }
+            linked += usize::from(prm.link(&col, i, s));
+        }
+        let base = prm.nodes.len();
+        if !prm.connected(s, 1) {
+            let mut rng = crate::rng::stream(self.seed, "planner.replan");
+            prm.grow_until_connected(&col, (s, 1), base, &self.cfg, &mut rng);
+        }
+        let grown = prm.nodes.len() - base;
+        let found = prm
+            .connected(s, 1)
+            .then(|| query(&col, &prm.nodes, &prm.edges, s, 1))
+            .flatten();
+        let Some((mut raw_path, mut path)) = found else {
+            return Err(PlanError::NoReplan {
+                from,
+                zones: avoid.len(),
+                samples: grown,
+                nodes: prm.nodes.len(),
+            });
+        };
+        if let Some(f) = lead {
+            raw_path.insert(0, f);
+            path.insert(0, f);
+        }
+        Ok(Plan {
+            length: path_length(&path),
+            roadmap: Roadmap {
+                nodes: prm.nodes,
+                edges: prm.edges,
+            },
+            raw_path,
+            path,
+            samples_tried: self.initial.samples_tried + grown,
+            draws: self.initial.draws + prm.draws,
+            footprint: self.initial.footprint,
+        })
     }
-    let cfg = prm::PrmConfig {
-        star: p.kind == PlannerKind::PrmStar,
-        samples: p.samples,
-        k: p.neighbors,
-        batch: prm::PrmConfig::default_batch(p.samples),
-        stop_when_connected: true,
-        search: prm::NeighborSearch::KdTree,
+
+    /// The nearest point where the footprint is free of obstacles and zones, reached
+    /// from `from` by a straight segment the bare robot disc can drive.
+    fn way_out(
+        &self,
+        col: &Collider,
+        from: [f64; 2],
+        avoid: &[Circle],
+    ) -> Result<[f64; 2], PlanError> {
+        let bare = self.col.with_radius(self.robot_radius);
+        let no_exit = PlanError::NoExit {
+            at: from,
+            radius: self.robot_radius,
+        };
+        if !bare.point_free(from) {
+            return Err(no_exit);
+        }
+        let r = col.radius();
+        // Straight away from each zone's centre (the shortest way out of one disc), then a fan.
+        let mut dirs: Vec<f64> = avoid
+            .iter()
+            .filter(|z| z.hits_point(from, r))
+            .filter(|z| (from[0] - z.center[0]).hypot(from[1] - z.center[1]) > 1e-9)
+            .map(|z| libm::atan2(from[1] - z.center[1], from[0] - z.center[0]))
+            .collect();
+        dirs.extend(
+            (0..ESCAPE_DIRECTIONS)
+                .map(|i| i as f64 * std::f64::consts::TAU / ESCAPE_DIRECTIONS as f64),
+        );
+        const STEP: f64 = 0.02;
+        let mut best: Option<(f64, [f64; 2])> = None;
+        for h in dirs {
+            let u = [libm::cos(h), libm::sin(h)];
+            let at = |t: f64| [from[0] + t * u[0], from[1] + t * u[1]];
+            let limit = best.map_or(ESCAPE_MAX, |b| b.0);
+            // First free step along the ray, then bisect down to 1 mm.
+            let mut t = STEP;
+            while t <= limit && !col.point_free(at(t)) {
+                t += STEP;
+            }
+            if t > limit {
+                continue;
+            }
+            let (mut lo, mut hi) = (t - STEP, t);
+            while hi - lo > 1e-3 {
+                let mid = 0.5 * (lo + hi);
+                if col.point_free(at(mid)) {
+                    hi = mid;
+                } else {
+                    lo = mid;
+                }
+            }
+            let exit = at(hi);
+            if col.point_free(exit)
+                && bare.segment_free(from, exit)
+                && best.is_none_or(|b| hi < b.0)
+            {
+                best = Some((hi, exit));
+            }
+        }
+        best.map(|b| b.1).ok_or(no_exit)
+    }
+}
+
+/// Query `from → to` on a roadmap, post-processed: (raw node path, final path).
+///
+/// Two candidates, each pulled taut: the any-angle route (Lazy Theta*, which
+/// compares routes by near-taut lengths but, as it never reopens a node whose
+/// assumed line of sight failed, can settle for a worse one) and the exact
+/// shortest roadmap route (A*). The shorter final path wins.
+fn query(
+    col: &Collider,
+    nodes: &[[f64; 2]],
+    edges: &[(usize, usize)],
+    from: usize,
+    to: usize,
+) -> Option<(Vec<[f64; 2]>, Vec<[f64; 2]>)> {
+    let finish = |idx: Vec<usize>| {
+        let raw: Vec<[f64; 2]> = idx.iter().map(|&i| nodes[i]).collect();
+        let path = corners::round_corners(col, &taut::pull_taut(col, &raw));
+        (raw, path)
     };
-    let mut rng = crate::rng::stream(s.seed, "planner");
-    let built = prm::build(&col, start, goal, &cfg, &mut rng);
-    let roadmap = Roadmap {
-        nodes: built.nodes,
-        edges: built.edges,
-    };
-    let idx = built
-        .connected
-        .then(|| astar::astar(&roadmap.nodes, &roadmap.edges, 0, 1))
-        .flatten();
-    let Some(idx) = idx else {
-        return Err(PlanError::NoPath {
-            samples: built.samples,
-            draws: built.draws,
-            nodes: roadmap.nodes.len(),
-            edges: roadmap.edges.len(),
-            footprint,
-            same_region: regions::same_region(world, footprint, start, goal),
-        });
-    };
-    let raw_path: Vec<[f64; 2]> = idx.iter().map(|&i| roadmap.nodes[i]).collect();
-    let path = corners::round_corners(&col, &smooth::smooth(&col, &raw_path));
-    Ok(Plan {
-        length: path_length(&path),
-        roadmap,
-        raw_path,
-        path,
-        samples_tried: built.samples,
-        draws: built.draws,
-        footprint,
-    })
+    let theta = astar::lazy_theta_star(nodes, edges, from, to, col).map(finish);
+    let graph = astar::astar(nodes, edges, from, to).map(finish);
+    match (theta, graph) {
+        (Some(a), Some(b)) => Some(if path_length(&b.1) < path_length(&a.1) {
+            b
+        } else {
+            a
+        }),
+        (a, b) => a.or(b),
+    }
 }
 
 pub use crate::io::write_atomic;

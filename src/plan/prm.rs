@@ -1,21 +1,42 @@
 //! Probabilistic roadmap construction (PRM and PRM*).
 //!
-//! Start and goal are nodes 0 and 1. Samples are drawn uniformly in the free
-//! box of the map (rejection: a sample whose footprint collides is discarded)
-//! in batches; each new node is connected to its k nearest nodes, found with
-//! a k-d tree (kiddo) or — the benchmark baseline — by brute force, when the
-//! swept footprint along the edge is free ([`Collider::segment_free`]).
-//! For PRM* k grows with the roadmap, k(n) = ⌈e·(1 + 1/d)·ln n⌉ with d = 2
-//! (Karaman & Frazzoli 2011). A union-find tracks components so growth stops
-//! as soon as start and goal are connected (or when `samples` nodes exist).
+//! Start and goal are nodes 0 and 1. `samples` is the roadmap size: that many
+//! free samples are drawn uniformly in the free box of the map (rejection: a
+//! sample whose footprint collides is discarded); each new node is connected
+//! to its k nearest nodes, found with a k-d tree (kiddo) or — the benchmark
+//! baseline — by brute force, when the swept footprint along the edge is free
+//! ([`Collider::segment_free`]). For PRM* k grows with the roadmap,
+//! k(n) = ⌈e·(1 + 1/d)·ln n⌉ with d = 2 (Karaman & Frazzoli 2011). A
+//! union-find tracks components.
+//!
+//! Growth stops early (batches of [`PrmConfig::batch`]) only when
+//! `stop_when_connected` is set. If start and goal are still apart once the
+//! budget is used, the roadmap keeps growing, up to
+//! [`PrmConfig::max_samples`] (by default [`GROWTH_CAP`] × `samples`), with half
+//! of the new samples from the bridge test (Hsu et al. 2003: two blocked
+//! points a Gaussian step apart whose midpoint is free — such midpoints lie in
+//! narrow passages, where uniform samples rarely land).
+//!
+//! [`Prm`] is the resumable graph state, so a replan can continue growing a
+//! copy of the roadmap under extra keep-out zones.
 
 use super::collision::Collider;
 use super::unionfind::UnionFind;
 use crate::rng::Stream;
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
 use rand::RngExt;
+use rand_distr::{Distribution, StandardNormal};
 use std::collections::HashSet;
 use std::num::NonZero;
+
+/// When start and goal are apart at the budget, growth continues up to this many × `samples`.
+pub const GROWTH_CAP: usize = 8;
+/// Every n-th sample while growing because start and goal are apart comes from
+/// the bridge test. (The budget itself is uniform: a quarter of it from the
+/// bridge test made paths longer on depot and planning 5–9× slower on warehouse.)
+const GROWTH_BRIDGE_PERIOD: usize = 2;
+/// Standard deviation of the bridge test's step, in footprint radii.
+const BRIDGE_SIGMA: f64 = 2.5;
 
 /// How the k nearest neighbours are found.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -31,21 +52,45 @@ pub enum NeighborSearch {
 pub struct PrmConfig {
     /// Use k(n) = ⌈e·(1 + 1/d)·ln n⌉ instead of a fixed k.
     pub star: bool,
-    /// Maximum number of samples (nodes besides start and goal).
+    /// Roadmap size: samples drawn (nodes besides start and goal) unless stopped early.
     pub samples: usize,
     /// Fixed k for plain PRM.
     pub k: usize,
-    /// Samples added per batch before checking connectivity.
+    /// Samples added per batch before checking connectivity (with `stop_when_connected`).
     pub batch: usize,
     /// Stop as soon as start and goal share a component.
     pub stop_when_connected: bool,
+    /// Cap on the samples while start and goal are still apart after `samples`.
+    pub max_samples: usize,
     pub search: NeighborSearch,
 }
 
 impl PrmConfig {
-    /// The batch size used by [`crate::plan::plan`]: a tenth of the budget, at least 25.
+    /// Settings for a budget of `samples`: one batch (or tenths of it when
+    /// stopping early), growth cap [`GROWTH_CAP`] × `samples`, k-d tree.
+    pub fn new(star: bool, samples: usize, k: usize, stop_when_connected: bool) -> PrmConfig {
+        PrmConfig {
+            star,
+            samples,
+            k,
+            batch: if stop_when_connected {
+                Self::default_batch(samples)
+            } else {
+                samples.max(1)
+            },
+            stop_when_connected,
+            max_samples: samples.saturating_mul(GROWTH_CAP),
+            search: NeighborSearch::KdTree,
+        }
+    }
+
+    /// The batch size when stopping early: a tenth of the budget, at least 25.
     pub fn default_batch(samples: usize) -> usize {
         (samples / 10).max(25)
+    }
+
+    fn k_for(&self, n: usize) -> usize {
+        if self.star { k_star(n) } else { self.k }
     }
 }
 
@@ -73,6 +118,138 @@ fn d2(a: [f64; 2], b: [f64; 2]) -> f64 {
     (a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)
 }
 
+/// Roadmap under construction: nodes, edges, components.
+#[derive(Debug, Clone)]
+pub struct Prm {
+    pub nodes: Vec<[f64; 2]>,
+    pub edges: Vec<(usize, usize)>,
+    /// Node pairs already checked (edge or not).
+    seen: HashSet<(usize, usize)>,
+    uf: UnionFind,
+    /// Random draws so far, including rejected ones.
+    pub draws: usize,
+    /// `nodes[first_new..]` still need connecting.
+    first_new: usize,
+}
+
+impl Prm {
+    /// A roadmap from nodes and (already checked) edges.
+    pub fn from_graph(nodes: Vec<[f64; 2]>, edges: Vec<(usize, usize)>) -> Prm {
+        let mut uf = UnionFind::new(nodes.len());
+        for &(a, b) in &edges {
+            uf.union(a, b);
+        }
+        Prm {
+            first_new: nodes.len(),
+            seen: edges.iter().copied().collect(),
+            nodes,
+            edges,
+            uf,
+            draws: 0,
+        }
+    }
+
+    pub fn connected(&mut self, a: usize, b: usize) -> bool {
+        self.uf.connected(a, b)
+    }
+
+    /// Add a node without edges; returns its index.
+    pub fn add_node(&mut self, p: [f64; 2]) -> usize {
+        self.nodes.push(p);
+        self.uf.push()
+    }
+
+    /// Add edge a–b if the swept footprint along it is free; whether it was added.
+    pub fn link(&mut self, col: &Collider, a: usize, b: usize) -> bool {
+        let key = (a.min(b), a.max(b));
+        if a == b || !self.seen.insert(key) || !col.segment_free(self.nodes[a], self.nodes[b]) {
+            return false;
+        }
+        self.edges.push(key);
+        self.uf.union(a, b);
+        true
+    }
+
+    /// Draw up to `want` free samples, every `bridge_period`-th from the bridge test
+    /// (0: none); returns how many.
+    fn sample(
+        &mut self,
+        col: &Collider,
+        want: usize,
+        bridge_period: usize,
+        max_draws: usize,
+        rng: &mut Stream,
+    ) -> usize {
+        let b = col.inner_bounds();
+        let sigma = BRIDGE_SIGMA * col.radius();
+        let mut added = 0;
+        while added < want && self.draws < max_draws {
+            self.draws += 1;
+            let p = [rng.random_range(b[0]..=b[2]), rng.random_range(b[1]..=b[3])];
+            let q = if bridge_period > 0 && added % bridge_period == bridge_period - 1 {
+                // Bridge test: p blocked, a Gaussian step away blocked, midpoint free.
+                if col.point_free(p) {
+                    continue;
+                }
+                let (zx, zy): (f64, f64) = (StandardNormal.sample(rng), StandardNormal.sample(rng));
+                let p2 = [p[0] + sigma * zx, p[1] + sigma * zy];
+                if col.point_free(p2) {
+                    continue;
+                }
+                [0.5 * (p[0] + p2[0]), 0.5 * (p[1] + p2[1])]
+            } else {
+                p
+            };
+            if col.point_free(q) {
+                self.add_node(q);
+                added += 1;
+            }
+        }
+        added
+    }
+
+    /// Connect the nodes added since the last call to their k nearest neighbours.
+    fn connect_new(&mut self, col: &Collider, cfg: &PrmConfig) {
+        let k = cfg.k_for(self.nodes.len());
+        connect(self, col, self.first_new, k, cfg.search);
+        self.first_new = self.nodes.len();
+    }
+
+    /// Grow (uniform + bridge samples, batches of `samples / 2`) until nodes `a`
+    /// and `b` are connected or `cfg.max_samples` samples exist beyond `base`.
+    pub fn grow_until_connected(
+        &mut self,
+        col: &Collider,
+        (a, b): (usize, usize),
+        base: usize,
+        cfg: &PrmConfig,
+        rng: &mut Stream,
+    ) {
+        let max_draws = max_draws(cfg);
+        let batch = (cfg.samples / 2).max(25);
+        while !self.connected(a, b) && self.draws < max_draws {
+            let sampled = self.nodes.len() - base;
+            if sampled >= cfg.max_samples {
+                break;
+            }
+            let want = batch.min(cfg.max_samples - sampled);
+            let added = self.sample(col, want, GROWTH_BRIDGE_PERIOD, max_draws, rng);
+            self.connect_new(col, cfg);
+            if added == 0 {
+                break;
+            }
+        }
+    }
+}
+
+/// Give up drawing when the free space is (nearly) empty.
+fn max_draws(cfg: &PrmConfig) -> usize {
+    cfg.max_samples
+        .max(cfg.samples)
+        .saturating_mul(200)
+        .max(10_000)
+}
+
 /// Build a roadmap. `start` and `goal` must already be free.
 pub fn build(
     col: &Collider,
@@ -81,91 +258,59 @@ pub fn build(
     cfg: &PrmConfig,
     rng: &mut Stream,
 ) -> Built {
-    let b = col.inner_bounds();
-    let mut nodes = vec![start, goal];
-    let mut edges: Vec<(usize, usize)> = Vec::new();
-    let mut seen: HashSet<(usize, usize)> = HashSet::new();
-    let mut uf = UnionFind::new(2);
-    let mut draws = 0usize;
-    // Give up drawing when the free space is (nearly) empty.
-    let max_draws = cfg.samples.saturating_mul(200).max(10_000);
-    let mut connected = false;
-
-    // Try the direct connection first: open maps need no samples at all.
-    if col.segment_free(start, goal) {
-        edges.push((0, 1));
-        seen.insert((0, 1));
-        uf.union(0, 1);
-        connected = true;
-    }
-    let mut first_new = 0usize; // nodes[first_new..] still need connecting
+    let mut prm = Prm::from_graph(vec![start, goal], Vec::new());
+    // Try the direct connection first: open maps need no samples for connectivity.
+    prm.link(col, 0, 1);
+    let max_draws = max_draws(cfg);
+    // The budget: `samples` uniform samples (batches only matter for the early stop).
     loop {
-        if connected && cfg.stop_when_connected {
+        if cfg.stop_when_connected && prm.connected(0, 1) {
             break;
         }
-        let sampled = nodes.len() - 2;
-        if first_new > 0 && (sampled >= cfg.samples || draws >= max_draws) {
+        let sampled = prm.nodes.len() - 2;
+        if sampled >= cfg.samples || prm.draws >= max_draws {
             break;
         }
         let want = cfg.batch.max(1).min(cfg.samples - sampled);
-        let mut added = 0;
-        while added < want && draws < max_draws {
-            draws += 1;
-            let p = [rng.random_range(b[0]..=b[2]), rng.random_range(b[1]..=b[3])];
-            if col.point_free(p) {
-                nodes.push(p);
-                uf.push();
-                added += 1;
-            }
-        }
-        let k = if cfg.star { k_star(nodes.len()) } else { cfg.k };
-        connect(
-            col, &nodes, first_new, k, cfg.search, &mut edges, &mut seen, &mut uf,
-        );
-        first_new = nodes.len();
-        connected = uf.connected(0, 1);
+        let added = prm.sample(col, want, 0, max_draws, rng);
+        prm.connect_new(col, cfg);
         if added == 0 {
             break;
         }
     }
+    // Still apart: keep growing, into narrow passages too.
+    prm.grow_until_connected(col, (0, 1), 2, cfg, rng);
+    let connected = prm.connected(0, 1);
     Built {
-        samples: nodes.len() - 2,
-        nodes,
-        edges,
-        draws,
+        samples: prm.nodes.len() - 2,
+        draws: prm.draws,
+        nodes: prm.nodes,
+        edges: prm.edges,
         connected,
     }
 }
 
 /// Connect nodes `first_new..` to their k nearest neighbours among all nodes.
-#[allow(clippy::too_many_arguments)]
-fn connect(
-    col: &Collider,
-    nodes: &[[f64; 2]],
-    first_new: usize,
-    k: usize,
-    search: NeighborSearch,
-    edges: &mut Vec<(usize, usize)>,
-    seen: &mut HashSet<(usize, usize)>,
-    uf: &mut UnionFind,
-) {
-    if k == 0 || nodes.len() < 2 {
+fn connect(prm: &mut Prm, col: &Collider, first_new: usize, k: usize, search: NeighborSearch) {
+    let n = prm.nodes.len();
+    if k == 0 || n < 2 || first_new >= n {
         return;
     }
-    let want = (k + 1).min(nodes.len()); // the node itself comes back too
+    let want = (k + 1).min(n); // the node itself comes back too
     let tree = match search {
-        NeighborSearch::KdTree => ImmutableKdTree::<f64, 2>::new_from_slice(nodes).ok(),
+        NeighborSearch::KdTree => ImmutableKdTree::<f64, 2>::new_from_slice(&prm.nodes).ok(),
         NeighborSearch::BruteForce => None,
     };
-    let mut nbrs: Vec<(f64, usize)> = Vec::with_capacity(nodes.len());
-    for q in first_new..nodes.len() {
+    let mut nbrs: Vec<(f64, usize)> = Vec::with_capacity(n);
+    for q in first_new..n {
         nbrs.clear();
+        let nodes = &prm.nodes;
         match &tree {
             Some(t) => {
-                let n = NonZero::new(want).expect("want ≥ 1");
+                let m = NonZero::new(want).expect("want ≥ 1");
                 for r in t
                     .query(&nodes[q])
-                    .nearest_n::<SquaredEuclidean<f64>>(n)
+                    .nearest_n::<SquaredEuclidean<f64>>(m)
                     .execute()
                 {
                     nbrs.push((r.distance, r.item as usize));
@@ -186,14 +331,7 @@ fn connect(
             if p == q || dist2 == 0.0 {
                 continue;
             }
-            let key = (p.min(q), p.max(q));
-            if !seen.insert(key) {
-                continue;
-            }
-            if col.segment_free(nodes[p], nodes[q]) {
-                edges.push(key);
-                uf.union(p, q);
-            }
+            prm.link(col, p, q);
         }
     }
 }
@@ -213,12 +351,8 @@ mod tests {
     fn kd_tree_and_brute_force_agree_on_an_open_map() {
         let col = Collider::from_rects(&[[4.0, 0.0, 5.0, 8.0]], [0.0, 0.0, 10.0, 10.0], 0.2);
         let cfg = |search| PrmConfig {
-            star: false,
-            samples: 300,
-            k: 8,
-            batch: 300,
-            stop_when_connected: false,
             search,
+            ..PrmConfig::new(false, 300, 8, false)
         };
         let mut r1 = crate::rng::stream(1, "planner");
         let mut r2 = crate::rng::stream(1, "planner");

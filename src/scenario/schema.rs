@@ -196,7 +196,9 @@ pub enum PlannerKind {
 pub struct PlannerParams {
     /// prm | prm-star. Default prm.
     pub kind: PlannerKind,
-    /// Maximum samples. Default 500.
+    /// Roadmap size: samples drawn in free space. Default 500. If start and goal
+    /// are still apart at that size the roadmap grows on (narrow-passage samples
+    /// too) up to 8 × `samples` before planning fails.
     pub samples: usize,
     /// k nearest neighbours (prm). Default 10.
     pub neighbors: usize,
@@ -206,6 +208,10 @@ pub struct PlannerParams {
     /// obstacles: what an earlier run learned (`learned_zones.toml`), or known hazards.
     /// They change the route, not the floor. Masks are not accepted. Default none.
     pub avoid: Vec<PathBuf>,
+    /// Stop growing the roadmap as soon as start and goal are connected (batches of
+    /// a tenth of `samples`): faster, but a sparse roadmap gives longer paths.
+    /// Default false: the full `samples` budget.
+    pub stop_when_connected: bool,
 }
 impl Default for PlannerParams {
     fn default() -> Self {
@@ -215,6 +221,7 @@ impl Default for PlannerParams {
             neighbors: 10,
             clearance: 0.05,
             avoid: Vec::new(),
+            stop_when_connected: false,
         }
     }
 }
