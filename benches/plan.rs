@@ -2,10 +2,10 @@
 //! ../shared/maps/nav2 is absent), footprint 0.27 m, start (1.5, 1.5), goal
 //! (28, 13.5):
 //!
-//! - `prm` / `prm_star`: roadmap build (the full budget) + the planner's query
-//!   (Lazy Theta* on the roadmap), at 500 and 4000 samples — the figure to
-//!   compare with OMPL 1.5.2's PRM on depot with the same disc, measured on
-//!   this machine type: 4.4 ms at 500, 29.9 ms at 4000 samples.
+//! - `prm` / `prm_star`: roadmap build (the full budget) + A* query, at 500
+//!   and 4000 samples — the figure to compare with OMPL 1.5.2's PRM on depot
+//!   with the same disc, measured on this machine type: 4.4 ms at 500,
+//!   29.9 ms at 4000 samples. `prm_any_angle`: build + Lazy Theta* instead.
 //! - `planner_new` / `planner_new_star`: everything `plan()` does (collider,
 //!   roadmap, query, taut pulling, corner arcs).
 //! - `kdtree` / `brute_force`: build + A* with the kiddo k-d tree vs a
@@ -75,25 +75,36 @@ fn build_and_query(samples: usize, search: NeighborSearch) -> Option<Vec<usize>>
     astar::astar(&b.nodes, &b.edges, 0, 1)
 }
 
-/// Roadmap build + the planner's any-angle query.
-fn build_and_theta(samples: usize, star: bool) -> Option<Vec<usize>> {
+/// Roadmap build (full budget) + a query: A* (as OMPL's PRM) or the any-angle one.
+fn build_and(samples: usize, star: bool, any_angle: bool) -> Option<Vec<usize>> {
     let s = &*SETUP;
     let cfg = PrmConfig::new(star, samples, 10, false);
     let mut rng = slipwatch::rng::stream(42, "planner");
     let b = prm::build(&s.collider, s.start, s.goal, &cfg, &mut rng);
-    astar::lazy_theta_star(&b.nodes, &b.edges, 0, 1, &s.collider)
+    if any_angle {
+        astar::lazy_theta_star(&b.nodes, &b.edges, 0, 1, &s.collider)
+    } else {
+        astar::astar(&b.nodes, &b.edges, 0, 1)
+    }
 }
 
 const OMPL_SIZES: [usize; 2] = [500, 4000];
 
+/// Build + A*: the figure comparable with OMPL's PRM (roadmap + graph search).
 #[divan::bench(args = OMPL_SIZES, sample_count = 30)]
 fn prm(samples: usize) -> Option<Vec<usize>> {
-    build_and_theta(divan::black_box(samples), false)
+    build_and(divan::black_box(samples), false, false)
 }
 
 #[divan::bench(args = OMPL_SIZES, sample_count = 30)]
 fn prm_star(samples: usize) -> Option<Vec<usize>> {
-    build_and_theta(divan::black_box(samples), true)
+    build_and(divan::black_box(samples), true, false)
+}
+
+/// Build + Lazy Theta* (the planner runs both queries).
+#[divan::bench(args = OMPL_SIZES, sample_count = 30)]
+fn prm_any_angle(samples: usize) -> Option<Vec<usize>> {
+    build_and(divan::black_box(samples), false, true)
 }
 
 fn scenario_text(samples: usize, kind: &str) -> String {

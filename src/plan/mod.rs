@@ -497,6 +497,8 @@ impl Planner {
     }
 }
 
+type Polyline = Vec<[f64; 2]>;
+
 /// Query `from → to` on a roadmap, post-processed: (raw node path, final path).
 ///
 /// Two candidates, each pulled taut: the any-angle route (Lazy Theta*, which
@@ -509,7 +511,7 @@ fn query(
     edges: &[(usize, usize)],
     from: usize,
     to: usize,
-) -> Option<(Vec<[f64; 2]>, Vec<[f64; 2]>)> {
+) -> Option<(Polyline, Polyline)> {
     let finish = |idx: Vec<usize>| {
         let raw: Vec<[f64; 2]> = idx.iter().map(|&i| nodes[i]).collect();
         let path = corners::round_corners(col, &taut::pull_taut(col, &raw));
