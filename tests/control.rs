@@ -134,7 +134,8 @@ fn tracks_default_trajectory_to_goal_with_noisy_estimate() {
         );
         let at = r.reached_at.expect("goal reached");
         assert!(at <= t_ref + 5.0, "took {at} s");
-        assert!(r.final_dist <= s.task.goal_tolerance);
+        // The controller stops by its estimate, which is off by ~est (σ per axis).
+        assert!(r.final_dist <= s.task.goal_tolerance + 2.0 * est);
         assert!(r.max_ct < 0.1, "max cross-track {}", r.max_ct);
         assert!(r.mean_ct < 0.03, "mean cross-track {}", r.mean_ct);
         assert!(r.max_cmd <= s.robot.max_wheel_speed + 1e-12);

@@ -16,6 +16,10 @@
 //!    of each segment from V (or an eighth, …, until the chord between them is
 //!    free): corner cutting, converging to the tangent-arc shape under the pulls.
 //!
+//! Before the last rounds, a shortest path over the taut path's points where
+//! any visible later point may follow (a DAG in path order) takes shortcuts
+//! that cross to the other side of an obstacle, which the local pulls cannot.
+//!
 //! Every segment written is checked with [`Collider::segment_free`], so the
 //! taut path keeps exactly the footprint + clearance the roadmap edges had.
 
@@ -32,6 +36,9 @@ const CUT_TRIES: usize = 4;
 const PULL_STEPS: usize = 7;
 /// Spacing of the points the first skip may jump to, m.
 const DENSE: f64 = 1.0;
+/// Spacing of the points of the any-pair shortcut step, m (its cost grows with
+/// the square of the point count).
+const VIS_DENSE: f64 = 2.0;
 
 fn lerp(a: [f64; 2], b: [f64; 2], t: f64) -> [f64; 2] {
     [a[0] + (b[0] - a[0]) * t, a[1] + (b[1] - a[1]) * t]
@@ -54,7 +61,61 @@ fn nearest_on(a: [f64; 2], b: [f64; 2], p: [f64; 2]) -> [f64; 2] {
 
 /// Pull `path` (whose segments are free for `col`) taut; same end points, never longer.
 pub fn pull_taut(col: &Collider, path: &[[f64; 2]]) -> Vec<[f64; 2]> {
-    let mut p = drop_redundant(col, &densify(path, DENSE));
+    let p = pull_rounds(col, &drop_redundant(col, &densify(path, DENSE)));
+    // Any-pair shortcuts over the taut path's points may cut across an obstacle
+    // (a change of side the local pulls cannot make); pull again after.
+    let v = visibility_shortcut(col, &densify(&p, VIS_DENSE));
+    if path_len(&v) < path_len(&p) - 1e-9 {
+        pull_rounds(col, &v)
+    } else {
+        p
+    }
+}
+
+fn path_len(p: &[[f64; 2]]) -> f64 {
+    p.windows(2).map(|w| dist(w[0], w[1])).sum()
+}
+
+/// Shortest path over `p`'s points where any later point that is visible may
+/// follow (a DAG in path order): per point, candidates best-first, the first
+/// visible one wins, so few segments are checked.
+fn visibility_shortcut(col: &Collider, p: &[[f64; 2]]) -> Vec<[f64; 2]> {
+    let n = p.len();
+    if n < 3 {
+        return p.to_vec();
+    }
+    let mut best = vec![0.0f64; n];
+    let mut from = vec![0usize; n];
+    let mut cand: Vec<(f64, usize)> = Vec::with_capacity(n);
+    for j in 1..n {
+        // Through the previous point is always free.
+        best[j] = best[j - 1] + dist(p[j - 1], p[j]);
+        from[j] = j - 1;
+        cand.clear();
+        cand.extend(
+            (0..j - 1)
+                .map(|i| (best[i] + dist(p[i], p[j]), i))
+                .filter(|c| c.0 < best[j] - 1e-9),
+        );
+        cand.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        if let Some(&(c, i)) = cand.iter().find(|c| col.segment_free(p[c.1], p[j])) {
+            best[j] = c;
+            from[j] = i;
+        }
+    }
+    let mut out = vec![p[n - 1]];
+    let mut j = n - 1;
+    while j > 0 {
+        j = from[j];
+        out.push(p[j]);
+    }
+    out.reverse();
+    out
+}
+
+/// The pull / drop / cut rounds.
+fn pull_rounds(col: &Collider, p: &[[f64; 2]]) -> Vec<[f64; 2]> {
+    let mut p = p.to_vec();
     for round in 0..ROUNDS {
         if p.len() < 3 {
             break;
