@@ -488,3 +488,31 @@ fn replan_errors_are_clear() {
     assert!(matches!(e, PlanError::NoExit { .. }), "{e}");
     println!("{e}");
 }
+
+#[test]
+fn stop_when_connected_key_parses_and_a_bad_value_names_it() {
+    let base = "name = \"k\"\n[map]\nyaml = \"shelves.yaml\"\n[task]\nstart = [1.0, 1.0, 0.0]\ngoal = [18.0, 10.0]\n[planner]\n";
+    let dir = manifest().join("maps");
+    let parse = |extra: &str| {
+        LoadedScenario::from_text(
+            dir.join("k.toml"),
+            Source::Dir(dir.clone()),
+            format!("{base}{extra}"),
+        )
+    };
+    assert!(!parse("").unwrap().scenario.planner.stop_when_connected);
+    assert!(
+        parse("stop_when_connected = true\n")
+            .unwrap()
+            .scenario
+            .planner
+            .stop_when_connected
+    );
+    let e = parse("stop_when_connected = \"yes\"\n")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("k.toml:8") && e.contains("stop_when_connected"),
+        "{e}"
+    );
+}
