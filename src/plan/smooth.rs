@@ -1,4 +1,6 @@
-//! Shortcut smoothing of a roadmap path.
+//! Shortcut smoothing of a roadmap path (the planner's post-processing before
+//! [`super::taut`], which replaced it because shortcuts over one path never
+//! change the side of an obstacle it passes; [`densify`] is still used).
 //!
 //! Greedy visibility shortcut: from each kept waypoint jump to the farthest
 //! later waypoint that the swept footprint reaches collision-free, over the
@@ -28,7 +30,7 @@ pub fn shortcut(col: &Collider, path: &[[f64; 2]]) -> Vec<[f64; 2]> {
     out
 }
 
-/// The smoothing used by the planner: shortcut, then corner cutting.
+/// The former smoothing: shortcut twice over the densified path.
 pub fn smooth(col: &Collider, path: &[[f64; 2]]) -> Vec<[f64; 2]> {
     // Shortcut between points *along* the segments too (every ≤ 0.5 m), so
     // corners are cut where the free space allows rather than at roadmap nodes.
