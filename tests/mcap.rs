@@ -353,7 +353,7 @@ fn zones_appear_as_scene_entities() {
         .find(|e| e["id"].as_str().unwrap().ends_with("puddle"))
         .expect("the puddle zone");
     let cyl = &puddle["cylinders"][0];
-    assert_num(&cyl["pose"]["position"]["x"], 17.0);
+    assert_num(&cyl["pose"]["position"]["x"], 16.0);
     assert_num(&cyl["size"]["x"], 2.6);
 }
 

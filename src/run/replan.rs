@@ -6,7 +6,8 @@
 //! out (length plus the in-place turn to face it; straight back towards where the
 //! floor last gripped is one of the ways tried);
 //! the rest of the route is planned by the PRM on the map with every learned zone
-//! as an obstacle.
+//! as an obstacle, re-querying the roadmap built at the start (the nodes and edges
+//! the zones cover are dropped; see [`plan::Planner::replan`]).
 
 use super::supervisor::{Circle, Route, RoutePlanner};
 use crate::model::Pose;
@@ -22,10 +23,11 @@ const EXIT_DIRECTIONS: usize = 36;
 /// are slow and slip).
 const TURN_COST: f64 = 0.5;
 
-/// Replans with the scenario's own planner on its world plus the learned zones.
+/// Replans with the scenario's own roadmap around the learned zones.
 pub struct WorldPlanner<'a> {
     pub scenario: &'a Scenario,
     pub world: &'a World,
+    pub planner: plan::Planner,
 }
 
 impl RoutePlanner for WorldPlanner<'_> {
@@ -47,17 +49,10 @@ impl RoutePlanner for WorldPlanner<'_> {
             .collect();
         let exit = way_out(&walls, from, &grown, back)?;
         let start = exit.as_ref().map_or([from.x, from.y], |e| e[e.len() - 1]);
-        let heading = exit.as_ref().map_or(from.theta, |e| {
-            let (a, b) = (e[0], e[e.len() - 1]);
-            (b[1] - a[1]).atan2(b[0] - a[0])
-        });
-        let mut s = self.scenario.clone();
-        s.task.start = [start[0], start[1], heading];
-        let mut world = self.world.clone();
-        world
-            .avoid
-            .extend(avoid.iter().enumerate().map(|(k, c)| keep_out(k, c)));
-        let plan = plan::plan(&s, &world).map_err(|e| e.to_string())?;
+        let plan = self
+            .planner
+            .replan(start, avoid)
+            .map_err(|e| e.to_string())?;
         Ok(Route {
             exit,
             path: plan.path,

@@ -101,8 +101,9 @@ impl<'a> Stages<'a> {
         s: &'a Scenario,
         world: &'a World,
         faults: &[ResolvedFault],
-        plan: &Plan,
+        planner: plan::Planner,
     ) -> Result<Self, String> {
+        let path = planner.plan().path;
         let robot = DiffDrive::new(s.robot.wheel_radius, s.robot.half_axle);
         let start = Pose::new(s.task.start[0], s.task.start[1], s.task.start[2]);
         Ok(Stages {
@@ -122,7 +123,15 @@ impl<'a> Stages<'a> {
             detector: Detector::new(&s.detector),
             diagnoser: Diagnoser::new(s),
             first_diagnosis: None,
-            supervisor: Supervisor::new(s, &plan.path, WorldPlanner { scenario: s, world }),
+            supervisor: Supervisor::new(
+                s,
+                &path,
+                WorldPlanner {
+                    scenario: s,
+                    world,
+                    planner,
+                },
+            ),
             estimate: start,
             detection: None,
             stopped_at: None,
@@ -295,8 +304,9 @@ impl<'a> Stages<'a> {
 /// Run scenario `s` (already validated) on `world`.
 pub fn simulate(s: &Scenario, world: &World, opts: &LoopOptions) -> Result<RunData, String> {
     let faults = sim::resolve_faults(s);
-    let plan = plan::plan(s, world).map_err(|e| format!("planning failed: {e}"))?;
-    let mut stages = Stages::new(s, world, &faults, &plan)?;
+    let planner = plan::Planner::new(s, world).map_err(|e| format!("planning failed: {e}"))?;
+    let plan = planner.plan();
+    let mut stages = Stages::new(s, world, &faults, planner)?;
     let mut frames = match &opts.frames {
         Some((kind, dir)) => FrameRecorder::new(*kind, dir, s.output.every, &s.name)?,
         None => None,

@@ -51,12 +51,8 @@ const LEAVE_ACCEL: f64 = 0.05;
 /// Leaving a zone gives up after this long, s.
 const LEAVE_TIMEOUT_S: f64 = 30.0;
 
-/// A circular keep-out zone for the planner.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Circle {
-    pub center: [f64; 2],
-    pub radius: f64,
-}
+/// A circular keep-out zone for the planner (the footprint may not overlap it).
+pub use crate::plan::collision::Circle;
 
 /// What the diagnosis says about the fault, as far as the supervisor cares.
 #[derive(Debug, Clone, PartialEq)]
