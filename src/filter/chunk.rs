@@ -8,7 +8,8 @@
 //! block order, so the filter's output does not depend on how many threads
 //! process the blocks.
 
-use super::moments::Moments;
+use super::moments::{G, LANES, Lanes, Moments};
+use super::normal;
 use crate::model::{Pose, wrap_angle};
 use crate::rng::{Stream, mix};
 use rand::SeedableRng;
@@ -94,8 +95,9 @@ pub(crate) struct Chunk {
     /// eᵢ: the weight is wᵢ = eᵢ · k (normalised over the whole filter).
     pub e: Vec<f64>,
     pub k: f64,
-    /// Scratch for the wheel noise of one step (2 per particle).
-    noise: Vec<f64>,
+    /// Scratch for the wheel noise of one step, left and right.
+    nl: Vec<f64>,
+    nr: Vec<f64>,
 }
 
 impl Chunk {
@@ -109,7 +111,8 @@ impl Chunk {
             la: vec![0.0; len],
             e: vec![1.0; len],
             k: 0.0,
-            noise: vec![0.0; 2 * len],
+            nl: vec![0.0; len],
+            nr: vec![0.0; len],
         }
     }
 
@@ -167,7 +170,46 @@ impl Chunk {
     /// One step of Algorithm 1 on this block: propagate every particle with
     /// Eq. 1 driven by noisy wheel speeds, then (with a measurement) compute the
     /// new log weights aᵢ = (la_i − log_norm) + log p(z | xᵢ).
+    ///
+    /// Three passes over the block (noise; propagate + prediction moments + log
+    /// weights; weights + posterior moments), the last two over groups of
+    /// [`LANES`] particles with lane-wise sums, which the compiler vectorises.
+    ///
+    /// On x86-64 CPUs with AVX2 the same code is compiled a second time for
+    /// 256-bit vectors and chosen at run time. AVX2 without FMA performs the
+    /// same IEEE operations in the same order, so both give identical bits
+    /// (tested below).
     pub fn step(
+        &mut self,
+        rng: &mut Stream,
+        m: &Motion,
+        lik: Option<&Likelihood>,
+        r: Pose,
+        log_norm: f64,
+    ) -> ChunkOut {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2 (checked just above).
+            return unsafe { self.step_avx2(rng, m, lik, r, log_norm) };
+        }
+        self.step_generic(rng, m, lik, r, log_norm)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn step_avx2(
+        &mut self,
+        rng: &mut Stream,
+        m: &Motion,
+        lik: Option<&Likelihood>,
+        r: Pose,
+        log_norm: f64,
+    ) -> ChunkOut {
+        self.step_generic(rng, m, lik, r, log_norm)
+    }
+
+    #[inline(always)]
+    pub(crate) fn step_generic(
         &mut self,
         rng: &mut Stream,
         m: &Motion,
@@ -178,35 +220,55 @@ impl Chunk {
         let n = self.len();
         let mut out = ChunkOut::default();
 
-        // Wheel noise: 2 standard normals per particle (ziggurat).
-        for v in self.noise.iter_mut() {
-            *v = StandardNormal.sample(rng);
-        }
+        // Wheel noise: 2 standard normals per particle (ziggurat, one draw per pair).
+        normal::fill_pairs(rng, &mut self.nl, &mut self.nr);
 
         // Propagate (Eq. 1, exact arc) and accumulate the prediction moments.
         let k = self.k;
-        for i in 0..n {
-            let wl = m.u[0] + m.sigma * self.noise[2 * i];
-            let wr = m.u[1] + m.sigma * self.noise[2 * i + 1];
-            let ds = m.half_r_dt * (wl + wr);
-            let a = m.rot_dt * (wr - wl);
-            let (x, y, th, s, c) = arc(
-                self.x[i], self.y[i], self.th[i], self.s[i], self.c[i], ds, a,
-            );
-            self.x[i] = x;
-            self.y[i] = y;
-            self.th[i] = th;
-            self.s[i] = s;
-            self.c[i] = c;
-            out.prior.add(
-                self.e[i] * k,
-                x - r.x,
-                y - r.y,
-                wrap_small(th - r.theta),
-                s,
-                c,
-            );
+        let mut prior = Lanes::default();
+        let full = n - n % LANES;
+        for g in (0..full).step_by(LANES) {
+            let nl = group(&self.nl, g);
+            let nr = group(&self.nr, g);
+            let mut ds = [0.0; LANES];
+            let mut a = [0.0; LANES];
+            for l in 0..LANES {
+                let wl = m.u[0] + m.sigma * nl[l];
+                let wr = m.u[1] + m.sigma * nr[l];
+                ds[l] = m.half_r_dt * (wl + wr);
+                a[l] = m.rot_dt * (wr - wl);
+            }
+            if a.iter().any(|v| v.abs() > TAYLOR_MAX) {
+                for l in 0..LANES {
+                    self.advance(g + l, ds[l], a[l]);
+                }
+            } else {
+                let (x, y, th) = (group(&self.x, g), group(&self.y, g), group(&self.th, g));
+                let (s, c) = (group(&self.s, g), group(&self.c, g));
+                let mut o = [[0.0; LANES]; 5];
+                for l in 0..LANES {
+                    let r = arc_small(x[l], y[l], th[l], s[l], c[l], ds[l], a[l]);
+                    (o[0][l], o[1][l], o[2][l], o[3][l], o[4][l]) = r;
+                }
+                self.x[g..g + LANES].copy_from_slice(&o[0]);
+                self.y[g..g + LANES].copy_from_slice(&o[1]);
+                self.th[g..g + LANES].copy_from_slice(&o[2]);
+                self.s[g..g + LANES].copy_from_slice(&o[3]);
+                self.c[g..g + LANES].copy_from_slice(&o[4]);
+            }
+            let mut w = group(&self.e, g);
+            for v in &mut w {
+                *v *= k;
+            }
+            self.add_group(&mut prior, g, w, r);
         }
+        for i in full..n {
+            let wl = m.u[0] + m.sigma * self.nl[i];
+            let wr = m.u[1] + m.sigma * self.nr[i];
+            self.advance(i, m.half_r_dt * (wl + wr), m.rot_dt * (wr - wl));
+            self.add_to(&mut prior, i % LANES, i, self.e[i] * k, r);
+        }
+        out.prior = prior.reduce();
 
         let Some(lik) = lik else {
             return out;
@@ -214,54 +276,127 @@ impl Chunk {
 
         // Log weights (importance distribution = transition, so the weight
         // update is the likelihood, Eq. 11).
-        let q = lik.q;
-        let z = lik.z;
-        let mut max_a = f64::NEG_INFINITY;
-        let mut min_d2 = f64::INFINITY;
-        for i in 0..n {
-            let dx = z.x - self.x[i];
-            let dy = z.y - self.y[i];
-            let dt = wrap_small(z.theta - self.th[i]);
-            let d2 = q[0] * dx * dx
-                + q[3] * dy * dy
-                + q[5] * dt * dt
-                + 2.0 * (q[1] * dx * dy + q[2] * dx * dt + q[4] * dy * dt);
-            let mut a = self.la[i] - log_norm - 0.5 * d2;
-            if a.is_nan() {
-                a = f64::NEG_INFINITY;
+        let mut max_a = [f64::NEG_INFINITY; LANES];
+        let mut min_d2 = [f64::INFINITY; LANES];
+        for g in (0..full).step_by(LANES) {
+            let (x, y, th) = (group(&self.x, g), group(&self.y, g), group(&self.th, g));
+            let mut la = group(&self.la, g);
+            for l in 0..LANES {
+                let (a, d2) = log_weight(x[l], y[l], th[l], la[l], lik, log_norm);
+                la[l] = a;
+                max_a[l] = if a > max_a[l] { a } else { max_a[l] };
+                min_d2[l] = if d2 < min_d2[l] { d2 } else { min_d2[l] };
             }
-            self.la[i] = a;
-            max_a = max_a.max(a);
-            min_d2 = min_d2.min(dx * dx + dy * dy);
+            self.la[g..g + LANES].copy_from_slice(&la);
         }
+        for i in full..n {
+            let (a, d2) = log_weight(self.x[i], self.y[i], self.th[i], self.la[i], lik, log_norm);
+            self.la[i] = a;
+            let l = i % LANES;
+            max_a[l] = if a > max_a[l] { a } else { max_a[l] };
+            min_d2[l] = if d2 < min_d2[l] { d2 } else { min_d2[l] };
+        }
+        let max_a = max_a.into_iter().fold(f64::NEG_INFINITY, f64::max);
         out.max_a = max_a;
-        out.min_d2 = min_d2;
+        out.min_d2 = min_d2.into_iter().fold(f64::INFINITY, f64::min);
         if max_a == f64::NEG_INFINITY {
             self.e.fill(0.0);
             return out;
         }
 
         // eᵢ = exp(aᵢ − max) ∈ (0, 1] and the posterior moments.
-        let mut se = 0.0;
-        let mut se2 = 0.0;
-        for i in 0..n {
-            let e = (self.la[i] - max_a).exp();
-            self.e[i] = e;
-            se += e;
-            se2 += e * e;
-            out.post.add(
-                e,
-                self.x[i] - r.x,
-                self.y[i] - r.y,
-                wrap_small(self.th[i] - r.theta),
-                self.s[i],
-                self.c[i],
-            );
+        let mut se = [0.0; LANES];
+        let mut se2 = [0.0; LANES];
+        let mut post = Lanes::default();
+        for g in (0..full).step_by(LANES) {
+            let la = group(&self.la, g);
+            let mut e = [0.0; LANES];
+            for l in 0..LANES {
+                e[l] = normal::exp_nonpos(la[l] - max_a);
+                se[l] += e[l];
+                se2[l] += e[l] * e[l];
+            }
+            self.e[g..g + LANES].copy_from_slice(&e);
+            self.add_group(&mut post, g, e, r);
         }
-        out.sum_e = se;
-        out.sum_e2 = se2;
+        for i in full..n {
+            let e = normal::exp_nonpos(self.la[i] - max_a);
+            self.e[i] = e;
+            let l = i % LANES;
+            se[l] += e;
+            se2[l] += e * e;
+            self.add_to(&mut post, l, i, e, r);
+        }
+        let sum = |a: [f64; LANES]| ((a[0] + a[1]) + a[2]) + a[3];
+        out.sum_e = sum(se);
+        out.sum_e2 = sum(se2);
+        out.post = post.reduce();
         out
     }
+
+    /// Add the group of particles starting at `g` with weights `w` to `acc`, offsets from `r`.
+    #[inline(always)]
+    fn add_group(&self, acc: &mut Lanes, g: usize, w: G, r: Pose) {
+        let (x, y, th) = (group(&self.x, g), group(&self.y, g), group(&self.th, g));
+        let mut dx = [0.0; LANES];
+        let mut dy = [0.0; LANES];
+        let mut dt = [0.0; LANES];
+        for l in 0..LANES {
+            dx[l] = x[l] - r.x;
+            dy[l] = y[l] - r.y;
+            dt[l] = wrap_small(th[l] - r.theta);
+        }
+        acc.add4(w, dx, dy, dt, group(&self.s, g), group(&self.c, g));
+    }
+
+    /// Move particle `i` along Eq. 1 by `ds`, `a`.
+    #[inline(always)]
+    fn advance(&mut self, i: usize, ds: f64, a: f64) {
+        let (x, y, th, s, c) = arc(self.x[i], self.y[i], self.th[i], self.s[i], self.c[i], ds, a);
+        self.x[i] = x;
+        self.y[i] = y;
+        self.th[i] = th;
+        self.s[i] = s;
+        self.c[i] = c;
+    }
+
+    /// Add particle `i` with weight `w` to lane `l` of `acc`, offsets from `r`.
+    #[inline(always)]
+    fn add_to(&self, acc: &mut Lanes, l: usize, i: usize, w: f64, r: Pose) {
+        acc.add(
+            l,
+            w,
+            self.x[i] - r.x,
+            self.y[i] - r.y,
+            wrap_small(self.th[i] - r.theta),
+            self.s[i],
+            self.c[i],
+        );
+    }
+
+}
+
+/// The [`LANES`] values of `v` from `g` on.
+#[inline(always)]
+fn group(v: &[f64], g: usize) -> G {
+    v[g..g + LANES].try_into().expect("a whole group")
+}
+
+/// aᵢ = la − log_norm − ½ d² (−∞ for NaN) and the squared distance from the particle to z.
+#[inline(always)]
+fn log_weight(x: f64, y: f64, th: f64, la: f64, lik: &Likelihood, log_norm: f64) -> (f64, f64) {
+    let q = lik.q;
+    let z = lik.z;
+    let dx = z.x - x;
+    let dy = z.y - y;
+    let dt = wrap_small(z.theta - th);
+    let d2 = q[0] * dx * dx
+        + q[3] * dy * dy
+        + q[5] * dt * dt
+        + 2.0 * (q[1] * dx * dy + q[2] * dx * dt + q[4] * dy * dt);
+    let a = la - log_norm - 0.5 * d2;
+    let a = if a.is_nan() { f64::NEG_INFINITY } else { a };
+    (a, dx * dx + dy * dy)
 }
 
 /// Wrap a difference of two wrapped angles (so in (−2π, 2π)) to (−π, π].
@@ -308,29 +443,12 @@ pub(crate) fn arc(
     ds: f64,
     a: f64,
 ) -> (f64, f64, f64, f64, f64) {
-    let (sinc, cosc, sin_a, cos_a);
-    if a.abs() <= 0.5 {
-        let a2 = a * a;
-        sinc = 1.0
-            - a2 * I6
-                * (1.0
-                    - a2 * I20
-                        * (1.0
-                            - a2 * I42 * (1.0 - a2 * I72 * (1.0 - a2 * I110 * (1.0 - a2 * I156)))));
-        cosc = 0.5
-            * a
-            * (1.0
-                - a2 * I12
-                    * (1.0 - a2 * I30 * (1.0 - a2 * I56 * (1.0 - a2 * I90 * (1.0 - a2 * I132)))));
-        sin_a = a * sinc;
-        cos_a = 1.0 - a * cosc;
-    } else {
-        let (sa, ca) = libm::sincos(a);
-        sin_a = sa;
-        cos_a = ca;
-        sinc = sa / a;
-        cosc = (1.0 - ca) / a;
+    if a.abs() <= TAYLOR_MAX {
+        return arc_small(x, y, th, s, c, ds, a);
     }
+    let (sin_a, cos_a) = libm::sincos(a);
+    let sinc = sin_a / a;
+    let cosc = (1.0 - cos_a) / a;
     let x1 = x + ds * (c * sinc - s * cosc);
     let y1 = y + ds * (s * sinc + c * cosc);
     let s1 = s * cos_a + c * sin_a;
@@ -342,6 +460,39 @@ pub(crate) fn arc(
         wrap_angle(t)
     };
     (x1, y1, th1, s1, c1)
+}
+
+/// Largest |a| for which [`arc_small`] (Taylor series) is used.
+pub(crate) const TAYLOR_MAX: f64 = 0.5;
+
+/// [`arc`] for |a| ≤ [`TAYLOR_MAX`]: branch-free, so groups of particles vectorise.
+#[inline(always)]
+pub(crate) fn arc_small(
+    x: f64,
+    y: f64,
+    th: f64,
+    s: f64,
+    c: f64,
+    ds: f64,
+    a: f64,
+) -> (f64, f64, f64, f64, f64) {
+    let a2 = a * a;
+    let sinc = 1.0
+        - a2 * I6
+            * (1.0
+                - a2 * I20
+                    * (1.0 - a2 * I42 * (1.0 - a2 * I72 * (1.0 - a2 * I110 * (1.0 - a2 * I156)))));
+    let cosc = 0.5
+        * a
+        * (1.0
+            - a2 * I12 * (1.0 - a2 * I30 * (1.0 - a2 * I56 * (1.0 - a2 * I90 * (1.0 - a2 * I132)))));
+    let sin_a = a * sinc;
+    let cos_a = 1.0 - a * cosc;
+    let x1 = x + ds * (c * sinc - s * cosc);
+    let y1 = y + ds * (s * sinc + c * cosc);
+    let s1 = s * cos_a + c * sin_a;
+    let c1 = c * cos_a - s * sin_a;
+    (x1, y1, wrap_small(th + a), s1, c1)
 }
 
 #[cfg(test)]
@@ -372,6 +523,41 @@ mod tests {
             );
             assert!(wrap_angle(t - want.theta).abs() < 1e-13);
             assert!((s - t.sin()).abs() < 1e-13 && (c - t.cos()).abs() < 1e-13);
+        }
+    }
+}
+
+#[cfg(test)]
+mod dispatch_tests {
+    use super::*;
+    use rand::SeedableRng;
+
+    /// The run-time dispatched kernel (AVX2 where available) and the generic
+    /// one give the same bits, with and without a measurement.
+    #[test]
+    fn vector_and_generic_kernels_agree_bit_for_bit() {
+        let mut a = Chunk::new(1003);
+        let mut rng = Stream::seed_from_u64(3);
+        a.sample_gaussian(&mut rng, Pose::new(1.0, 2.0, 3.0), [0.1, 0.2, 0.3], 1003);
+        let mut b = a.clone();
+        let m = Motion {
+            u: [9.0, 11.0],
+            sigma: 2.0,
+            half_r_dt: 0.0025,
+            rot_dt: 0.0167,
+        };
+        let lik = Likelihood {
+            z: Pose::new(1.1, 2.0, 3.1),
+            q: [400.0, 10.0, 0.0, 300.0, 0.0, 50.0],
+        };
+        let r = Pose::new(1.0, 2.0, 3.0);
+        for l in [Some(&lik), None, Some(&lik)] {
+            let oa = a.step(&mut Stream::seed_from_u64(9), &m, l, r, 6.9);
+            let ob = b.step_generic(&mut Stream::seed_from_u64(9), &m, l, r, 6.9);
+            assert_eq!(format!("{oa:?}"), format!("{ob:?}"));
+            for (va, vb) in [(&a.x, &b.x), (&a.th, &b.th), (&a.c, &b.c), (&a.e, &b.e)] {
+                assert!(va.iter().zip(vb).all(|(p, q)| p.to_bits() == q.to_bits()));
+            }
         }
     }
 }

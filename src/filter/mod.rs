@@ -54,6 +54,7 @@
 mod chunk;
 mod linalg;
 mod moments;
+mod normal;
 mod pf;
 mod resample;
 

@@ -103,3 +103,91 @@ impl Moments {
         }
     }
 }
+
+/// Lanes of [`Moments`] accumulated side by side (particle i into lane i mod
+/// [`LANES`]), so the per-particle sums vectorise; [`Lanes::reduce`] adds the
+/// lanes in a fixed order, so results do not depend on the hardware.
+pub(crate) const LANES: usize = 4;
+
+/// One value per lane.
+pub(crate) type G = [f64; LANES];
+
+#[derive(Clone, Copy, Debug, Default)]
+pub(crate) struct Lanes {
+    pub w: [f64; LANES],
+    pub x: [f64; LANES],
+    pub y: [f64; LANES],
+    pub t: [f64; LANES],
+    pub s: [f64; LANES],
+    pub c: [f64; LANES],
+    pub xx: [f64; LANES],
+    pub yy: [f64; LANES],
+    pub tt: [f64; LANES],
+    pub xy: [f64; LANES],
+    pub xt: [f64; LANES],
+    pub yt: [f64; LANES],
+}
+
+impl Lanes {
+    /// As [`Moments::add`], into lane `l`.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    pub fn add(&mut self, l: usize, w: f64, dx: f64, dy: f64, dt: f64, s: f64, c: f64) {
+        let wx = w * dx;
+        let wy = w * dy;
+        let wt = w * dt;
+        self.w[l] += w;
+        self.x[l] += wx;
+        self.y[l] += wy;
+        self.t[l] += wt;
+        self.s[l] += w * s;
+        self.c[l] += w * c;
+        self.xx[l] += wx * dx;
+        self.yy[l] += wy * dy;
+        self.tt[l] += wt * dt;
+        self.xy[l] += wx * dy;
+        self.xt[l] += wx * dt;
+        self.yt[l] += wy * dt;
+    }
+
+    /// As [`Self::add`] for a whole group: particle l of the group into lane l.
+    #[inline(always)]
+    pub fn add4(&mut self, w: G, dx: G, dy: G, dt: G, s: G, c: G) {
+        for l in 0..LANES {
+            let wx = w[l] * dx[l];
+            let wy = w[l] * dy[l];
+            let wt = w[l] * dt[l];
+            self.w[l] += w[l];
+            self.x[l] += wx;
+            self.y[l] += wy;
+            self.t[l] += wt;
+            self.s[l] += w[l] * s[l];
+            self.c[l] += w[l] * c[l];
+            self.xx[l] += wx * dx[l];
+            self.yy[l] += wy * dy[l];
+            self.tt[l] += wt * dt[l];
+            self.xy[l] += wx * dy[l];
+            self.xt[l] += wx * dt[l];
+            self.yt[l] += wy * dt[l];
+        }
+    }
+
+    /// The lanes summed in order 0, 1, 2, 3.
+    pub fn reduce(&self) -> Moments {
+        let r = |a: &[f64; LANES]| ((a[0] + a[1]) + a[2]) + a[3];
+        Moments {
+            w: r(&self.w),
+            x: r(&self.x),
+            y: r(&self.y),
+            t: r(&self.t),
+            s: r(&self.s),
+            c: r(&self.c),
+            xx: r(&self.xx),
+            yy: r(&self.yy),
+            tt: r(&self.tt),
+            xy: r(&self.xy),
+            xt: r(&self.xt),
+            yt: r(&self.yt),
+        }
+    }
+}
