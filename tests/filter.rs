@@ -476,3 +476,158 @@ fn degenerate_robot_or_parameters_do_not_nan() {
         check_step(&fs, 1);
     }
 }
+
+// ------------------------------------------------------------------ re-lock (issue 14.2)
+
+/// A robot on Eq. 1 with a sub-millimetre camera (the scenario defaults'
+/// accuracy), whose body moves only `grip` of what its encoders say during
+/// `slip` steps (wheel slip), and exactly as they say otherwise.
+struct Slipper {
+    truth: Pose,
+    rng: Stream,
+}
+
+const CAM_FINE: [f64; 3] = [0.0005, 0.0005, 0.002];
+
+impl Slipper {
+    fn step(&mut self, t: usize, grip: f64) -> ([f64; 2], Observation) {
+        let n = Normal::new(0.0, 0.02).unwrap();
+        let cmd = command(t);
+        let enc = [
+            cmd[0] + n.sample(&mut self.rng),
+            cmd[1] + n.sample(&mut self.rng),
+        ];
+        // Slip: the body moves `grip` of the way, and yaws as if the left wheel gripped less.
+        let real = [enc[0] * grip * 0.8, enc[1] * grip];
+        let real = if grip < 1.0 { real } else { enc };
+        self.truth = ROBOT.propagate(self.truth, real, DT);
+        let c: [Normal<f64>; 3] = CAM_FINE.map(|s| Normal::new(0.0, s).unwrap());
+        let z = Observation::new(Pose::new(
+            self.truth.x + c[0].sample(&mut self.rng),
+            self.truth.y + c[1].sample(&mut self.rng),
+            wrap_angle(self.truth.theta + c[2].sample(&mut self.rng)),
+        ));
+        (enc, z)
+    }
+}
+
+fn fine_params(n: usize) -> FilterParams {
+    FilterParams {
+        particles: n,
+        wheel_speed_noise: 0.05,
+        camera_sigma: CAM_FINE,
+        ..FilterParams::default()
+    }
+}
+
+#[test]
+fn relock_constants_are_the_chi2_quantiles() {
+    use slipwatch::detect::chi2::chi2_sf;
+    use slipwatch::filter::{RELOCK_NIS, STEADY_INCREMENT};
+    assert!((chi2_sf(3.0, RELOCK_NIS) / 1e-9 - 1.0).abs() < 1e-4);
+    assert!((chi2_sf(3.0, STEADY_INCREMENT) / 1e-4 - 1.0).abs() < 1e-4);
+}
+
+/// Slip for 30 steps (the body moves half of what the encoders say): the
+/// estimate falls far behind and the filter does *not* re-lock while the slip
+/// lasts (so the growing error stays visible); within 5 steps after it ends the
+/// estimate is back within 1 cm of the truth.
+#[test]
+fn relocks_within_5_steps_after_a_slip_and_not_during_it() {
+    for seed in 0..6u64 {
+        let mut sim = Slipper {
+            truth: Pose::new(1.0, 1.0, 0.0),
+            rng: stream(seed, "slipper"),
+        };
+        let mut pf = ParticleFilter::new(&fine_params(2000), ROBOT, DT, sim.truth, seed);
+        let (slip_from, slip_to) = (60, 90);
+        let mut worst_lag: f64 = 0.0;
+        let mut back = None;
+        for t in 0..150 {
+            let grip = if (slip_from..slip_to).contains(&t) {
+                0.5
+            } else {
+                1.0
+            };
+            let (enc, z) = sim.step(t, grip);
+            let fs = pf.step(enc, Some(&z));
+            check_step(&fs, 2000);
+            if fs.relocked {
+                // What the step reports is the disagreement before the re-seed.
+                assert!(fs.nis.unwrap() > slipwatch::filter::RELOCK_NIS);
+                assert!(fs.predicted.distance(&sim.truth) > 0.1);
+            }
+            let err = fs.estimate.distance(&sim.truth);
+            if t < slip_from {
+                assert!(err < 0.01, "seed {seed} step {t}: nominal error {err}");
+            } else if t < slip_to {
+                assert!(
+                    !fs.relocked,
+                    "seed {seed}: re-locked during the slip at {t}"
+                );
+                worst_lag = worst_lag.max(err);
+                assert!(fs.nis.unwrap() > 1e3 || t < slip_from + 2, "{:?}", fs.nis);
+            } else if back.is_none() && err < 0.01 {
+                back = Some(t - slip_to + 1);
+            }
+            if t >= slip_to + 5 {
+                assert!(
+                    err < 0.01,
+                    "seed {seed} step {t}: error {err} after the slip"
+                );
+            }
+        }
+        let back = back.expect("re-locked");
+        println!(
+            "seed {seed}: lag at slip end {worst_lag:.3} m, within 1 cm after {back} steps, {} re-locks",
+            pf.relocks()
+        );
+        assert!(worst_lag > 0.3, "the slip was visible: {worst_lag}");
+        assert!(back <= 5, "seed {seed}: {back} steps");
+        assert!(pf.relocks() >= 1 && pf.relocks() <= 2, "{}", pf.relocks());
+        assert_eq!(pf.recoveries(), 0);
+    }
+}
+
+/// The same run without re-locking stays lost (the behaviour issue 14 reports).
+#[test]
+fn without_relock_the_cloud_stays_behind() {
+    let mut sim = Slipper {
+        truth: Pose::new(1.0, 1.0, 0.0),
+        rng: stream(1, "slipper"),
+    };
+    let mut pf = ParticleFilter::new(&fine_params(2000), ROBOT, DT, sim.truth, 1);
+    pf.set_relock(false);
+    let mut err = 0.0;
+    for t in 0..120 {
+        let grip = if (60..90).contains(&t) { 0.5 } else { 1.0 };
+        let (enc, z) = sim.step(t, grip);
+        err = pf.step(enc, Some(&z)).estimate.distance(&sim.truth);
+    }
+    assert!(err > 0.1, "{err}");
+    assert_eq!(pf.relocks(), 0);
+}
+
+/// No false re-locks over long nominal runs (5 × 3000 steps, dropped frames included).
+#[test]
+fn no_relock_in_nominal_runs() {
+    for seed in 0..5u64 {
+        let mut sim = Slipper {
+            truth: Pose::new(1.0, 1.0, 0.0),
+            rng: stream(seed, "nominal"),
+        };
+        let mut pf = ParticleFilter::new(&fine_params(1000), ROBOT, DT, sim.truth, seed);
+        let mut max_err: f64 = 0.0;
+        for t in 0..3000 {
+            let (enc, z) = sim.step(t, 1.0);
+            let fs = pf.step(enc, (t % 7 != 3).then_some(&z));
+            assert!(
+                !fs.relocked,
+                "seed {seed}: false re-lock at step {t}: {fs:?}"
+            );
+            max_err = max_err.max(fs.estimate.distance(&sim.truth));
+        }
+        assert_eq!(pf.relocks(), 0);
+        assert!(max_err < 0.01, "{max_err}");
+    }
+}

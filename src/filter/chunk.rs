@@ -25,6 +25,7 @@ pub(crate) const TAG_PRIOR: u64 = 0x0070_7269_6f72;
 pub(crate) const TAG_PROPAGATE: u64 = 0x7072_6f70;
 pub(crate) const TAG_RECOVER: u64 = 0x0072_6563_6f76;
 pub(crate) const TAG_RESAMPLE: u64 = 0x7265_7361_6d70;
+pub(crate) const TAG_RELOCK: u64 = 0x0072_656c_6f63;
 
 /// The RNG stream of block `chunk` at step `step` for purpose `tag`.
 pub(crate) fn sub_stream(base: u64, step: u64, chunk: u64, tag: u64) -> Stream {
@@ -128,13 +129,30 @@ impl Chunk {
         sigma: [f64; 3],
         n_total: usize,
     ) {
+        let l = [
+            [sigma[0], 0.0, 0.0],
+            [0.0, sigma[1], 0.0],
+            [0.0, 0.0, sigma[2]],
+        ];
+        self.sample_correlated(rng, mean, &l, n_total);
+    }
+
+    /// Draw every particle from N(mean, L Lᵀ) (`l` lower triangular) and give
+    /// all weight 1/n_total.
+    pub fn sample_correlated(
+        &mut self,
+        rng: &mut Stream,
+        mean: Pose,
+        l: &[[f64; 3]; 3],
+        n_total: usize,
+    ) {
         for i in 0..self.len() {
             let nx: f64 = StandardNormal.sample(rng);
             let ny: f64 = StandardNormal.sample(rng);
             let nt: f64 = StandardNormal.sample(rng);
-            self.x[i] = mean.x + sigma[0] * nx;
-            self.y[i] = mean.y + sigma[1] * ny;
-            let th = wrap_angle(mean.theta + sigma[2] * nt);
+            self.x[i] = mean.x + l[0][0] * nx;
+            self.y[i] = mean.y + (l[1][0] * nx + l[1][1] * ny);
+            let th = wrap_angle(mean.theta + (l[2][0] * nx + l[2][1] * ny + l[2][2] * nt));
             self.th[i] = th;
             let (s, c) = libm::sincos(th);
             self.s[i] = s;
@@ -352,7 +370,9 @@ impl Chunk {
     /// Move particle `i` along Eq. 1 by `ds`, `a`.
     #[inline(always)]
     fn advance(&mut self, i: usize, ds: f64, a: f64) {
-        let (x, y, th, s, c) = arc(self.x[i], self.y[i], self.th[i], self.s[i], self.c[i], ds, a);
+        let (x, y, th, s, c) = arc(
+            self.x[i], self.y[i], self.th[i], self.s[i], self.c[i], ds, a,
+        );
         self.x[i] = x;
         self.y[i] = y;
         self.th[i] = th;
@@ -373,7 +393,6 @@ impl Chunk {
             self.c[i],
         );
     }
-
 }
 
 /// The [`LANES`] values of `v` from `g` on.
@@ -485,7 +504,8 @@ pub(crate) fn arc_small(
     let cosc = 0.5
         * a
         * (1.0
-            - a2 * I12 * (1.0 - a2 * I30 * (1.0 - a2 * I56 * (1.0 - a2 * I90 * (1.0 - a2 * I132)))));
+            - a2 * I12
+                * (1.0 - a2 * I30 * (1.0 - a2 * I56 * (1.0 - a2 * I90 * (1.0 - a2 * I132)))));
     let sin_a = a * sinc;
     let cos_a = 1.0 - a * cosc;
     let x1 = x + ds * (c * sinc - s * cosc);

@@ -68,6 +68,30 @@ pub fn inverse_spd(a: &Mat3) -> Option<Mat3> {
     }
 }
 
+/// Lower-triangular Cholesky factor L (A = L Lᵀ) of a symmetric positive-definite
+/// matrix; `None` when it is not.
+#[allow(clippy::needless_range_loop)]
+pub fn cholesky(a: &Mat3) -> Option<Mat3> {
+    let mut l = [[0.0; 3]; 3];
+    for i in 0..3 {
+        for j in 0..=i {
+            let mut s = a[i][j];
+            for k in 0..j {
+                s -= l[i][k] * l[j][k];
+            }
+            if i == j {
+                if !(s > 0.0 && s.is_finite()) {
+                    return None;
+                }
+                l[i][i] = s.sqrt();
+            } else {
+                l[i][j] = s / l[j][j];
+            }
+        }
+    }
+    Some(l)
+}
+
 /// Quadratic form vᵀ A v.
 pub fn quad(a: &Mat3, v: &[f64; 3]) -> f64 {
     let mut s = 0.0;
@@ -96,5 +120,13 @@ mod tests {
         }
         assert!(inverse_spd(&[[1.0, 2.0, 0.0], [2.0, 1.0, 0.0], [0.0, 0.0, 1.0]]).is_none());
         assert!(inverse_spd(&[[f64::NAN, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]).is_none());
+        let l = cholesky(&a).unwrap();
+        for i in 0..3 {
+            for j in 0..3 {
+                let v: f64 = (0..3).map(|k| l[i][k] * l[j][k]).sum();
+                assert!((v - a[i][j]).abs() < 1e-12);
+            }
+        }
+        assert!(cholesky(&[[1.0, 2.0, 0.0], [2.0, 1.0, 0.0], [0.0, 0.0, 1.0]]).is_none());
     }
 }

@@ -35,6 +35,23 @@
 //! larger than the paper's 2 m error threshold, so that detector still sees
 //! the error grow during a slip.
 //!
+//! **Re-lock** (sensor-resetting localisation, Lenser & Veloso 2000). Inside
+//! the recovery gate the cloud can still lose the robot: a slip moves the body
+//! away from where the encoders say, the best particles lag behind, and with a
+//! sub-millimetre camera the cloud never catches up (NIS 10⁵ every step). So
+//! the filter re-seeds the whole cloud from N(zₜ, R) when, on
+//! [`RELOCK_STEPS`] consecutive measured steps, NIS > [`RELOCK_NIS`] (the χ²₃
+//! quantile at 10⁻⁹) **and** the disagreement has been steady for
+//! [`STEADY_STEPS`] steps: the innovation increment (νₜ − νₜ₋₁) is within
+//! noise, (νₜ − νₜ₋₁)ᵀ(Sₜ + Sₜ₋₁)⁻¹(νₜ − νₜ₋₁) < [`STEADY_INCREMENT`]. While a
+//! fault lasts, the body keeps moving differently from the model, the
+//! increments are large and the filter does not re-lock — so the error keeps
+//! growing and an error-threshold detector (the paper's) still sees it; once
+//! the fault is over the offset stops changing and the cloud re-locks within a
+//! few steps. ν, S, NIS and the likelihood reported for a re-lock step are
+//! those before the re-seed ([`FilterStep::relocked`] marks it;
+//! [`ParticleFilter::relocks`] counts them).
+//!
 //! **Parallelism and determinism.** Particles live in fixed blocks of
 //! [`BLOCK`] in structure-of-arrays layout; each block draws from its own
 //! RNG stream derived from (seed, step, block) and partial sums are merged in
@@ -44,11 +61,14 @@
 //! **Numerics.** Eq. 1 is integrated exactly (the arc of
 //! [`crate::model::DiffDrive::propagate`]) with sin θ/cos θ carried per
 //! particle and a Taylor series for the turn, so a step costs no
-//! transcendental calls per particle apart from one `exp` for the weight.
-//! That `exp` is the platform's (`f64::exp`; `libm::exp` measured ~30 % slower
-//! per step), so outputs are bit-identical for a seed on one platform and
-//! thread-count independent, but not guaranteed bit-identical across libm
-//! implementations. Non-finite inputs never reach the particles: a non-finite wheel speed is
+//! transcendental calls per particle apart from one `exp` for the weight,
+//! which is the filter's own (`normal::exp_nonpos`, plain IEEE arithmetic, so
+//! the per-particle values do not depend on the platform's `exp`; a few
+//! per-step scalars still use std's `ln`/`exp`). Outputs are bit-identical for
+//! a seed and any thread count. The wheel noise comes from a ziggurat that draws two normals per
+//! 64-bit random number. The block kernel is compiled twice (generic and
+//! AVX2 without FMA, same operations in the same order, so the same bits) and
+//! chosen at run time. Non-finite inputs never reach the particles: a non-finite wheel speed is
 //! taken as 0 rad/s and a non-finite measurement as no measurement.
 
 mod chunk;
@@ -59,7 +79,10 @@ mod pf;
 mod resample;
 
 pub use linalg::Mat3;
-pub use pf::{DEFAULT_RECOVERY_DISTANCE, ParticleFilter};
+pub use pf::{
+    DEFAULT_RECOVERY_DISTANCE, ParticleFilter, RELOCK_NIS, RELOCK_STEPS, STEADY_INCREMENT,
+    STEADY_STEPS,
+};
 
 use crate::model::Pose;
 
@@ -99,6 +122,10 @@ pub struct FilterStep {
     pub resampled: bool,
     /// Whether the cloud was lost and re-initialised around the measurement.
     pub recovered: bool,
+    /// Whether the cloud was re-seeded around the measurement after a steady
+    /// disagreement (sensor resetting). ν, S, NIS and the likelihood of this
+    /// step are those of the cloud *before* the re-seed.
+    pub relocked: bool,
     /// Predicted measurement: mean of the propagated particles under w_{t−1}.
     pub predicted: Pose,
     /// Covariance P⁻ of the propagated particles (without camera noise).

@@ -1,7 +1,7 @@
 //! [`ParticleFilter`]: Algorithm 1 over blocks of particles (see the module docs).
 
 use super::chunk::{
-    CHUNK, Chunk, ChunkOut, Likelihood, Motion, TAG_PRIOR, TAG_PROPAGATE, TAG_RECOVER,
+    CHUNK, Chunk, ChunkOut, Likelihood, Motion, TAG_PRIOR, TAG_PROPAGATE, TAG_RECOVER, TAG_RELOCK,
     TAG_RESAMPLE, sub_stream, wrap_small,
 };
 use super::linalg::{self, Mat3};
@@ -15,6 +15,17 @@ use rayon::prelude::*;
 
 /// Default of [`ParticleFilter::recovery_distance`], m.
 pub const DEFAULT_RECOVERY_DISTANCE: f64 = 5.0;
+
+/// NIS above which a step counts as a disagreement for re-locking: the χ²₃
+/// upper quantile at 10⁻⁹.
+pub const RELOCK_NIS: f64 = 44.841_275;
+/// Consecutive measured steps of disagreement before a re-lock.
+pub const RELOCK_STEPS: u32 = 3;
+/// Bound on the innovation increment statistic (νₜ − νₜ₋₁)ᵀ(Sₜ + Sₜ₋₁)⁻¹(νₜ − νₜ₋₁)
+/// under which the disagreement counts as steady: the χ²₃ upper quantile at 10⁻⁴.
+pub const STEADY_INCREMENT: f64 = 21.107_513;
+/// Consecutive steady increments required before a re-lock.
+pub const STEADY_STEPS: u32 = 2;
 
 /// Smallest σ accepted for the camera likelihood (a zero σ would make R singular).
 const MIN_SIGMA: f64 = 1e-9;
@@ -45,6 +56,42 @@ pub struct ParticleFilter {
     recoveries: usize,
     resamples: usize,
     recovery_distance: f64,
+    relock: Relock,
+}
+
+/// State of the re-lock test (sensor resetting, see [`crate::filter`]).
+#[derive(Clone, Debug)]
+struct Relock {
+    enabled: bool,
+    /// Consecutive measured steps with NIS > [`RELOCK_NIS`].
+    bad: u32,
+    /// Consecutive steady innovation increments.
+    steady: u32,
+    /// ν and S of the last measured step.
+    last: Option<([f64; 3], Mat3)>,
+    count: usize,
+}
+
+impl Relock {
+    /// Record a measured step's ν, S and NIS; true when the cloud should be re-seeded.
+    fn observe(&mut self, nu: [f64; 3], s: Mat3, nis: Option<f64>) -> bool {
+        let bad = nis.is_none_or(|v| v > RELOCK_NIS);
+        self.bad = if bad { self.bad + 1 } else { 0 };
+        let steady = self.last.is_some_and(|(nu0, s0)| {
+            let d = [nu[0] - nu0[0], nu[1] - nu0[1], wrap_small(nu[2] - nu0[2])];
+            linalg::inverse_spd(&linalg::add(&s, &s0))
+                .is_some_and(|si| linalg::quad(&si, &d) < STEADY_INCREMENT)
+        });
+        self.steady = if steady { self.steady + 1 } else { 0 };
+        self.last = Some((nu, s));
+        self.enabled && self.bad >= RELOCK_STEPS && self.steady >= STEADY_STEPS
+    }
+
+    fn reset(&mut self) {
+        self.bad = 0;
+        self.steady = 0;
+        self.last = None;
+    }
 }
 
 fn sane_sigma(v: f64, min: f64) -> f64 {
@@ -98,6 +145,13 @@ impl ParticleFilter {
             recoveries: 0,
             resamples: 0,
             recovery_distance: DEFAULT_RECOVERY_DISTANCE,
+            relock: Relock {
+                enabled: true,
+                bad: 0,
+                steady: 0,
+                last: None,
+                count: 0,
+            },
         };
         if let Some((m, c)) = pf.cloud_moments(start).finish(start) {
             pf.estimate = m;
@@ -203,6 +257,7 @@ impl ParticleFilter {
             n_eff: self.n_eff,
             resampled: false,
             recovered: false,
+            relocked: false,
             predicted,
             predicted_cov,
             innovation: None,
@@ -276,7 +331,16 @@ impl ParticleFilter {
 
         if lost {
             self.recover(zp);
+            self.relock.reset();
             fs.recovered = true;
+            fs.estimate = self.estimate;
+            fs.cov = self.cov;
+            fs.n_eff = self.n_eff;
+            return fs;
+        }
+        if self.relock.observe(nu, s_cov, nis) {
+            self.relock_at(zp, &r_meas);
+            fs.relocked = true;
             fs.estimate = self.estimate;
             fs.cov = self.cov;
             fs.n_eff = self.n_eff;
@@ -355,6 +419,28 @@ impl ParticleFilter {
         self.cov = c;
     }
 
+    /// Sensor resetting: re-seed the whole cloud from N(z, R).
+    fn relock_at(&mut self, z: Pose, r: &Mat3) {
+        let cs = self.camera_sigma;
+        let l = linalg::cholesky(r).unwrap_or([
+            [cs[0], 0.0, 0.0],
+            [0.0, cs[1], 0.0],
+            [0.0, 0.0, cs[2]],
+        ]);
+        let (base, step, n) = (self.base, self.step, self.n);
+        for_each_chunk(&mut self.front, |ci, ch| {
+            let mut rng = sub_stream(base, step, ci as u64, TAG_RELOCK);
+            ch.sample_correlated(&mut rng, z, &l, n);
+        });
+        self.log_norm = (n as f64).ln();
+        self.n_eff = n as f64;
+        self.relock.reset();
+        self.relock.count += 1;
+        let (m, c) = self.cloud_moments(z).finish(z).unwrap_or((z, *r));
+        self.estimate = m;
+        self.cov = c;
+    }
+
     fn cloud_moments(&self, r: Pose) -> Moments {
         let mut m = Moments::default();
         for ch in &self.front {
@@ -384,6 +470,17 @@ impl ParticleFilter {
     /// How many times the cloud was lost and re-initialised.
     pub fn recoveries(&self) -> usize {
         self.recoveries
+    }
+
+    /// How many times the cloud was re-seeded around the camera (sensor
+    /// resetting) after a steady disagreement.
+    pub fn relocks(&self) -> usize {
+        self.relock.count
+    }
+
+    /// Turn re-locking on (the default) or off.
+    pub fn set_relock(&mut self, on: bool) {
+        self.relock.enabled = on;
     }
 
     /// How many steps resampled.
