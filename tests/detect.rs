@@ -224,6 +224,9 @@ fn warmup_missing_data_and_latching() {
         DetectorKind::Cusum,
     ] {
         let mut pf = ParticleFilter::new(&fp, ROBOT, DT, start, 1);
+        // A constant far measurement is a steady disagreement the filter would
+        // re-lock onto; this test is about the detector's mechanics.
+        pf.set_relock(false);
         let mut det = Detector::new(&DetectorParams {
             kind,
             warmup_steps: Some(5),

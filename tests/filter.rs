@@ -523,8 +523,9 @@ fn fine_params(n: usize) -> FilterParams {
 #[test]
 fn relock_constants_are_the_chi2_quantiles() {
     use slipwatch::detect::chi2::chi2_sf;
-    use slipwatch::filter::{RELOCK_NIS, STEADY_INCREMENT};
+    use slipwatch::filter::{RELOCK_NIS, STEADY_INCREMENT, STEADY_WINDOW};
     assert!((chi2_sf(3.0, RELOCK_NIS) / 1e-9 - 1.0).abs() < 1e-4);
+    assert!((chi2_sf(3.0, STEADY_WINDOW) / 1e-2 - 1.0).abs() < 1e-4);
     assert!((chi2_sf(3.0, STEADY_INCREMENT) / 1e-4 - 1.0).abs() < 1e-4);
 }
 

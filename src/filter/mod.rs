@@ -41,9 +41,11 @@
 //! sub-millimetre camera the cloud never catches up (NIS 10⁵ every step). So
 //! the filter re-seeds the whole cloud from N(zₜ, R) when, on
 //! [`RELOCK_STEPS`] consecutive measured steps, NIS > [`RELOCK_NIS`] (the χ²₃
-//! quantile at 10⁻⁹) **and** the disagreement has been steady for
-//! [`STEADY_STEPS`] steps: the innovation increment (νₜ − νₜ₋₁) is within
-//! noise, (νₜ − νₜ₋₁)ᵀ(Sₜ + Sₜ₋₁)⁻¹(νₜ − νₜ₋₁) < [`STEADY_INCREMENT`]. While a
+//! quantile at 10⁻⁹) **and** the disagreement has been steady over the last
+//! [`STEADY_STEPS`] measured steps: the change of the innovation is within
+//! noise both from the previous step, (νₜ − νₜ₋₁)ᵀ(Sₜ + Sₜ₋₁)⁻¹(νₜ − νₜ₋₁) <
+//! [`STEADY_INCREMENT`], and over the window, (νₜ − νₜ₋ₖ)ᵀ(Sₜ + Sₜ₋ₖ)⁻¹(νₜ − νₜ₋ₖ) <
+//! [`STEADY_WINDOW`]. While a
 //! fault lasts, the body keeps moving differently from the model, the
 //! increments are large and the filter does not re-lock — so the error keeps
 //! growing and an error-threshold detector (the paper's) still sees it; once
@@ -81,7 +83,7 @@ mod resample;
 pub use linalg::Mat3;
 pub use pf::{
     DEFAULT_RECOVERY_DISTANCE, ParticleFilter, RELOCK_NIS, RELOCK_STEPS, STEADY_INCREMENT,
-    STEADY_STEPS,
+    STEADY_STEPS, STEADY_WINDOW,
 };
 
 use crate::model::Pose;

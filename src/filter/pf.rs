@@ -21,11 +21,17 @@ pub const DEFAULT_RECOVERY_DISTANCE: f64 = 5.0;
 pub const RELOCK_NIS: f64 = 44.841_275;
 /// Consecutive measured steps of disagreement before a re-lock.
 pub const RELOCK_STEPS: u32 = 3;
-/// Bound on the innovation increment statistic (νₜ − νₜ₋₁)ᵀ(Sₜ + Sₜ₋₁)⁻¹(νₜ − νₜ₋₁)
-/// under which the disagreement counts as steady: the χ²₃ upper quantile at 10⁻⁴.
+/// Bound on the one-step innovation increment statistic
+/// (νₜ − νₜ₋₁)ᵀ(Sₜ + Sₜ₋₁)⁻¹(νₜ − νₜ₋₁) for a steady disagreement: the χ²₃ upper
+/// quantile at 10⁻⁴.
 pub const STEADY_INCREMENT: f64 = 21.107_513;
-/// Consecutive steady increments required before a re-lock.
-pub const STEADY_STEPS: u32 = 2;
+/// Bound on the same statistic over [`STEADY_STEPS`] measured steps
+/// (νₜ − νₜ₋ₖ): the χ²₃ upper quantile at 10⁻², so an offset that grows by
+/// less than the noise per step but steadily (a slip seen by a coarse camera)
+/// does not count as steady.
+pub const STEADY_WINDOW: f64 = 11.344_867;
+/// Measured steps over which the disagreement must be steady before a re-lock.
+pub const STEADY_STEPS: usize = 3;
 
 /// Smallest σ accepted for the camera likelihood (a zero σ would make R singular).
 const MIN_SIGMA: f64 = 1e-9;
@@ -65,10 +71,8 @@ struct Relock {
     enabled: bool,
     /// Consecutive measured steps with NIS > [`RELOCK_NIS`].
     bad: u32,
-    /// Consecutive steady innovation increments.
-    steady: u32,
-    /// ν and S of the last measured step.
-    last: Option<([f64; 3], Mat3)>,
+    /// ν and S of the last measured steps, newest last (at most [`STEADY_STEPS`] + 1).
+    recent: Vec<([f64; 3], Mat3)>,
     count: usize,
 }
 
@@ -77,20 +81,28 @@ impl Relock {
     fn observe(&mut self, nu: [f64; 3], s: Mat3, nis: Option<f64>) -> bool {
         let bad = nis.is_none_or(|v| v > RELOCK_NIS);
         self.bad = if bad { self.bad + 1 } else { 0 };
-        let steady = self.last.is_some_and(|(nu0, s0)| {
+        if self.recent.len() > STEADY_STEPS {
+            self.recent.remove(0);
+        }
+        // q = dᵀ(S + S')⁻¹d of the change since an earlier step.
+        let change = |&(nu0, s0): &([f64; 3], Mat3)| {
             let d = [nu[0] - nu0[0], nu[1] - nu0[1], wrap_small(nu[2] - nu0[2])];
             linalg::inverse_spd(&linalg::add(&s, &s0))
-                .is_some_and(|si| linalg::quad(&si, &d) < STEADY_INCREMENT)
-        });
-        self.steady = if steady { self.steady + 1 } else { 0 };
-        self.last = Some((nu, s));
-        self.enabled && self.bad >= RELOCK_STEPS && self.steady >= STEADY_STEPS
+                .map_or(f64::INFINITY, |si| linalg::quad(&si, &d))
+        };
+        let steady = self.recent.len() == STEADY_STEPS
+            && self
+                .recent
+                .last()
+                .is_some_and(|p| change(p) < STEADY_INCREMENT)
+            && change(&self.recent[0]) < STEADY_WINDOW;
+        self.recent.push((nu, s));
+        self.enabled && self.bad >= RELOCK_STEPS && steady
     }
 
     fn reset(&mut self) {
         self.bad = 0;
-        self.steady = 0;
-        self.last = None;
+        self.recent.clear();
     }
 }
 
@@ -148,8 +160,7 @@ impl ParticleFilter {
             relock: Relock {
                 enabled: true,
                 bad: 0,
-                steady: 0,
-                last: None,
+                recent: Vec::with_capacity(STEADY_STEPS + 1),
                 count: 0,
             },
         };
