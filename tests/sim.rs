@@ -547,3 +547,56 @@ fn sim_is_send() {
     is_send::<Sim>();
     is_send::<SimStep>();
 }
+
+// ---------------------------------------------------------------- free flight (issue 13.3)
+
+/// Free flight (rapier skipped while no wall is within reach) gives the same
+/// motion as stepping rapier every substep: in the open, with a slip fault and
+/// turns, and into a wall and along it.
+#[test]
+fn free_flight_matches_rapier_every_substep() {
+    let (_d, ls, w) = free_scenario(
+        "[task]\nstart = [20.0, 20.0, 0.3]\ngoal = [30.0, 20.0]\n[[fault]]\nkind = \"slip\"\nstart = 3.0\nduration = 1.5\nwheel = \"left\"\n",
+    );
+    let faults = resolve_faults(&ls.scenario);
+    let (wl, ww) = warehouse("[task]\nstart = [1.5, 5.0, 0.2]\ngoal = [18.0, 10.0]");
+    for (name, ls, w, faults, cmd) in [
+        ("open", &ls, &w, faults, [9.0, 11.0]),
+        ("wall", &wl, &ww, vec![], [12.0, 11.0]),
+    ] {
+        let mut a = Sim::new(&ls.scenario, w, &faults);
+        let mut b = Sim::new(&ls.scenario, w, &faults);
+        b.set_free_flight(false);
+        let (mut dp, mut dv): (f64, f64) = (0.0, 0.0);
+        for k in 0..80 {
+            let c = if k % 20 < 10 { cmd } else { [cmd[1], cmd[0]] };
+            let (oa, ob) = (a.step(c), b.step(c));
+            dp = dp
+                .max(oa.pose.distance(&ob.pose))
+                .max(wrap_angle(oa.pose.theta - ob.pose.theta).abs());
+            dv = dv
+                .max((oa.velocity[0] - ob.velocity[0]).abs())
+                .max((oa.velocity[1] - ob.velocity[1]).abs());
+            assert_eq!(oa.in_contact, ob.in_contact, "{name} step {k}");
+            assert_eq!(oa.contacts, ob.contacts, "{name} step {k}");
+        }
+        let total = 80 * a.substeps_per_step();
+        println!(
+            "{name}: max pose difference {dp:.2e}, velocity {dv:.2e}; rapier substeps {} vs {total}",
+            a.rapier_substeps()
+        );
+        // f32 rounding of the velocities; at the wall rapier's f32 contact solver amplifies it.
+        let tol = if name == "open" { 1e-5 } else { 1e-3 };
+        assert!(dp < tol && dv < tol, "{name}: {dp} {dv}");
+        assert_eq!(b.rapier_substeps(), total);
+        if name == "open" {
+            assert!(
+                a.rapier_substeps() < total / 20,
+                "free flight skipped rapier"
+            );
+        } else {
+            assert!(a.rapier_substeps() > total / 4, "rapier ran near the wall");
+            assert!(a.step(cmd).contacts >= 1);
+        }
+    }
+}

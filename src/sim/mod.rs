@@ -13,7 +13,13 @@
 //!    `I_w φ̈ = τ − R F_long + τ_roll`;
 //! 4. resets the chassis user forces (rapier keeps them otherwise) and applies each tyre
 //!    force, plus the downhill force `m/2 · slope_accel` of an inclined zone, at the
-//!    wheel's contact point, then steps rapier.
+//!    wheel's contact point, then steps rapier — or, while no wall is within reach of the
+//!    footprint, integrates the same forces itself without rapier (free flight, see
+//!    `FreeFlight`: rapier would only integrate them, at ≈ 1.4× the cost of a bare step
+//!    because a body touched every substep invalidates its caches).
+//!
+//! The chassis state (centre of mass, heading, velocity) is kept in f64 and is what the
+//! wheels, the caster and [`SimStep`] read; rapier's f32 body follows it.
 //!
 //! After the substeps the encoders are read (`encoder`): tick-quantised average wheel
 //! speed over the step, noise, encoder faults. The body never enters the encoder reading.
@@ -132,7 +138,45 @@ pub struct Sim {
     /// Caster rolling-resistance force scale μ_c·m·g, N, and slip speed s₀.
     caster_force: f64,
     slip_speed: f64,
+    /// f64 master velocity of the chassis: centre of mass (world) and ω.
+    vel: [f64; 2],
+    omega: f64,
+    /// Free flight (see [`Sim::set_free_flight`]).
+    free: FreeFlight,
 }
+
+/// Substeps without rapier while no wall is within reach.
+///
+/// Away from walls rapier does nothing for the chassis but integrate the
+/// applied forces (semi-implicit Euler, no damping, no gravity), which is what
+/// [`Sim`] does with its f64 master state anyway — yet every substep that
+/// touches the body makes rapier treat it as user-modified and rebuild its
+/// solver caches (≈ 1.4× the cost of a bare step). So while the axle stays
+/// inside a disc whose distance to every wall exceeds the footprint radius by
+/// [`FREE_MARGIN`], the substep integrates v += h F/m, ω += h τ/I, x += h v,
+/// θ += h ω in f64 and skips rapier; rapier's body is brought up to date (pose
+/// and velocity) before the next substep it runs. Contacts only ever happen in
+/// rapier substeps, so collisions are unchanged.
+#[derive(Clone, Debug)]
+struct FreeFlight {
+    enabled: bool,
+    /// Safe disc for the axle: centre and radius, m.
+    zone: Option<([f64; 2], f64)>,
+    /// Rapier's body lags the f64 state (free substeps since the last rapier one).
+    stale: bool,
+    /// Rapier substeps run so far (the first builds the broad phase the zone query needs).
+    rapier_steps: u64,
+    /// Rapier substeps to wait before asking again for a zone after a failed query.
+    retry_in: u32,
+}
+
+/// Clearance, beyond the footprint radius, that a free substep keeps from every
+/// wall, m (rapier's contact prediction distance is 2 mm).
+pub const FREE_MARGIN: f64 = 0.05;
+/// How far the zone query looks for walls, m.
+const FREE_LOOKAHEAD: f64 = 2.0;
+/// Rapier substeps between zone queries while walls are close.
+const FREE_RETRY: u32 = 25;
 
 impl Sim {
     /// The robot at `s.task.start`, at rest, with default [`SimParams`].
@@ -205,7 +249,34 @@ impl Sim {
             contact: false,
             caster_force,
             slip_speed: sp.slip_speed,
+            vel: [0.0; 2],
+            omega: 0.0,
+            free: FreeFlight {
+                enabled: true,
+                zone: None,
+                stale: false,
+                rapier_steps: 0,
+                retry_in: 0,
+            },
         }
+    }
+
+    /// Skip rapier for substeps while no wall is within reach (default on; see
+    /// `FreeFlight`). Off: rapier steps every substep (for validation).
+    pub fn set_free_flight(&mut self, on: bool) {
+        self.free.enabled = on;
+        self.free.zone = None;
+    }
+
+    /// Substeps run through rapier so far (the rest were free flight).
+    pub fn rapier_substeps(&self) -> u64 {
+        self.free.rapier_steps
+    }
+
+    /// Velocity of the chassis at world point `p`, from the f64 master state.
+    fn point_velocity(&self, p: [f64; 2]) -> [f64; 2] {
+        let (rx, ry) = (p[0] - self.com[0], p[1] - self.com[1]);
+        [self.vel[0] - self.omega * ry, self.vel[1] + self.omega * rx]
     }
 
     /// Advance one control period with wheel-speed commands `[left, right]`, rad/s
@@ -255,17 +326,14 @@ impl Sim {
 
     /// World velocity of the axle centre (vx, vy) and ω.
     pub fn velocity(&self) -> [f64; 3] {
-        let rb = &self.phys.world.bodies[self.phys.robot];
-        let v = rb.velocity_at_point(rb.translation());
-        [v.x as f64, v.y as f64, rb.angvel() as f64]
+        let v = self.point_velocity(self.axle());
+        [v[0], v[1], self.omega]
     }
 
     /// Kinetic energy of chassis and wheels, J.
     pub fn kinetic_energy(&self) -> f64 {
-        let rb = &self.phys.world.bodies[self.phys.robot];
-        let v = rb.linvel();
-        let w = rb.angvel() as f64;
-        let vc2 = (v.x as f64).powi(2) + (v.y as f64).powi(2);
+        let w = self.omega;
+        let vc2 = self.vel[0].powi(2) + self.vel[1].powi(2);
         0.5 * self.robot.mass * vc2
             + 0.5 * self.robot.inertia * w * w
             + self
@@ -320,9 +388,7 @@ impl Sim {
         }
         let back = 0.7 * self.robot.radius;
         let p = [axle[0] - back * forward[0], axle[1] - back * forward[1]];
-        let v = self.phys.world.bodies[self.phys.robot]
-            .velocity_at_point(Vector::new(p[0] as f32, p[1] as f32));
-        let (vx, vy) = (v.x as f64, v.y as f64);
+        let [vx, vy] = self.point_velocity(p);
         let speed = vx.hypot(vy);
         if speed < 1e-9 {
             return None;
@@ -346,9 +412,7 @@ impl Sim {
             let side = if i == 0 { 1.0 } else { -1.0 };
             let l = side * self.robot.half_axle;
             let p = [pos[0] + l * el[0], pos[1] + l * el[1]];
-            let v = self.phys.world.bodies[self.phys.robot]
-                .velocity_at_point(Vector::new(p[0] as f32, p[1] as f32));
-            let v = [v.x as f64, v.y as f64];
+            let v = self.point_velocity(p);
             let v_long = v[0] * ef[0] + v[1] * ef[1];
             let v_lat = v[0] * el[0] + v[1] * el[1];
             let floor = self.field.sample(p[0], p[1], t);
@@ -384,10 +448,106 @@ impl Sim {
             forces[i] = (fw, p);
         }
         let caster = self.caster_drag(pos, ef);
+        let mut applied = [([0.0f64; 2], [0.0f64; 2]); 3];
+        applied[..2].copy_from_slice(&forces);
+        let n_applied = if let Some(c) = caster {
+            applied[2] = c;
+            3
+        } else {
+            2
+        };
+        let applied = &applied[..n_applied];
+        if self.free_substep(applied) {
+            return slippery;
+        }
+        self.rapier_substep(applied);
+        slippery
+    }
+
+    /// Try the substep without rapier (see `FreeFlight`); false when a wall may be
+    /// within reach, and then nothing changed.
+    fn free_substep(&mut self, applied: &[([f64; 2], [f64; 2])]) -> bool {
+        if !self.free.enabled || self.free.rapier_steps == 0 || self.contact {
+            return false;
+        }
+        let h = self.h;
+        let (mut fx, mut fy, mut tau) = (0.0, 0.0, 0.0);
+        for (f, p) in applied {
+            fx += f[0];
+            fy += f[1];
+            tau += (p[0] - self.com[0]) * f[1] - (p[1] - self.com[1]) * f[0];
+        }
+        let vel = [
+            self.vel[0] + h * fx / self.robot.mass,
+            self.vel[1] + h * fy / self.robot.mass,
+        ];
+        let omega = self.omega + h * tau / self.robot.inertia;
+        let com = [self.com[0] + h * vel[0], self.com[1] + h * vel[1]];
+        let theta = self.theta + h * omega;
+        let (s, c) = libm::sincos(theta);
+        let d = self.robot.com_offset;
+        let axle = [com[0] - d * c, com[1] - d * s];
+        let inside = |z: Option<([f64; 2], f64)>| {
+            z.is_some_and(|(o, r)| (axle[0] - o[0]).hypot(axle[1] - o[1]) <= r)
+        };
+        if !inside(self.free.zone) {
+            self.free.zone = None;
+            if self.free.retry_in > 0 {
+                self.free.retry_in -= 1;
+                return false;
+            }
+            self.free.zone = self.safe_zone(self.axle());
+            if !inside(self.free.zone) {
+                self.free.retry_in = FREE_RETRY;
+                return false;
+            }
+        }
+        self.vel = vel;
+        self.omega = omega;
+        self.com = com;
+        self.theta = theta;
+        self.free.stale = true;
+        true
+    }
+
+    /// A disc around `p` in which the footprint stays [`FREE_MARGIN`] clear of every wall.
+    fn safe_zone(&self, p: [f64; 2]) -> Option<([f64; 2], f64)> {
+        let q = Vector::new(p[0] as f32, p[1] as f32);
+        let clearance = match self.phys.world.project_point(
+            q,
+            FREE_LOOKAHEAD as f32,
+            true,
+            rapier2d::prelude::QueryFilter::only_fixed(),
+        ) {
+            None => FREE_LOOKAHEAD,
+            Some((_, proj)) if proj.is_inside => 0.0,
+            Some((_, proj)) => (proj.point - q).length() as f64,
+        };
+        let r = clearance - self.robot.radius - FREE_MARGIN;
+        (r > 0.0).then_some((p, r))
+    }
+
+    /// The substep through rapier: forces at their points, step, read back.
+    fn rapier_substep(&mut self, applied: &[([f64; 2], [f64; 2])]) {
+        let h = self.h;
         let rb = &mut self.phys.world.bodies[self.phys.robot];
+        if self.free.stale {
+            // Bring rapier's body up to the f64 state after free substeps.
+            let (s, c) = libm::sincos(self.theta);
+            let d = self.robot.com_offset;
+            let a = Vector::new((self.com[0] - d * c) as f32, (self.com[1] - d * s) as f32);
+            rb.set_position(
+                rapier2d::math::Pose::new(a, wrap_angle(self.theta) as f32),
+                false,
+            );
+            rb.set_linvel(Vector::new(self.vel[0] as f32, self.vel[1] as f32), true);
+            rb.set_angvel(self.omega as f32, true);
+            self.raw_theta = rb.rotation().angle() as f64;
+            self.free.stale = false;
+        }
         rb.reset_forces(true);
         rb.reset_torques(true);
-        for (f, p) in forces.into_iter().chain(caster) {
+        for (f, p) in applied {
             rb.add_force_at_point(
                 Vector::new(f[0] as f32, f[1] as f32),
                 Vector::new(p[0] as f32, p[1] as f32),
@@ -395,6 +555,7 @@ impl Sim {
             );
         }
         self.phys.step();
+        self.free.rapier_steps += 1;
         // rapier2d works in f32: at 10–30 m from the origin its position update x += h·v
         // rounds by up to ~1e-6 m per substep, systematically for a steady velocity (≈ 1 mm/s
         // of drift). So the chassis pose is kept in f64 here — centre of mass and heading
@@ -404,16 +565,18 @@ impl Sim {
         let contact = self.phys.in_contact();
         let rb = &mut self.phys.world.bodies[self.phys.robot];
         let raw = rb.rotation().angle() as f64;
+        let v = rb.linvel();
+        self.vel = [v.x as f64, v.y as f64];
+        self.omega = rb.angvel() as f64;
         if contact || self.contact {
             let c = rb.center_of_mass();
             self.com = [c.x as f64, c.y as f64];
             self.theta += wrap_angle(raw - self.raw_theta);
             self.raw_theta = raw;
         } else {
-            let v = rb.linvel();
-            self.com[0] += h * v.x as f64;
-            self.com[1] += h * v.y as f64;
-            self.theta += h * rb.angvel() as f64;
+            self.com[0] += h * self.vel[0];
+            self.com[1] += h * self.vel[1];
+            self.theta += h * self.omega;
             let (s, c) = libm::sincos(self.theta);
             let d = self.robot.com_offset;
             let a = Vector::new((self.com[0] - d * c) as f32, (self.com[1] - d * s) as f32);
@@ -422,6 +585,5 @@ impl Sim {
             self.raw_theta = rb.rotation().angle() as f64;
         }
         self.contact = contact;
-        slippery
     }
 }
