@@ -111,7 +111,9 @@ pub fn rolling_torque(p: &WheelParams, speed: f64) -> f64 {
 /// anisotropic: the rim of a wheel is ~10× lighter than the chassis sideways), where
 /// a = |s⁺|; the scalar a is found by false position (Illinois) on [0, |s_pred|].
 pub fn tyre_force(slip_pred: [f64; 2], inv_mass: [f64; 2], mu_n: f64, s0: f64, h: f64) -> [f64; 2] {
-    let mag = libm::hypot(slip_pred[0], slip_pred[1]);
+    // Slip speeds are far from overflow, so √(x² + y²) (exact IEEE, cheaper than hypot).
+    let norm = |v: [f64; 2]| (v[0] * v[0] + v[1] * v[1]).sqrt();
+    let mag = norm(slip_pred);
     if mag <= 0.0 || mu_n <= 0.0 {
         return [0.0; 2];
     }
@@ -131,7 +133,7 @@ pub fn tyre_force(slip_pred: [f64; 2], inv_mass: [f64; 2], mu_n: f64, s0: f64, h
     };
     let resid = |a: f64| {
         let e = end_slip(secant(a));
-        libm::hypot(e[0], e[1]) - a
+        norm(e) - a
     };
     let (mut lo, mut hi) = (0.0f64, mag);
     let (mut flo, mut fhi) = (resid(lo), resid(hi));
