@@ -191,43 +191,8 @@ impl Chunk {
     ///
     /// Three passes over the block (noise; propagate + prediction moments + log
     /// weights; weights + posterior moments), the last two over groups of
-    /// [`LANES`] particles with lane-wise sums, which the compiler vectorises.
-    ///
-    /// On x86-64 CPUs with AVX2 the same code is compiled a second time for
-    /// 256-bit vectors and chosen at run time. AVX2 without FMA performs the
-    /// same IEEE operations in the same order, so both give identical bits
-    /// (tested below).
+    /// [`LANES`] particles with lane-wise sums (independent dependency chains).
     pub fn step(
-        &mut self,
-        rng: &mut Stream,
-        m: &Motion,
-        lik: Option<&Likelihood>,
-        r: Pose,
-        log_norm: f64,
-    ) -> ChunkOut {
-        #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU supports AVX2 (checked just above).
-            return unsafe { self.step_avx2(rng, m, lik, r, log_norm) };
-        }
-        self.step_generic(rng, m, lik, r, log_norm)
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    fn step_avx2(
-        &mut self,
-        rng: &mut Stream,
-        m: &Motion,
-        lik: Option<&Likelihood>,
-        r: Pose,
-        log_norm: f64,
-    ) -> ChunkOut {
-        self.step_generic(rng, m, lik, r, log_norm)
-    }
-
-    #[inline(always)]
-    pub(crate) fn step_generic(
         &mut self,
         rng: &mut Stream,
         m: &Motion,
@@ -484,7 +449,7 @@ pub(crate) fn arc(
 /// Largest |a| for which [`arc_small`] (Taylor series) is used.
 pub(crate) const TAYLOR_MAX: f64 = 0.5;
 
-/// [`arc`] for |a| ≤ [`TAYLOR_MAX`]: branch-free, so groups of particles vectorise.
+/// [`arc`] for |a| ≤ [`TAYLOR_MAX`]: branch-free (no per-particle branch in the group loop).
 #[inline(always)]
 pub(crate) fn arc_small(
     x: f64,
@@ -543,41 +508,6 @@ mod tests {
             );
             assert!(wrap_angle(t - want.theta).abs() < 1e-13);
             assert!((s - t.sin()).abs() < 1e-13 && (c - t.cos()).abs() < 1e-13);
-        }
-    }
-}
-
-#[cfg(test)]
-mod dispatch_tests {
-    use super::*;
-    use rand::SeedableRng;
-
-    /// The run-time dispatched kernel (AVX2 where available) and the generic
-    /// one give the same bits, with and without a measurement.
-    #[test]
-    fn vector_and_generic_kernels_agree_bit_for_bit() {
-        let mut a = Chunk::new(1003);
-        let mut rng = Stream::seed_from_u64(3);
-        a.sample_gaussian(&mut rng, Pose::new(1.0, 2.0, 3.0), [0.1, 0.2, 0.3], 1003);
-        let mut b = a.clone();
-        let m = Motion {
-            u: [9.0, 11.0],
-            sigma: 2.0,
-            half_r_dt: 0.0025,
-            rot_dt: 0.0167,
-        };
-        let lik = Likelihood {
-            z: Pose::new(1.1, 2.0, 3.1),
-            q: [400.0, 10.0, 0.0, 300.0, 0.0, 50.0],
-        };
-        let r = Pose::new(1.0, 2.0, 3.0);
-        for l in [Some(&lik), None, Some(&lik)] {
-            let oa = a.step(&mut Stream::seed_from_u64(9), &m, l, r, 6.9);
-            let ob = b.step_generic(&mut Stream::seed_from_u64(9), &m, l, r, 6.9);
-            assert_eq!(format!("{oa:?}"), format!("{ob:?}"));
-            for (va, vb) in [(&a.x, &b.x), (&a.th, &b.th), (&a.c, &b.c), (&a.e, &b.e)] {
-                assert!(va.iter().zip(vb).all(|(p, q)| p.to_bits() == q.to_bits()));
-            }
         }
     }
 }

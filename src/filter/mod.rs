@@ -68,9 +68,7 @@
 //! the per-particle values do not depend on the platform's `exp`; a few
 //! per-step scalars still use std's `ln`/`exp`). Outputs are bit-identical for
 //! a seed and any thread count. The wheel noise comes from a ziggurat that draws two normals per
-//! 64-bit random number. The block kernel is compiled twice (generic and
-//! AVX2 without FMA, same operations in the same order, so the same bits) and
-//! chosen at run time. Non-finite inputs never reach the particles: a non-finite wheel speed is
+//! 64-bit random number. Non-finite inputs never reach the particles: a non-finite wheel speed is
 //! taken as 0 rad/s and a non-finite measurement as no measurement.
 
 mod chunk;

@@ -105,7 +105,7 @@ impl Moments {
 }
 
 /// Lanes of [`Moments`] accumulated side by side (particle i into lane i mod
-/// [`LANES`]), so the per-particle sums vectorise; [`Lanes::reduce`] adds the
+/// [`LANES`]), so the per-particle sums form independent chains; [`Lanes::reduce`] adds the
 /// lanes in a fixed order, so results do not depend on the hardware.
 pub(crate) const LANES: usize = 4;
 

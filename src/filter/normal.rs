@@ -14,7 +14,7 @@
 //!
 //! [`exp_nonpos`] is a Cody–Waite reduction plus a degree-13 Taylor polynomial
 //! (|error| < 2 ulp on [−708, 0]) written with plain IEEE arithmetic: the
-//! compiler vectorises it, and unlike the platform's `exp` its values are the
+//! loop has no table look-ups, and unlike the platform's `exp` its values are the
 //! same on every machine.
 
 use crate::rng::Stream;
@@ -108,7 +108,7 @@ fn slow(t: &Tables, i: usize, u: f64, x: f64, rng: &mut Stream) -> f64 {
     from_bits(t, bits as u32, rng)
 }
 
-/// e^x for x ≤ 0 (0 below −708, including −∞); value-stable and vectorisable.
+/// e^x for x ≤ 0 (0 below −708, including −∞); value-stable across platforms.
 #[inline(always)]
 pub(crate) fn exp_nonpos(x: f64) -> f64 {
     const LOG2E: f64 = std::f64::consts::LOG2_E;
