@@ -803,7 +803,7 @@ fn usage_errors_and_job_cap() {
         let stderr = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(2), "{extra:?}: {stderr}");
         assert!(
-            stderr.contains("sweep merge takes shard folders"),
+            stderr.contains("sweep merge takes only shard folders"),
             "{stderr}"
         );
     }

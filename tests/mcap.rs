@@ -322,7 +322,9 @@ fn fault_run_log_has_foxglove_channels_counts_and_events() {
         .iter()
         .map(|(_, v)| v["name"].as_str().unwrap())
         .collect();
-    assert_eq!(names, ["detected", "halted"], "{events:?}");
+    // After the halt the filter may re-lock onto the camera.
+    assert_eq!(names[..2], ["detected", "halted"], "{events:?}");
+    assert!(names[2..].iter().all(|n| *n == "relocked"), "{events:?}");
     assert_eq!(events[0].0, ns(det.time_s));
     assert_eq!(events[0].1["level"], 4);
     assert!(

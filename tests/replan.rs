@@ -68,7 +68,10 @@ fn replanning_routes_around_the_ice_and_reaches_the_goal() {
 fn halting_stops_at_the_first_detection() {
     let dir = tempfile::tempdir().unwrap();
     let s = run(dir.path(), "halt");
-    assert_eq!(kinds(&s), ["detected", "halted"]);
+    // After the halt the filter may re-lock onto the camera; nothing else happens.
+    let k = kinds(&s);
+    assert_eq!(k[..2], ["detected", "halted"], "{k:?}");
+    assert!(k[2..].iter().all(|e| e == "relocked"), "{k:?}");
     assert_eq!(s["goal_reached"], false);
     assert_eq!(s["halted"], true);
     assert_eq!(s["replans"], 0);

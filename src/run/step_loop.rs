@@ -228,7 +228,7 @@ impl<'a> Stages<'a> {
             measured,
             verdict: verdict.as_ref(),
         });
-        if fs.recovered {
+        if fs.recovered || fs.relocked {
             self.events.push(Event {
                 step: k,
                 t: st.t,
