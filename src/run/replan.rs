@@ -47,7 +47,18 @@ impl RoutePlanner for WorldPlanner<'_> {
                 radius: c.radius + footprint,
             })
             .collect();
-        let exit = way_out(&walls, from, &grown, back)?;
+        let Ok(exit) = way_out(&walls, from, &grown, back) else {
+            // Hemmed in by walls with the full clearance: the planner's own way out
+            // (the bare robot disc, further afield) leads the route instead.
+            let plan = self
+                .planner
+                .replan([from.x, from.y], avoid)
+                .map_err(|e| e.to_string())?;
+            return Ok(Route {
+                exit: None,
+                path: plan.path,
+            });
+        };
         let start = exit.as_ref().map_or([from.x, from.y], |e| e[e.len() - 1]);
         let plan = self
             .planner

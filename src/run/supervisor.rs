@@ -31,7 +31,7 @@ use crate::plan::Trajectory;
 use crate::scenario::{OnFault, Scenario};
 
 /// Zones learned in one run before the robot gives up.
-pub const MAX_REPLANS: usize = 5;
+pub const MAX_REPLANS: usize = 8;
 /// The robot counts as still when the camera sees it move less than this per step, m.
 const STILL_M: f64 = 0.002;
 /// Consecutive still steps before diagnosing.
@@ -326,7 +326,10 @@ impl<P: RoutePlanner> Supervisor<P> {
             d.events
                 .push(event(EventKind::Diagnosed, format!("{}{guess}", v.what)));
         }
-        let Some(v) = r.verdict.filter(|v| v.exogenous) else {
+        // Only a settled diagnosis of a hardware fault stops the robot: an unsettled
+        // guess (the robot came to rest before the evidence was in) may well be the floor
+        // it just slipped on, and planning around the place is then worth a try.
+        let Some(v) = r.verdict.filter(|v| v.exogenous || !v.settled) else {
             let why = r
                 .verdict
                 .map_or("no diagnosis: stopping to be safe".to_string(), |v| {

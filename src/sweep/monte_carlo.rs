@@ -639,7 +639,10 @@ pub fn sweep_command(scenario: &Path, o: SweepOptions) -> u8 {
         return 1;
     };
     let world = match validate::validate(&ls) {
-        Ok((w, _)) => w,
+        Ok((w, report)) => {
+            validate::print_warnings(&report.warnings);
+            w
+        }
         Err(errors) => {
             for e in errors {
                 eprintln!("error: {e}");

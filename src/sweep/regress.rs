@@ -133,7 +133,10 @@ fn join(errors: &[ConfigError]) -> String {
 
 fn run_loaded(ls: &LoadedScenario) -> (Outcome, String) {
     let world = match validate::validate(ls) {
-        Ok((w, _)) => w,
+        Ok((w, report)) => {
+            validate::print_warnings(&report.warnings);
+            w
+        }
         Err(errors) => {
             return match missing_shared(&errors) {
                 Some(why) => (Outcome::Skipped(why), String::new()),

@@ -353,6 +353,21 @@ pub struct GroupStats {
     pub latency_steps: Dist,
     pub latency_observable_steps: Dist,
     pub mean_nominal_error_m: Option<f64>,
+    /// The whole loop: runs that reached the goal, over all runs and over the runs
+    /// where a route around the drawn `[sweep] zones` existed.
+    #[serde(default)]
+    pub goal_reached: usize,
+    #[serde(default)]
+    pub goal_reached_rate: Option<f64>,
+    #[serde(default)]
+    pub route_around: usize,
+    #[serde(default)]
+    pub goal_reached_rate_route_around: Option<f64>,
+    /// Runs with any wall contact, and routes replanned in all.
+    #[serde(default)]
+    pub runs_with_collisions: usize,
+    #[serde(default)]
+    pub replans: usize,
 }
 
 fn ratio(a: usize, b: usize) -> Option<f64> {
@@ -377,6 +392,10 @@ impl GroupStats {
             .filter_map(|r| r.latency_observable)
             .map(|l| l as f64)
             .collect();
+        let around: Vec<&&RunRecord> = recs
+            .iter()
+            .filter(|r| r.route_around == Some(true))
+            .collect();
         GroupStats {
             runs: recs.len(),
             with_onset,
@@ -395,6 +414,15 @@ impl GroupStats {
             latency_observable_steps: Dist::of(&lat_o),
             mean_nominal_error_m: (!recs.is_empty())
                 .then(|| recs.iter().map(|r| r.mean_error).sum::<f64>() / recs.len() as f64),
+            goal_reached: recs.iter().filter(|r| r.goal_reached).count(),
+            goal_reached_rate: ratio(recs.iter().filter(|r| r.goal_reached).count(), recs.len()),
+            route_around: around.len(),
+            goal_reached_rate_route_around: ratio(
+                around.iter().filter(|r| r.goal_reached).count(),
+                around.len(),
+            ),
+            runs_with_collisions: recs.iter().filter(|r| r.collisions > 0).count(),
+            replans: recs.iter().map(|r| r.replans).sum(),
         }
     }
 }
@@ -551,6 +579,16 @@ impl SweepSummary {
             self.meta.scenario, self.meta.seed, self.meta.detector, self.meta.shard, self.runs
         );
         let mut line = |name: &str, g: &GroupStats| {
+            if g.route_around > 0 || g.replans > 0 {
+                s += &format!(
+                    "  {name:<9} goal reached {:>8} (where a route around existed: {:>8} of {}), runs with collisions {}, replans {}\n",
+                    pct(g.goal_reached_rate),
+                    pct(g.goal_reached_rate_route_around),
+                    g.route_around,
+                    g.runs_with_collisions,
+                    g.replans
+                );
+            }
             s += &format!(
                 "  {name:<9} runs {:>5}  onset {:>5}  detected {:>8}  false alarms {:>8}  missed {:>8}  latency median {:>5} (p95 {:>5}) steps, after observable {:>5}\n",
                 g.runs,

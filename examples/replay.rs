@@ -1,0 +1,38 @@
+//! Replay runs of a sweep with their drawn faults and zones and print what happened.
+//! `cargo run --release --example replay -- SCENARIO POINT RUN [RUN…]`
+//! (POINT: the `[sweep.grid]` point number, 0 without a grid; RUN: the run within it).
+
+use slipwatch::run::{LoopOptions, simulate};
+use slipwatch::scenario::validate;
+use slipwatch::sweep::{grid, monte_carlo, zones};
+
+fn main() {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let ls = validate::load(std::path::Path::new(&args[0])).expect("scenario loads");
+    let (world, _) = validate::validate(&ls).expect("scenario validates");
+    let points = grid::points(&ls, &world).expect("grid points");
+    let point = &points[args[1].parse::<usize>().unwrap()];
+    for r in &args[2..] {
+        let r: u64 = r.parse().unwrap();
+        let s = monte_carlo::run_scenario(&point.scenario.scenario, r);
+        let mut w = point.world.clone();
+        if let Some(d) = &s.sweep.zones {
+            let path = slipwatch::plan::plan(&s, &w)
+                .map(|p| p.path)
+                .unwrap_or_default();
+            let z = zones::draw(&s, &w, d, &path, s.seed);
+            for z in &z {
+                println!("  zone {:?} μ {:.3}", z.geometry, z.friction);
+            }
+            w = zones::with_zones(&w, &z);
+        }
+        let data = simulate(&s, &w, &LoopOptions::default()).expect("run");
+        println!("run {r}:\n{}", data.summary.text());
+        for row in data.rows.iter().filter(|row| row.in_contact) {
+            println!(
+                "  wall contact at step {} ({:.1} s), true ({:.2}, {:.2}), estimate ({:.2}, {:.2})",
+                row.step, row.t, row.true_pose[0], row.true_pose[1], row.est[0], row.est[1]
+            );
+        }
+    }
+}
