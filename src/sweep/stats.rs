@@ -1021,7 +1021,7 @@ mod tests {
             max_score_fault: Some(40.0),
             error: None,
             grid: Vec::new(),
-            goal_reached: i % 2 == 0,
+            goal_reached: i.is_multiple_of(2),
             collisions: i,
             replans: 1,
             route_around: (i > 0).then_some(i == 1),
