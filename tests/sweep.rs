@@ -126,11 +126,12 @@ fn merge_refuses_shards_of_different_scenarios_and_names_the_keys() {
 #[test]
 fn failed_runs_count_apart_and_fail_the_sweep() {
     let dir = tempfile::tempdir().unwrap();
-    // So few roadmap samples that most runs find no path.
+    // So few roadmap samples (2, grown to at most 16 when start and goal stay apart)
+    // that about half the runs find no path.
     let sc = scenario_file(
         dir.path(),
         "s.toml",
-        &[("samples = 500", "samples = 12")],
+        &[("samples = 500", "samples = 2")],
         "",
     );
     let out = dir.path().join("out");
