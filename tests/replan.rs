@@ -14,9 +14,14 @@ fn run(dir: &Path, policy: &str) -> Value {
          [[floor.zone]]\nname = \"ice\"\nshape = \"rect\"\nmin = [6.0, 0.5]\nmax = [8.0, 3.5]\nfriction = 0.02\n\n\
          [detector]\nkind = \"cusum\"\non_fault = \"{policy}\"\n"
     );
-    let sc = dir.join(format!("{policy}.toml"));
+    run_text(dir, policy, &text)
+}
+
+/// Run scenario `text` (as `name.toml` in `dir`) through the CLI; its summary.json.
+fn run_text(dir: &Path, name: &str, text: &str) -> Value {
+    let sc = dir.join(format!("{name}.toml"));
     std::fs::write(&sc, text).unwrap();
-    let out = dir.join(policy);
+    let out = dir.join(name);
     let o = Command::new(env!("CARGO_BIN_EXE_slipwatch"))
         .arg("run")
         .arg(&sc)
@@ -88,20 +93,7 @@ fn an_endogenous_fault_stops_the_robot_and_says_why() {
          [[fault]]\nkind = \"actuator\"\nwheel = \"left\"\nstart = 8.0\nduration = 30.0\ntorque_gain = 0.1\n\n\
          [detector]\nkind = \"cusum\"\non_fault = \"replan\"\n"
     );
-    let sc = dir.path().join("motor.toml");
-    std::fs::write(&sc, text).unwrap();
-    let out = dir.path().join("out");
-    let o = Command::new(env!("CARGO_BIN_EXE_slipwatch"))
-        .arg("run")
-        .arg(&sc)
-        .arg("-o")
-        .arg(&out)
-        .args(["--frames", "none"])
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let s: Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let s = run_text(dir.path(), "motor", &text);
     let k = kinds(&s);
     assert_eq!(k, ["detected", "diagnosed", "halted"], "{:#}", s["events"]);
     assert_eq!(s["detection"]["diagnosis"]["kind"], "actuator");
