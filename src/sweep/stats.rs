@@ -14,6 +14,8 @@ use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::Path;
 
+/// The estimate counts as recovered after a fault within this distance of the truth, m.
+const RECOVERED_M: f64 = 0.01;
 /// A detection this long after the fault window still counts (DESIGN.md), s.
 const GRACE_S: f64 = 2.0;
 
@@ -52,6 +54,9 @@ pub struct RunRecord {
     pub replans: usize,
     /// With `[sweep] zones`: whether a route around the drawn zones existed.
     pub route_around: Option<bool>,
+    /// Steps after the first fault window ended until the estimate was back within 1 cm
+    /// of the truth (`None`: no window ended, or it never came back).
+    pub recovery_steps: Option<usize>,
 }
 
 /// The fixed columns of `runs.csv`; grid key columns follow.
@@ -78,6 +83,7 @@ pub const CSV_COLUMNS: &[&str] = &[
     "collisions",
     "replans",
     "route_around",
+    "recovery_steps",
     "status",
     "error",
 ];
@@ -134,6 +140,7 @@ impl RunRecord {
             collisions: 0,
             replans: 0,
             route_around: None,
+            recovery_steps: None,
         }
     }
 
@@ -161,6 +168,12 @@ impl RunRecord {
         self.goal_reached = s.goal_reached;
         self.collisions = s.collisions;
         self.replans = s.replans;
+        self.recovery_steps = s.fault_end_step.and_then(|end| {
+            d.rows
+                .iter()
+                .find(|r| r.step > end && r.error < RECOVERED_M)
+                .map(|r| r.step - end)
+        });
         self.mean_error = s.error.mean_nominal_m;
         let nominal_end = s.fault_onset_step.map_or(d.rows.len(), |k| k - 1);
         self.max_score_nominal = d.rows[..nominal_end.min(d.rows.len())]
@@ -216,6 +229,7 @@ impl RunRecord {
             self.collisions.to_string(),
             self.replans.to_string(),
             o(&self.route_around.map(u8::from)),
+            o(&self.recovery_steps),
             if self.failed() { "failed" } else { "ok" }.to_string(),
             err,
         ];
@@ -291,6 +305,7 @@ pub fn parse_csv(text: &str) -> Result<(Vec<String>, Vec<RunRecord>), String> {
             collisions: req(f("collisions"), n, "collisions")?,
             replans: req(f("replans"), n, "replans")?,
             route_around: opt::<u8>(f("route_around"), n, "route_around")?.map(|v| v != 0),
+            recovery_steps: opt(f("recovery_steps"), n, "recovery_steps")?,
             error: (status == "failed").then(|| f("error").to_string()),
             grid: (CSV_COLUMNS.len()..header.len())
                 .map(|i| rec[i].to_string())
@@ -1025,6 +1040,7 @@ mod tests {
             collisions: i,
             replans: 1,
             route_around: (i > 0).then_some(i == 1),
+            recovery_steps: (i > 0).then_some(3),
         }
     }
 
