@@ -13,7 +13,7 @@ use super::supervisor::{Circle, Route, RoutePlanner};
 use crate::model::Pose;
 use crate::plan::{self, collision::Collider};
 use crate::scenario::Scenario;
-use crate::world::{World, Zone, ZoneGeometry};
+use crate::world::{World, Zone};
 
 /// How far past a zone's edge the way out ends, m.
 const EXIT_MARGIN: f64 = 0.05;
@@ -153,23 +153,7 @@ fn exit_distance(from: [f64; 2], dir: [f64; 2], zones: &[Circle], reach: f64) ->
 
 /// A learned circle as a planner keep-out zone.
 pub(crate) fn keep_out(k: usize, c: &Circle) -> Zone {
-    let r = c.radius;
-    Zone {
-        name: format!("learned {k}"),
-        friction: 0.0,
-        geometry: ZoneGeometry::Circle {
-            center: c.center,
-            radius: r,
-        },
-        active: None,
-        incline: None,
-        bbox: [
-            c.center[0] - r,
-            c.center[1] - r,
-            c.center[0] + r,
-            c.center[1] + r,
-        ],
-    }
+    Zone::circle(format!("learned {k}"), c.center, c.radius, 0.0)
 }
 
 #[cfg(test)]

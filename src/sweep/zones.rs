@@ -11,7 +11,7 @@
 use crate::plan;
 use crate::rng;
 use crate::scenario::{Scenario, ZoneDraw};
-use crate::world::{FrictionField, World, Zone, ZoneGeometry};
+use crate::world::{FrictionField, World, Zone};
 use rand::RngExt;
 
 /// Draws tried per zone before it is left out (start and goal too close everywhere).
@@ -51,7 +51,12 @@ pub fn draw(s: &Scenario, world: &World, d: &ZoneDraw, path: &[[f64; 2]], seed: 
             (free && off_ends).then_some(c)
         });
         if let Some(center) = center {
-            zones.push(circle(format!("sweep zone {k}"), center, radius, friction));
+            zones.push(Zone::circle(
+                format!("sweep zone {k}"),
+                center,
+                radius,
+                friction,
+            ));
         }
     }
     zones
@@ -71,22 +76,6 @@ pub fn route_around(s: &Scenario, world: &World, zones: &[Zone]) -> bool {
     let mut w = world.clone();
     w.avoid.extend_from_slice(zones);
     plan::plan(s, &w).is_ok()
-}
-
-fn circle(name: String, center: [f64; 2], radius: f64, friction: f64) -> Zone {
-    Zone {
-        name,
-        friction,
-        geometry: ZoneGeometry::Circle { center, radius },
-        active: None,
-        incline: None,
-        bbox: [
-            center[0] - radius,
-            center[1] - radius,
-            center[0] + radius,
-            center[1] + radius,
-        ],
-    }
 }
 
 /// The point at arc length `at` along `path`.

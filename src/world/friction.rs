@@ -89,6 +89,23 @@ pub struct Zone {
 }
 
 impl Zone {
+    /// An always-active, flat circular zone of friction `mu`.
+    pub fn circle(name: String, center: [f64; 2], radius: f64, mu: f64) -> Zone {
+        Zone {
+            name,
+            friction: mu,
+            geometry: ZoneGeometry::Circle { center, radius },
+            active: None,
+            incline: None,
+            bbox: [
+                center[0] - radius,
+                center[1] - radius,
+                center[0] + radius,
+                center[1] + radius,
+            ],
+        }
+    }
+
     pub fn is_active(&self, t: f64) -> bool {
         self.active.is_none_or(|[a, b]| t >= a && t < b)
     }
