@@ -262,7 +262,7 @@ mod tests {
 
     #[test]
     fn temp_names_are_unique_per_write() {
-        let p = Path::new("/x/runs.csv");
+        let p = Path::new("out/runs.csv");
         assert_ne!(temp_name(p), temp_name(p));
         assert!(is_temp_name(
             &temp_name(p).file_name().unwrap().to_string_lossy()

@@ -4,6 +4,7 @@
 
 use super::stats::{GroupStats, RunRecord, SweepSummary};
 use crate::run::{io, plots::register_font};
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use std::path::Path;
 
@@ -35,6 +36,39 @@ fn marginal(s: &SweepSummary, recs: &[RunRecord], k: usize) -> Vec<(String, Grou
 }
 
 /// Draw `grid.png` for the grid of `s` from its records.
+type Chart<'a, 'b> =
+    ChartContext<'a, BitMapBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+/// One statistic of every grid value as a labelled line with dots (x = value index).
+fn series(
+    c: &mut Chart,
+    m: &[(String, GroupStats)],
+    name: &str,
+    color: RGBAColor,
+    get: fn(&GroupStats) -> Option<f64>,
+) -> std::io::Result<()> {
+    let pts: Vec<(f64, f64)> = m
+        .iter()
+        .enumerate()
+        .filter_map(|(i, (_, g))| get(g).map(|v| (i as f64, v)))
+        .collect();
+    c.draw_series(LineSeries::new(pts.clone(), color.stroke_width(2)))
+        .map_err(err)?
+        .label(name)
+        .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], color));
+    c.draw_series(pts.iter().map(|&p| Circle::new(p, 4, color.filled())))
+        .map_err(err)?;
+    Ok(())
+}
+
+fn legend<'a, 'b: 'a>(c: &mut Chart<'a, 'b>) -> std::io::Result<()> {
+    c.configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()
+        .map_err(err)
+}
+
 pub fn grid_png(path: &Path, s: &SweepSummary, recs: &[RunRecord]) -> std::io::Result<()> {
     register_font();
     let keys = &s.meta.grid;
@@ -78,28 +112,16 @@ pub fn grid_png(path: &Path, s: &SweepSummary, recs: &[RunRecord]) -> std::io::R
             for (name, color, get) in [
                 (
                     "detection rate",
-                    BLUE,
+                    BLUE.to_rgba(),
                     (|g: &GroupStats| g.detection_rate) as fn(&GroupStats) -> Option<f64>,
                 ),
-                ("false-alarm rate", RED, |g: &GroupStats| g.false_alarm_rate),
+                ("false-alarm rate", RED.to_rgba(), |g: &GroupStats| {
+                    g.false_alarm_rate
+                }),
             ] {
-                let pts: Vec<(f64, f64)> = m
-                    .iter()
-                    .enumerate()
-                    .filter_map(|(i, (_, g))| get(g).map(|v| (i as f64, v)))
-                    .collect();
-                c.draw_series(LineSeries::new(pts.clone(), color.stroke_width(2)))
-                    .map_err(err)?
-                    .label(name)
-                    .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], color));
-                c.draw_series(pts.iter().map(|&p| Circle::new(p, 4, color.filled())))
-                    .map_err(err)?;
+                series(&mut c, &m, name, color, get)?;
             }
-            c.configure_series_labels()
-                .background_style(WHITE.mix(0.8))
-                .border_style(BLACK)
-                .draw()
-                .map_err(err)?;
+            legend(&mut c)?;
             // Latency.
             let ymax = m
                 .iter()
@@ -130,23 +152,9 @@ pub fn grid_png(path: &Path, s: &SweepSummary, recs: &[RunRecord]) -> std::io::R
                     g.latency_steps.p95
                 }),
             ] {
-                let pts: Vec<(f64, f64)> = m
-                    .iter()
-                    .enumerate()
-                    .filter_map(|(i, (_, g))| get(g).map(|v| (i as f64, v)))
-                    .collect();
-                c.draw_series(LineSeries::new(pts.clone(), color.stroke_width(2)))
-                    .map_err(err)?
-                    .label(name)
-                    .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], color));
-                c.draw_series(pts.iter().map(|&p| Circle::new(p, 4, color.filled())))
-                    .map_err(err)?;
+                series(&mut c, &m, name, color, get)?;
             }
-            c.configure_series_labels()
-                .background_style(WHITE.mix(0.8))
-                .border_style(BLACK)
-                .draw()
-                .map_err(err)?;
+            legend(&mut c)?;
         }
         root.present().map_err(err)?;
     }
