@@ -29,12 +29,14 @@ pub struct LearnedZone {
 }
 
 /// The zone learned from a detection at step `detection` (1-based), if any.
-/// `robot_radius` widens the zone so that the footprint, not only the centre, avoids it.
+/// The zone is floor, not footprint: it covers where the wheels touched (the centre's
+/// path widened by `half_axle`), and a planner that avoids it adds its own footprint
+/// (`robot.radius + planner.clearance`), so the robot's size is not counted twice.
 pub fn learn(
     rows: &[TraceRow],
     detection: usize,
     dt: f64,
-    robot_radius: f64,
+    half_axle: f64,
     class: Option<String>,
 ) -> Option<LearnedZone> {
     let end = detection.min(rows.len());
@@ -71,7 +73,7 @@ pub fn learn(
         .fold(0.0, f64::max);
     Some(LearnedZone {
         center,
-        radius: spread + robot_radius + MARGIN,
+        radius: spread + half_axle + MARGIN,
         friction: (accel / G).max(0.01),
         detected_s: detection as f64 * dt,
         class,

@@ -688,7 +688,7 @@ pub fn write_outputs(
         &plan::render_roadmap(world, &data.plan, s),
     )?;
     let learned = sm.detection.as_ref().and_then(|d| {
-        super::learn::learn(&data.rows, d.step, s.dt, s.robot.radius, d.class.clone())
+        super::learn::learn(&data.rows, d.step, s.dt, s.robot.half_axle, d.class.clone())
     });
     if let Some(z) = learned {
         let text = super::learn::zone_file(&s.name, &world.avoid, &[z]);

@@ -27,6 +27,7 @@ use super::grid::{self, GridPoint};
 use super::stats::{self, RunRecord, SweepMeta};
 use crate::rng;
 use crate::run::{LoopOptions, io, simulate};
+use crate::scenario::validate::{Budget, MAX_MEMORY, bytes};
 use crate::scenario::{
     FaultKind, FaultSpec, LoadedScenario, Scenario, TimeSpec, WheelSel, validate,
 };
@@ -358,6 +359,28 @@ fn resume_state(out: &Path, meta: &SweepMeta, indices: &[u64]) -> Result<Resumed
     Ok(Resumed::Partial(recs))
 }
 
+/// `jobs`, lowered (with a warning) so that the runs under way together stay within the
+/// one-run memory limit of `check`: a sweep of 3 GiB runs must not run four at once.
+fn jobs_within_memory(points: &[GridPoint], jobs: usize) -> usize {
+    let per_run = points
+        .iter()
+        .map(|p| {
+            let cells = (p.world.grid.width * p.world.grid.height) as f64;
+            Budget::of(&p.scenario.scenario, cells).memory_bytes
+        })
+        .fold(0.0, f64::max);
+    let fit = ((MAX_MEMORY / per_run).floor() as usize).max(1);
+    if jobs > fit {
+        eprintln!(
+            "warning: --jobs {jobs} lowered to {fit}: each run needs about {} and the runs under way together may use at most {}",
+            bytes(per_run),
+            bytes(MAX_MEMORY)
+        );
+        return fit;
+    }
+    jobs
+}
+
 /// Run a sweep and write `runs.csv`, `summary.json`, `latency.png`, `roc.png`
 /// (and `grid.csv`, `grid.png` for a grid).
 pub fn sweep(
@@ -426,6 +449,7 @@ pub fn sweep(
         .jobs
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
         .max(1);
+    let jobs = jobs_within_memory(&points, jobs);
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(jobs)
         .build()
@@ -684,5 +708,36 @@ pub fn merge_command(dirs: &[PathBuf], out: &Path) -> u8 {
             eprintln!("error: {e}");
             1
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn points_with(particles: usize, duration: f64) -> Vec<GridPoint> {
+        let mut ls = LoadedScenario::embedded_default();
+        ls.scenario.filter.particles = particles;
+        ls.scenario.duration = duration;
+        let world = World::build(&ls).unwrap();
+        grid::points(&ls, &world).unwrap()
+    }
+
+    #[test]
+    fn parallel_runs_share_the_one_run_memory_limit() {
+        // The default run needs a few MB: every requested job runs.
+        assert_eq!(jobs_within_memory(&points_with(1000, 60.0), 8), 8);
+        // 10⁶ particles over 10⁶ steps: ~0.7 GB a run, so at most 6 at once in 4 GiB.
+        let big = points_with(1_000_000, 100_000.0);
+        let per_run = Budget::of(&big[0].scenario.scenario, 0.0).memory_bytes;
+        let fit = jobs_within_memory(&big, 8);
+        assert!((1..8).contains(&fit), "{fit}");
+        assert!(
+            fit as f64 * per_run <= MAX_MEMORY,
+            "{fit} × {}",
+            bytes(per_run)
+        );
+        assert!((fit + 1) as f64 * per_run > MAX_MEMORY * 0.95);
+        assert_eq!(jobs_within_memory(&big, 1), 1);
     }
 }

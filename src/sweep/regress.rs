@@ -11,6 +11,8 @@
 use super::expect::{self, Failure};
 use crate::run::{LoopOptions, simulate};
 use crate::scenario::{ConfigError, LoadedScenario, validate};
+use quick_xml::Writer;
+use quick_xml::events::{BytesDecl, Event};
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -188,67 +190,84 @@ pub fn run_all(files: &[PathBuf], jobs: Option<usize>) -> Vec<CaseResult> {
     }
 }
 
-fn xml_escape(s: &str) -> String {
-    s.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
-        .replace('"', "&quot;")
+/// XML 1.0 cannot carry most control characters, even escaped: replace them.
+fn xml_text(s: &str) -> String {
+    s.chars()
+        .map(|c| match c {
+            '\t' | '\n' | '\r' => c,
+            c if c.is_control() => '\u{fffd}',
+            c => c,
+        })
+        .collect()
 }
 
-/// JUnit XML for CI systems.
+/// JUnit XML for CI systems, written by quick-xml (which escapes the attributes).
 pub fn junit(results: &[CaseResult]) -> String {
-    let failures = results
-        .iter()
-        .filter(|r| matches!(r.outcome, Outcome::Fail(_)))
-        .count();
-    let errors = results
-        .iter()
-        .filter(|r| matches!(r.outcome, Outcome::Error(_)))
-        .count();
-    let skipped = results
-        .iter()
-        .filter(|r| matches!(r.outcome, Outcome::Skipped(_)))
-        .count();
+    let count = |f: fn(&Outcome) -> bool| results.iter().filter(|r| f(&r.outcome)).count();
+    let failures = count(|o| matches!(o, Outcome::Fail(_)));
+    let errors = count(|o| matches!(o, Outcome::Error(_)));
+    let skipped = count(|o| matches!(o, Outcome::Skipped(_)));
     let total: f64 = results.iter().map(|r| r.seconds).sum();
-    let mut x = format!(
-        "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<testsuite name=\"slipwatch\" tests=\"{}\" failures=\"{failures}\" errors=\"{errors}\" skipped=\"{skipped}\" time=\"{total:.3}\">\n",
-        results.len()
-    );
-    for r in results {
-        x += &format!(
-            "  <testcase classname=\"slipwatch.scenario\" name=\"{}\" file=\"{}\" time=\"{:.3}\"",
-            xml_escape(&r.name),
-            xml_escape(&r.file.display().to_string()),
-            r.seconds
-        );
-        match &r.outcome {
-            Outcome::Pass => x += "/>\n",
-            Outcome::Fail(f) => {
-                let msg = f
-                    .iter()
-                    .map(ToString::to_string)
-                    .collect::<Vec<_>>()
-                    .join("; ");
-                x += &format!(
-                    ">\n    <failure message=\"{}\"/>\n  </testcase>\n",
-                    xml_escape(&msg)
-                );
-            }
-            Outcome::Error(e) => {
-                x += &format!(
-                    ">\n    <error message=\"{}\"/>\n  </testcase>\n",
-                    xml_escape(e)
-                )
-            }
-            Outcome::Skipped(w) => {
-                x += &format!(
-                    ">\n    <skipped message=\"{}\"/>\n  </testcase>\n",
-                    xml_escape(w)
-                )
-            }
-        }
-    }
-    x + "</testsuite>\n"
+    let counts = [
+        results.len().to_string(),
+        failures.to_string(),
+        errors.to_string(),
+        skipped.to_string(),
+        format!("{total:.3}"),
+    ];
+    let mut w = Writer::new_with_indent(Vec::new(), b' ', 2);
+    let written = w
+        .write_event(Event::Decl(BytesDecl::new("1.0", Some("UTF-8"), None)))
+        .and_then(|()| {
+            w.create_element("testsuite")
+                .with_attributes([
+                    ("name", "slipwatch"),
+                    ("tests", counts[0].as_str()),
+                    ("failures", counts[1].as_str()),
+                    ("errors", counts[2].as_str()),
+                    ("skipped", counts[3].as_str()),
+                    ("time", counts[4].as_str()),
+                ])
+                .write_inner_content(|w| results.iter().try_for_each(|r| testcase(w, r)))
+                .map(|_| ())
+        });
+    // Writing into a Vec cannot fail.
+    written.expect("in-memory XML write");
+    let mut xml = String::from_utf8(w.into_inner()).expect("quick-xml writes UTF-8");
+    xml.push('\n');
+    xml
+}
+
+fn testcase(w: &mut Writer<Vec<u8>>, r: &CaseResult) -> std::io::Result<()> {
+    let name = xml_text(&r.name);
+    let file = xml_text(&r.file.display().to_string());
+    let time = format!("{:.3}", r.seconds);
+    let case = w.create_element("testcase").with_attributes([
+        ("classname", "slipwatch.scenario"),
+        ("name", name.as_str()),
+        ("file", file.as_str()),
+        ("time", time.as_str()),
+    ]);
+    let (tag, message) = match &r.outcome {
+        Outcome::Pass => return case.write_empty().map(|_| ()),
+        Outcome::Fail(f) => (
+            "failure",
+            f.iter()
+                .map(ToString::to_string)
+                .collect::<Vec<_>>()
+                .join("; "),
+        ),
+        Outcome::Error(e) => ("error", e.clone()),
+        Outcome::Skipped(why) => ("skipped", why.clone()),
+    };
+    let message = xml_text(&message);
+    case.write_inner_content(|w| {
+        w.create_element(tag)
+            .with_attribute(("message", message.as_str()))
+            .write_empty()
+            .map(|_| ())
+    })
+    .map(|_| ())
 }
 
 /// `slipwatch test`: returns the process exit code.
@@ -307,4 +326,85 @@ pub fn test_command(paths: &[PathBuf], junit_path: Option<&Path>, jobs: Option<u
         return 1;
     }
     u8::from(fail > 0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use quick_xml::Reader;
+    use quick_xml::events::attributes::Attribute;
+
+    fn case(name: &str, outcome: Outcome) -> CaseResult {
+        CaseResult {
+            file: PathBuf::from(format!("maps/{name}.toml")),
+            name: name.into(),
+            outcome,
+            seconds: 0.25,
+            detail: String::new(),
+        }
+    }
+
+    /// Every element and its attributes, as an XML parser reads them back.
+    fn parse(xml: &str) -> Vec<(String, Vec<(String, String)>)> {
+        let mut reader = Reader::from_str(xml);
+        let mut out = Vec::new();
+        loop {
+            match reader.read_event().expect("well-formed XML") {
+                Event::Eof => return out,
+                Event::Start(e) | Event::Empty(e) => {
+                    let attrs = e
+                        .attributes()
+                        .map(|a| {
+                            let a: Attribute = a.expect("attribute");
+                            let value = a.unescape_value().expect("escaped value").into_owned();
+                            (String::from_utf8_lossy(a.key.as_ref()).into_owned(), value)
+                        })
+                        .collect();
+                    out.push((
+                        String::from_utf8_lossy(e.name().as_ref()).into_owned(),
+                        attrs,
+                    ));
+                }
+                _ => {}
+            }
+        }
+    }
+
+    #[test]
+    fn junit_is_well_formed_and_keeps_hostile_messages_intact() {
+        let hostile = "expected <1> & \"2\" 'q'\u{7}";
+        let results = [
+            case("ok", Outcome::Pass),
+            case("bad & <name>", Outcome::Error(hostile.into())),
+            case("skip", Outcome::Skipped("no [expect] table".into())),
+        ];
+        let elements = parse(&junit(&results));
+        let names: Vec<&str> = elements.iter().map(|(n, _)| n.as_str()).collect();
+        assert_eq!(
+            names,
+            [
+                "testsuite",
+                "testcase",
+                "testcase",
+                "error",
+                "testcase",
+                "skipped"
+            ]
+        );
+        let attr = |i: usize, key: &str| {
+            elements[i]
+                .1
+                .iter()
+                .find(|(k, _)| k == key)
+                .map(|(_, v)| v.clone())
+                .unwrap_or_else(|| panic!("{key} missing on {}", elements[i].0))
+        };
+        assert_eq!(attr(0, "tests"), "3");
+        assert_eq!(attr(0, "errors"), "1");
+        assert_eq!(attr(0, "skipped"), "1");
+        assert_eq!(attr(0, "failures"), "0");
+        assert_eq!(attr(2, "name"), "bad & <name>");
+        // The control character cannot be carried by XML 1.0; the rest survives.
+        assert_eq!(attr(3, "message"), "expected <1> & \"2\" 'q'\u{fffd}");
+    }
 }

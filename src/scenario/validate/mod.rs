@@ -20,7 +20,7 @@ mod map_file;
 mod polygon;
 mod report;
 
-pub use budget::{Budget, bytes, num};
+pub use budget::{Budget, MAX_MEMORY, bytes, num};
 pub use report::{FaultSummary, MapSummary, PointSummary, Report, ZoneSummary};
 
 use crate::scenario::{
