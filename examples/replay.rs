@@ -28,6 +28,21 @@ fn main() {
         }
         let data = simulate(&s, &w, &LoopOptions::default()).expect("run");
         println!("run {r}:\n{}", data.summary.text());
+        let diagnosis = data
+            .summary
+            .detection
+            .as_ref()
+            .and_then(|d| d.diagnosis.as_ref());
+        if let Some(d) = diagnosis {
+            let mut post: Vec<_> = d.posterior.iter().collect();
+            post.sort_by(|a, b| b.1.total_cmp(a.1));
+            let top: Vec<String> = post
+                .iter()
+                .take(4)
+                .map(|(k, p)| format!("{k} {p:.3}"))
+                .collect();
+            println!("  posterior {}", top.join(", "));
+        }
         for row in data.rows.iter().filter(|row| row.in_contact) {
             println!(
                 "  wall contact at step {} ({:.1} s), true ({:.2}, {:.2}), estimate ({:.2}, {:.2})",

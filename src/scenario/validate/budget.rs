@@ -198,6 +198,17 @@ pub fn num(v: f64) -> String {
     let a = v.abs();
     if v.is_finite() && a != 0.0 && !(1e-4..1e9).contains(&a) {
         format!("{v:e}")
+    } else if v.is_finite() && a != 0.0 {
+        // 12 significant digits: a product such as 12 × 0.05 reads 0.6, not
+        // 0.6000000000000001, while any value a user typed keeps its digits.
+        let decimals = (11 - a.log10().floor() as i32).max(0) as usize;
+        let text = format!("{v:.decimals$}");
+        let text = if text.contains('.') {
+            text.trim_end_matches('0').trim_end_matches('.')
+        } else {
+            &text
+        };
+        text.to_string()
     } else {
         format!("{v}")
     }
@@ -278,6 +289,11 @@ mod tests {
 
     #[test]
     fn numbers_in_messages_stay_short() {
+        assert_eq!(num(12.0 * 0.05), "0.6");
+        assert_eq!(num(0.1000001), "0.1000001");
+        assert_eq!(num(-2.5), "-2.5");
+        assert_eq!(num(500.0), "500");
+        assert_eq!(num(0.0), "0");
         assert_eq!(num(1e300), "1e300");
         assert_eq!(num(0.25), "0.25");
         assert_eq!(num(600.0), "600");
