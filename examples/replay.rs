@@ -28,10 +28,39 @@ fn main() {
         }
         let data = simulate(&s, &w, &LoopOptions::default()).expect("run");
         println!("run {r}:\n{}", data.summary.text());
+        if std::env::var_os("REPLAY_TRACK").is_some() {
+            for (k, r) in data.replanned.iter().enumerate() {
+                println!("  route {k}: {:?}", r);
+            }
+            println!("  learned {:?}", data.learned);
+            let first = data.rows.iter().position(|row| row.in_contact);
+            if let Some(f) = first {
+                for row in &data.rows[f.saturating_sub(40)..(f + 5).min(data.rows.len())] {
+                    println!(
+                        "    {} true ({:.3}, {:.3}, {:.3}) cmd ({:.2}, {:.2}) slick {} contact {}",
+                        row.step,
+                        row.true_pose[0],
+                        row.true_pose[1],
+                        row.true_pose[2],
+                        row.cmd[0],
+                        row.cmd[1],
+                        row.on_slippery_floor as u8,
+                        row.in_contact as u8
+                    );
+                }
+            }
+        }
         for row in data.rows.iter().filter(|row| row.in_contact) {
             println!(
-                "  wall contact at step {} ({:.1} s), true ({:.2}, {:.2}), estimate ({:.2}, {:.2})",
-                row.step, row.t, row.true_pose[0], row.true_pose[1], row.est[0], row.est[1]
+                "  wall contact at step {} ({:.1} s), true ({:.2}, {:.2}), estimate ({:.2}, {:.2}), \
+                 {:.3} m from the nearest wall",
+                row.step,
+                row.t,
+                row.true_pose[0],
+                row.true_pose[1],
+                row.est[0],
+                row.est[1],
+                w.clearance(row.true_pose[0], row.true_pose[1], 1.0)
             );
         }
     }

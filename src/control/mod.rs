@@ -20,7 +20,12 @@
 //! Robustness: the gains are modest so the 1–3 cm noise of a filter estimate
 //! gives centimetre-per-second command noise; and the reference clock slows
 //! down, then pauses, when the position error grows (a robot that slipped
-//! is not asked to sprint after a runaway reference). After the reference
+//! is not asked to sprint after a runaway reference). At a vertex where the
+//! reference turns in place the clock also waits until the robot stands at the
+//! pivot (along-track error within [`PIVOT_TOL`]): with v_r = 0 the law above
+//! still drives k_x·e_x along the *robot's* heading while it turns, so a robot
+//! that arrives behind its reference would round the corner on the inside and
+//! leave the path's clearance at the wall there. After the reference
 //! ends, a go-to-point law closes the remaining distance. The goal counts as
 //! reached when the estimate is within `task.goal_tolerance` of the goal on
 //! the final segment; the controller then latches and commands `[0, 0]`.
@@ -59,6 +64,11 @@ pub const WARP_FULL: f64 = 0.15;
 /// Position error at which the reference clock stops, m.
 pub const WARP_STOP: f64 = 0.5;
 
+/// Along-track distance from a pivot within which an in-place turn may begin, m.
+pub const PIVOT_TOL: f64 = 0.01;
+/// Longest wait for the robot at one pivot, s (then the turn begins anyway).
+pub const PIVOT_WAIT_MAX: f64 = 4.0;
+
 /// Kanayama tracking controller with a time-warped reference.
 #[derive(Debug, Clone)]
 pub struct Controller {
@@ -72,6 +82,10 @@ pub struct Controller {
     last_t: Option<f64>,
     reached: bool,
     last_error: [f64; 3],
+    /// Time waited so far at the current pivot, s.
+    pivot_wait: f64,
+    /// The pivot (its turn's start time) the reference last went on from.
+    released: Option<f64>,
 }
 
 impl Controller {
@@ -86,6 +100,8 @@ impl Controller {
             last_t: None,
             reached: false,
             last_error: [0.0; 3],
+            pivot_wait: 0.0,
+            released: None,
         }
     }
 
@@ -106,7 +122,21 @@ impl Controller {
         let r0 = self.traj.reference(self.tau);
         let e_pos = (r0.pose.x - estimate.x).hypot(r0.pose.y - estimate.y);
         let rate = ((WARP_STOP - e_pos) / (WARP_STOP - WARP_FULL)).clamp(0.0, 1.0);
-        self.tau = (self.tau + dt * rate).min(self.traj.duration());
+        let mut tau = (self.tau + dt * rate).min(self.traj.duration());
+        let pivot = self.traj.turn_start_between(self.tau, tau);
+        if let Some(t0) = pivot.filter(|&t0| self.released != Some(t0)) {
+            let p = self.traj.reference(t0).pose;
+            let (sn, cs) = p.theta.sin_cos();
+            let along = cs * (p.x - estimate.x) + sn * (p.y - estimate.y);
+            if along.abs() > PIVOT_TOL && self.pivot_wait < PIVOT_WAIT_MAX {
+                tau = t0;
+                self.pivot_wait += dt;
+            } else {
+                self.released = Some(t0);
+                self.pivot_wait = 0.0;
+            }
+        }
+        self.tau = tau;
         let r = self.traj.reference(self.tau);
 
         let (v, omega) = if self.tau >= self.traj.duration() && to_goal > 0.5 * self.tolerance {
@@ -154,5 +184,61 @@ impl Controller {
     /// Last tracking error `[e_x, e_y, e_θ]` in the robot frame.
     pub fn last_error(&self) -> [f64; 3] {
         self.last_error
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenario::LoadedScenario;
+
+    /// Largest distance from the polyline of a kinematic robot driven by the
+    /// controller that starts `behind` m short of the path's start along its heading.
+    fn max_offset(path: &[[f64; 2]], heading: f64, behind: f64) -> f64 {
+        let mut s = LoadedScenario::embedded_default().scenario;
+        s.task.start = [path[0][0], path[0][1], heading];
+        let mut c = Controller::new(&s, Trajectory::new(path, &s));
+        let dd = DiffDrive::new(s.robot.wheel_radius, s.robot.half_axle);
+        let (sn, cs) = heading.sin_cos();
+        let mut p = Pose::new(path[0][0] - behind * cs, path[0][1] - behind * sn, heading);
+        let dt = 0.1;
+        let mut worst: f64 = 0.0;
+        for k in 0..400 {
+            let w = c.update(k as f64 * dt, p);
+            p = dd.propagate(p, w, dt);
+            let d = path
+                .windows(2)
+                .map(|w| {
+                    let (a, b) = (w[0], w[1]);
+                    let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+                    let t = (((p.x - a[0]) * dx + (p.y - a[1]) * dy) / (dx * dx + dy * dy))
+                        .clamp(0.0, 1.0);
+                    (p.x - a[0] - t * dx).hypot(p.y - a[1] - t * dy)
+                })
+                .fold(f64::INFINITY, f64::min);
+            // The stretch before the path's start lies on the extension of the first heading.
+            if k > 0 {
+                worst = worst.max(d.min(
+                    if (p.x - path[0][0]) * cs + (p.y - path[0][1]) * sn < 0.0 {
+                        ((p.x - path[0][0]) * sn - (p.y - path[0][1]) * cs).abs()
+                    } else {
+                        f64::INFINITY
+                    },
+                ));
+            }
+        }
+        assert!(c.goal_reached(), "goal not reached");
+        worst
+    }
+
+    #[test]
+    fn a_robot_behind_its_pivot_drives_to_it_before_turning() {
+        // The hand-over of issue 14's wall contacts: the route starts with a 0.91 rad
+        // in-place turn and a short leg past a corner, the robot stands 14 cm short of it.
+        let path = [[0.0, 0.0], [0.235, 0.269], [0.5, 1.2]];
+        let off = max_offset(&path, -0.06, 0.14);
+        assert!(off < 0.012, "cut the corner by {off} m");
+        // On the path from the start it tracks to within millimetres.
+        assert!(max_offset(&path, -0.06, 0.0) < 0.01);
     }
 }

@@ -489,6 +489,16 @@ impl Trajectory {
         r
     }
 
+    /// Start time of the first in-place turn beginning in `[from, to]`, if any: where
+    /// the reference pivots at a vertex (see `control`, which waits there for the robot).
+    pub fn turn_start_between(&self, from: f64, to: f64) -> Option<f64> {
+        self.phases
+            .iter()
+            .zip(&self.starts)
+            .find(|&(ph, &t0)| matches!(ph, Phase::Turn { .. }) && t0 >= from && t0 <= to)
+            .map(|(_, &t0)| t0)
+    }
+
     /// Final point of the path.
     pub fn goal(&self) -> [f64; 2] {
         self.goal

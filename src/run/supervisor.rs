@@ -48,6 +48,10 @@ const MARGIN: f64 = 0.4;
 /// enough for μ ≈ 0.01 (0.1 m/s²) to supply.
 const LEAVE_SPEED: f64 = 0.1;
 const LEAVE_ACCEL: f64 = 0.05;
+/// How close to the end of the way out the robot must come before the new route
+/// takes over, m (the route starts there: `task.goal_tolerance` would hand over short
+/// of it, still on the slick floor and behind the new route's first pivot).
+const HANDOVER_TOL: f64 = 0.02;
 /// Leaving a zone gives up after this long, s.
 const LEAVE_TIMEOUT_S: f64 = 30.0;
 
@@ -392,6 +396,7 @@ impl<P: RoutePlanner> Supervisor<P> {
                         slow.task.start = [from.x, from.y, from.theta];
                         slow.task.cruise_speed = slow.task.cruise_speed.min(LEAVE_SPEED);
                         slow.task.max_accel = slow.task.max_accel.min(LEAVE_ACCEL);
+                        slow.task.goal_tolerance = slow.task.goal_tolerance.min(HANDOVER_TOL);
                         self.controller = Controller::new(&slow, Trajectory::new(exit, &slow));
                         self.next = Some(drive);
                         self.mode = Mode::Leaving { since: r.step };
