@@ -50,6 +50,12 @@ fn main() {
                 }
             }
         }
+        let gap = data
+            .rows
+            .iter()
+            .map(|row| w.clearance(row.true_pose[0], row.true_pose[1], 1.0) - s.robot.radius)
+            .fold(f64::INFINITY, f64::min);
+        println!("  closest to a wall: {gap:.3} m between chassis and wall");
         for row in data.rows.iter().filter(|row| row.in_contact) {
             println!(
                 "  wall contact at step {} ({:.1} s), true ({:.2}, {:.2}), estimate ({:.2}, {:.2}), \

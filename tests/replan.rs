@@ -103,3 +103,55 @@ fn an_endogenous_fault_stops_the_robot_and_says_why() {
     let why = s["events"][2]["detail"].as_str().unwrap();
     assert!(why.contains("endogenous"), "{why}");
 }
+
+/// Runs 14 and 95 of the replanning study (`maps/studies/replan.toml`, point 1 =
+/// `replan`) drove past the shelf corner at (15.8, 3.0) right after leaving a learned
+/// zone and touched it: the way out ended 14 cm short of the new route's first
+/// pivot and the robot turned while still driving towards it, cutting the corner by
+/// 4 cm. Now it reaches the goal and keeps at least 3 cm between chassis and wall
+/// (of the route's 5 cm clearance) in the whole run.
+#[test]
+fn replanned_routes_keep_their_clearance_past_the_shelf_corner() {
+    use slipwatch::run::{LoopOptions, simulate};
+    use slipwatch::scenario::validate;
+    use slipwatch::sweep::{grid, monte_carlo, zones};
+    let study = Path::new(env!("CARGO_MANIFEST_DIR")).join("maps/studies/replan.toml");
+    let ls = validate::load(&study).unwrap();
+    let (world, _) = validate::validate(&ls).unwrap();
+    let points = grid::points(&ls, &world).unwrap();
+    let point = &points[1];
+    assert_eq!(
+        point.scenario.scenario.detector.on_fault,
+        Some(slipwatch::scenario::OnFault::Replan)
+    );
+    for run in [14, 95] {
+        let s = monte_carlo::run_scenario(&point.scenario.scenario, run);
+        let path = slipwatch::plan::plan(&s, &point.world).unwrap().path;
+        let drawn = zones::draw(
+            &s,
+            &point.world,
+            s.sweep.zones.as_ref().unwrap(),
+            &path,
+            s.seed,
+        );
+        let w = zones::with_zones(&point.world, &drawn);
+        let data = simulate(&s, &w, &LoopOptions::default()).unwrap();
+        assert!(
+            data.summary.replans >= 2,
+            "run {run}: {}",
+            data.summary.text()
+        );
+        assert!(
+            data.summary.goal_reached,
+            "run {run}: {}",
+            data.summary.text()
+        );
+        assert_eq!(data.summary.collisions, 0, "run {run}");
+        let gap = data
+            .rows
+            .iter()
+            .map(|r| w.clearance(r.true_pose[0], r.true_pose[1], 1.0) - s.robot.radius)
+            .fold(f64::INFINITY, f64::min);
+        assert!(gap >= 0.03, "run {run}: {gap:.3} m from a wall");
+    }
+}
