@@ -48,6 +48,8 @@ const MARGIN: f64 = 0.4;
 /// enough for μ ≈ 0.01 (0.1 m/s²) to supply.
 const LEAVE_SPEED: f64 = 0.1;
 const LEAVE_ACCEL: f64 = 0.05;
+/// Gap kept between the goal's footprint and a zone trimmed to spare it, m.
+const GOAL_GAP: f64 = 0.02;
 /// How close to the end of the way out the robot must come before the new route
 /// takes over, m (the route starts there: `task.goal_tolerance` would hand over short
 /// of it, still on the slick floor and behind the new route's first pivot).
@@ -359,6 +361,7 @@ impl<P: RoutePlanner> Supervisor<P> {
             return;
         }
         let zone = self.add_zone(zone);
+        self.spare_the_goal();
         let from = r.measured.unwrap_or(r.estimate);
         let back = self
             .evidence_from
@@ -442,6 +445,22 @@ impl<P: RoutePlanner> Supervisor<P> {
         });
         self.zones.push(merged);
         merged
+    }
+
+    /// A learned zone is the evidence widened by [`MARGIN`]. Where the widening alone
+    /// puts the goal out of reach (the planner keeps the footprint out of every zone),
+    /// the zone gives up as much of it as the goal needs: a slip just before the goal
+    /// then does not strand a robot that has a way round it. The evidence itself is
+    /// never given up.
+    fn spare_the_goal(&mut self) {
+        let g = self.scenario.task.goal;
+        let footprint = self.scenario.robot.radius + self.scenario.planner.clearance;
+        for z in &mut self.zones {
+            let fit = (g[0] - z.center[0]).hypot(g[1] - z.center[1]) - footprint - GOAL_GAP;
+            if fit < z.radius && fit >= z.radius - MARGIN && fit > 0.0 {
+                z.radius = fit;
+            }
+        }
     }
 
     /// Index in `history` where the evidence for the alarm of the newest step began:
@@ -621,6 +640,42 @@ mod tests {
         let d = halt.update(&report(1, true, 0.0, None));
         assert_eq!(halt.mode(), Mode::Halted);
         assert_eq!(d.events.len(), 2);
+    }
+
+    #[test]
+    fn a_slip_just_before_the_goal_leaves_it_reachable() {
+        let s = scenario(OnFault::Replan);
+        let footprint = s.robot.radius + s.planner.clearance;
+        let mut sup = Supervisor::new(&s, &[[0.0, 0.0], [9.0, 0.0]], Straight(Vec::new()));
+        let slip = Verdict {
+            exogenous: true,
+            what: "slip".into(),
+            settled: true,
+        };
+        // Evidence from x = 8.35 to the end of the slide at 8.45, 0.55 m before the goal:
+        // widened by the whole margin the zone would keep the footprint off the goal.
+        sup.update(&report(1, false, 8.3, None));
+        let mut k = 1;
+        for x in [8.35, 8.4] {
+            k += 1;
+            let mut r = report(k, false, x, None);
+            r.score = 5.0;
+            sup.update(&r);
+        }
+        k += 1;
+        sup.update(&report(k, true, 8.42, Some(&slip)));
+        while sup.mode() != Mode::Driving && !sup.mode().is_final() {
+            k += 1;
+            sup.update(&report(k, false, 8.45, Some(&slip)));
+        }
+        assert_eq!(sup.mode(), Mode::Driving);
+        let z = sup.zones()[0];
+        let to_goal = (9.0 - z.center[0]).hypot(z.center[1]);
+        assert!(z.radius + footprint < to_goal, "{z:?} covers the goal");
+        // It still covers all the evidence, with some margin.
+        for x in [8.35, 8.45] {
+            assert!((x - z.center[0]).abs() + 0.1 < z.radius, "{z:?}");
+        }
     }
 
     #[test]
