@@ -5,7 +5,10 @@
 //! - `prm` / `prm_star`: roadmap build (the full budget) + A* query, at 500
 //!   and 4000 samples — the figure to compare with OMPL 1.5.2's PRM on depot
 //!   with the same disc, measured on this machine type: 4.4 ms at 500,
-//!   29.9 ms at 4000 samples. `prm_any_angle`: build + Lazy Theta* instead.
+//!   29.9 ms at 4000 samples. `prm_passages` / `prm_star_passages`: the same
+//!   with the narrow-passage nodes `plan()` starts the roadmap with (their
+//!   distance transform inside the timing; `passage_nodes`: that alone).
+//!   `prm_any_angle`: build + Lazy Theta* instead.
 //! - `planner_new` / `planner_new_star`: everything `plan()` does (collider,
 //!   roadmap, query, taut pulling, corner arcs).
 //! - `kdtree` / `brute_force`: build + A* with the kiddo k-d tree vs a
@@ -14,7 +17,7 @@
 //! `cargo bench --bench plan`
 
 use slipwatch::plan::prm::{self, NeighborSearch, PrmConfig};
-use slipwatch::plan::{Collider, astar};
+use slipwatch::plan::{Collider, astar, passages};
 use slipwatch::scenario::{LoadedScenario, Source};
 use slipwatch::world::World;
 use std::path::{Path, PathBuf};
@@ -71,16 +74,22 @@ fn build_and_query(samples: usize, search: NeighborSearch) -> Option<Vec<usize>>
         ..PrmConfig::new(false, samples, 10, false)
     };
     let mut rng = slipwatch::rng::stream(42, "planner");
-    let b = prm::build(&s.collider, s.start, s.goal, &cfg, &mut rng);
+    let b = prm::build(&s.collider, s.start, s.goal, &[], &cfg, &mut rng);
     astar::astar(&b.nodes, &b.edges, 0, 1)
 }
 
-/// Roadmap build (full budget) + a query: A* (as OMPL's PRM) or the any-angle one.
-fn build_and(samples: usize, star: bool, any_angle: bool) -> Option<Vec<usize>> {
+/// Roadmap build (full budget) + a query: A* (as OMPL's PRM) or the any-angle one;
+/// with `seeded`, the narrow-passage nodes are found first (as `plan()` does), inside the timing.
+fn build_and(samples: usize, star: bool, any_angle: bool, seeded: bool) -> Option<Vec<usize>> {
     let s = &*SETUP;
     let cfg = PrmConfig::new(star, samples, 10, false);
+    let seeds = if seeded {
+        passages::passage_nodes(&s.world, 0.27, prm::max_seeds(samples))
+    } else {
+        Vec::new()
+    };
     let mut rng = slipwatch::rng::stream(42, "planner");
-    let b = prm::build(&s.collider, s.start, s.goal, &cfg, &mut rng);
+    let b = prm::build(&s.collider, s.start, s.goal, &seeds, &cfg, &mut rng);
     if any_angle {
         astar::lazy_theta_star(&b.nodes, &b.edges, 0, 1, &s.collider)
     } else {
@@ -93,18 +102,35 @@ const OMPL_SIZES: [usize; 2] = [500, 4000];
 /// Build + A*: the figure comparable with OMPL's PRM (roadmap + graph search).
 #[divan::bench(args = OMPL_SIZES, sample_count = 30)]
 fn prm(samples: usize) -> Option<Vec<usize>> {
-    build_and(divan::black_box(samples), false, false)
+    build_and(divan::black_box(samples), false, false, false)
+}
+
+/// As `prm`, with the narrow-passage nodes (distance transform included): the default roadmap.
+#[divan::bench(args = OMPL_SIZES, sample_count = 30)]
+fn prm_passages(samples: usize) -> Option<Vec<usize>> {
+    build_and(divan::black_box(samples), false, false, true)
 }
 
 #[divan::bench(args = OMPL_SIZES, sample_count = 30)]
 fn prm_star(samples: usize) -> Option<Vec<usize>> {
-    build_and(divan::black_box(samples), true, false)
+    build_and(divan::black_box(samples), true, false, false)
+}
+
+#[divan::bench(args = OMPL_SIZES, sample_count = 30)]
+fn prm_star_passages(samples: usize) -> Option<Vec<usize>> {
+    build_and(divan::black_box(samples), true, false, true)
+}
+
+/// The narrow-passage nodes alone: distance transform + gap cells + thinning.
+#[divan::bench(sample_count = 30)]
+fn passage_nodes() -> usize {
+    passages::passage_nodes(&SETUP.world, divan::black_box(0.27), 250).len()
 }
 
 /// Build + Lazy Theta* (the planner runs both queries).
 #[divan::bench(args = OMPL_SIZES, sample_count = 30)]
 fn prm_any_angle(samples: usize) -> Option<Vec<usize>> {
-    build_and(divan::black_box(samples), false, true)
+    build_and(divan::black_box(samples), false, true, false)
 }
 
 fn scenario_text(samples: usize, kind: &str) -> String {

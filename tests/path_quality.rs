@@ -269,6 +269,9 @@ struct Row {
     max: f64,
     failures: usize,
     ms: f64,
+    /// Narrow-passage nodes the roadmap starts with, and the ms to find them.
+    passages: usize,
+    passage_ms: f64,
 }
 
 fn quantile(sorted: &[f64], q: f64) -> f64 {
@@ -284,6 +287,9 @@ fn measure(m: &MapCase, pairs: usize) -> Row {
     s.planner.clearance = 0.05;
     assert_eq!(s.planner.samples, 500);
     let grid = Grid::new(&m.world, FOOTPRINT);
+    let t0 = Instant::now();
+    let passages = plan::passages::passage_nodes(&m.world, FOOTPRINT, 250).len();
+    let passage_ms = t0.elapsed().as_secs_f64() * 1e3;
     let col = Collider::new(&m.world, FOOTPRINT);
     let b = m.world.grid.bounds();
     let mut rng = slipwatch::rng::stream(7, &format!("path-quality {}", m.name));
@@ -346,6 +352,8 @@ fn measure(m: &MapCase, pairs: usize) -> Row {
         max: *ratios.last().unwrap_or(&f64::NAN),
         failures,
         ms: ms / n as f64,
+        passages,
+        passage_ms,
     }
 }
 
@@ -362,13 +370,13 @@ fn maps(nav2: &[&str]) -> Vec<MapCase> {
 }
 
 fn check(cases: &[MapCase], pairs: usize) {
-    println!("| map | pairs | median | p90 | max | failures | mean plan ms |");
-    println!("|---|---|---|---|---|---|---|");
+    println!("| map | pairs | median | p90 | max | failures | mean plan ms | passage nodes (ms) |");
+    println!("|---|---|---|---|---|---|---|---|");
     let rows: Vec<Row> = cases.iter().map(|m| measure(m, pairs)).collect();
     for r in &rows {
         println!(
-            "| {} | {} | {:.3} | {:.3} | {:.3} | {} | {:.1} |",
-            r.map, r.pairs, r.median, r.p90, r.max, r.failures, r.ms
+            "| {} | {} | {:.3} | {:.3} | {:.3} | {} | {:.1} | {} ({:.1}) |",
+            r.map, r.pairs, r.median, r.p90, r.max, r.failures, r.ms, r.passages, r.passage_ms
         );
     }
     for r in &rows {

@@ -8,8 +8,9 @@
 //! 1. [`collision`]: the footprint (`robot.radius + planner.clearance`) against
 //!    the merged obstacle rectangles as parry2d cuboids; edges are swept
 //!    (capsule) checks, so no obstacle can be stepped over.
-//! 2. [`prm`]: `planner.samples` uniform samples in free space from
-//!    `stream(seed, "planner")`, k nearest neighbours via a kiddo k-d tree
+//! 2. [`prm`]: `planner.samples` nodes: narrow-passage nodes from the grid's
+//!    distance transform ([`passages`], at most half the budget), the rest
+//!    uniform samples in free space from `stream(seed, "planner")`; k nearest neighbours via a kiddo k-d tree
 //!    (k fixed, or PRM*'s k(n) = ⌈e·(1 + 1/d)·ln n⌉), union-find components.
 //!    The full budget is used unless `planner.stop_when_connected`; when start
 //!    and goal are still apart, growth goes on (bridge-test samples for narrow
@@ -34,6 +35,7 @@
 pub mod astar;
 pub mod collision;
 pub mod corners;
+pub mod passages;
 pub mod prm;
 pub mod regions;
 pub mod render;
@@ -267,8 +269,9 @@ impl Planner {
             p.neighbors,
             p.stop_when_connected,
         );
+        let seeds = passages::passage_nodes(world, footprint, prm::max_seeds(p.samples));
         let mut rng = crate::rng::stream(s.seed, "planner");
-        let built = prm::build(&col, start, goal, &cfg, &mut rng);
+        let built = prm::build(&col, start, goal, &seeds, &cfg, &mut rng);
         let roadmap = Roadmap {
             nodes: built.nodes,
             edges: built.edges,

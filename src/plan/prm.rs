@@ -1,7 +1,8 @@
 //! Probabilistic roadmap construction (PRM and PRM*).
 //!
-//! Start and goal are nodes 0 and 1. `samples` is the roadmap size: that many
-//! free samples are drawn uniformly in the free box of the map (rejection: a
+//! Start and goal are nodes 0 and 1. `samples` is the roadmap size: given
+//! seeds (narrow-passage nodes, [`super::passages`]; at most half the budget)
+//! come first, the rest are free samples drawn uniformly in the free box of the map (rejection: a
 //! sample whose footprint collides is discarded); each new node is connected
 //! to its k nearest nodes, found with a k-d tree (kiddo) or — the benchmark
 //! baseline — by brute force, when the swept footprint along the edge is free
@@ -250,17 +251,30 @@ fn max_draws(cfg: &PrmConfig) -> usize {
         .max(10_000)
 }
 
-/// Build a roadmap. `start` and `goal` must already be free.
+/// Most narrow-passage seeds [`build`] takes for a budget of `samples`: half of it.
+pub fn max_seeds(samples: usize) -> usize {
+    samples / 2
+}
+
+/// Build a roadmap. `start` and `goal` must already be free. `seeds` (e.g.
+/// [`super::passages::passage_nodes`]) become nodes first where free, at most
+/// [`max_seeds`]`(cfg.samples)` of them, counted in the budget.
 pub fn build(
     col: &Collider,
     start: [f64; 2],
     goal: [f64; 2],
+    seeds: &[[f64; 2]],
     cfg: &PrmConfig,
     rng: &mut Stream,
 ) -> Built {
     let mut prm = Prm::from_graph(vec![start, goal], Vec::new());
     // Try the direct connection first: open maps need no samples for connectivity.
     prm.link(col, 0, 1);
+    for &p in seeds.iter().take(max_seeds(cfg.samples)) {
+        if col.point_free(p) {
+            prm.add_node(p);
+        }
+    }
     let max_draws = max_draws(cfg);
     // The budget: `samples` uniform samples (batches only matter for the early stop).
     loop {
@@ -360,6 +374,7 @@ mod tests {
             &col,
             [1.0, 1.0],
             [9.0, 1.0],
+            &[],
             &cfg(NeighborSearch::KdTree),
             &mut r1,
         );
@@ -367,6 +382,7 @@ mod tests {
             &col,
             [1.0, 1.0],
             [9.0, 1.0],
+            &[],
             &cfg(NeighborSearch::BruteForce),
             &mut r2,
         );

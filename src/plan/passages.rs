@@ -1,0 +1,234 @@
+//! Narrow-passage nodes from the occupancy grid's distance transform.
+//!
+//! Why: a gap only a little wider than the robot is a sliver of free
+//! configuration space (a 0.2 m wide strip for a 0.74 m gap and a 0.27 m
+//! footprint), so a few hundred uniform samples rarely put a node in it, and
+//! the roadmap — hence the path — goes round. The bridge test finds such
+//! slivers only by chance too (two blocked points a random step apart whose
+//! midpoint is free), and it runs only while start and goal are apart, not
+//! when the roadmap is connected by a detour.
+//!
+//! The grid knows where the gaps are. An exact Euclidean distance transform
+//! with the nearest blocked cell of every cell (Felzenszwalb & Huttenlocher
+//! 2012; the map edge counts as blocked) gives, per free cell, its clearance
+//! and the direction of its nearest obstacle. A cell is a *gap cell* when a
+//! neighbour's nearest obstacle lies on the opposite side (angle at the cell
+//! ≥ [`GAP_ANGLE`]): the cell is on the medial axis between two obstacles,
+//! not near a single wall or in a concave corner (90°). Gap cells whose
+//! clearance exceeds the footprint by at most [`WIDE`] footprint radii are
+//! the narrow passages; taken narrowest first, one per
+//! [`SPACING`] footprint radii, they become roadmap nodes (a chain along a
+//! long corridor, one node in a short doorway — the passage's saddle, as the
+//! narrowest cell is taken first). [`super::prm::build`] counts them inside
+//! the `samples` budget. Every node is still checked with the collider.
+
+use crate::world::World;
+
+/// Smallest angle between two nearest obstacles, seen from a gap cell, rad (135°).
+pub const GAP_ANGLE: f64 = 2.356;
+/// Passages whose clearance exceeds the footprint by at most this many footprint radii.
+pub const WIDE: f64 = 2.0;
+/// Least distance between two passage nodes, in footprint radii.
+pub const SPACING: f64 = 2.0;
+
+/// Cell coordinates of the nearest blocked cell; `NO_SITE` when there is none.
+type Site = [u32; 2];
+const NO_SITE: Site = [u32::MAX; 2];
+
+/// Exact squared distance transform (in cells²) of a `w × h` blocked mask, with
+/// the nearest blocked cell. Cells with no blocked cell get `f64::INFINITY`.
+fn distance_transform(blocked: &[bool], w: usize, h: usize) -> (Vec<f64>, Vec<Site>) {
+    const NONE: usize = usize::MAX;
+    // Columns: nearest blocked row in the same column, by two sweeps over whole
+    // rows (row-major order keeps the memory access sequential).
+    let mut col_d = vec![f64::INFINITY; w * h];
+    let mut col_site = vec![NONE; w * h];
+    let mut last = vec![NONE; w];
+    for y in 0..h {
+        for x in 0..w {
+            let k = y * w + x;
+            if blocked[k] {
+                last[x] = y;
+            }
+            if last[x] != NONE {
+                col_d[k] = (y - last[x]) as f64;
+                col_site[k] = last[x];
+            }
+        }
+    }
+    last.fill(NONE);
+    for y in (0..h).rev() {
+        for x in 0..w {
+            let k = y * w + x;
+            if blocked[k] {
+                last[x] = y;
+            }
+            if last[x] != NONE && ((last[x] - y) as f64) < col_d[k] {
+                col_d[k] = (last[x] - y) as f64;
+                col_site[k] = last[x];
+            }
+        }
+    }
+    // Rows: lower envelope of the parabolas (x − q)² + col_d(q)².
+    let mut d2 = vec![f64::INFINITY; w * h];
+    let mut site = vec![NO_SITE; w * h];
+    let mut v = vec![0usize; w];
+    let mut z = vec![0f64; w + 1];
+    let mut qs: Vec<usize> = Vec::with_capacity(w);
+    for y in 0..h {
+        let f = |q: usize| {
+            let d = col_d[y * w + q];
+            d * d
+        };
+        qs.clear();
+        qs.extend((0..w).filter(|&q| f(q).is_finite()));
+        if qs.is_empty() {
+            continue;
+        }
+        let mut k = 0;
+        v[0] = qs[0];
+        z[0] = f64::NEG_INFINITY;
+        z[1] = f64::INFINITY;
+        for &q in &qs[1..] {
+            // z[0] = −∞, so k never drops below 0.
+            let s = loop {
+                let p = v[k];
+                let s = ((f(q) + (q * q) as f64) - (f(p) + (p * p) as f64)) / (2.0 * (q - p) as f64);
+                if s <= z[k] {
+                    k -= 1;
+                } else {
+                    break s;
+                }
+            };
+            k += 1;
+            v[k] = q;
+            z[k] = s;
+            z[k + 1] = f64::INFINITY;
+        }
+        let mut k = 0;
+        for x in 0..w {
+            while z[k + 1] < x as f64 {
+                k += 1;
+            }
+            let q = v[k];
+            let dx = x as f64 - q as f64;
+            d2[y * w + x] = dx * dx + f(q);
+            site[y * w + x] = [q as u32, col_site[y * w + q] as u32];
+        }
+    }
+    (d2, site)
+}
+
+/// Narrow-passage node candidates for a footprint of radius `footprint` m on
+/// `world`, narrowest first, at most `max` (deterministic; no random draws).
+pub fn passage_nodes(world: &World, footprint: f64, max: usize) -> Vec<[f64; 2]> {
+    let g = &world.grid;
+    let (gw, gh) = (g.width, g.height);
+    if max == 0 || gw == 0 || gh == 0 || !footprint.is_finite() || footprint <= 0.0 {
+        return Vec::new();
+    }
+    // Padded by one blocked cell on every side: the map edge is an obstacle.
+    let (w, h) = (gw + 2, gh + 2);
+    let mut blocked = vec![true; w * h];
+    for j in 0..gh {
+        for i in 0..gw {
+            blocked[(j + 1) * w + i + 1] = world.blocked_cell(i, j);
+        }
+    }
+    let (d2, site) = distance_transform(&blocked, w, h);
+    let res = g.resolution;
+    // Clearance window in cells (centre to the nearest blocked cell's centre;
+    // the collider decides what is really free).
+    let lo = footprint / res;
+    let hi = footprint * (1.0 + WIDE) / res + 0.5;
+    let cos2 = GAP_ANGLE.cos().powi(2);
+    // The nearest obstacle of cell k, relative to cell (x, y).
+    let rel = |k: usize, x: usize, y: usize| {
+        let s = site[k];
+        [s[0] as f64 - x as f64, s[1] as f64 - y as f64]
+    };
+    let mut cand: Vec<(f64, usize)> = Vec::new();
+    for y in 1..h - 1 {
+        for x in 1..w - 1 {
+            let c = y * w + x;
+            if blocked[c] || !(d2[c] > lo * lo && d2[c] <= hi * hi) {
+                continue;
+            }
+            let a = rel(c, x, y);
+            let la2 = a[0] * a[0] + a[1] * a[1];
+            // Angle ≥ GAP_ANGLE (obtuse): a·b < 0 and (a·b)² ≥ cos²·|a|²·|b|².
+            let gap = [(1isize, 0isize), (1, 1), (0, 1), (-1, 1)]
+                .iter()
+                .flat_map(|&(dx, dy)| [(dx, dy), (-dx, -dy)])
+                .any(|(dx, dy)| {
+                    let n = (y as isize + dy) as usize * w + (x as isize + dx) as usize;
+                    if site[n] == NO_SITE {
+                        return false;
+                    }
+                    let b = rel(n, x, y);
+                    let dot = a[0] * b[0] + a[1] * b[1];
+                    dot < 0.0 && dot * dot >= cos2 * la2 * (b[0] * b[0] + b[1] * b[1])
+                });
+            if gap {
+                cand.push((d2[c], c));
+            }
+        }
+    }
+    cand.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    // Narrowest first, one per SPACING (a bucket grid of that size finds neighbours).
+    let spacing = SPACING * footprint / res;
+    let bucket = spacing.max(1.0);
+    let (bw, bh) = (
+        (w as f64 / bucket).ceil() as usize + 1,
+        (h as f64 / bucket).ceil() as usize + 1,
+    );
+    let mut buckets: Vec<Vec<[f64; 2]>> = vec![Vec::new(); bw * bh];
+    let mut out = Vec::new();
+    for &(_, c) in &cand {
+        if out.len() >= max {
+            break;
+        }
+        let p = [(c % w) as f64, (c / w) as f64];
+        let (bx, by) = ((p[0] / bucket) as usize, (p[1] / bucket) as usize);
+        let near = (bx.saturating_sub(1)..=(bx + 1).min(bw - 1)).any(|i| {
+            (by.saturating_sub(1)..=(by + 1).min(bh - 1)).any(|j| {
+                buckets[j * bw + i]
+                    .iter()
+                    .any(|q| (q[0] - p[0]).hypot(q[1] - p[1]) < spacing)
+            })
+        });
+        if near {
+            continue;
+        }
+        buckets[by * bw + bx].push(p);
+        // Padded cell (x, y) is grid cell (x − 1, y − 1).
+        out.push(g.cell_center(c % w - 1, c / w - 1));
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn distance_transform_matches_brute_force() {
+        let (w, h) = (23usize, 17usize);
+        let blocked: Vec<bool> = (0..w * h)
+            .map(|k| (k * 7919 + k / 5) % 13 == 0 || k % w == 0)
+            .collect();
+        let (d2, site) = distance_transform(&blocked, w, h);
+        for k in 0..w * h {
+            let (x, y) = ((k % w) as f64, (k / w) as f64);
+            let best = (0..w * h)
+                .filter(|&b| blocked[b])
+                .map(|b| ((b % w) as f64 - x).powi(2) + ((b / w) as f64 - y).powi(2))
+                .fold(f64::INFINITY, f64::min);
+            assert_eq!(d2[k], best, "cell {k}");
+            let s = site[k];
+            assert!(blocked[s[1] as usize * w + s[0] as usize]);
+            let ds = (s[0] as f64 - x).powi(2) + (s[1] as f64 - y).powi(2);
+            assert_eq!(ds, best, "site of cell {k}");
+        }
+    }
+}
