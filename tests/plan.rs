@@ -219,18 +219,27 @@ fn no_path_says_different_regions_after_growing_to_the_cap() {
 
 #[test]
 fn narrow_gap_is_found_without_raising_samples() {
-    // Gap 0.7 m, footprint diameter 0.5 m: 3 uniform samples almost surely miss it, so
-    // the roadmap grows (uniform + bridge-test samples) until it goes through.
+    // Gap 0.7 m, footprint diameter 0.5 m: the passage node (one of the 3 samples)
+    // sits in it, so the roadmap goes through without growing.
     let (_d, ls, w) = walled(0.7, 3);
     let p = plan::plan(&ls.scenario, &w).expect("plans through the gap");
     println!("{} samples, {} draws", p.samples_tried, p.draws);
-    assert!(p.samples_tried > 3 && p.samples_tried <= 3 * plan::prm::GROWTH_CAP);
+    assert_eq!(p.samples_tried, 3);
     assert_collision_free(&w, &ls.scenario, &p);
     assert!(
         p.path
             .iter()
             .any(|q| q[1] < 0.7 && (q[0] - 2.1).abs() < 1.0)
     );
+    // Without it, 3 uniform samples almost surely miss the gap: the roadmap grows
+    // (uniform + bridge-test samples) until it goes through.
+    let col = plan::Collider::new(&w, 0.25);
+    let cfg = plan::prm::PrmConfig::new(false, 3, 10, false);
+    let mut rng = slipwatch::rng::stream(ls.scenario.seed, "planner");
+    let b = plan::prm::build(&col, [0.6, 1.0], [3.4, 1.0], &[], &cfg, &mut rng);
+    println!("uniform: {} samples, {} draws", b.samples, b.draws);
+    assert!(b.connected);
+    assert!(b.samples > 3 && b.samples <= 3 * plan::prm::GROWTH_CAP);
     // With a large budget it goes through too, and the early stop is honoured when asked.
     let (_d, ls, w) = walled(0.7, 2000);
     let full = plan::plan(&ls.scenario, &w).expect("plans through the gap");
@@ -241,6 +250,85 @@ fn narrow_gap_is_found_without_raising_samples() {
     let early = plan::plan(&s, &w).expect("plans through the gap");
     assert!(early.samples_tried < 2000, "{}", early.samples_tried);
     assert_collision_free(&w, &s, &early);
+}
+
+/// A 24 × 12 m room (0.05 m cells) split by a 3 m thick wall at x ∈ [10.5, 13.5]
+/// with a slit at y ∈ [5.6, 6.35] — 0.21 m wider than the 0.54 m footprint
+/// disc — and a 3 m opening at the top; start (6, 2), goal (18, 2): 14.9 m
+/// through the slit, 20 m over the top.
+fn slit(samples: usize) -> (tempfile::TempDir, LoadedScenario, World) {
+    let dir = tempfile::tempdir().unwrap();
+    let (w, h) = (480usize, 240usize);
+    let mut px = vec![254u8; w * h];
+    for row in 0..h {
+        let j = h - 1 - row; // row 0 = top
+        if (112..=126).contains(&j) || j >= 180 {
+            continue;
+        }
+        for i in 210..270 {
+            px[row * w + i] = 0;
+        }
+    }
+    let mut pgm = format!("P5\n{w} {h}\n255\n").into_bytes();
+    pgm.extend(px);
+    std::fs::write(dir.path().join("slit.pgm"), pgm).unwrap();
+    let text = format!(
+        "name = \"slit\"\n[map]\nimage = \"slit.pgm\"\nresolution = 0.05\n[robot]\nradius = 0.22\n[task]\nstart = [6.0, 2.0, 0.0]\ngoal = [18.0, 2.0]\n[planner]\nsamples = {samples}\nclearance = 0.05\n"
+    );
+    let file = dir.path().join("slit.toml");
+    std::fs::write(&file, &text).unwrap();
+    let ls = LoadedScenario::from_path(&file).unwrap();
+    let world = World::build(&ls).unwrap();
+    (dir, ls, world)
+}
+
+#[test]
+fn passage_nodes_sit_in_the_gaps_only() {
+    let (_d, _ls, w) = slit(500);
+    let nodes = plan::passages::passage_nodes(&w, 0.27, 250);
+    println!("{nodes:?}");
+    // A chain along the slit, on its centre line; none along a lone wall, in the
+    // room's corners or in the 3 m opening (too wide to be a narrow passage).
+    assert!(nodes.len() >= 5, "{nodes:?}");
+    assert!(
+        nodes
+            .iter()
+            .all(|p| (p[1] - 5.975).abs() < 0.03 && (p[0] - 12.0).abs() <= 1.5),
+        "{nodes:?}"
+    );
+}
+
+#[test]
+fn a_gap_little_wider_than_the_robot_is_used_at_500_samples() {
+    let (_d, ls, w) = slit(500);
+    let col = plan::Collider::new(&w, 0.27);
+    let (start, goal) = ([6.0, 2.0], [18.0, 2.0]);
+    let mut uniform_round = 0;
+    for seed in 0..6 {
+        let mut s = ls.scenario.clone();
+        s.seed = seed;
+        let p = plan::plan(&s, &w).expect("plans");
+        println!("seed {seed}: {:.3} m", p.length);
+        assert_collision_free(&w, &s, &p);
+        // Through the slit (≥ 14.87 m by tangents to its mouth); over the top is ≥ 20 m.
+        assert!(p.length < 15.3, "seed {seed}: {:.3} m", p.length);
+        assert!(
+            p.path.iter().all(|q| q[1] < 6.5),
+            "seed {seed}: {:?}",
+            p.path
+        );
+        // The same budget of uniform samples alone (no passage nodes).
+        let cfg = plan::prm::PrmConfig::new(false, 500, 10, false);
+        let mut rng = slipwatch::rng::stream(seed, "planner");
+        let b = plan::prm::build(&col, start, goal, &[], &cfg, &mut rng);
+        let route = plan::astar::astar(&b.nodes, &b.edges, 0, 1).expect("connected");
+        if route.iter().any(|&i| b.nodes[i][1] > 8.5) {
+            uniform_round += 1;
+        }
+    }
+    // The map is hard for uniform sampling: without the passage nodes most go over the top.
+    println!("uniform samples alone went round in {uniform_round} of 6");
+    assert!(uniform_round >= 3, "{uniform_round}");
 }
 
 #[test]

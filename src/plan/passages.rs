@@ -38,22 +38,18 @@ const NO_SITE: Site = [u32::MAX; 2];
 /// Exact squared distance transform (in cells²) of a `w × h` blocked mask, with
 /// the nearest blocked cell. Cells with no blocked cell get `f64::INFINITY`.
 fn distance_transform(blocked: &[bool], w: usize, h: usize) -> (Vec<f64>, Vec<Site>) {
-    const NONE: usize = usize::MAX;
-    // Columns: nearest blocked row in the same column, by two sweeps over whole
-    // rows (row-major order keeps the memory access sequential).
-    let mut col_d = vec![f64::INFINITY; w * h];
+    const NONE: u32 = u32::MAX;
+    let gap = |a: u32, b: usize| (a as i64 - b as i64).unsigned_abs();
+    // Columns: the nearest blocked row in the same column, by two sweeps over
+    // whole rows (row-major order keeps the memory access sequential).
     let mut col_site = vec![NONE; w * h];
     let mut last = vec![NONE; w];
     for y in 0..h {
         for x in 0..w {
-            let k = y * w + x;
-            if blocked[k] {
-                last[x] = y;
+            if blocked[y * w + x] {
+                last[x] = y as u32;
             }
-            if last[x] != NONE {
-                col_d[k] = (y - last[x]) as f64;
-                col_site[k] = last[x];
-            }
+            col_site[y * w + x] = last[x];
         }
     }
     last.fill(NONE);
@@ -61,27 +57,33 @@ fn distance_transform(blocked: &[bool], w: usize, h: usize) -> (Vec<f64>, Vec<Si
         for x in 0..w {
             let k = y * w + x;
             if blocked[k] {
-                last[x] = y;
+                last[x] = y as u32;
             }
-            if last[x] != NONE && ((last[x] - y) as f64) < col_d[k] {
-                col_d[k] = (last[x] - y) as f64;
+            if last[x] != NONE && (col_site[k] == NONE || gap(last[x], y) < gap(col_site[k], y)) {
                 col_site[k] = last[x];
             }
         }
     }
-    // Rows: lower envelope of the parabolas (x − q)² + col_d(q)².
+    // Rows: lower envelope of the parabolas (x − q)² + f(q), f = squared column distance.
     let mut d2 = vec![f64::INFINITY; w * h];
     let mut site = vec![NO_SITE; w * h];
+    let mut f = vec![f64::INFINITY; w];
     let mut v = vec![0usize; w];
     let mut z = vec![0f64; w + 1];
     let mut qs: Vec<usize> = Vec::with_capacity(w);
     for y in 0..h {
-        let f = |q: usize| {
-            let d = col_d[y * w + q];
-            d * d
-        };
+        let row = &col_site[y * w..(y + 1) * w];
         qs.clear();
-        qs.extend((0..w).filter(|&q| f(q).is_finite()));
+        for (q, &r) in row.iter().enumerate() {
+            f[q] = if r == NONE {
+                f64::INFINITY
+            } else {
+                (gap(r, y) as f64).powi(2)
+            };
+            if r != NONE {
+                qs.push(q);
+            }
+        }
         if qs.is_empty() {
             continue;
         }
@@ -93,7 +95,8 @@ fn distance_transform(blocked: &[bool], w: usize, h: usize) -> (Vec<f64>, Vec<Si
             // z[0] = −∞, so k never drops below 0.
             let s = loop {
                 let p = v[k];
-                let s = ((f(q) + (q * q) as f64) - (f(p) + (p * p) as f64)) / (2.0 * (q - p) as f64);
+                let s =
+                    ((f[q] + (q * q) as f64) - (f[p] + (p * p) as f64)) / (2.0 * (q - p) as f64);
                 if s <= z[k] {
                     k -= 1;
                 } else {
@@ -112,8 +115,8 @@ fn distance_transform(blocked: &[bool], w: usize, h: usize) -> (Vec<f64>, Vec<Si
             }
             let q = v[k];
             let dx = x as f64 - q as f64;
-            d2[y * w + x] = dx * dx + f(q);
-            site[y * w + x] = [q as u32, col_site[y * w + q] as u32];
+            d2[y * w + x] = dx * dx + f[q];
+            site[y * w + x] = [q as u32, row[q]];
         }
     }
     (d2, site)
@@ -147,7 +150,8 @@ pub fn passage_nodes(world: &World, footprint: f64, max: usize) -> Vec<[f64; 2]>
         let s = site[k];
         [s[0] as f64 - x as f64, s[1] as f64 - y as f64]
     };
-    let mut cand: Vec<(f64, usize)> = Vec::new();
+    // (squared gap width in cells², node position in padded cells).
+    let mut cand: Vec<(f64, [f64; 2])> = Vec::new();
     for y in 1..h - 1 {
         for x in 1..w - 1 {
             let c = y * w + x;
@@ -157,24 +161,36 @@ pub fn passage_nodes(world: &World, footprint: f64, max: usize) -> Vec<[f64; 2]>
             let a = rel(c, x, y);
             let la2 = a[0] * a[0] + a[1] * a[1];
             // Angle ≥ GAP_ANGLE (obtuse): a·b < 0 and (a·b)² ≥ cos²·|a|²·|b|².
-            let gap = [(1isize, 0isize), (1, 1), (0, 1), (-1, 1)]
+            let opposite = [(1isize, 0isize), (1, 1), (0, 1), (-1, 1)]
                 .iter()
                 .flat_map(|&(dx, dy)| [(dx, dy), (-dx, -dy)])
-                .any(|(dx, dy)| {
+                .find_map(|(dx, dy)| {
                     let n = (y as isize + dy) as usize * w + (x as isize + dx) as usize;
                     if site[n] == NO_SITE {
-                        return false;
+                        return None;
                     }
                     let b = rel(n, x, y);
                     let dot = a[0] * b[0] + a[1] * b[1];
-                    dot < 0.0 && dot * dot >= cos2 * la2 * (b[0] * b[0] + b[1] * b[1])
+                    (dot < 0.0 && dot * dot >= cos2 * la2 * (b[0] * b[0] + b[1] * b[1]))
+                        .then_some(site[n])
                 });
-            if gap {
-                cand.push((d2[c], c));
+            // The node goes midway between the two obstacles (on the medial axis,
+            // up to the cells' size); the gap's width ranks it.
+            if let Some(o) = opposite {
+                let (s, o) = (site[c], [o[0] as f64, o[1] as f64]);
+                let s = [s[0] as f64, s[1] as f64];
+                let width2 = (s[0] - o[0]).powi(2) + (s[1] - o[1]).powi(2);
+                if width2 > 4.0 * lo * lo && width2 <= 4.0 * hi * hi {
+                    cand.push((width2, [0.5 * (s[0] + o[0]), 0.5 * (s[1] + o[1])]));
+                }
             }
         }
     }
-    cand.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    cand.sort_by(|a, b| {
+        a.0.total_cmp(&b.0)
+            .then(a.1[1].total_cmp(&b.1[1]))
+            .then(a.1[0].total_cmp(&b.1[0]))
+    });
     // Narrowest first, one per SPACING (a bucket grid of that size finds neighbours).
     let spacing = SPACING * footprint / res;
     let bucket = spacing.max(1.0);
@@ -184,11 +200,10 @@ pub fn passage_nodes(world: &World, footprint: f64, max: usize) -> Vec<[f64; 2]>
     );
     let mut buckets: Vec<Vec<[f64; 2]>> = vec![Vec::new(); bw * bh];
     let mut out = Vec::new();
-    for &(_, c) in &cand {
+    for &(_, p) in &cand {
         if out.len() >= max {
             break;
         }
-        let p = [(c % w) as f64, (c / w) as f64];
         let (bx, by) = ((p[0] / bucket) as usize, (p[1] / bucket) as usize);
         let near = (bx.saturating_sub(1)..=(bx + 1).min(bw - 1)).any(|i| {
             (by.saturating_sub(1)..=(by + 1).min(bh - 1)).any(|j| {
@@ -201,8 +216,12 @@ pub fn passage_nodes(world: &World, footprint: f64, max: usize) -> Vec<[f64; 2]>
             continue;
         }
         buckets[by * bw + bx].push(p);
-        // Padded cell (x, y) is grid cell (x − 1, y − 1).
-        out.push(g.cell_center(c % w - 1, c / w - 1));
+        // Padded cell (x, y) is grid cell (x − 1, y − 1): its centre is at
+        // origin + (x − 1 + 0.5)·res.
+        out.push([
+            g.origin[0] + (p[0] - 0.5) * res,
+            g.origin[1] + (p[1] - 0.5) * res,
+        ]);
     }
     out
 }
