@@ -11,7 +11,8 @@
 //! be up to half a cell diagonal closer to an obstacle than the footprint, so
 //! the reference can only be slightly *shorter* than what is feasible.
 //!
-//! The default test checks a subset (two of our maps and depot, 12 pairs each);
+//! The default test checks a subset (two of our maps and depot, 12 pairs each)
+//! and the pairs that used to go round a narrow gap on depot and warehouse;
 //! `cargo test --release --test path_quality -- --ignored --nocapture` runs the
 //! full measurement (five maps × 30 pairs) and prints the table.
 
@@ -388,6 +389,41 @@ fn check(cases: &[MapCase], pairs: usize) {
 #[test]
 fn paths_are_near_shortest_on_a_subset() {
     check(&maps(&["depot"]), 12);
+}
+
+/// The pairs whose paths went round before the roadmap had narrow-passage nodes
+/// (ratios 1.35 on depot and 1.31 on warehouse), over several planner seeds.
+#[test]
+fn former_detours_through_narrow_gaps_are_gone() {
+    let Some(dir) = slipwatch::shared_data::nav2_maps(manifest()) else {
+        slipwatch::shared_data::report_skip("former detours on depot and warehouse");
+        return;
+    };
+    let cases = [
+        ("depot", [25.09, 4.56], [15.13, 1.05]),
+        ("warehouse", [0.40, 24.02], [-9.84, 4.36]),
+    ];
+    for (map, a, g) in cases {
+        let m = nav2_map(&dir, map);
+        let grid = Grid::new(&m.world, FOOTPRINT);
+        let reference = plan::path_length(&grid.taut(&grid.dijkstra(a, g).expect("connected")));
+        let mut s = m.ls.scenario.clone();
+        s.robot.radius = FOOTPRINT - 0.05;
+        s.planner = Default::default();
+        s.planner.clearance = 0.05;
+        s.task.start = [a[0], a[1], 0.0];
+        s.task.goal = g;
+        for seed in 0..4 {
+            s.seed = seed;
+            let p = plan::plan(&s, &m.world).expect("plans");
+            let r = p.length / reference;
+            println!(
+                "{map} seed {seed}: {:.2} m vs {reference:.2} m ({r:.3})",
+                p.length
+            );
+            assert!(r <= 1.15, "{map} seed {seed}: ratio {r:.3}");
+        }
+    }
 }
 
 /// `PATH_QUALITY_MAPS=depot,warehouse` restricts the full measurement to some maps.
