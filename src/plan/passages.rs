@@ -35,13 +35,17 @@ pub const SPACING: f64 = 2.0;
 type Site = [u32; 2];
 const NO_SITE: Site = [u32::MAX; 2];
 
-/// Exact squared distance transform (in cells²) of a `w × h` blocked mask, with
-/// the nearest blocked cell. Cells with no blocked cell get `f64::INFINITY`.
-fn distance_transform(blocked: &[bool], w: usize, h: usize) -> (Vec<f64>, Vec<Site>) {
-    const NONE: u32 = u32::MAX;
-    let gap = |a: u32, b: usize| (a as i64 - b as i64).unsigned_abs();
-    // Columns: the nearest blocked row in the same column, by two sweeps over
-    // whole rows (row-major order keeps the memory access sequential).
+const NONE: u32 = u32::MAX;
+
+fn row_gap(a: u32, b: usize) -> u64 {
+    (a as i64 - b as i64).unsigned_abs()
+}
+
+/// First pass of the exact distance transform (Felzenszwalb & Huttenlocher
+/// 2012) of a `w × h` blocked mask: the nearest blocked row in each cell's
+/// column (`NONE` if none), by two sweeps over whole rows (row-major order
+/// keeps the memory access sequential).
+fn column_sites(blocked: &[bool], w: usize, h: usize) -> Vec<u32> {
     let mut col_site = vec![NONE; w * h];
     let mut last = vec![NONE; w];
     for y in 0..h {
@@ -59,33 +63,54 @@ fn distance_transform(blocked: &[bool], w: usize, h: usize) -> (Vec<f64>, Vec<Si
             if blocked[k] {
                 last[x] = y as u32;
             }
-            if last[x] != NONE && (col_site[k] == NONE || gap(last[x], y) < gap(col_site[k], y)) {
+            let nearer = col_site[k] == NONE || row_gap(last[x], y) < row_gap(col_site[k], y);
+            if last[x] != NONE && nearer {
                 col_site[k] = last[x];
             }
         }
     }
-    // Rows: lower envelope of the parabolas (x − q)² + f(q), f = squared column distance.
-    let mut d2 = vec![f64::INFINITY; w * h];
-    let mut site = vec![NO_SITE; w * h];
-    let mut f = vec![f64::INFINITY; w];
-    let mut v = vec![0usize; w];
-    let mut z = vec![0f64; w + 1];
-    let mut qs: Vec<usize> = Vec::with_capacity(w);
-    for y in 0..h {
+    col_site
+}
+
+/// Second pass, one row at a time (so callers can keep only a few rows): the
+/// lower envelope of the parabolas (x − q)² + f(q), f = squared column distance.
+struct RowPass {
+    f: Vec<f64>,
+    v: Vec<usize>,
+    z: Vec<f64>,
+    qs: Vec<usize>,
+}
+
+impl RowPass {
+    fn new(w: usize) -> RowPass {
+        RowPass {
+            f: vec![f64::INFINITY; w],
+            v: vec![0; w],
+            z: vec![0.0; w + 1],
+            qs: Vec::with_capacity(w),
+        }
+    }
+
+    /// Squared distances (cells²) and nearest blocked cells of row `y` into `d2`, `site`.
+    fn run(&mut self, col_site: &[u32], y: usize, d2: &mut [f64], site: &mut [Site]) {
+        let w = d2.len();
         let row = &col_site[y * w..(y + 1) * w];
+        let RowPass { f, v, z, qs } = self;
         qs.clear();
         for (q, &r) in row.iter().enumerate() {
             f[q] = if r == NONE {
                 f64::INFINITY
             } else {
-                (gap(r, y) as f64).powi(2)
+                (row_gap(r, y) as f64).powi(2)
             };
             if r != NONE {
                 qs.push(q);
             }
         }
         if qs.is_empty() {
-            continue;
+            d2.fill(f64::INFINITY);
+            site.fill(NO_SITE);
+            return;
         }
         let mut k = 0;
         v[0] = qs[0];
@@ -115,9 +140,22 @@ fn distance_transform(blocked: &[bool], w: usize, h: usize) -> (Vec<f64>, Vec<Si
             }
             let q = v[k];
             let dx = x as f64 - q as f64;
-            d2[y * w + x] = dx * dx + f[q];
-            site[y * w + x] = [q as u32, row[q]];
+            d2[x] = dx * dx + f[q];
+            site[x] = [q as u32, row[q]];
         }
+    }
+}
+
+/// The whole transform at once (for the test against brute force).
+#[cfg(test)]
+fn distance_transform(blocked: &[bool], w: usize, h: usize) -> (Vec<f64>, Vec<Site>) {
+    let col_site = column_sites(blocked, w, h);
+    let mut d2 = vec![f64::INFINITY; w * h];
+    let mut site = vec![NO_SITE; w * h];
+    let mut pass = RowPass::new(w);
+    for y in 0..h {
+        let r = y * w..(y + 1) * w;
+        pass.run(&col_site, y, &mut d2[r.clone()], &mut site[r]);
     }
     (d2, site)
 }
@@ -138,47 +176,53 @@ pub fn passage_nodes(world: &World, footprint: f64, max: usize) -> Vec<[f64; 2]>
             blocked[(j + 1) * w + i + 1] = world.blocked_cell(i, j);
         }
     }
-    let (d2, site) = distance_transform(&blocked, w, h);
+    let col_site = column_sites(&blocked, w, h);
     let res = g.resolution;
     // Clearance window in cells (centre to the nearest blocked cell's centre;
     // the collider decides what is really free).
     let lo = footprint / res;
     let hi = footprint * (1.0 + WIDE) / res + 0.5;
     let cos2 = GAP_ANGLE.cos().powi(2);
-    // The nearest obstacle of cell k, relative to cell (x, y).
-    let rel = |k: usize, x: usize, y: usize| {
-        let s = site[k];
-        [s[0] as f64 - x as f64, s[1] as f64 - y as f64]
-    };
+    // Rows y − 1, y, y + 1 of the transform, in slots (y mod 3).
+    let mut d2 = vec![vec![f64::INFINITY; w]; 3];
+    let mut site = vec![vec![NO_SITE; w]; 3];
+    let mut pass = RowPass::new(w);
     // (squared gap width in cells², node position in padded cells).
     let mut cand: Vec<(f64, [f64; 2])> = Vec::new();
-    for y in 1..h - 1 {
+    for yn in 0..h {
+        pass.run(&col_site, yn, &mut d2[yn % 3], &mut site[yn % 3]);
+        if yn < 2 {
+            continue;
+        }
+        let y = yn - 1;
+        // The nearest obstacle of cell (xx, yy), relative to cell (x, y).
+        let rel = |s: Site, x: usize, y: usize| [s[0] as f64 - x as f64, s[1] as f64 - y as f64];
         for x in 1..w - 1 {
-            let c = y * w + x;
-            if blocked[c] || !(d2[c] > lo * lo && d2[c] <= hi * hi) {
+            let dc = d2[y % 3][x];
+            if blocked[y * w + x] || !(dc > lo * lo && dc <= hi * hi) {
                 continue;
             }
-            let a = rel(c, x, y);
+            let sc = site[y % 3][x];
+            let a = rel(sc, x, y);
             let la2 = a[0] * a[0] + a[1] * a[1];
             // Angle ≥ GAP_ANGLE (obtuse): a·b < 0 and (a·b)² ≥ cos²·|a|²·|b|².
             let opposite = [(1isize, 0isize), (1, 1), (0, 1), (-1, 1)]
                 .iter()
                 .flat_map(|&(dx, dy)| [(dx, dy), (-dx, -dy)])
                 .find_map(|(dx, dy)| {
-                    let n = (y as isize + dy) as usize * w + (x as isize + dx) as usize;
-                    if site[n] == NO_SITE {
+                    let sn = site[(y as isize + dy) as usize % 3][(x as isize + dx) as usize];
+                    if sn == NO_SITE {
                         return None;
                     }
-                    let b = rel(n, x, y);
+                    let b = rel(sn, x, y);
                     let dot = a[0] * b[0] + a[1] * b[1];
                     (dot < 0.0 && dot * dot >= cos2 * la2 * (b[0] * b[0] + b[1] * b[1]))
-                        .then_some(site[n])
+                        .then_some(sn)
                 });
             // The node goes midway between the two obstacles (on the medial axis,
             // up to the cells' size); the gap's width ranks it.
             if let Some(o) = opposite {
-                let (s, o) = (site[c], [o[0] as f64, o[1] as f64]);
-                let s = [s[0] as f64, s[1] as f64];
+                let (s, o) = ([sc[0] as f64, sc[1] as f64], [o[0] as f64, o[1] as f64]);
                 let width2 = (s[0] - o[0]).powi(2) + (s[1] - o[1]).powi(2);
                 if width2 > 4.0 * lo * lo && width2 <= 4.0 * hi * hi {
                     cand.push((width2, [0.5 * (s[0] + o[0]), 0.5 * (s[1] + o[1])]));
