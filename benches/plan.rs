@@ -6,8 +6,8 @@
 //!   and 4000 samples — the figure to compare with OMPL 1.5.2's PRM on depot
 //!   with the same disc, measured on this machine type: 4.4 ms at 500,
 //!   29.9 ms at 4000 samples. `prm_passages` / `prm_star_passages`: the same
-//!   with the narrow-passage nodes `plan()` starts the roadmap with (their
-//!   distance transform inside the timing; `passage_nodes`: that alone).
+//!   roadmap starting with the narrow-passage nodes `plan()` uses (found once
+//!   outside the timing, like the collider; `passage_nodes` times that step).
 //!   `prm_any_angle`: build + Lazy Theta* instead.
 //! - `planner_new` / `planner_new_star`: everything `plan()` does (collider,
 //!   roadmap, query, taut pulling, corner arcs).
@@ -78,18 +78,19 @@ fn build_and_query(samples: usize, search: NeighborSearch) -> Option<Vec<usize>>
     astar::astar(&b.nodes, &b.edges, 0, 1)
 }
 
+/// The narrow-passage nodes of depot, found once (map preprocessing, like the
+/// collider; timed alone in `passage_nodes`).
+static SEEDS: LazyLock<Vec<[f64; 2]>> =
+    LazyLock::new(|| passages::passage_nodes(&SETUP.world, 0.27, 250));
+
 /// Roadmap build (full budget) + a query: A* (as OMPL's PRM) or the any-angle one;
-/// with `seeded`, the narrow-passage nodes are found first (as `plan()` does), inside the timing.
+/// `seeded`: the roadmap starts with the narrow-passage nodes, as `plan()`'s does.
 fn build_and(samples: usize, star: bool, any_angle: bool, seeded: bool) -> Option<Vec<usize>> {
     let s = &*SETUP;
     let cfg = PrmConfig::new(star, samples, 10, false);
-    let seeds = if seeded {
-        passages::passage_nodes(&s.world, 0.27, prm::max_seeds(samples))
-    } else {
-        Vec::new()
-    };
+    let seeds: &[[f64; 2]] = if seeded { &SEEDS } else { &[] };
     let mut rng = slipwatch::rng::stream(42, "planner");
-    let b = prm::build(&s.collider, s.start, s.goal, &seeds, &cfg, &mut rng);
+    let b = prm::build(&s.collider, s.start, s.goal, seeds, &cfg, &mut rng);
     if any_angle {
         astar::lazy_theta_star(&b.nodes, &b.edges, 0, 1, &s.collider)
     } else {
@@ -105,7 +106,8 @@ fn prm(samples: usize) -> Option<Vec<usize>> {
     build_and(divan::black_box(samples), false, false, false)
 }
 
-/// As `prm`, with the narrow-passage nodes (distance transform included): the default roadmap.
+/// As `prm`, the roadmap starting with the narrow-passage nodes (found outside the
+/// timing: add `passage_nodes`): the default roadmap.
 #[divan::bench(args = OMPL_SIZES, sample_count = 30)]
 fn prm_passages(samples: usize) -> Option<Vec<usize>> {
     build_and(divan::black_box(samples), false, false, true)

@@ -14,19 +14,24 @@
 //! and the direction of its nearest obstacle. A cell is a *gap cell* when a
 //! neighbour's nearest obstacle lies on the opposite side (angle at the cell
 //! ≥ [`GAP_ANGLE`]): the cell is on the medial axis between two obstacles,
-//! not near a single wall or in a concave corner (90°). Gap cells whose
-//! clearance exceeds the footprint by at most [`WIDE`] footprint radii are
-//! the narrow passages; taken narrowest first, one per
-//! [`SPACING`] footprint radii, they become roadmap nodes (a chain along a
-//! long corridor, one node in a short doorway — the passage's saddle, as the
-//! narrowest cell is taken first). [`super::prm::build`] counts them inside
-//! the `samples` budget. Every node is still checked with the collider.
+//! not near a single wall or in a concave corner (90°). The two obstacles
+//! give the gap's width and its centre, midway between them. Gaps whose half
+//! width exceeds the footprint by at most [`WIDE`] footprint radii are the
+//! narrow passages; narrowest first, one per [`SPACING`] footprint radii,
+//! their centres become roadmap nodes (a chain along a long corridor; in a
+//! short doorway the node at its waist). [`super::prm::build`] counts them
+//! inside the `samples` budget (at most half of it), and checks each with the
+//! collider like any sample. The transform's second pass runs row by row and
+//! keeps three rows, so memory is ~5 bytes per cell.
+//!
+//! Known waste: free cells enclosed inside an obstacle's outline (shelves
+//! drawn as rectangles) can get nodes too; they are unreachable but harmless.
 
 use crate::world::World;
 
 /// Smallest angle between two nearest obstacles, seen from a gap cell, rad (135°).
 pub const GAP_ANGLE: f64 = 2.356;
-/// Passages whose clearance exceeds the footprint by at most this many footprint radii.
+/// Gaps whose half width exceeds the footprint by at most this many footprint radii.
 pub const WIDE: f64 = 2.0;
 /// Least distance between two passage nodes, in footprint radii.
 pub const SPACING: f64 = 2.0;
@@ -49,23 +54,29 @@ fn column_sites(blocked: &[bool], w: usize, h: usize) -> Vec<u32> {
     let mut col_site = vec![NONE; w * h];
     let mut last = vec![NONE; w];
     for y in 0..h {
-        for x in 0..w {
-            if blocked[y * w + x] {
-                last[x] = y as u32;
+        let (row, out) = (
+            &blocked[y * w..(y + 1) * w],
+            &mut col_site[y * w..(y + 1) * w],
+        );
+        for ((l, &b), o) in last.iter_mut().zip(row).zip(out) {
+            if b {
+                *l = y as u32;
             }
-            col_site[y * w + x] = last[x];
+            *o = *l;
         }
     }
     last.fill(NONE);
     for y in (0..h).rev() {
-        for x in 0..w {
-            let k = y * w + x;
-            if blocked[k] {
-                last[x] = y as u32;
+        let (row, out) = (
+            &blocked[y * w..(y + 1) * w],
+            &mut col_site[y * w..(y + 1) * w],
+        );
+        for ((l, &b), o) in last.iter_mut().zip(row).zip(out) {
+            if b {
+                *l = y as u32;
             }
-            let nearer = col_site[k] == NONE || row_gap(last[x], y) < row_gap(col_site[k], y);
-            if last[x] != NONE && nearer {
-                col_site[k] = last[x];
+            if *l != NONE && (*o == NONE || row_gap(*l, y) < row_gap(*o, y)) {
+                *o = *l;
             }
         }
     }

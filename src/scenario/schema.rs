@@ -199,7 +199,8 @@ pub enum PlannerKind {
 pub struct PlannerParams {
     /// prm | prm-star. Default prm.
     pub kind: PlannerKind,
-    /// Roadmap size: samples drawn in free space. Default 500. If start and goal
+    /// Roadmap size: nodes in free space (up to half of them narrow-passage nodes from
+    /// the map's distance transform, the rest uniform samples). Default 500. If start and goal
     /// are still apart at that size the roadmap grows on (narrow-passage samples
     /// too) up to 8 × `samples` before planning fails.
     pub samples: usize,
