@@ -11,7 +11,8 @@
 //! be up to half a cell diagonal closer to an obstacle than the footprint, so
 //! the reference can only be slightly *shorter* than what is feasible.
 //!
-//! The default test checks a subset (two of our maps and depot, 12 pairs each);
+//! The default test checks a subset (two of our maps and depot, 12 pairs each)
+//! and the pairs that used to go round a narrow gap on depot and warehouse;
 //! `cargo test --release --test path_quality -- --ignored --nocapture` runs the
 //! full measurement (five maps × 30 pairs) and prints the table.
 
@@ -269,6 +270,9 @@ struct Row {
     max: f64,
     failures: usize,
     ms: f64,
+    /// Narrow-passage nodes the roadmap starts with, and the ms to find them.
+    passages: usize,
+    passage_ms: f64,
 }
 
 fn quantile(sorted: &[f64], q: f64) -> f64 {
@@ -284,6 +288,9 @@ fn measure(m: &MapCase, pairs: usize) -> Row {
     s.planner.clearance = 0.05;
     assert_eq!(s.planner.samples, 500);
     let grid = Grid::new(&m.world, FOOTPRINT);
+    let t0 = Instant::now();
+    let passages = plan::passages::passage_nodes(&m.world, FOOTPRINT, 250).len();
+    let passage_ms = t0.elapsed().as_secs_f64() * 1e3;
     let col = Collider::new(&m.world, FOOTPRINT);
     let b = m.world.grid.bounds();
     let mut rng = slipwatch::rng::stream(7, &format!("path-quality {}", m.name));
@@ -346,6 +353,8 @@ fn measure(m: &MapCase, pairs: usize) -> Row {
         max: *ratios.last().unwrap_or(&f64::NAN),
         failures,
         ms: ms / n as f64,
+        passages,
+        passage_ms,
     }
 }
 
@@ -362,13 +371,13 @@ fn maps(nav2: &[&str]) -> Vec<MapCase> {
 }
 
 fn check(cases: &[MapCase], pairs: usize) {
-    println!("| map | pairs | median | p90 | max | failures | mean plan ms |");
-    println!("|---|---|---|---|---|---|---|");
+    println!("| map | pairs | median | p90 | max | failures | mean plan ms | passage nodes (ms) |");
+    println!("|---|---|---|---|---|---|---|---|");
     let rows: Vec<Row> = cases.iter().map(|m| measure(m, pairs)).collect();
     for r in &rows {
         println!(
-            "| {} | {} | {:.3} | {:.3} | {:.3} | {} | {:.1} |",
-            r.map, r.pairs, r.median, r.p90, r.max, r.failures, r.ms
+            "| {} | {} | {:.3} | {:.3} | {:.3} | {} | {:.1} | {} ({:.1}) |",
+            r.map, r.pairs, r.median, r.p90, r.max, r.failures, r.ms, r.passages, r.passage_ms
         );
     }
     for r in &rows {
@@ -382,9 +391,44 @@ fn paths_are_near_shortest_on_a_subset() {
     check(&maps(&["depot"]), 12);
 }
 
+/// The pairs whose paths went round before the roadmap had narrow-passage nodes
+/// (ratios 1.35 on depot and 1.31 on warehouse), over several planner seeds.
+#[test]
+fn former_detours_through_narrow_gaps_are_gone() {
+    let Some(dir) = slipwatch::shared_data::nav2_maps(manifest()) else {
+        slipwatch::shared_data::report_skip("former detours on depot and warehouse");
+        return;
+    };
+    let cases = [
+        ("depot", [25.09, 4.56], [15.13, 1.05]),
+        ("warehouse", [0.40, 24.02], [-9.84, 4.36]),
+    ];
+    for (map, a, g) in cases {
+        let m = nav2_map(&dir, map);
+        let grid = Grid::new(&m.world, FOOTPRINT);
+        let reference = plan::path_length(&grid.taut(&grid.dijkstra(a, g).expect("connected")));
+        let mut s = m.ls.scenario.clone();
+        s.robot.radius = FOOTPRINT - 0.05;
+        s.planner = Default::default();
+        s.planner.clearance = 0.05;
+        s.task.start = [a[0], a[1], 0.0];
+        s.task.goal = g;
+        for seed in 0..4 {
+            s.seed = seed;
+            let p = plan::plan(&s, &m.world).expect("plans");
+            let r = p.length / reference;
+            println!(
+                "{map} seed {seed}: {:.2} m vs {reference:.2} m ({r:.3})",
+                p.length
+            );
+            assert!(r <= 1.15, "{map} seed {seed}: ratio {r:.3}");
+        }
+    }
+}
+
 /// `PATH_QUALITY_MAPS=depot,warehouse` restricts the full measurement to some maps.
 #[test]
-#[ignore = "full measurement: five maps × 30 pairs (max ≤ 1.15 is not met yet on depot and warehouse)"]
+#[ignore = "full measurement: five maps × 30 pairs (~30 s; the default suite runs the subset)"]
 fn paths_are_near_shortest_on_five_maps() {
     let mut cases = maps(&["depot", "tb3_sandbox", "warehouse"]);
     if let Ok(only) = std::env::var("PATH_QUALITY_MAPS") {
