@@ -491,16 +491,29 @@ const CAM_FINE: [f64; 3] = [0.0005, 0.0005, 0.002];
 
 impl Slipper {
     fn step(&mut self, t: usize, grip: f64) -> ([f64; 2], Observation) {
+        // Slip: the body moves `grip` of the way, and yaws as if the left wheel gripped less.
+        self.step_body(t, |enc| {
+            if grip < 1.0 {
+                [enc[0] * grip * 0.8, enc[1] * grip]
+            } else {
+                enc
+            }
+        })
+    }
+
+    /// One step whose body moves as Eq. 1 with the wheel speeds `body(encoders)`.
+    fn step_body(
+        &mut self,
+        t: usize,
+        body: impl Fn([f64; 2]) -> [f64; 2],
+    ) -> ([f64; 2], Observation) {
         let n = Normal::new(0.0, 0.02).unwrap();
         let cmd = command(t);
         let enc = [
             cmd[0] + n.sample(&mut self.rng),
             cmd[1] + n.sample(&mut self.rng),
         ];
-        // Slip: the body moves `grip` of the way, and yaws as if the left wheel gripped less.
-        let real = [enc[0] * grip * 0.8, enc[1] * grip];
-        let real = if grip < 1.0 { real } else { enc };
-        self.truth = ROBOT.propagate(self.truth, real, DT);
+        self.truth = ROBOT.propagate(self.truth, body(enc), DT);
         let c: [Normal<f64>; 3] = CAM_FINE.map(|s| Normal::new(0.0, s).unwrap());
         let z = Observation::new(Pose::new(
             self.truth.x + c[0].sample(&mut self.rng),
@@ -630,5 +643,109 @@ fn no_relock_in_nominal_runs() {
         }
         assert_eq!(pf.relocks(), 0);
         assert!(max_err < 0.01, "{max_err}");
+    }
+}
+
+/// A slip that turns the body by ~0.5 rad (as μ = 0 under one wheel does in the default
+/// scenario): afterwards the cloud is off in heading, so its position offset grows every
+/// step although the robot moves as its encoders say. The filter must still re-lock
+/// within 5 steps (the camera's motion agrees with Eq. 1 again), and not during the slip.
+#[test]
+fn relocks_after_a_slip_that_turned_the_body() {
+    for seed in 0..4u64 {
+        let mut sim = Slipper {
+            truth: Pose::new(1.0, 1.0, 0.0),
+            rng: stream(seed, "spinner"),
+        };
+        let mut pf = ParticleFilter::new(&fine_params(1000), ROBOT, DT, sim.truth, seed);
+        let (from, to) = (40, 60);
+        let mut back = None;
+        let mut heading_off: f64 = 0.0;
+        for t in 0..100 {
+            let (enc, z) = if (from..to).contains(&t) {
+                // The left wheel spins on nothing; the right one grips: the body yaws left.
+                sim.step_body(t, |e| [0.0, 0.5 * e[1]])
+            } else {
+                sim.step(t, 1.0)
+            };
+            let fs = pf.step(enc, Some(&z));
+            check_step(&fs, 1000);
+            let err = fs.estimate.distance(&sim.truth);
+            if (from..to).contains(&t) {
+                assert!(
+                    !fs.relocked,
+                    "seed {seed}: re-locked during the slip at {t}"
+                );
+                heading_off = wrap_angle(fs.estimate.theta - sim.truth.theta).abs();
+            } else if t >= to && back.is_none() && err < 0.01 {
+                back = Some(t - to + 1);
+            }
+            if t >= to + 5 {
+                assert!(err < 0.01, "seed {seed} step {t}: error {err}");
+            }
+        }
+        println!(
+            "seed {seed}: heading off {heading_off:.2} rad at the slip end, back after {back:?} steps"
+        );
+        assert!(heading_off > 0.3, "the slip turned the body: {heading_off}");
+        assert!(back.is_some_and(|b| b <= 5), "seed {seed}: {back:?}");
+    }
+}
+
+/// A robot pinned against a wall, wheels turning: the encoder-driven model is wrong for
+/// as long as it lasts. Without a declared fault the filter does not re-seed (the
+/// disagreement stays visible to any detector); once its detector has declared the
+/// fault it tracks the camera — within 1 cm on every step after the first
+/// `RELOCK_STEPS` — and every re-seed step still reports the disagreement before it.
+#[test]
+fn tracks_the_camera_through_a_pin_after_a_declared_fault() {
+    use slipwatch::filter::{RELOCK_NIS, RELOCK_STEPS};
+    for declared in [false, true] {
+        let mut sim = Slipper {
+            truth: Pose::new(1.0, 1.0, 0.0),
+            rng: stream(7, "pinned"),
+        };
+        let mut pf = ParticleFilter::new(&fine_params(1000), ROBOT, DT, sim.truth, 7);
+        let (from, to) = (30, 70);
+        let mut worst_late: f64 = 0.0;
+        let mut reseeds = 0;
+        for t in 0..100 {
+            if t == from && declared {
+                pf.set_fault_declared(true);
+            }
+            let (enc, z) = if (from..to).contains(&t) {
+                sim.step_body(t, |_| [0.0, 0.0])
+            } else {
+                sim.step(t, 1.0)
+            };
+            let fs = pf.step(enc, Some(&z));
+            check_step(&fs, 1000);
+            let err = fs.estimate.distance(&sim.truth);
+            if fs.relocked {
+                reseeds += 1;
+                assert!(fs.nis.unwrap() > RELOCK_NIS, "{:?}", fs.nis);
+            }
+            if (from..to).contains(&t) {
+                assert!(
+                    declared || !fs.relocked,
+                    "re-seeded before a declared fault at {t}"
+                );
+                if t >= from + RELOCK_STEPS as usize {
+                    worst_late = worst_late.max(err);
+                }
+            }
+            if t >= to + 5 {
+                assert!(err < 0.01, "declared {declared} step {t}: error {err}");
+            }
+        }
+        println!(
+            "declared {declared}: worst error while pinned {worst_late:.4} m, {reseeds} re-seeds"
+        );
+        if declared {
+            assert!(worst_late < 0.01, "{worst_late}");
+            assert!(reseeds >= (to - from) - RELOCK_STEPS as usize, "{reseeds}");
+        } else {
+            assert!(worst_late > 1.0, "the pin went unnoticed: {worst_late}");
+        }
     }
 }

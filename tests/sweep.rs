@@ -387,3 +387,24 @@ fn shard_syntax() {
         assert!(bad.parse::<Shard>().is_err(), "{bad}");
     }
 }
+
+/// Issue 14: the re-lock study (`maps/studies/continue.toml`, no halt, μ = 0 slip) on a
+/// few runs: after every fault window the estimate is back within 1 cm within 5 steps for
+/// good, and no wall contact starts on a stale estimate. The README has the 200-run sweep.
+#[test]
+fn continue_study_relocks_after_every_window() {
+    let sc = Path::new(env!("CARGO_MANIFEST_DIR")).join("maps/studies/continue.toml");
+    let ls = validate::load(&sc).unwrap();
+    let (world, _) = validate::validate(&ls).unwrap();
+    let mut windows = 0;
+    for i in 0..6 {
+        let r = monte_carlo::one_run(&ls.scenario, &world, i);
+        assert!(!r.failed(), "run {i}: {:?}", r.error);
+        windows += r.recovery_windows;
+        assert_eq!(r.recovery_late, 0, "run {i}: {r:?}");
+        assert!(r.recovery_steps.is_some_and(|s| s <= 5), "run {i}: {r:?}");
+        assert_eq!(r.stale_contacts, 0, "run {i}: {r:?}");
+    }
+    // Six runs on the spill route with a drawn slip: at least one window each.
+    assert!(windows >= 6, "{windows}");
+}

@@ -14,11 +14,11 @@ use crate::filter::{FilterStep, Observation};
 pub const DEFAULT_THRESHOLD: f64 = 2.0;
 
 /// The statistic: distance from the estimate to the measured position. On a
-/// step where the filter gave its cloud up and re-initialised on the
+/// step where the filter gave its cloud up or re-seeded it on the
 /// measurement, the estimate it held *before* the update (the prediction) is
-/// used, so a recovery cannot hide the error.
+/// used, so a recovery or re-lock cannot hide the error.
 pub fn score(fs: &FilterStep, z: &Observation) -> f64 {
-    let est = if fs.recovered {
+    let est = if fs.recovered || fs.relocked {
         fs.predicted
     } else {
         fs.estimate

@@ -35,24 +35,27 @@
 //! larger than the paper's 2 m error threshold, so that detector still sees
 //! the error grow during a slip.
 //!
-//! **Re-lock** (sensor-resetting localisation, Lenser & Veloso 2000). Inside
-//! the recovery gate the cloud can still lose the robot: a slip moves the body
-//! away from where the encoders say, the best particles lag behind, and with a
-//! sub-millimetre camera the cloud never catches up (NIS 10⁵ every step). So
-//! the filter re-seeds the whole cloud from N(zₜ, R) when, on
-//! [`RELOCK_STEPS`] consecutive measured steps, NIS > [`RELOCK_NIS`] (the χ²₃
-//! quantile at 10⁻⁹) **and** the disagreement has been steady over the last
-//! [`STEADY_STEPS`] measured steps: the change of the innovation is within
-//! noise both from the previous step, (νₜ − νₜ₋₁)ᵀ(Sₜ + Sₜ₋₁)⁻¹(νₜ − νₜ₋₁) <
-//! [`STEADY_INCREMENT`], and over the window, (νₜ − νₜ₋ₖ)ᵀ(Sₜ + Sₜ₋ₖ)⁻¹(νₜ − νₜ₋ₖ) <
-//! [`STEADY_WINDOW`]. While a
-//! fault lasts, the body keeps moving differently from the model, the
-//! increments are large and the filter does not re-lock — so the error keeps
-//! growing and an error-threshold detector (the paper's) still sees it; once
-//! the fault is over the offset stops changing and the cloud re-locks within a
-//! few steps. ν, S, NIS and the likelihood reported for a re-lock step are
-//! those before the re-seed ([`FilterStep::relocked`] marks it;
-//! [`ParticleFilter::relocks`] counts them).
+//! **Re-lock** (sensor-resetting localisation, Lenser & Veloso 2000; `relock.rs`).
+//! Inside the recovery gate the cloud can still lose the robot: a slip moves the body
+//! away from where the encoders say (and turns it), the best particles lag behind, and
+//! with a sub-millimetre camera the cloud never catches up (NIS 10⁵ every step). So the
+//! filter re-seeds the whole cloud from N(zₜ, R) after [`RELOCK_STEPS`] consecutive
+//! measured steps with NIS > [`RELOCK_NIS`] (the χ²₃ quantile at 10⁻⁹), when either
+//! - *the motion model is right again* (steady): over the last [`STEADY_STEPS`] measured
+//!   steps the camera's own motion between frames, zₜ₋₁⁻¹ ∘ zₜ, matches Eq. 1 from the
+//!   encoders within noise, per step (χ² < [`STEADY_INCREMENT`]) and over the window
+//!   (χ² < [`STEADY_WINDOW`]). While a fault lasts the body moves differently from the
+//!   model and the filter does not re-lock — so the error keeps growing and an
+//!   error-threshold detector (the paper's) still sees it; once the fault is over the
+//!   cloud re-locks within a few steps, whether it is off in position or in heading; or
+//! - *a fault has been declared* ([`ParticleFilter::set_fault_declared`], set by the step
+//!   loop on its detector's alarm): then the filter leans on the camera and re-seeds on
+//!   every measured step while the disagreement persists — a wheel blocked by a wall or
+//!   still sliding makes the encoder-driven model wrong for as long as it lasts.
+//!
+//! ν, S, NIS and the likelihood reported for a re-seed step are those before the re-seed
+//! ([`FilterStep::relocked`] marks it; [`ParticleFilter::relocks`] counts them), so the
+//! detector always sees the disagreement first.
 //!
 //! **Parallelism and determinism.** Particles live in fixed blocks of
 //! [`BLOCK`] in structure-of-arrays layout; each block draws from its own
@@ -76,13 +79,12 @@ mod linalg;
 mod moments;
 mod normal;
 mod pf;
+mod relock;
 mod resample;
 
 pub use linalg::Mat3;
-pub use pf::{
-    DEFAULT_RECOVERY_DISTANCE, ParticleFilter, RELOCK_NIS, RELOCK_STEPS, STEADY_INCREMENT,
-    STEADY_STEPS, STEADY_WINDOW,
-};
+pub use pf::{DEFAULT_RECOVERY_DISTANCE, ParticleFilter};
+pub use relock::{RELOCK_NIS, RELOCK_STEPS, STEADY_INCREMENT, STEADY_STEPS, STEADY_WINDOW};
 
 use crate::model::Pose;
 

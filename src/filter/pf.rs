@@ -6,6 +6,7 @@ use super::chunk::{
 };
 use super::linalg::{self, Mat3};
 use super::moments::Moments;
+use super::relock::{Relock, Reseed};
 use super::resample;
 use super::{FilterStep, Observation};
 use crate::model::{DiffDrive, Pose, wrap_angle};
@@ -15,23 +16,6 @@ use rayon::prelude::*;
 
 /// Default of [`ParticleFilter::recovery_distance`], m.
 pub const DEFAULT_RECOVERY_DISTANCE: f64 = 5.0;
-
-/// NIS above which a step counts as a disagreement for re-locking: the χ²₃
-/// upper quantile at 10⁻⁹.
-pub const RELOCK_NIS: f64 = 44.841_275;
-/// Consecutive measured steps of disagreement before a re-lock.
-pub const RELOCK_STEPS: u32 = 3;
-/// Bound on the one-step innovation increment statistic
-/// (νₜ − νₜ₋₁)ᵀ(Sₜ + Sₜ₋₁)⁻¹(νₜ − νₜ₋₁) for a steady disagreement: the χ²₃ upper
-/// quantile at 10⁻⁴.
-pub const STEADY_INCREMENT: f64 = 21.107_513;
-/// Bound on the same statistic over [`STEADY_STEPS`] measured steps
-/// (νₜ − νₜ₋ₖ): the χ²₃ upper quantile at 10⁻², so an offset that grows by
-/// less than the noise per step but steadily (a slip seen by a coarse camera)
-/// does not count as steady.
-pub const STEADY_WINDOW: f64 = 11.344_867;
-/// Measured steps over which the disagreement must be steady before a re-lock.
-pub const STEADY_STEPS: usize = 3;
 
 /// Smallest σ accepted for the camera likelihood (a zero σ would make R singular).
 const MIN_SIGMA: f64 = 1e-9;
@@ -65,47 +49,6 @@ pub struct ParticleFilter {
     relock: Relock,
 }
 
-/// State of the re-lock test (sensor resetting, see [`crate::filter`]).
-#[derive(Clone, Debug)]
-struct Relock {
-    enabled: bool,
-    /// Consecutive measured steps with NIS > [`RELOCK_NIS`].
-    bad: u32,
-    /// ν and S of the last measured steps, newest last (at most [`STEADY_STEPS`] + 1).
-    recent: Vec<([f64; 3], Mat3)>,
-    count: usize,
-}
-
-impl Relock {
-    /// Record a measured step's ν, S and NIS; true when the cloud should be re-seeded.
-    fn observe(&mut self, nu: [f64; 3], s: Mat3, nis: Option<f64>) -> bool {
-        let bad = nis.is_none_or(|v| v > RELOCK_NIS);
-        self.bad = if bad { self.bad + 1 } else { 0 };
-        if self.recent.len() > STEADY_STEPS {
-            self.recent.remove(0);
-        }
-        // q = dᵀ(S + S')⁻¹d of the change since an earlier step.
-        let change = |&(nu0, s0): &([f64; 3], Mat3)| {
-            let d = [nu[0] - nu0[0], nu[1] - nu0[1], wrap_small(nu[2] - nu0[2])];
-            linalg::inverse_spd(&linalg::add(&s, &s0))
-                .map_or(f64::INFINITY, |si| linalg::quad(&si, &d))
-        };
-        let steady = self.recent.len() == STEADY_STEPS
-            && self
-                .recent
-                .last()
-                .is_some_and(|p| change(p) < STEADY_INCREMENT)
-            && change(&self.recent[0]) < STEADY_WINDOW;
-        self.recent.push((nu, s));
-        self.enabled && self.bad >= RELOCK_STEPS && steady
-    }
-
-    fn reset(&mut self) {
-        self.bad = 0;
-        self.recent.clear();
-    }
-}
-
 fn sane_sigma(v: f64, min: f64) -> f64 {
     if v.is_finite() { v.abs().max(min) } else { min }
 }
@@ -136,12 +79,14 @@ impl ParticleFilter {
             let mut rng = sub_stream(base, 0, ci as u64, TAG_PRIOR);
             ch.sample_gaussian(&mut rng, start, prior_sigma, n);
         });
+        let sigma_u = sane_sigma(params.wheel_speed_noise, 0.0);
+        let dt = if dt.is_finite() { dt } else { 0.0 };
         let mut pf = Self {
             robot,
-            dt: if dt.is_finite() { dt } else { 0.0 },
+            dt,
             n,
             n_threshold: rt * n as f64,
-            sigma_u: sane_sigma(params.wheel_speed_noise, 0.0),
+            sigma_u,
             camera_sigma,
             r_cam: linalg::diag_sq(camera_sigma),
             base,
@@ -157,12 +102,7 @@ impl ParticleFilter {
             recoveries: 0,
             resamples: 0,
             recovery_distance: DEFAULT_RECOVERY_DISTANCE,
-            relock: Relock {
-                enabled: true,
-                bad: 0,
-                recent: Vec::with_capacity(STEADY_STEPS + 1),
-                count: 0,
-            },
+            relock: Relock::new(&robot, sigma_u, dt),
         };
         if let Some((m, c)) = pf.cloud_moments(start).finish(start) {
             pf.estimate = m;
@@ -199,6 +139,7 @@ impl ParticleFilter {
         let z =
             z.filter(|o| o.pose.x.is_finite() && o.pose.y.is_finite() && o.pose.theta.is_finite());
         let zpose = z.map(|o| Pose::new(o.pose.x, o.pose.y, wrap_angle(o.pose.theta)));
+        self.relock.advance(&self.robot, u, self.dt);
         // Eq. 1 constants; a degenerate robot (L = 0, non-finite R) must not
         // turn the particles into NaN — validating the robot is the loader's job.
         let finite_or_zero = |v: f64| if v.is_finite() { v } else { 0.0 };
@@ -349,8 +290,10 @@ impl ParticleFilter {
             fs.n_eff = self.n_eff;
             return fs;
         }
-        if self.relock.observe(nu, s_cov, nis) {
+        let how = self.relock.observe(zp, &r_meas, nis);
+        if how != Reseed::No {
             self.relock_at(zp, &r_meas);
+            self.relock.reseeded(how);
             fs.relocked = true;
             fs.estimate = self.estimate;
             fs.cov = self.cov;
@@ -445,8 +388,6 @@ impl ParticleFilter {
         });
         self.log_norm = (n as f64).ln();
         self.n_eff = n as f64;
-        self.relock.reset();
-        self.relock.count += 1;
         let (m, c) = self.cloud_moments(z).finish(z).unwrap_or((z, *r));
         self.estimate = m;
         self.cov = c;
@@ -484,7 +425,8 @@ impl ParticleFilter {
     }
 
     /// How many times the cloud was re-seeded around the camera (sensor
-    /// resetting) after a steady disagreement.
+    /// resetting): after a steady disagreement, or while tracking the camera
+    /// after a declared fault.
     pub fn relocks(&self) -> usize {
         self.relock.count
     }
@@ -492,6 +434,18 @@ impl ParticleFilter {
     /// Turn re-locking on (the default) or off.
     pub fn set_relock(&mut self, on: bool) {
         self.relock.enabled = on;
+    }
+
+    /// Tell the filter its detector has declared a fault (or that it is over, `false`):
+    /// from then on it tracks the camera through a persisting disagreement (see
+    /// [`crate::filter`], re-lock). Off for a new filter.
+    pub fn set_fault_declared(&mut self, on: bool) {
+        self.relock.fault_declared = on;
+    }
+
+    /// Whether the filter tracks the camera after a declared fault.
+    pub fn fault_declared(&self) -> bool {
+        self.relock.fault_declared
     }
 
     /// How many steps resampled.

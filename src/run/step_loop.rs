@@ -60,6 +60,8 @@ pub struct RunData {
     pub detector: String,
     /// What the Foxglove log holds, when one was written.
     pub mcap: Option<viewer::LogStats>,
+    /// The step the robot stopped for good (halt, endogenous fault, gave up), if it did.
+    pub stopped_at: Option<usize>,
 }
 
 /// What one step's stages produced, for the record.
@@ -94,6 +96,8 @@ struct Stages<'a> {
     events: Vec<Event>,
     goal_logged: bool,
     replanned: Vec<Vec<[f64; 2]>>,
+    /// The last step whose filter step re-seeded the cloud.
+    last_reseed: Option<usize>,
 }
 
 impl<'a> Stages<'a> {
@@ -138,6 +142,7 @@ impl<'a> Stages<'a> {
             events: Vec::new(),
             goal_logged: false,
             replanned: Vec::new(),
+            last_reseed: None,
         })
     }
 
@@ -165,6 +170,8 @@ impl<'a> Stages<'a> {
         let ds = self.detector.update_with_loop(&fs, z.as_ref(), dg.loop_nis);
         if ds.first_alarm {
             self.diagnoser.alarm();
+            // The model is known to be wrong now: lean on the camera from the next step.
+            self.filter.set_fault_declared(true);
         }
         self.estimate = fs.estimate;
         self.supervise(k, &st, &fs, &ds, measurement.map(|m| m.pose));
@@ -228,13 +235,22 @@ impl<'a> Stages<'a> {
             measured,
             verdict: verdict.as_ref(),
         });
-        if fs.recovered || fs.relocked {
+        // One event per stretch of consecutive re-seeds (tracking re-seeds every step).
+        if (fs.recovered || fs.relocked) && self.last_reseed != Some(k - 1) {
+            let detail = if self.filter.fault_declared() {
+                "particle cloud re-seeded around the camera pose (tracking the camera after the declared fault)"
+            } else {
+                "particle cloud re-seeded around the camera pose"
+            };
             self.events.push(Event {
                 step: k,
                 t: st.t,
                 kind: EventKind::Relocked,
-                detail: "particle cloud re-seeded around the camera pose".into(),
+                detail: detail.into(),
             });
+        }
+        if fs.recovered || fs.relocked {
+            self.last_reseed = Some(k);
         }
         self.events.extend(d.events);
         if let Some(pose) = d.reseed_filter {
@@ -435,6 +451,7 @@ pub fn simulate(s: &Scenario, world: &World, opts: &LoopOptions) -> Result<RunDa
         threshold: stages.detector.threshold(),
         detector: stages.detector.describe(),
         mcap,
+        stopped_at: stages.stopped_at,
     })
 }
 

@@ -19,7 +19,21 @@
 //!   either wheel — the resolution of a motor-current reading, as a pixel is the camera's.
 //!   While the loop asks for little torque (steady cruise on a strong enough weak motor)
 //!   the fault is, rightly, not observable.
+//!
+//! **Re-locking** ([`recovery`]). A *fault window* is a maximal stretch of steps with a
+//! `[[fault]]` active or a wheel on a slippery zone (`fault_active` in the trace). After
+//! each window ends — or, for a window still on when the robot stopped for good, after
+//! the stop — the clock runs until the estimate is within [`RECOVERED_M`] of the truth
+//! *and stays there* until the next window (or the end of the run): an estimate that
+//! re-locks and drifts off again has not recovered.
+//!
+//! **Wall contacts** ([`contacts`]), counted at the step a contact starts: a *slide*
+//! starts inside a fault window (the floor carried the robot); a *stale-estimate*
+//! contact starts outside every window while the estimate is more than [`STALE_M`] off
+//! the truth (the controller steered by a wrong estimate); any other starts with the
+//! estimate right, outside a window.
 
+use super::trace::TraceRow;
 use crate::model::{DiffDrive, Pose};
 
 /// What the harness records of each step for timing (ground truth and encoders).
@@ -124,6 +138,101 @@ fn observable_step(
         }
     }
     None
+}
+
+/// The estimate counts as back on the robot within this distance of the truth, m.
+pub const RECOVERED_M: f64 = 0.01;
+/// The target of issue 14: back within this many steps after a window.
+pub const RECOVERY_TARGET_STEPS: usize = 5;
+/// A contact outside a fault window with the estimate off by more than this is a
+/// stale-estimate contact, m (the re-lock tolerance).
+pub const STALE_M: f64 = RECOVERED_M;
+
+/// How the estimate came back after the fault windows of a run.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Recovery {
+    /// Windows that ended (or were cut by a stop) before the run did.
+    pub windows: usize,
+    /// The most steps any of them took to come back (`None`: none came back).
+    pub worst_steps: Option<usize>,
+    /// Windows not back within [`RECOVERY_TARGET_STEPS`] (never back included).
+    pub late: usize,
+}
+
+/// Re-locking after each fault window of `rows` (see the module docs); `stop` is the
+/// step the robot stopped for good, if it did.
+pub fn recovery(rows: &[TraceRow], stop: Option<usize>) -> Recovery {
+    let windows = windows(rows);
+    let mut out = Recovery::default();
+    for (i, &(a, b)) in windows.iter().enumerate() {
+        // Steps are 1-based: rows[k - 1] is step k.
+        let from = if b < rows.len() {
+            b
+        } else {
+            match stop.filter(|&s| s >= a && s < rows.len()) {
+                Some(s) => s,
+                None => continue,
+            }
+        };
+        let until = windows.get(i + 1).map_or(rows.len(), |&(next, _)| next - 1);
+        out.windows += 1;
+        // The first step after `from` from which the error stays within tolerance.
+        let back = (from + 1..=until)
+            .rev()
+            .take_while(|&k| rows[k - 1].error < RECOVERED_M)
+            .last()
+            .map(|k| k - from);
+        match back {
+            Some(n) => out.worst_steps = Some(out.worst_steps.map_or(n, |w: usize| w.max(n))),
+            None => out.late += 1,
+        }
+        if back.is_some_and(|n| n > RECOVERY_TARGET_STEPS) {
+            out.late += 1;
+        }
+    }
+    out
+}
+
+/// Maximal stretches `(first, last)` of faulty steps (1-based).
+fn windows(rows: &[TraceRow]) -> Vec<(usize, usize)> {
+    let mut out: Vec<(usize, usize)> = Vec::new();
+    for (i, r) in rows.iter().enumerate() {
+        if !r.fault_active {
+            continue;
+        }
+        match out.last_mut() {
+            Some(w) if w.1 == i => w.1 = i + 1,
+            _ => out.push((i + 1, i + 1)),
+        }
+    }
+    out
+}
+
+/// Wall contacts of a run by cause (see the module docs).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Contacts {
+    pub slide: usize,
+    pub stale: usize,
+    pub other: usize,
+}
+
+/// Classify every contact start in `rows`.
+pub fn contacts(rows: &[TraceRow]) -> Contacts {
+    let mut c = Contacts::default();
+    let mut before = false;
+    for r in rows {
+        if r.in_contact && !before {
+            if r.fault_active {
+                c.slide += 1;
+            } else if r.error > STALE_M {
+                c.stale += 1;
+            } else {
+                c.other += 1;
+            }
+        }
+        before = r.in_contact;
+    }
+    c
 }
 
 #[cfg(test)]
@@ -231,5 +340,89 @@ mod tests {
         steps[24].effort_deficit = 2.0 * EFFORT_RESOLUTION;
         let t = compute(&steps, Pose::default(), DD, 0.1, 0.025, 20);
         assert_eq!(t.observable_step, Some(25));
+    }
+
+    /// Rows with a fault window over `fault`, error `err(k)` and contact `contact(k)`.
+    fn rows(
+        n: usize,
+        fault: &[(usize, usize)],
+        err: impl Fn(usize) -> f64,
+        contact: impl Fn(usize) -> bool,
+    ) -> Vec<TraceRow> {
+        (1..=n)
+            .map(|k| TraceRow {
+                step: k,
+                fault_active: fault.iter().any(|&(a, b)| k >= a && k <= b),
+                error: err(k),
+                in_contact: contact(k),
+                ..TraceRow::default()
+            })
+            .collect()
+    }
+
+    #[test]
+    fn recovery_is_counted_after_every_window_and_must_last() {
+        // Back 3 steps after the first window, 7 after the second.
+        let r = rows(
+            100,
+            &[(10, 20), (50, 60)],
+            |k| {
+                if (10..=22).contains(&k) || (50..=66).contains(&k) {
+                    0.5
+                } else {
+                    0.0
+                }
+            },
+            |_| false,
+        );
+        let rec = recovery(&r, None);
+        assert_eq!(rec.windows, 2);
+        assert_eq!(rec.worst_steps, Some(7));
+        assert_eq!(rec.late, 1);
+        // Back at once, but off again later (re-locked and drifted off): back only for good.
+        let r = rows(
+            100,
+            &[(10, 20)],
+            |k| if (30..=40).contains(&k) { 0.5 } else { 0.0 },
+            |_| false,
+        );
+        assert_eq!(recovery(&r, None).worst_steps, Some(21));
+        // Never back.
+        let r = rows(
+            100,
+            &[(10, 20)],
+            |k| if k >= 10 { 0.5 } else { 0.0 },
+            |_| false,
+        );
+        let rec = recovery(&r, None);
+        assert_eq!((rec.windows, rec.worst_steps, rec.late), (1, None, 1));
+        // A window still on at the end: counted from the stop, if there was one.
+        let r = rows(
+            100,
+            &[(80, 100)],
+            |k| if k < 92 { 0.0 } else { 0.5 },
+            |_| false,
+        );
+        assert_eq!(recovery(&r, None).windows, 0);
+        let rec = recovery(&r, Some(85));
+        assert_eq!((rec.windows, rec.late), (1, 1));
+    }
+
+    #[test]
+    fn contacts_by_cause() {
+        let r = rows(
+            100,
+            &[(10, 20)],
+            |k| if (40..=45).contains(&k) { 0.3 } else { 0.0 },
+            |k| (15..=30).contains(&k) || (42..=44).contains(&k) || (70..=71).contains(&k),
+        );
+        assert_eq!(
+            contacts(&r),
+            Contacts {
+                slide: 1,
+                stale: 1,
+                other: 1
+            }
+        );
     }
 }

@@ -5,7 +5,7 @@ use std::fmt::Write;
 pub const HEADER: &str = "step,t,true_x,true_y,true_theta,meas_x,meas_y,meas_theta,est_x,est_y,est_theta,error,n_eff,score,fault_active,fault_detected,enc_left,enc_right,cmd_left,cmd_right,nis,log_likelihood,on_slippery_floor,in_contact,innov_x,innov_y,innov_theta";
 
 /// One step of the run.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct TraceRow {
     pub step: usize,
     pub t: f64,

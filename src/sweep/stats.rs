@@ -6,7 +6,7 @@
 //! left out of every rate, latency and error statistic, so it can never count as
 //! detected or as a clean run.
 
-use crate::run::{RunData, io, plots::register_font};
+use crate::run::{RunData, io, plots::register_font, timing};
 use crate::scenario::FaultSpec;
 use crate::scenario::TimeSpec;
 use plotters::prelude::*;
@@ -14,8 +14,6 @@ use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::Path;
 
-/// The estimate counts as recovered after a fault within this distance of the truth, m.
-const RECOVERED_M: f64 = 0.01;
 /// A detection this long after the fault window still counts (DESIGN.md), s.
 const GRACE_S: f64 = 2.0;
 
@@ -54,9 +52,20 @@ pub struct RunRecord {
     pub replans: usize,
     /// With `[sweep] zones`: whether a route around the drawn zones existed.
     pub route_around: Option<bool>,
-    /// Steps after the first fault window ended until the estimate was back within 1 cm
-    /// of the truth (`None`: no window ended, or it never came back).
+    /// Re-locking (`run::timing::recovery`): over every fault window that ended (or was
+    /// cut by a stop), the most steps until the estimate was back within 1 cm of the truth
+    /// for good (`None`: no window ended, or none came back) ...
     pub recovery_steps: Option<usize>,
+    /// ... how many such windows there were, and how many were not back within 5 steps
+    /// (never back included).
+    pub recovery_windows: usize,
+    pub recovery_late: usize,
+    /// Wall contacts by cause (`run::timing::contacts`): starting inside a fault window
+    /// (a slide), outside one with the estimate more than 1 cm off (stale estimate), and
+    /// the rest.
+    pub slide_contacts: usize,
+    pub stale_contacts: usize,
+    pub other_contacts: usize,
 }
 
 /// The fixed columns of `runs.csv`; grid key columns follow.
@@ -84,6 +93,11 @@ pub const CSV_COLUMNS: &[&str] = &[
     "replans",
     "route_around",
     "recovery_steps",
+    "recovery_windows",
+    "recovery_late",
+    "slide_contacts",
+    "stale_contacts",
+    "other_contacts",
     "status",
     "error",
 ];
@@ -141,6 +155,11 @@ impl RunRecord {
             replans: 0,
             route_around: None,
             recovery_steps: None,
+            recovery_windows: 0,
+            recovery_late: 0,
+            slide_contacts: 0,
+            stale_contacts: 0,
+            other_contacts: 0,
         }
     }
 
@@ -168,12 +187,14 @@ impl RunRecord {
         self.goal_reached = s.goal_reached;
         self.collisions = s.collisions;
         self.replans = s.replans;
-        self.recovery_steps = s.fault_end_step.and_then(|end| {
-            d.rows
-                .iter()
-                .find(|r| r.step > end && r.error < RECOVERED_M)
-                .map(|r| r.step - end)
-        });
+        let rec = timing::recovery(&d.rows, d.stopped_at);
+        self.recovery_steps = rec.worst_steps;
+        self.recovery_windows = rec.windows;
+        self.recovery_late = rec.late;
+        let c = timing::contacts(&d.rows);
+        self.slide_contacts = c.slide;
+        self.stale_contacts = c.stale;
+        self.other_contacts = c.other;
         self.mean_error = s.error.mean_nominal_m;
         let nominal_end = s.fault_onset_step.map_or(d.rows.len(), |k| k - 1);
         self.max_score_nominal = d.rows[..nominal_end.min(d.rows.len())]
@@ -230,6 +251,11 @@ impl RunRecord {
             self.replans.to_string(),
             o(&self.route_around.map(u8::from)),
             o(&self.recovery_steps),
+            self.recovery_windows.to_string(),
+            self.recovery_late.to_string(),
+            self.slide_contacts.to_string(),
+            self.stale_contacts.to_string(),
+            self.other_contacts.to_string(),
             if self.failed() { "failed" } else { "ok" }.to_string(),
             err,
         ];
@@ -306,6 +332,11 @@ pub fn parse_csv(text: &str) -> Result<(Vec<String>, Vec<RunRecord>), String> {
             replans: req(f("replans"), n, "replans")?,
             route_around: opt::<u8>(f("route_around"), n, "route_around")?.map(|v| v != 0),
             recovery_steps: opt(f("recovery_steps"), n, "recovery_steps")?,
+            recovery_windows: req(f("recovery_windows"), n, "recovery_windows")?,
+            recovery_late: req(f("recovery_late"), n, "recovery_late")?,
+            slide_contacts: req(f("slide_contacts"), n, "slide_contacts")?,
+            stale_contacts: req(f("stale_contacts"), n, "stale_contacts")?,
+            other_contacts: req(f("other_contacts"), n, "other_contacts")?,
             error: (status == "failed").then(|| f("error").to_string()),
             grid: (CSV_COLUMNS.len()..header.len())
                 .map(|i| rec[i].to_string())
@@ -383,6 +414,17 @@ pub struct GroupStats {
     pub runs_with_collisions: usize,
     #[serde(default)]
     pub replans: usize,
+    /// Re-locking: runs with a fault window that ended, and of those the runs where the
+    /// estimate was back within 1 cm within 5 steps after every one; runs with a
+    /// stale-estimate wall contact, and with a slide into a wall.
+    #[serde(default)]
+    pub runs_with_windows: usize,
+    #[serde(default)]
+    pub relocked_in_time: usize,
+    #[serde(default)]
+    pub runs_with_stale_contacts: usize,
+    #[serde(default)]
+    pub runs_with_slides: usize,
 }
 
 fn ratio(a: usize, b: usize) -> Option<f64> {
@@ -438,6 +480,13 @@ impl GroupStats {
             ),
             runs_with_collisions: recs.iter().filter(|r| r.collisions > 0).count(),
             replans: recs.iter().map(|r| r.replans).sum(),
+            runs_with_windows: recs.iter().filter(|r| r.recovery_windows > 0).count(),
+            relocked_in_time: recs
+                .iter()
+                .filter(|r| r.recovery_windows > 0 && r.recovery_late == 0)
+                .count(),
+            runs_with_stale_contacts: recs.iter().filter(|r| r.stale_contacts > 0).count(),
+            runs_with_slides: recs.iter().filter(|r| r.slide_contacts > 0).count(),
         }
     }
 }
@@ -631,6 +680,16 @@ impl SweepSummary {
                 .collect::<Vec<_>>()
                 .join(" ");
             line(&name, &g.stats);
+        }
+        let a = &self.all;
+        if a.runs_with_windows > 0 {
+            s += &format!(
+                "  re-lock   back within 1 cm within 5 steps after every fault window in {} of {} runs; runs with a stale-estimate wall contact {}, with a slide into a wall {}\n",
+                a.relocked_in_time,
+                a.runs_with_windows,
+                a.runs_with_stale_contacts,
+                a.runs_with_slides
+            );
         }
         for (k, d) in &self.diagnosis {
             s += &format!(
@@ -1041,6 +1100,11 @@ mod tests {
             replans: 1,
             route_around: (i > 0).then_some(i == 1),
             recovery_steps: (i > 0).then_some(3),
+            recovery_windows: i as usize,
+            recovery_late: (i == 2) as usize,
+            slide_contacts: 1,
+            stale_contacts: i as usize,
+            other_contacts: 0,
         }
     }
 
