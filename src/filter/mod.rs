@@ -41,17 +41,19 @@
 //! with a sub-millimetre camera the cloud never catches up (NIS 10⁵ every step). So the
 //! filter re-seeds the whole cloud from N(zₜ, R) after [`RELOCK_STEPS`] consecutive
 //! measured steps with NIS > [`RELOCK_NIS`] (the χ²₃ quantile at 10⁻⁹), when either
-//! - *the motion model is right again* (steady): over the last [`STEADY_STEPS`] measured
-//!   steps the camera's own motion between frames, zₜ₋₁⁻¹ ∘ zₜ, matches Eq. 1 from the
-//!   encoders within noise, per step (χ² < [`STEADY_INCREMENT`]) and over the window
-//!   (χ² < [`STEADY_WINDOW`]). While a fault lasts the body moves differently from the
-//!   model and the filter does not re-lock — so the error keeps growing and an
-//!   error-threshold detector (the paper's) still sees it; once the fault is over the
-//!   cloud re-locks within a few steps, whether it is off in position or in heading; or
+//! - *the disagreement is steady*: the change of the innovation is within noise both from
+//!   the previous step, (νₜ − νₜ₋₁)ᵀ(Sₜ + Sₜ₋₁)⁻¹(νₜ − νₜ₋₁) < [`STEADY_INCREMENT`], and
+//!   over the last [`STEADY_STEPS`] measured steps, (νₜ − νₜ₋ₖ)ᵀ(Sₜ + Sₜ₋ₖ)⁻¹(νₜ − νₜ₋ₖ) <
+//!   [`STEADY_WINDOW`]. While a fault lasts the increments are large and the filter does
+//!   not re-lock — so the error keeps growing and an error-threshold detector (the
+//!   paper's) still sees it; a cloud off only in position re-locks a few steps after the
+//!   fault. A cloud off in *heading* drifts further every step and never passes this
+//!   test (the paper's detector fires on that drift); or
 //! - *a fault has been declared* ([`ParticleFilter::set_fault_declared`], set by the step
 //!   loop on its detector's alarm): then the filter leans on the camera and re-seeds on
 //!   every measured step while the disagreement persists — a wheel blocked by a wall or
-//!   still sliding makes the encoder-driven model wrong for as long as it lasts.
+//!   still sliding, or a heading offset, makes the encoder-driven prediction wrong for as
+//!   long as it lasts.
 //!
 //! ν, S, NIS and the likelihood reported for a re-seed step are those before the re-seed
 //! ([`FilterStep::relocked`] marks it; [`ParticleFilter::relocks`] counts them), so the

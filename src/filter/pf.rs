@@ -102,7 +102,7 @@ impl ParticleFilter {
             recoveries: 0,
             resamples: 0,
             recovery_distance: DEFAULT_RECOVERY_DISTANCE,
-            relock: Relock::new(&robot, sigma_u, dt),
+            relock: Relock::new(),
         };
         if let Some((m, c)) = pf.cloud_moments(start).finish(start) {
             pf.estimate = m;
@@ -139,7 +139,6 @@ impl ParticleFilter {
         let z =
             z.filter(|o| o.pose.x.is_finite() && o.pose.y.is_finite() && o.pose.theta.is_finite());
         let zpose = z.map(|o| Pose::new(o.pose.x, o.pose.y, wrap_angle(o.pose.theta)));
-        self.relock.advance(&self.robot, u, self.dt);
         // Eq. 1 constants; a degenerate robot (L = 0, non-finite R) must not
         // turn the particles into NaN — validating the robot is the loader's job.
         let finite_or_zero = |v: f64| if v.is_finite() { v } else { 0.0 };
@@ -290,7 +289,7 @@ impl ParticleFilter {
             fs.n_eff = self.n_eff;
             return fs;
         }
-        let how = self.relock.observe(zp, &r_meas, nis);
+        let how = self.relock.observe(nu, s_cov, nis);
         if how != Reseed::No {
             self.relock_at(zp, &r_meas);
             self.relock.reseeded(how);
