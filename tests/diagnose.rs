@@ -26,6 +26,8 @@ fn fault(kind: FaultKind, wheel: WheelSel) -> FaultSpec {
         speed_gain: (kind == FaultKind::Encoder).then_some(1.45),
         speed_bias: None,
         stuck: None,
+        force: None,
+        direction: None,
     }
 }
 
@@ -219,4 +221,86 @@ fn nav2_holdout_diagnoses_slip_and_weak_motor() {
         assert_eq!(g.wheel.map(|w| w.as_str()), Some(wheel.as_str()));
         assert_eq!(g.exogenous, exo);
     }
+}
+
+/// A push of `force` N in `direction` (robot frame) at 6 s for 0.3 s.
+fn push(force: f64, direction: f64) -> FaultSpec {
+    FaultSpec {
+        start: TimeSpec::Fixed(6.0),
+        duration: TimeSpec::Fixed(0.3),
+        force: Some(force),
+        direction: Some(direction),
+        ..fault(FaultKind::Push, WheelSel::Both)
+    }
+}
+
+/// The *external* hypothesis on injected pushes: sideways (the body slides across the
+/// wheels' line, which a both-wheel slip on a floor of μ ≤ 0.2 could not do that hard),
+/// forward and backward-left. Detected, and diagnosed external and exogenous in
+/// summary.json.
+#[test]
+fn push_is_detected_and_diagnosed_external() {
+    for (seed, force, direction) in [(3, 80.0, 1.5708), (4, 80.0, 0.0), (5, 120.0, 2.5)] {
+        let (mut s, world) = default();
+        s.seed = seed;
+        s.duration = 12.0;
+        s.faults = vec![push(force, direction)];
+        let d = simulate(&s, &world, &LoopOptions::default()).unwrap();
+        let text = d.summary.text();
+        assert!(!d.summary.false_alarm && !d.summary.missed, "{text}");
+        assert!(d.summary.observable_step.is_some(), "{text}");
+        let json: serde_json::Value =
+            serde_json::from_str(&serde_json::to_string_pretty(&d.summary).unwrap()).unwrap();
+        let g = &json["detection"]["diagnosis"];
+        assert_eq!(g["kind"], "external", "{text}\n{g}");
+        assert_eq!(g["wheel"], serde_json::Value::Null, "{g}");
+        assert_eq!(g["exogenous"], true, "{g}");
+        assert!(g["confidence"].as_f64().unwrap() > 0.9, "{g}");
+    }
+}
+
+/// A push's keys are validated with errors that name them; other kinds' keys are refused.
+#[test]
+fn push_keys_are_validated() {
+    use slipwatch::scenario::{Source, validate::validate};
+    let text = r#"duration = 20.0
+[map]
+yaml = "shelves.yaml"
+[[fault]]
+kind = "push"
+wheel = "left"
+start = 5.0
+duration = 0.3
+force = -3.0
+direction = 1.0
+friction = 0.1
+[[fault]]
+kind = "slip"
+start = 5.0
+duration = 1.0
+force = 10.0
+"#;
+    let ls = LoadedScenario::from_text(
+        PathBuf::from("push.toml"),
+        Source::Dir(root().join("maps")),
+        text.to_string(),
+    )
+    .unwrap();
+    let errors = validate(&ls).unwrap_err();
+    let keys: Vec<&str> = errors.iter().filter_map(|e| e.key.as_deref()).collect();
+    for want in [
+        "fault[0].wheel",
+        "fault[0].force",
+        "fault[0].friction",
+        "fault[1].force",
+    ] {
+        assert!(keys.contains(&want), "{want} not in {errors:#?}");
+    }
+    assert_eq!(errors.len(), 4, "{errors:#?}");
+    let force = errors
+        .iter()
+        .find(|e| e.key.as_deref() == Some("fault[0].force"))
+        .unwrap();
+    assert_eq!(force.line, Some(9));
+    assert!(force.to_string().contains("≥ 0 N"), "{force}");
 }

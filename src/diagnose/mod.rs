@@ -57,6 +57,11 @@ pub const ONSET_PRIOR: f64 = 1e-3;
 /// Steps of evidence gathered after the alarm before the diagnosis freezes (0.8 s at 0.1 s:
 /// the halt's braking and the first coasting; short faults end soon after).
 pub const SETTLE_STEPS: usize = 8;
+/// Probability per step, after the alarm, that the fault has ended (the robot back to
+/// nominal). The halt ends a slide within its braking (≈ 0.5 s at the default speeds), a
+/// push is short, and a fault window may close while the robot stands; 0.2 per step is a
+/// mean of 0.5 s. Persistent faults pay ln 0.8 ≈ 0.22 nats per step for it.
+pub const FAULT_END: f64 = 0.2;
 /// Below this conditional posterior the verdict is `unknown`.
 pub const MIN_CONFIDENCE: f64 = 0.5;
 /// Prior of the catch-all *external* hypothesis relative to each structured fault.
@@ -249,22 +254,34 @@ const MEMBERS: [Member; 9] = [
 #[derive(Debug, Clone)]
 pub struct Diagnoser {
     extractor: Extractor,
-    /// Log Bayes factor against nominal per member per grid point (nominal: 0).
+    /// Log Bayes factor against nominal per member per grid point (nominal: 0), of the
+    /// fault still active.
     ll: Vec<Vec<f64>>,
+    /// The same for the fault having ended after the alarm (the robot back to nominal).
+    ended: Vec<Vec<f64>>,
     /// Steps gathered since the alarm (`None`: no alarm yet).
     since_alarm: Option<usize>,
+    /// The robot came to a standstill after the alarm.
+    stopped: bool,
 }
 
 impl Diagnoser {
     pub fn new(s: &Scenario) -> Self {
-        Self {
-            extractor: Extractor::new(Physics::new(s)),
-            ll: MEMBERS
+        let fresh = |nominal: f64| -> Vec<Vec<f64>> {
+            MEMBERS
                 .iter()
                 .enumerate()
-                .map(|(i, m)| vec![if i == 0 { 0.0 } else { f64::NEG_INFINITY }; m.grid().len()])
-                .collect(),
+                .map(|(i, m)| {
+                    vec![if i == 0 { nominal } else { f64::NEG_INFINITY }; m.grid().len()]
+                })
+                .collect()
+        };
+        Self {
+            extractor: Extractor::new(Physics::new(s)),
+            ll: fresh(0.0),
+            ended: fresh(f64::NEG_INFINITY),
             since_alarm: None,
+            stopped: false,
         }
     }
 
@@ -278,17 +295,50 @@ impl Diagnoser {
         if self.settled() || at_rest(&c, x) {
             return out;
         }
+        if self.since_alarm.is_some() && still(&c, x) {
+            // The halt is over: nothing slides at standstill, and standing tells nothing
+            // more about any hypothesis (the wheels' holding torque is static friction).
+            self.stopped = true;
+            return out;
+        }
         let nominal = nominal::loglik(&c, &ph);
+        let alarmed = self.since_alarm.is_some();
         let ln_rho = libm::log(ONSET_PRIOR);
-        for (m, ll) in MEMBERS.iter().zip(&mut self.ll).skip(1) {
-            for (v, &p) in ll.iter_mut().zip(m.grid()) {
-                let hi = v.max(ln_rho);
-                let prev = hi + libm::log(libm::exp(*v - hi) + libm::exp(ln_rho - hi));
-                *v = prev + m.loglik(&c, &ph, p) - nominal;
+        let (ln_end, ln_stay) = (libm::log(FAULT_END), libm::log(1.0 - FAULT_END));
+        for ((m, ll), ended) in MEMBERS.iter().zip(&mut self.ll).zip(&mut self.ended).skip(1) {
+            for ((v, e), &p) in ll.iter_mut().zip(ended.iter_mut()).zip(m.grid()) {
+                let lr = m.loglik(&c, &ph, p) - nominal;
+                if alarmed {
+                    // No new onsets (a fault starting now cannot be what raised the alarm);
+                    // the active fault may end, and the evidence it left is kept.
+                    *e = log_add(*e, *v + ln_end);
+                    *v += ln_stay + lr;
+                } else {
+                    *v = log_add(*v, ln_rho) + lr;
+                }
             }
         }
         if let Some(n) = &mut self.since_alarm {
             *n += 1;
+        }
+        if dbg_trace() {
+            let lw: Vec<String> = self
+                .posterior()
+                .iter()
+                .map(|(m, p)| format!("{}={:.2}", m, libm::log(*p)))
+                .collect();
+            let d = self.current();
+            eprintln!(
+                "DIAG since={:?} kin={:?} loop={:?} grip={:?} lw=[{}] verdict={}/{:?} conf={:.3}",
+                self.since_alarm,
+                c.kin.map(|k| (k.enc, k.body, k.sigma, k.lat, k.sigma_lat)),
+                c.wheel_loop.map(|l| (l.w, l.acc, l.tau, l.sigma)),
+                c.wheel_loop.map(|l| ph.grip_torques(l.w, l.acc)),
+                lw.join(" "),
+                d.kind.as_str(),
+                d.wheel,
+                d.confidence
+            );
         }
         out
     }
@@ -304,20 +354,32 @@ impl Diagnoser {
         for (i, ll) in self.ll.iter_mut().enumerate() {
             ll.fill(if i == 0 { 0.0 } else { f64::NEG_INFINITY });
         }
+        for e in &mut self.ended {
+            e.fill(f64::NEG_INFINITY);
+        }
         self.since_alarm = None;
+        self.stopped = false;
     }
 
     /// Whether the diagnosis is frozen.
     pub fn settled(&self) -> bool {
-        self.since_alarm.is_some_and(|n| n >= SETTLE_STEPS)
+        self.stopped || self.since_alarm.is_some_and(|n| n >= dbg_settle())
     }
 
     /// Posterior over the bank, normalised (keys as in the module table).
     pub fn posterior(&self) -> Vec<(&'static str, f64)> {
         let lw: Vec<f64> = MEMBERS
             .iter()
-            .zip(&self.ll)
-            .map(|(m, ll)| libm::log(m.prior()) + score::log_mean_exp(ll))
+            .zip(self.ll.iter().zip(&self.ended))
+            .enumerate()
+            .map(|(i, (m, (ll, ended)))| {
+                let both: Vec<f64> = if i == 0 {
+                    ll.clone()
+                } else {
+                    ll.iter().zip(ended).map(|(&a, &b)| log_add(a, b)).collect()
+                };
+                libm::log(m.prior()) + score::log_mean_exp(&both)
+            })
             .collect();
         let mx = lw.iter().copied().fold(f64::NEG_INFINITY, f64::max);
         let w: Vec<f64> = lw
@@ -374,6 +436,32 @@ impl Diagnoser {
     }
 }
 
+/// Wheel speed below which a wheel counts as still after the alarm, rad/s (5 mm/s at the
+/// default wheel radius; the braked wheels creep at a few hundredths).
+const STILL_WHEEL: f64 = 0.1;
+/// Effort below which a still wheel is only held, not driven against something (a stall
+/// or a blocked robot is informative and not standstill).
+const STILL_EFFORT: f64 = 0.1;
+
+/// After the alarm: both wheels and the body still (the body within 3 σ of the camera at
+/// rest), and the motors only holding — the halt is over.
+fn still(c: &Channels, x: &DiagInput) -> bool {
+    x.encoders.iter().all(|&e| e.abs() < STILL_WHEEL)
+        && x.effort.iter().all(|&e| e.abs() < STILL_EFFORT)
+        && c.kin.is_none_or(|k| {
+            (0..2).all(|i| k.body[i].abs() < 3.0 * k.sigma[i]) && k.lat.abs() < 3.0 * k.sigma_lat
+        })
+}
+
+/// log(eᵃ + eᵇ).
+fn log_add(a: f64, b: f64) -> f64 {
+    let hi = a.max(b);
+    if hi == f64::NEG_INFINITY {
+        return hi;
+    }
+    hi + libm::log(libm::exp(a - hi) + libm::exp(b - hi))
+}
+
 /// Wheels still, no effort, and the body still within 3 σ of the camera: no hypothesis
 /// predicts anything different.
 fn at_rest(c: &Channels, x: &DiagInput) -> bool {
@@ -382,4 +470,18 @@ fn at_rest(c: &Channels, x: &DiagInput) -> bool {
         && c.kin.is_none_or(|k| {
             (0..2).all(|i| k.body[i].abs() < 3.0 * k.sigma[i]) && k.lat.abs() < 3.0 * k.sigma_lat
         })
+}
+
+fn dbg_trace() -> bool {
+    static V: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+    *V.get_or_init(|| std::env::var("SLIPWATCH_DIAG_TRACE").is_ok())
+}
+fn dbg_settle() -> usize {
+    static V: std::sync::OnceLock<usize> = std::sync::OnceLock::new();
+    *V.get_or_init(|| {
+        std::env::var("SLIPWATCH_SETTLE")
+            .ok()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(SETTLE_STEPS)
+    })
 }

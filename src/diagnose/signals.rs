@@ -59,6 +59,10 @@ pub struct Kin {
     /// Lateral speed of the axle centre from the camera, in wheel-speed units (v⊥/R).
     pub lat: f64,
     pub sigma_lat: f64,
+    /// The axle's acceleration from three consecutive camera positions,
+    /// `(p_t − 2 p_{t−1} + p_{t−2}) / dt²`, m/s², with its σ (isotropic), when the previous
+    /// step had a kinematic channel too.
+    pub accel: Option<([f64; 2], f64)>,
 }
 
 /// Wheel-loop inputs of one step.
@@ -152,6 +156,13 @@ impl Physics {
         [0, 1].map(|i| self.iw * acc[i] + r * f[i] - self.rolling(w[i]))
     }
 
+    /// The largest acceleration of the axle (m/s²) the floor can give the body when both
+    /// wheels slide on friction `mu`: both tyre forces at μN plus the caster's drag, over
+    /// the mass (the axle centre taken as the centre of mass).
+    pub fn max_sliding_accel(&self, mu: f64) -> f64 {
+        (2.0 * mu * self.normal + self.caster_force) / self.m
+    }
+
     /// Torque a free wheel (floor friction `mu` under it, the tyre sliding forward by
     /// `slip` m/s) needs.
     pub fn free_torque(&self, w: f64, acc: f64, mu: f64, slip: f64) -> f64 {
@@ -164,6 +175,8 @@ impl Physics {
 pub struct Extractor {
     phys: Physics,
     prev_z: Option<Observation>,
+    /// The camera pose before `prev_z` (for the acceleration), when both were seen.
+    prev2_z: Option<Observation>,
     prev_enc: Option<[f64; 2]>,
     prev_effort: [f64; 2],
     prev2_effort: [f64; 2],
@@ -184,6 +197,7 @@ impl Extractor {
         Self {
             phys,
             prev_z: None,
+            prev2_z: None,
             prev_enc: None,
             prev_effort: [0.0; 2],
             prev2_effort: [0.0; 2],
@@ -221,12 +235,24 @@ impl Extractor {
                 let sig = |sign: f64| {
                     (var_along(&cov, [c, s, -sign * p.l]) * scale + enc_var + 1e-4).sqrt()
                 };
+                let accel = self.prev2_z.map(|a0| {
+                    let acc = [0, 1].map(|i| {
+                        let q = |o: &Observation| if i == 0 { o.pose.x } else { o.pose.y };
+                        (q(&b) - 2.0 * q(&a) + q(&a0)) / (dt * dt)
+                    });
+                    // Var of p_t − 2 p_{t−1} + p_{t−2}: C_t + 4 C_{t−1} + C_{t−2}, per axis.
+                    let var = |o: &Observation| o.cov.map_or(0.0, |m| 0.5 * (m[0][0] + m[1][1]));
+                    let v = var(&b) + 4.0 * var(&a) + var(&a0);
+                    let sd = CAMERA_INFLATE * v.max(0.0).sqrt() / (dt * dt);
+                    (acc, sd.max(1e-3))
+                });
                 Some(Kin {
                     enc,
                     body,
                     sigma: [sig(1.0), sig(-1.0)],
                     lat: lat / p.r,
                     sigma_lat: (var_along(&cov, [-s, c, 0.0]) * scale + 1e-4).sqrt(),
+                    accel,
                 })
             }
             _ => None,
@@ -246,6 +272,7 @@ impl Extractor {
                 p.max_torque * LOOP_SIGMA.hypot(LOOP_TRANSIENT * change)
             },
         });
+        self.prev2_z = if z.is_some() { self.prev_z } else { None };
         self.prev_z = z.copied();
         self.prev_enc = Some(enc);
         self.prev2_effort = self.prev_effort;

@@ -6,7 +6,8 @@
 //! the other still grips: the body's speed at that wheel equals its encoder and the axle's
 //! lateral speed stays zero (the gripping tyre holds every point of the axle line), but its
 //! load is unknown (its torque channel is diffuse). With both slipping nothing holds the body:
-//! kinematic and lateral channels are diffuse, both torque channels are free wheels.
+//! kinematic and lateral channels are diffuse, both torque channels are free wheels, and
+//! the body's acceleration is bounded by what friction μ can give it ([`accel_bound`]).
 
 use super::score::{DIFFUSE_KIN, DIFFUSE_TORQUE, diffuse, tight};
 use super::signals::{Channels, Physics};
@@ -32,6 +33,9 @@ pub fn loglik(c: &Channels, ph: &Physics, slipping: [bool; 2], mu: f64) -> f64 {
         } else {
             tight(k.lat, k.sigma_lat)
         };
+        if both {
+            ll += accel_bound(k.accel, ph.max_sliding_accel(mu));
+        }
     }
     if let Some(lp) = c.wheel_loop {
         for (i, &free) in slipping.iter().enumerate() {
@@ -46,4 +50,17 @@ pub fn loglik(c: &Channels, ph: &Physics, slipping: [bool; 2], mu: f64) -> f64 {
         }
     }
     ll
+}
+
+/// With both wheels sliding, only friction moves the body: its acceleration cannot exceed
+/// [`Physics::max_sliding_accel`]. The factor is 1 inside that bound and falls off with the
+/// excess as a tight residual of the camera's acceleration σ beyond it — what tells a slide
+/// on a slippery floor from a push (or a collision), which accelerates the body harder than
+/// any such floor could. Relative to the *external* hypothesis, which has no bound, this
+/// gives up the bonus slip would earn inside the bound (a conservative choice).
+fn accel_bound(accel: Option<([f64; 2], f64)>, a_max: f64) -> f64 {
+    accel.map_or(0.0, |(a, s)| {
+        let excess = (libm::hypot(a[0], a[1]) - a_max).max(0.0);
+        tight(excess, s) - tight(0.0, s)
+    })
 }

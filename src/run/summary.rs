@@ -110,9 +110,14 @@ impl Summary {
             self.scenario, self.seed, self.steps, self.time_s
         );
         for f in &self.faults {
+            let on = if f.kind == "push" {
+                "the body".to_string()
+            } else {
+                format!("{} wheel(s)", f.wheel)
+            };
             s += &format!(
-                "  fault    {} on {} wheel(s), {:.2}–{:.2} s\n",
-                f.kind, f.wheel, f.start_s, f.end_s
+                "  fault    {} on {on}, {:.2}–{:.2} s\n",
+                f.kind, f.start_s, f.end_s
             );
         }
         let opt = |v: Option<usize>| {

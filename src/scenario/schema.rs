@@ -317,6 +317,8 @@ pub enum FaultKind {
     Slip,
     Actuator,
     Encoder,
+    /// An external force on the body (a shove, a collision with something moving).
+    Push,
 }
 
 impl FaultKind {
@@ -325,6 +327,7 @@ impl FaultKind {
             FaultKind::Slip => "slip",
             FaultKind::Actuator => "actuator",
             FaultKind::Encoder => "encoder",
+            FaultKind::Push => "push",
         }
     }
 }
@@ -421,7 +424,17 @@ pub struct FaultSpec {
     pub speed_bias: Option<f64>,
     /// encoder: reading frozen at its value at fault start. Default false.
     pub stuck: Option<bool>,
+    /// push: magnitude of the force on the body's centre of mass while active, N.
+    /// Default [`DEFAULT_PUSH_FORCE`].
+    pub force: Option<f64>,
+    /// push: direction of the force in the robot's frame, rad (0 = forward, π/2 = to the
+    /// robot's left). Default π/2 (a shove from the right side).
+    pub direction: Option<f64>,
 }
+
+/// Default push magnitude, N: beyond what the tyres' lateral grip holds on the default
+/// floor (μ = 0.8, 8 kg: ≈ 63 N), so the body slides.
+pub const DEFAULT_PUSH_FORCE: f64 = 80.0;
 
 /// `[camera]`.
 #[derive(Debug, Clone, Deserialize, Serialize)]

@@ -1,7 +1,7 @@
 //! Fault injection: `[[fault]]` tables resolved to concrete time windows.
 //!
 //! A fault has a kind (slip, actuator, encoder — the paper's physical fault and its two
-//! proprioceptive ones), a wheel selection and a window `[start, end)`. `"random"` start and
+//! proprioceptive ones; push, an external force on the body), a wheel selection and a window `[start, end)`. `"random"` start and
 //! duration are drawn from `rng::stream(seed, "faults")`, in file order, start before
 //! duration: start uniform in `sweep.onset_range(duration)`, duration uniform in
 //! `sweep.fault_duration`. Faults may overlap; their effects combine (see
@@ -33,6 +33,10 @@ pub struct ResolvedFault {
     pub speed_bias: f64,
     /// encoder: reading frozen at its value when the fault starts (default false).
     pub stuck: bool,
+    /// push: force magnitude on the centre of mass, N (default `DEFAULT_PUSH_FORCE`).
+    pub force: f64,
+    /// push: force direction in the robot's frame, rad (default π/2: to the left).
+    pub direction: f64,
 }
 
 impl ResolvedFault {
@@ -83,6 +87,8 @@ pub fn resolve_faults(s: &Scenario) -> Vec<ResolvedFault> {
                 speed_gain: f.speed_gain.unwrap_or(1.0),
                 speed_bias: f.speed_bias.unwrap_or(0.0),
                 stuck: f.stuck.unwrap_or(false),
+                force: f.force.unwrap_or(crate::scenario::DEFAULT_PUSH_FORCE),
+                direction: f.direction.unwrap_or(std::f64::consts::FRAC_PI_2),
             }
         })
         .collect()
@@ -107,6 +113,19 @@ pub fn actuate(faults: &[ResolvedFault], i: usize, t: f64, tau: f64) -> f64 {
         .iter()
         .filter(|f| f.kind == FaultKind::Actuator && f.active_on(t, i))
         .fold(tau, |acc, f| f.torque_gain * acc + f.torque_bias)
+}
+
+/// The external force on the body at `t` (world frame, N) for heading `theta`: the sum of
+/// the active pushes, each fixed in the robot's frame.
+pub fn push_force(faults: &[ResolvedFault], t: f64, theta: f64) -> Option<[f64; 2]> {
+    let mut f: Option<[f64; 2]> = None;
+    for p in faults.iter().filter(|p| p.kind == FaultKind::Push && p.active(t)) {
+        let (s, c) = libm::sincos(theta + p.direction);
+        let acc = f.get_or_insert([0.0; 2]);
+        acc[0] += p.force * c;
+        acc[1] += p.force * s;
+    }
+    f
 }
 
 /// A sensed wheel speed under the encoder faults active on wheel `i` at `t`: each maps

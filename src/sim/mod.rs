@@ -13,7 +13,8 @@
 //!    `I_w φ̈ = τ − R F_long + τ_roll`;
 //! 4. resets the chassis user forces (rapier keeps them otherwise) and applies each tyre
 //!    force, plus the downhill force `m/2 · slope_accel` of an inclined zone, at the
-//!    wheel's contact point, then steps rapier — or, while no wall is within reach of the
+//!    wheel's contact point, and an active push fault's force at the centre of mass, then
+//!    steps rapier — or, while no wall is within reach of the
 //!    footprint, integrates the same forces itself without rapier (free flight, see
 //!    `FreeFlight`: rapier would only integrate them, at ≈ 1.4× the cost of a bare step
 //!    because a body touched every substep invalidates its caches).
@@ -464,14 +465,17 @@ impl Sim {
             forces[i] = (fw, p);
         }
         let caster = self.caster_drag(pos, ef);
-        let mut applied = [([0.0f64; 2], [0.0f64; 2]); 3];
+        let mut applied = [([0.0f64; 2], [0.0f64; 2]); 4];
         applied[..2].copy_from_slice(&forces);
-        let n_applied = if let Some(c) = caster {
-            applied[2] = c;
-            3
-        } else {
-            2
-        };
+        let mut n_applied = 2;
+        if let Some(c) = caster {
+            applied[n_applied] = c;
+            n_applied += 1;
+        }
+        if let Some(f) = faults::push_force(&self.faults, t, self.theta) {
+            applied[n_applied] = (f, self.com);
+            n_applied += 1;
+        }
         let applied = &applied[..n_applied];
         if self.free_substep(applied) {
             return slippery;

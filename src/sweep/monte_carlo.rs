@@ -92,6 +92,7 @@ pub fn draw_fault(s: &Scenario, seed: u64) -> Option<FaultSpec> {
     let u = r.random::<f64>();
     // Drawn last so the earlier draws (and older sweeps' faults) keep their values.
     let side = [WheelSel::Left, WheelSel::Right][r.random_range(0..2usize)];
+    let heading = std::f64::consts::TAU * r.random::<f64>();
     let kind = *p.kinds.get(kind_index)?;
     if !faulty {
         return None;
@@ -107,6 +108,8 @@ pub fn draw_fault(s: &Scenario, seed: u64) -> Option<FaultSpec> {
         speed_gain: None,
         speed_bias: None,
         stuck: None,
+        force: None,
+        direction: None,
     };
     match kind {
         // Slip under the left, the right or both wheels.
@@ -120,6 +123,15 @@ pub fn draw_fault(s: &Scenario, seed: u64) -> Option<FaultSpec> {
         FaultKind::Encoder => {
             f.wheel = side;
             f.speed_gain = Some(1.3 + 0.3 * u);
+        }
+        // A shove: 60–120 N in any direction of the robot's frame for 0.2–0.5 s (a push
+        // is short; `fault_duration` is for floor and hardware faults).
+        FaultKind::Push => {
+            f.wheel = WheelSel::Both;
+            f.force = Some(60.0 + 60.0 * u);
+            f.direction = Some(heading);
+            let frac = if d1 > d0 { (duration - d0) / (d1 - d0) } else { 0.5 };
+            f.duration = TimeSpec::Fixed(0.2 + 0.3 * frac);
         }
     }
     Some(f)

@@ -531,6 +531,8 @@ pub struct DiagnosisStats {
 fn injected(r: &RunRecord) -> Option<(String, Option<String>)> {
     match r.fault.as_str() {
         "none" => r.onset.map(|_| ("slip".to_string(), None)),
+        // A push is what the *external* hypothesis stands for; it has no wheel.
+        "push" => Some(("external".to_string(), None)),
         k => Some((k.to_string(), Some(r.wheel.clone()))),
     }
 }

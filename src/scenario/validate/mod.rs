@@ -553,13 +553,15 @@ impl Checker<'_> {
 
     fn fault(&mut self, i: usize, f: &FaultSpec) {
         let key = |k: &str| format!("fault[{i}].{k}");
-        let params: [(&str, bool, FaultKind); 6] = [
+        let params: [(&str, bool, FaultKind); 8] = [
             ("friction", f.friction.is_some(), FaultKind::Slip),
             ("torque_gain", f.torque_gain.is_some(), FaultKind::Actuator),
             ("torque_bias", f.torque_bias.is_some(), FaultKind::Actuator),
             ("speed_gain", f.speed_gain.is_some(), FaultKind::Encoder),
             ("speed_bias", f.speed_bias.is_some(), FaultKind::Encoder),
             ("stuck", f.stuck.is_some(), FaultKind::Encoder),
+            ("force", f.force.is_some(), FaultKind::Push),
+            ("direction", f.direction.is_some(), FaultKind::Push),
         ];
         for (name, set, owner) in params {
             if set && owner != f.kind {
@@ -575,6 +577,18 @@ impl Checker<'_> {
         }
         if let Some(mu) = f.friction {
             self.non_negative(&key("friction"), mu, "");
+        }
+        if let Some(v) = f.force {
+            self.non_negative(&key("force"), v, " N");
+        }
+        if let Some(v) = f.direction {
+            self.finite(&key("direction"), &[v]);
+        }
+        if f.kind == FaultKind::Push && f.wheel != crate::scenario::WheelSel::Both {
+            self.fail(
+                &key("wheel"),
+                "a push acts on the body, not on a wheel: leave `wheel` out".to_string(),
+            );
         }
         for (name, v) in [
             ("torque_gain", f.torque_gain),
@@ -1092,6 +1106,11 @@ fn fault_params(f: &FaultSpec) -> String {
             "torque × {} + {} N m",
             f.torque_gain.unwrap_or(1.0),
             f.torque_bias.unwrap_or(0.0)
+        ),
+        FaultKind::Push => format!(
+            "{} N at {} rad in the robot frame",
+            f.force.unwrap_or(crate::scenario::DEFAULT_PUSH_FORCE),
+            f.direction.unwrap_or(std::f64::consts::FRAC_PI_2)
         ),
         FaultKind::Encoder => {
             if f.stuck == Some(true) {
