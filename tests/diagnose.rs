@@ -263,9 +263,13 @@ fn push_is_detected_and_diagnosed_external() {
 #[test]
 fn push_keys_are_validated() {
     use slipwatch::scenario::{Source, validate::validate};
-    let text = r#"duration = 20.0
+    let text = r#"name = "push"
+duration = 20.0
 [map]
 yaml = "shelves.yaml"
+[task]
+start = [1.0, 1.0, 0.0]
+goal = [18.0, 10.0]
 [[fault]]
 kind = "push"
 wheel = "left"
@@ -301,6 +305,6 @@ force = 10.0
         .iter()
         .find(|e| e.key.as_deref() == Some("fault[0].force"))
         .unwrap();
-    assert_eq!(force.line, Some(9));
+    assert_eq!(force.line, Some(13));
     assert!(force.to_string().contains("≥ 0 N"), "{force}");
 }

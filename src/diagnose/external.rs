@@ -1,7 +1,10 @@
 //! Hypothesis *external*: something outside the robot moves it — a push, a collision, being
 //! blocked — so neither the wheels' kinematics nor the motors' load model holds: every channel
 //! is diffuse. It is the catch-all exogenous hypothesis: it wins only when the body's motion
-//! and the efforts fit none of the structured hypotheses, and its prior is low.
+//! and the efforts fit none of the structured hypotheses, and its prior is low. What tells a
+//! push from a both-wheel slip (the other hypothesis that frees the body) is how hard the
+//! body accelerates: on a slippery floor only friction moves it (`slip::accel_bound`), a push
+//! is not so limited. Exercised by `[[fault]] kind = "push"`.
 
 use super::score::{DIFFUSE_KIN, DIFFUSE_TORQUE, diffuse};
 use super::signals::{Channels, Physics};

@@ -15,7 +15,7 @@
 //! |---|---|---|---|---|
 //! | nominal | = encoder | 0 | grip load | [`nominal`] |
 //! | slip_{left,right} | free at the slipping wheel | 0 | free wheel (μ grid) / unknown | [`slip`] |
-//! | slip_both | free | free | free wheels (μ grid) | [`slip`] |
+//! | slip_both | free, acceleration ≤ friction's | free | free wheels (μ grid) | [`slip`] |
 //! | actuator_{left,right} | = encoder | 0 | g·effort = grip load (g grid) | [`actuator`] |
 //! | encoder_{left,right} | = encoder / g | 0 | grip load at encoder / g (g grid) | [`encoder`] |
 //! | external | free | free | unknown | [`external`] |
@@ -28,11 +28,23 @@
 //! marginalised over uniform grids; the posterior is prior × evidence, normalised, with
 //! nominal at Bayes factor 1.
 //!
-//! **Settling.** From the alarm ([`Diagnoser::alarm`]) evidence is gathered for
-//! [`SETTLE_STEPS`] more steps (the robot halts: braking with a slipping, weak or lying wheel
-//! is the most telling manoeuvre), then the diagnosis freezes — the fault window may close
-//! while the robot stands. Steps at rest (wheels and body still, no effort) carry no
-//! information about any hypothesis and are skipped.
+//! **After the alarm** ([`Diagnoser::alarm`]) the fault to diagnose is the one that raised
+//! it, so two things change in the recursion. No new onsets: a fault starting after the
+//! alarm cannot be its cause (without this, every hypothesis that fits a braking robot as
+//! well as nominal gains ρ per step, and on weak evidence the verdict drifts to whichever
+//! nests nominal best). And the fault may end: with probability [`FAULT_END`] per step the
+//! robot is back to nominal, and the evidence gathered while the fault acted is kept
+//! (`a_t = a_{t−1} + ln(1−q) + ℓ_h − ℓ_nom`, `e_t = logaddexp(e_{t−1}, a_{t−1} + ln q)`,
+//! Bayes factor e^a + e^e) — a push is over in a few tenths of a second, a slide ends when
+//! the halt has stopped the robot, and a fault window may close while it stands.
+//!
+//! **Settling** (the stopping rule): evidence is gathered for [`SETTLE_STEPS`] informative
+//! steps after the alarm (the halt's braking with a slipping, weak or lying wheel is the
+//! most telling manoeuvre), or until the robot stands still ([`STILL_WHEEL`]: the halt is
+//! over — nothing slides at standstill, and the wheels' holding torque is static friction
+//! that no hypothesis models), whichever comes first; then the diagnosis freezes. Steps at
+//! rest (wheels and body still, no effort) carry no information about any hypothesis and
+//! are skipped.
 //!
 //! The wheel-loop residual of the nominal hypothesis is also handed to the detector
 //! ([`DiagStep::loop_nis`]): a weak motor under an encoder-driven filter leaves the camera
@@ -321,25 +333,6 @@ impl Diagnoser {
         if let Some(n) = &mut self.since_alarm {
             *n += 1;
         }
-        if dbg_trace() {
-            let lw: Vec<String> = self
-                .posterior()
-                .iter()
-                .map(|(m, p)| format!("{}={:.2}", m, libm::log(*p)))
-                .collect();
-            let d = self.current();
-            eprintln!(
-                "DIAG since={:?} kin={:?} loop={:?} grip={:?} lw=[{}] verdict={}/{:?} conf={:.3}",
-                self.since_alarm,
-                c.kin.map(|k| (k.enc, k.body, k.sigma, k.lat, k.sigma_lat)),
-                c.wheel_loop.map(|l| (l.w, l.acc, l.tau, l.sigma)),
-                c.wheel_loop.map(|l| ph.grip_torques(l.w, l.acc)),
-                lw.join(" "),
-                d.kind.as_str(),
-                d.wheel,
-                d.confidence
-            );
-        }
         out
     }
 
@@ -363,7 +356,7 @@ impl Diagnoser {
 
     /// Whether the diagnosis is frozen.
     pub fn settled(&self) -> bool {
-        self.stopped || self.since_alarm.is_some_and(|n| n >= dbg_settle())
+        self.stopped || self.since_alarm.is_some_and(|n| n >= SETTLE_STEPS)
     }
 
     /// Posterior over the bank, normalised (keys as in the module table).
@@ -438,7 +431,7 @@ impl Diagnoser {
 
 /// Wheel speed below which a wheel counts as still after the alarm, rad/s (5 mm/s at the
 /// default wheel radius; the braked wheels creep at a few hundredths).
-const STILL_WHEEL: f64 = 0.1;
+pub const STILL_WHEEL: f64 = 0.1;
 /// Effort below which a still wheel is only held, not driven against something (a stall
 /// or a blocked robot is informative and not standstill).
 const STILL_EFFORT: f64 = 0.1;
@@ -472,16 +465,3 @@ fn at_rest(c: &Channels, x: &DiagInput) -> bool {
         })
 }
 
-fn dbg_trace() -> bool {
-    static V: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
-    *V.get_or_init(|| std::env::var("SLIPWATCH_DIAG_TRACE").is_ok())
-}
-fn dbg_settle() -> usize {
-    static V: std::sync::OnceLock<usize> = std::sync::OnceLock::new();
-    *V.get_or_init(|| {
-        std::env::var("SLIPWATCH_SETTLE")
-            .ok()
-            .and_then(|v| v.parse().ok())
-            .unwrap_or(SETTLE_STEPS)
-    })
-}

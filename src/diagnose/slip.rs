@@ -64,3 +64,17 @@ fn accel_bound(accel: Option<([f64; 2], f64)>, a_max: f64) -> f64 {
         tight(excess, s) - tight(0.0, s)
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn acceleration_bound_is_free_inside_and_penalises_beyond() {
+        assert_eq!(accel_bound(None, 0.3), 0.0);
+        assert_eq!(accel_bound(Some(([0.2, 0.1], 0.1)), 0.3), 0.0);
+        let near = accel_bound(Some(([0.5, 0.0], 0.1)), 0.3);
+        let far = accel_bound(Some(([3.0, 0.0], 0.1)), 0.3);
+        assert!(near < 0.0 && far < near, "{near} {far}");
+    }
+}
