@@ -240,7 +240,11 @@ fn push(force: f64, direction: f64) -> FaultSpec {
 /// summary.json.
 #[test]
 fn push_is_detected_and_diagnosed_external() {
-    for (seed, force, direction) in [(3, 80.0, 1.5708), (4, 80.0, 0.0), (5, 120.0, 2.5)] {
+    for (seed, force, direction) in [
+        (3, 80.0, std::f64::consts::FRAC_PI_2),
+        (4, 80.0, 0.0),
+        (5, 120.0, 2.5),
+    ] {
         let (mut s, world) = default();
         s.seed = seed;
         s.duration = 12.0;

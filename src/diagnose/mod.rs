@@ -317,7 +317,12 @@ impl Diagnoser {
         let alarmed = self.since_alarm.is_some();
         let ln_rho = libm::log(ONSET_PRIOR);
         let (ln_end, ln_stay) = (libm::log(FAULT_END), libm::log(1.0 - FAULT_END));
-        for ((m, ll), ended) in MEMBERS.iter().zip(&mut self.ll).zip(&mut self.ended).skip(1) {
+        for ((m, ll), ended) in MEMBERS
+            .iter()
+            .zip(&mut self.ll)
+            .zip(&mut self.ended)
+            .skip(1)
+        {
             for ((v, e), &p) in ll.iter_mut().zip(ended.iter_mut()).zip(m.grid()) {
                 let lr = m.loglik(&c, &ph, p) - nominal;
                 if alarmed {
@@ -464,4 +469,3 @@ fn at_rest(c: &Channels, x: &DiagInput) -> bool {
             (0..2).all(|i| k.body[i].abs() < 3.0 * k.sigma[i]) && k.lat.abs() < 3.0 * k.sigma_lat
         })
 }
-

@@ -238,11 +238,11 @@ impl Extractor {
                 let accel = self.prev2_z.map(|a0| {
                     let acc = [0, 1].map(|i| {
                         let q = |o: &Observation| if i == 0 { o.pose.x } else { o.pose.y };
-                        (q(&b) - 2.0 * q(&a) + q(&a0)) / (dt * dt)
+                        (q(b) - 2.0 * q(&a) + q(&a0)) / (dt * dt)
                     });
                     // Var of p_t − 2 p_{t−1} + p_{t−2}: C_t + 4 C_{t−1} + C_{t−2}, per axis.
                     let var = |o: &Observation| o.cov.map_or(0.0, |m| 0.5 * (m[0][0] + m[1][1]));
-                    let v = var(&b) + 4.0 * var(&a) + var(&a0);
+                    let v = var(b) + 4.0 * var(&a) + var(&a0);
                     let sd = CAMERA_INFLATE * v.max(0.0).sqrt() / (dt * dt);
                     (acc, sd.max(1e-3))
                 });

@@ -119,7 +119,10 @@ pub fn actuate(faults: &[ResolvedFault], i: usize, t: f64, tau: f64) -> f64 {
 /// the active pushes, each fixed in the robot's frame.
 pub fn push_force(faults: &[ResolvedFault], t: f64, theta: f64) -> Option<[f64; 2]> {
     let mut f: Option<[f64; 2]> = None;
-    for p in faults.iter().filter(|p| p.kind == FaultKind::Push && p.active(t)) {
+    for p in faults
+        .iter()
+        .filter(|p| p.kind == FaultKind::Push && p.active(t))
+    {
         let (s, c) = libm::sincos(theta + p.direction);
         let acc = f.get_or_insert([0.0; 2]);
         acc[0] += p.force * c;

@@ -130,7 +130,11 @@ pub fn draw_fault(s: &Scenario, seed: u64) -> Option<FaultSpec> {
             f.wheel = WheelSel::Both;
             f.force = Some(60.0 + 60.0 * u);
             f.direction = Some(heading);
-            let frac = if d1 > d0 { (duration - d0) / (d1 - d0) } else { 0.5 };
+            let frac = if d1 > d0 {
+                (duration - d0) / (d1 - d0)
+            } else {
+                0.5
+            };
             f.duration = TimeSpec::Fixed(0.2 + 0.3 * frac);
         }
     }
