@@ -70,10 +70,11 @@ pub const ONSET_PRIOR: f64 = 1e-3;
 /// the halt's braking and the first coasting; short faults end soon after).
 pub const SETTLE_STEPS: usize = 8;
 /// Probability per step, after the alarm, that the fault has ended (the robot back to
-/// nominal). The halt ends a slide within its braking (≈ 0.5 s at the default speeds), a
-/// push is short, and a fault window may close while the robot stands; 0.2 per step is a
-/// mean of 0.5 s. Persistent faults pay ln 0.8 ≈ 0.22 nats per step for it.
-pub const FAULT_END: f64 = 0.2;
+/// nominal): 0.05, a mean of 2 s, about as long as a fault window lasts (1–4 s in the
+/// sweeps; a push is shorter). Persistent faults pay ln 0.95 ≈ 0.05 nats per step for it,
+/// an ended one ln 0.05 ≈ 3 nats once. (0.2, a mean of 0.5 s, took too much from
+/// persistent faults: 5 of 261 encoder faults went to slip in a 1000-run sweep.)
+pub const FAULT_END: f64 = 0.05;
 /// Below this conditional posterior the verdict is `unknown`.
 pub const MIN_CONFIDENCE: f64 = 0.5;
 /// Prior of the catch-all *external* hypothesis relative to each structured fault.
