@@ -42,7 +42,9 @@
 //! steps after the alarm (the halt's braking with a slipping, weak or lying wheel is the
 //! most telling manoeuvre), or until the robot stands still ([`STILL_WHEEL`]: the halt is
 //! over — nothing slides at standstill, and the wheels' holding torque is static friction
-//! that no hypothesis models), whichever comes first; then the diagnosis freezes. Steps at
+//! that no hypothesis models), whichever comes first; then the diagnosis freezes. A verdict
+//! frozen by standstill counts as settled only when decisive ([`DECISIVE`]); otherwise it
+//! stays a best guess for the supervisor (which then does not stop on it). Steps at
 //! rest (wheels and body still, no effort) carry no information about any hypothesis and
 //! are skipped.
 //!
@@ -75,6 +77,8 @@ pub const SETTLE_STEPS: usize = 8;
 /// an ended one ln 0.05 ≈ 3 nats once. (0.2, a mean of 0.5 s, took too much from
 /// persistent faults: 5 of 261 encoder faults went to slip in a 1000-run sweep.)
 pub const FAULT_END: f64 = 0.05;
+/// Conditional posterior at which a verdict frozen by standstill counts as settled.
+pub const DECISIVE: f64 = 0.9;
 /// Below this conditional posterior the verdict is `unknown`.
 pub const MIN_CONFIDENCE: f64 = 0.5;
 /// Prior of the catch-all *external* hypothesis relative to each structured fault.
@@ -305,7 +309,7 @@ impl Diagnoser {
         let out = DiagStep {
             loop_nis: nominal::loop_nis(&c, &ph),
         };
-        if self.settled() || at_rest(&c, x) {
+        if self.settled() || self.stopped || at_rest(&c, x) {
             return out;
         }
         if self.since_alarm.is_some() && still(&c, x) {
@@ -361,8 +365,13 @@ impl Diagnoser {
     }
 
     /// Whether the diagnosis is frozen.
+    /// Settled: [`SETTLE_STEPS`] informative steps after the alarm, or the robot stood still
+    /// with a decisive verdict ([`DECISIVE`]). Standing still with an undecided one freezes
+    /// the evidence too (no more will come) but leaves it unsettled: it is a best guess, and
+    /// the supervisor treats it as one.
     pub fn settled(&self) -> bool {
-        self.stopped || self.since_alarm.is_some_and(|n| n >= SETTLE_STEPS)
+        self.since_alarm.is_some_and(|n| n >= SETTLE_STEPS)
+            || (self.stopped && self.current().confidence >= DECISIVE)
     }
 
     /// Posterior over the bank, normalised (keys as in the module table).
