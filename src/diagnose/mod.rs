@@ -15,7 +15,7 @@
 //! |---|---|---|---|---|
 //! | nominal | = encoder | 0 | grip load | [`nominal`] |
 //! | slip_{left,right} | free at the slipping wheel | 0 | free wheel (μ grid) / unknown | [`slip`] |
-//! | slip_both | free | free | free wheels (μ grid) | [`slip`] |
+//! | slip_both | free, acceleration ≤ friction's | free | free wheels (μ grid) | [`slip`] |
 //! | actuator_{left,right} | = encoder | 0 | g·effort = grip load (g grid) | [`actuator`] |
 //! | encoder_{left,right} | = encoder / g | 0 | grip load at encoder / g (g grid) | [`encoder`] |
 //! | external | free | free | unknown | [`external`] |
@@ -28,11 +28,25 @@
 //! marginalised over uniform grids; the posterior is prior × evidence, normalised, with
 //! nominal at Bayes factor 1.
 //!
-//! **Settling.** From the alarm ([`Diagnoser::alarm`]) evidence is gathered for
-//! [`SETTLE_STEPS`] more steps (the robot halts: braking with a slipping, weak or lying wheel
-//! is the most telling manoeuvre), then the diagnosis freezes — the fault window may close
-//! while the robot stands. Steps at rest (wheels and body still, no effort) carry no
-//! information about any hypothesis and are skipped.
+//! **After the alarm** ([`Diagnoser::alarm`]) the fault to diagnose is the one that raised
+//! it, so two things change in the recursion. No new onsets: a fault starting after the
+//! alarm cannot be its cause (without this, every hypothesis that fits a braking robot as
+//! well as nominal gains ρ per step, and on weak evidence the verdict drifts to whichever
+//! nests nominal best). And the fault may end: with probability [`FAULT_END`] per step the
+//! robot is back to nominal, and the evidence gathered while the fault acted is kept
+//! (`a_t = a_{t−1} + ln(1−q) + ℓ_h − ℓ_nom`, `e_t = logaddexp(e_{t−1}, a_{t−1} + ln q)`,
+//! Bayes factor e^a + e^e) — a push is over in a few tenths of a second, a slide ends when
+//! the halt has stopped the robot, and a fault window may close while it stands.
+//!
+//! **Settling** (the stopping rule): evidence is gathered for [`SETTLE_STEPS`] informative
+//! steps after the alarm (the halt's braking with a slipping, weak or lying wheel is the
+//! most telling manoeuvre), or until the robot stands still ([`STILL_WHEEL`]: the halt is
+//! over — nothing slides at standstill, and the wheels' holding torque is static friction
+//! that no hypothesis models), whichever comes first; then the diagnosis freezes. A verdict
+//! frozen by standstill counts as settled only when decisive ([`DECISIVE`]); otherwise it
+//! stays a best guess for the supervisor (which then does not stop on it). Steps at
+//! rest (wheels and body still, no effort) carry no information about any hypothesis and
+//! are skipped.
 //!
 //! The wheel-loop residual of the nominal hypothesis is also handed to the detector
 //! ([`DiagStep::loop_nis`]): a weak motor under an encoder-driven filter leaves the camera
@@ -57,6 +71,14 @@ pub const ONSET_PRIOR: f64 = 1e-3;
 /// Steps of evidence gathered after the alarm before the diagnosis freezes (0.8 s at 0.1 s:
 /// the halt's braking and the first coasting; short faults end soon after).
 pub const SETTLE_STEPS: usize = 8;
+/// Probability per step, after the alarm, that the fault has ended (the robot back to
+/// nominal): 0.05, a mean of 2 s, about as long as a fault window lasts (1–4 s in the
+/// sweeps; a push is shorter). Persistent faults pay ln 0.95 ≈ 0.05 nats per step for it,
+/// an ended one ln 0.05 ≈ 3 nats once. (0.2, a mean of 0.5 s, took too much from
+/// persistent faults: 5 of 261 encoder faults went to slip in a 1000-run sweep.)
+pub const FAULT_END: f64 = 0.05;
+/// Conditional posterior at which a verdict frozen by standstill counts as settled.
+pub const DECISIVE: f64 = 0.9;
 /// Below this conditional posterior the verdict is `unknown`.
 pub const MIN_CONFIDENCE: f64 = 0.5;
 /// Prior of the catch-all *external* hypothesis relative to each structured fault.
@@ -249,22 +271,34 @@ const MEMBERS: [Member; 9] = [
 #[derive(Debug, Clone)]
 pub struct Diagnoser {
     extractor: Extractor,
-    /// Log Bayes factor against nominal per member per grid point (nominal: 0).
+    /// Log Bayes factor against nominal per member per grid point (nominal: 0), of the
+    /// fault still active.
     ll: Vec<Vec<f64>>,
+    /// The same for the fault having ended after the alarm (the robot back to nominal).
+    ended: Vec<Vec<f64>>,
     /// Steps gathered since the alarm (`None`: no alarm yet).
     since_alarm: Option<usize>,
+    /// The robot came to a standstill after the alarm.
+    stopped: bool,
 }
 
 impl Diagnoser {
     pub fn new(s: &Scenario) -> Self {
-        Self {
-            extractor: Extractor::new(Physics::new(s)),
-            ll: MEMBERS
+        let fresh = |nominal: f64| -> Vec<Vec<f64>> {
+            MEMBERS
                 .iter()
                 .enumerate()
-                .map(|(i, m)| vec![if i == 0 { 0.0 } else { f64::NEG_INFINITY }; m.grid().len()])
-                .collect(),
+                .map(|(i, m)| {
+                    vec![if i == 0 { nominal } else { f64::NEG_INFINITY }; m.grid().len()]
+                })
+                .collect()
+        };
+        Self {
+            extractor: Extractor::new(Physics::new(s)),
+            ll: fresh(0.0),
+            ended: fresh(f64::NEG_INFINITY),
             since_alarm: None,
+            stopped: false,
         }
     }
 
@@ -275,16 +309,35 @@ impl Diagnoser {
         let out = DiagStep {
             loop_nis: nominal::loop_nis(&c, &ph),
         };
-        if self.settled() || at_rest(&c, x) {
+        if self.settled() || self.stopped || at_rest(&c, x) {
+            return out;
+        }
+        if self.since_alarm.is_some() && still(&c, x) {
+            // The halt is over: nothing slides at standstill, and standing tells nothing
+            // more about any hypothesis (the wheels' holding torque is static friction).
+            self.stopped = true;
             return out;
         }
         let nominal = nominal::loglik(&c, &ph);
+        let alarmed = self.since_alarm.is_some();
         let ln_rho = libm::log(ONSET_PRIOR);
-        for (m, ll) in MEMBERS.iter().zip(&mut self.ll).skip(1) {
-            for (v, &p) in ll.iter_mut().zip(m.grid()) {
-                let hi = v.max(ln_rho);
-                let prev = hi + libm::log(libm::exp(*v - hi) + libm::exp(ln_rho - hi));
-                *v = prev + m.loglik(&c, &ph, p) - nominal;
+        let (ln_end, ln_stay) = (libm::log(FAULT_END), libm::log(1.0 - FAULT_END));
+        for ((m, ll), ended) in MEMBERS
+            .iter()
+            .zip(&mut self.ll)
+            .zip(&mut self.ended)
+            .skip(1)
+        {
+            for ((v, e), &p) in ll.iter_mut().zip(ended.iter_mut()).zip(m.grid()) {
+                let lr = m.loglik(&c, &ph, p) - nominal;
+                if alarmed {
+                    // No new onsets (a fault starting now cannot be what raised the alarm);
+                    // the active fault may end, and the evidence it left is kept.
+                    *e = log_add(*e, *v + ln_end);
+                    *v += ln_stay + lr;
+                } else {
+                    *v = log_add(*v, ln_rho) + lr;
+                }
             }
         }
         if let Some(n) = &mut self.since_alarm {
@@ -304,20 +357,37 @@ impl Diagnoser {
         for (i, ll) in self.ll.iter_mut().enumerate() {
             ll.fill(if i == 0 { 0.0 } else { f64::NEG_INFINITY });
         }
+        for e in &mut self.ended {
+            e.fill(f64::NEG_INFINITY);
+        }
         self.since_alarm = None;
+        self.stopped = false;
     }
 
     /// Whether the diagnosis is frozen.
+    /// Settled: [`SETTLE_STEPS`] informative steps after the alarm, or the robot stood still
+    /// with a decisive verdict ([`DECISIVE`]). Standing still with an undecided one freezes
+    /// the evidence too (no more will come) but leaves it unsettled: it is a best guess, and
+    /// the supervisor treats it as one.
     pub fn settled(&self) -> bool {
         self.since_alarm.is_some_and(|n| n >= SETTLE_STEPS)
+            || (self.stopped && self.current().confidence >= DECISIVE)
     }
 
     /// Posterior over the bank, normalised (keys as in the module table).
     pub fn posterior(&self) -> Vec<(&'static str, f64)> {
         let lw: Vec<f64> = MEMBERS
             .iter()
-            .zip(&self.ll)
-            .map(|(m, ll)| libm::log(m.prior()) + score::log_mean_exp(ll))
+            .zip(self.ll.iter().zip(&self.ended))
+            .enumerate()
+            .map(|(i, (m, (ll, ended)))| {
+                let both: Vec<f64> = if i == 0 {
+                    ll.clone()
+                } else {
+                    ll.iter().zip(ended).map(|(&a, &b)| log_add(a, b)).collect()
+                };
+                libm::log(m.prior()) + score::log_mean_exp(&both)
+            })
             .collect();
         let mx = lw.iter().copied().fold(f64::NEG_INFINITY, f64::max);
         let w: Vec<f64> = lw
@@ -372,6 +442,32 @@ impl Diagnoser {
             posterior: post.into_iter().map(|(k, v)| (k.to_string(), v)).collect(),
         }
     }
+}
+
+/// Wheel speed below which a wheel counts as still after the alarm, rad/s (5 mm/s at the
+/// default wheel radius; the braked wheels creep at a few hundredths).
+pub const STILL_WHEEL: f64 = 0.1;
+/// Effort below which a still wheel is only held, not driven against something (a stall
+/// or a blocked robot is informative and not standstill).
+const STILL_EFFORT: f64 = 0.1;
+
+/// After the alarm: both wheels and the body still (the body within 3 σ of the camera at
+/// rest), and the motors only holding — the halt is over.
+fn still(c: &Channels, x: &DiagInput) -> bool {
+    x.encoders.iter().all(|&e| e.abs() < STILL_WHEEL)
+        && x.effort.iter().all(|&e| e.abs() < STILL_EFFORT)
+        && c.kin.is_none_or(|k| {
+            (0..2).all(|i| k.body[i].abs() < 3.0 * k.sigma[i]) && k.lat.abs() < 3.0 * k.sigma_lat
+        })
+}
+
+/// log(eᵃ + eᵇ).
+fn log_add(a: f64, b: f64) -> f64 {
+    let hi = a.max(b);
+    if hi == f64::NEG_INFINITY {
+        return hi;
+    }
+    hi + libm::log(libm::exp(a - hi) + libm::exp(b - hi))
 }
 
 /// Wheels still, no effort, and the body still within 3 σ of the camera: no hypothesis
