@@ -8,7 +8,7 @@
 //! block order, so the filter's output does not depend on how many threads
 //! process the blocks.
 
-use super::moments::{G, LANES, Lanes, Moments};
+use super::moments::{G, LANES, Lanes, Moments, reduce};
 use super::normal;
 use crate::model::{Pose, wrap_angle};
 use crate::rng::{Stream, mix};
@@ -188,10 +188,6 @@ impl Chunk {
     /// One step of Algorithm 1 on this block: propagate every particle with
     /// Eq. 1 driven by noisy wheel speeds, then (with a measurement) compute the
     /// new log weights aᵢ = (la_i − log_norm) + log p(z | xᵢ).
-    ///
-    /// Three passes over the block (noise; propagate + prediction moments + log
-    /// weights; weights + posterior moments), the last two over groups of
-    /// [`LANES`] particles with lane-wise sums (independent dependency chains).
     pub fn step(
         &mut self,
         rng: &mut Stream,
@@ -200,136 +196,9 @@ impl Chunk {
         r: Pose,
         log_norm: f64,
     ) -> ChunkOut {
-        let n = self.len();
-        let mut out = ChunkOut::default();
-
         // Wheel noise: 2 standard normals per particle (ziggurat, one draw per pair).
         normal::fill_pairs(rng, &mut self.nl, &mut self.nr);
-
-        // Propagate (Eq. 1, exact arc) and accumulate the prediction moments.
-        let k = self.k;
-        let mut prior = Lanes::default();
-        let full = n - n % LANES;
-        for g in (0..full).step_by(LANES) {
-            let nl = group(&self.nl, g);
-            let nr = group(&self.nr, g);
-            let mut ds = [0.0; LANES];
-            let mut a = [0.0; LANES];
-            for l in 0..LANES {
-                let wl = m.u[0] + m.sigma * nl[l];
-                let wr = m.u[1] + m.sigma * nr[l];
-                ds[l] = m.half_r_dt * (wl + wr);
-                a[l] = m.rot_dt * (wr - wl);
-            }
-            if a.iter().any(|v| v.abs() > TAYLOR_MAX) {
-                for l in 0..LANES {
-                    self.advance(g + l, ds[l], a[l]);
-                }
-            } else {
-                let (x, y, th) = (group(&self.x, g), group(&self.y, g), group(&self.th, g));
-                let (s, c) = (group(&self.s, g), group(&self.c, g));
-                let mut o = [[0.0; LANES]; 5];
-                for l in 0..LANES {
-                    let r = arc_small(x[l], y[l], th[l], s[l], c[l], ds[l], a[l]);
-                    (o[0][l], o[1][l], o[2][l], o[3][l], o[4][l]) = r;
-                }
-                self.x[g..g + LANES].copy_from_slice(&o[0]);
-                self.y[g..g + LANES].copy_from_slice(&o[1]);
-                self.th[g..g + LANES].copy_from_slice(&o[2]);
-                self.s[g..g + LANES].copy_from_slice(&o[3]);
-                self.c[g..g + LANES].copy_from_slice(&o[4]);
-            }
-            let mut w = group(&self.e, g);
-            for v in &mut w {
-                *v *= k;
-            }
-            self.add_group(&mut prior, g, w, r);
-        }
-        for i in full..n {
-            let wl = m.u[0] + m.sigma * self.nl[i];
-            let wr = m.u[1] + m.sigma * self.nr[i];
-            self.advance(i, m.half_r_dt * (wl + wr), m.rot_dt * (wr - wl));
-            self.add_to(&mut prior, i % LANES, i, self.e[i] * k, r);
-        }
-        out.prior = prior.reduce();
-
-        let Some(lik) = lik else {
-            return out;
-        };
-
-        // Log weights (importance distribution = transition, so the weight
-        // update is the likelihood, Eq. 11).
-        let mut max_a = [f64::NEG_INFINITY; LANES];
-        let mut min_d2 = [f64::INFINITY; LANES];
-        for g in (0..full).step_by(LANES) {
-            let (x, y, th) = (group(&self.x, g), group(&self.y, g), group(&self.th, g));
-            let mut la = group(&self.la, g);
-            for l in 0..LANES {
-                let (a, d2) = log_weight(x[l], y[l], th[l], la[l], lik, log_norm);
-                la[l] = a;
-                max_a[l] = if a > max_a[l] { a } else { max_a[l] };
-                min_d2[l] = if d2 < min_d2[l] { d2 } else { min_d2[l] };
-            }
-            self.la[g..g + LANES].copy_from_slice(&la);
-        }
-        for i in full..n {
-            let (a, d2) = log_weight(self.x[i], self.y[i], self.th[i], self.la[i], lik, log_norm);
-            self.la[i] = a;
-            let l = i % LANES;
-            max_a[l] = if a > max_a[l] { a } else { max_a[l] };
-            min_d2[l] = if d2 < min_d2[l] { d2 } else { min_d2[l] };
-        }
-        let max_a = max_a.into_iter().fold(f64::NEG_INFINITY, f64::max);
-        out.max_a = max_a;
-        out.min_d2 = min_d2.into_iter().fold(f64::INFINITY, f64::min);
-        if max_a == f64::NEG_INFINITY {
-            self.e.fill(0.0);
-            return out;
-        }
-
-        // eᵢ = exp(aᵢ − max) ∈ (0, 1] and the posterior moments.
-        let mut se = [0.0; LANES];
-        let mut se2 = [0.0; LANES];
-        let mut post = Lanes::default();
-        for g in (0..full).step_by(LANES) {
-            let la = group(&self.la, g);
-            let mut e = [0.0; LANES];
-            for l in 0..LANES {
-                e[l] = normal::exp_nonpos(la[l] - max_a);
-                se[l] += e[l];
-                se2[l] += e[l] * e[l];
-            }
-            self.e[g..g + LANES].copy_from_slice(&e);
-            self.add_group(&mut post, g, e, r);
-        }
-        for i in full..n {
-            let e = normal::exp_nonpos(self.la[i] - max_a);
-            self.e[i] = e;
-            let l = i % LANES;
-            se[l] += e;
-            se2[l] += e * e;
-            self.add_to(&mut post, l, i, e, r);
-        }
-        let sum = |a: [f64; LANES]| ((a[0] + a[1]) + a[2]) + a[3];
-        out.sum_e = sum(se);
-        out.sum_e2 = sum(se2);
-        out.post = post.reduce();
-        out
-    }
-
-    /// Add the group of particles starting at `g` with weights `w` to `acc`, offsets from `r`.
-    #[inline(always)]
-    fn add_group(&self, acc: &mut Lanes, g: usize, w: G, r: Pose) {
-        let (x, y, th) = (group(&self.x, g), group(&self.y, g), group(&self.th, g));
-        let mut dx = [0.0; LANES];
-        let mut dy = [0.0; LANES];
-        let mut dt = [0.0; LANES];
-        for l in 0..LANES {
-            dx[l] = x[l] - r.x;
-            dy[l] = y[l] - r.y;
-            dt[l] = wrap_small(th[l] - r.theta);
-        }
-        acc.add4(w, dx, dy, dt, group(&self.s, g), group(&self.c, g));
+        kernel(self, m, lik, r, log_norm)
     }
 
     /// Move particle `i` along Eq. 1 by `ds`, `a`.
@@ -345,11 +214,10 @@ impl Chunk {
         self.c[i] = c;
     }
 
-    /// Add particle `i` with weight `w` to lane `l` of `acc`, offsets from `r`.
+    /// Add particle `i` with weight `w` to `acc`, offsets from `r`.
     #[inline(always)]
-    fn add_to(&self, acc: &mut Lanes, l: usize, i: usize, w: f64, r: Pose) {
+    fn add_to(&self, acc: &mut Moments, i: usize, w: f64, r: Pose) {
         acc.add(
-            l,
             w,
             self.x[i] - r.x,
             self.y[i] - r.y,
@@ -358,6 +226,204 @@ impl Chunk {
             self.c[i],
         );
     }
+}
+
+/// [`kernel_body`] compiled for the widest vector unit the CPU has. Every
+/// version performs the same IEEE operations in the same order (no FMA
+/// contraction, fixed lane count), so the results are bit-identical whichever
+/// runs.
+fn kernel(
+    ch: &mut Chunk,
+    m: &Motion,
+    lik: Option<&Likelihood>,
+    r: Pose,
+    log_norm: f64,
+) -> ChunkOut {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            // SAFETY: the CPU has AVX-512F (checked just above).
+            return unsafe { kernel_avx512(ch, m, lik, r, log_norm) };
+        }
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2 (checked just above).
+            return unsafe { kernel_avx2(ch, m, lik, r, log_norm) };
+        }
+    }
+    kernel_body(ch, m, lik, r, log_norm)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+fn kernel_avx512(
+    ch: &mut Chunk,
+    m: &Motion,
+    lik: Option<&Likelihood>,
+    r: Pose,
+    log_norm: f64,
+) -> ChunkOut {
+    kernel_body(ch, m, lik, r, log_norm)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn kernel_avx2(
+    ch: &mut Chunk,
+    m: &Motion,
+    lik: Option<&Likelihood>,
+    r: Pose,
+    log_norm: f64,
+) -> ChunkOut {
+    kernel_body(ch, m, lik, r, log_norm)
+}
+
+/// The block step after the noise is drawn. Two passes over groups of [`LANES`]
+/// particles with lane-wise sums (independent dependency chains, one vector
+/// register per sum): propagate + prediction moments + log weights; then
+/// weights + posterior moments (the exp needs the block's max log weight).
+/// The `n mod LANES` trailing particles go through the scalar path.
+#[inline(always)]
+fn kernel_body(
+    ch: &mut Chunk,
+    m: &Motion,
+    lik: Option<&Likelihood>,
+    r: Pose,
+    log_norm: f64,
+) -> ChunkOut {
+    let n = ch.len();
+    let full = n - n % LANES;
+    let mut out = ChunkOut::default();
+    let k = ch.k;
+
+    // Propagate (Eq. 1, exact arc), the prediction moments, and the log weights
+    // (importance distribution = transition, so the update is the likelihood, Eq. 11).
+    let mut prior = Lanes::default();
+    let mut max_a = [f64::NEG_INFINITY; LANES];
+    let mut min_d2 = [f64::INFINITY; LANES];
+    for g in (0..full).step_by(LANES) {
+        let (nl, nr) = (group(&ch.nl, g), group(&ch.nr, g));
+        let mut ds = [0.0; LANES];
+        let mut a = [0.0; LANES];
+        for l in 0..LANES {
+            let wl = m.u[0] + m.sigma * nl[l];
+            let wr = m.u[1] + m.sigma * nr[l];
+            ds[l] = m.half_r_dt * (wl + wr);
+            a[l] = m.rot_dt * (wr - wl);
+        }
+        let (x, y, th) = (group(&ch.x, g), group(&ch.y, g), group(&ch.th, g));
+        let (s, c) = (group(&ch.s, g), group(&ch.c, g));
+        let mut o = [[0.0; LANES]; 5];
+        let mut big = false;
+        for l in 0..LANES {
+            let p = arc_small(x[l], y[l], th[l], s[l], c[l], ds[l], a[l]);
+            (o[0][l], o[1][l], o[2][l], o[3][l], o[4][l]) = p;
+            big |= a[l].abs() > TAYLOR_MAX;
+        }
+        if big {
+            // A sharp turn (rare): the exact arc for the lanes beyond the series.
+            for l in 0..LANES {
+                if a[l].abs() > TAYLOR_MAX {
+                    let p = arc(x[l], y[l], th[l], s[l], c[l], ds[l], a[l]);
+                    (o[0][l], o[1][l], o[2][l], o[3][l], o[4][l]) = p;
+                }
+            }
+        }
+        ch.x[g..g + LANES].copy_from_slice(&o[0]);
+        ch.y[g..g + LANES].copy_from_slice(&o[1]);
+        ch.th[g..g + LANES].copy_from_slice(&o[2]);
+        ch.s[g..g + LANES].copy_from_slice(&o[3]);
+        ch.c[g..g + LANES].copy_from_slice(&o[4]);
+        let e = group(&ch.e, g);
+        let mut w = [0.0; LANES];
+        let mut dx = [0.0; LANES];
+        let mut dy = [0.0; LANES];
+        let mut dt = [0.0; LANES];
+        for l in 0..LANES {
+            w[l] = e[l] * k;
+            dx[l] = o[0][l] - r.x;
+            dy[l] = o[1][l] - r.y;
+            dt[l] = wrap_small(o[2][l] - r.theta);
+        }
+        prior.add_group(&w, &dx, &dy, &dt, &o[3], &o[4]);
+        if let Some(lik) = lik {
+            let mut la = group(&ch.la, g);
+            for l in 0..LANES {
+                let (v, d2) = log_weight(o[0][l], o[1][l], o[2][l], la[l], lik, log_norm);
+                la[l] = v;
+                max_a[l] = if v > max_a[l] { v } else { max_a[l] };
+                min_d2[l] = if d2 < min_d2[l] { d2 } else { min_d2[l] };
+            }
+            ch.la[g..g + LANES].copy_from_slice(&la);
+        }
+    }
+    let mut prior = prior.reduce();
+    let mut max_tail = f64::NEG_INFINITY;
+    let mut min_tail = f64::INFINITY;
+    let mut tail = Moments::default();
+    for i in full..n {
+        let wl = m.u[0] + m.sigma * ch.nl[i];
+        let wr = m.u[1] + m.sigma * ch.nr[i];
+        ch.advance(i, m.half_r_dt * (wl + wr), m.rot_dt * (wr - wl));
+        ch.add_to(&mut tail, i, ch.e[i] * k, r);
+        if let Some(lik) = lik {
+            let (v, d2) = log_weight(ch.x[i], ch.y[i], ch.th[i], ch.la[i], lik, log_norm);
+            ch.la[i] = v;
+            max_tail = if v > max_tail { v } else { max_tail };
+            min_tail = if d2 < min_tail { d2 } else { min_tail };
+        }
+    }
+    prior.merge_scaled(&tail, 1.0);
+    out.prior = prior;
+
+    if lik.is_none() {
+        return out;
+    }
+    let max_a = max_a.into_iter().fold(max_tail, f64::max);
+    out.max_a = max_a;
+    out.min_d2 = min_d2.into_iter().fold(min_tail, f64::min);
+    if max_a == f64::NEG_INFINITY {
+        ch.e.fill(0.0);
+        return out;
+    }
+
+    // eᵢ = exp(aᵢ − max) ∈ (0, 1] and the posterior moments.
+    let mut se = [0.0; LANES];
+    let mut se2 = [0.0; LANES];
+    let mut post = Lanes::default();
+    for g in (0..full).step_by(LANES) {
+        let la = group(&ch.la, g);
+        let mut e = [0.0; LANES];
+        let (x, y, th) = (group(&ch.x, g), group(&ch.y, g), group(&ch.th, g));
+        let mut dx = [0.0; LANES];
+        let mut dy = [0.0; LANES];
+        let mut dt = [0.0; LANES];
+        for l in 0..LANES {
+            e[l] = normal::exp_nonpos(la[l] - max_a);
+            se[l] += e[l];
+            se2[l] += e[l] * e[l];
+            dx[l] = x[l] - r.x;
+            dy[l] = y[l] - r.y;
+            dt[l] = wrap_small(th[l] - r.theta);
+        }
+        ch.e[g..g + LANES].copy_from_slice(&e);
+        post.add_group(&e, &dx, &dy, &dt, &group(&ch.s, g), &group(&ch.c, g));
+    }
+    let mut post = post.reduce();
+    let mut se = reduce(&se);
+    let mut se2 = reduce(&se2);
+    let mut tail = Moments::default();
+    for i in full..n {
+        let e = normal::exp_nonpos(ch.la[i] - max_a);
+        ch.e[i] = e;
+        se += e;
+        se2 += e * e;
+        ch.add_to(&mut tail, i, e, r);
+    }
+    post.merge_scaled(&tail, 1.0);
+    out.sum_e = se;
+    out.sum_e2 = se2;
+    out.post = post;
+    out
 }
 
 /// The [`LANES`] values of `v` from `g` on.
@@ -484,6 +550,78 @@ pub(crate) fn arc_small(
 mod tests {
     use super::*;
     use crate::model::DiffDrive;
+
+    /// A block with a spread cloud, non-uniform weights, a sharp-turn lane and a
+    /// trailing partial group.
+    fn test_block(len: usize) -> Chunk {
+        let mut ch = Chunk::new(len);
+        let mut rng = Stream::seed_from_u64(9);
+        ch.sample_gaussian(
+            &mut rng,
+            Pose::new(1.0, 2.0, 3.0),
+            [0.01, 0.02, 0.3],
+            3 * len,
+        );
+        for i in 0..len {
+            ch.la[i] = -((i % 17) as f64) * 0.3;
+            ch.e[i] = libm::exp(ch.la[i]);
+            ch.nl[i] = ((i * 7919) % 101) as f64 / 25.0 - 2.0;
+            ch.nr[i] = ((i * 104_729) % 103) as f64 / 25.0 - 2.0;
+        }
+        ch.nl[5] = -400.0; // |a| > TAYLOR_MAX: the exact-arc path
+        ch.k = 0.1;
+        ch
+    }
+
+    /// Every compiled version of the block kernel gives the same bits.
+    #[test]
+    fn kernel_versions_agree_bit_for_bit() {
+        let m = Motion {
+            u: [8.0, 10.0],
+            sigma: 0.5,
+            half_r_dt: 0.0025,
+            rot_dt: 0.05 / 0.3 * 0.1,
+        };
+        let lik = Likelihood {
+            z: Pose::new(1.01, 2.0, 3.05),
+            q: [4e4, 100.0, 0.0, 3e4, 0.0, 250.0],
+        };
+        let r = Pose::new(1.0, 2.0, 3.1);
+        for len in [CHUNK, 8 * 5 + 3] {
+            for lik in [Some(&lik), None] {
+                let mut a = test_block(len);
+                let want = kernel_body(&mut a, &m, lik, r, 0.7);
+                let bits = |c: &Chunk, o: &ChunkOut| {
+                    let mut v: Vec<u64> = [&c.x, &c.y, &c.th, &c.s, &c.c, &c.la, &c.e]
+                        .iter()
+                        .flat_map(|v| v.iter().map(|x| x.to_bits()))
+                        .collect();
+                    v.extend(
+                        [
+                            o.max_a, o.min_d2, o.sum_e, o.sum_e2, o.prior.xx, o.prior.s, o.post.yt,
+                        ]
+                        .map(f64::to_bits),
+                    );
+                    v
+                };
+                assert!(want.prior.w > 0.0 && (lik.is_none() || want.sum_e > 0.0));
+                let mut b = test_block(len);
+                let got = kernel(&mut b, &m, lik, r, 0.7);
+                assert_eq!(
+                    bits(&a, &want),
+                    bits(&b, &got),
+                    "dispatched kernel, len {len}"
+                );
+                #[cfg(target_arch = "x86_64")]
+                if std::arch::is_x86_feature_detected!("avx2") {
+                    let mut b = test_block(len);
+                    // SAFETY: AVX2 checked just above.
+                    let got = unsafe { kernel_avx2(&mut b, &m, lik, r, 0.7) };
+                    assert_eq!(bits(&a, &want), bits(&b, &got), "AVX2 kernel, len {len}");
+                }
+            }
+        }
+    }
 
     #[test]
     fn arc_matches_model_propagate() {

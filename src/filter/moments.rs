@@ -104,55 +104,35 @@ impl Moments {
     }
 }
 
-/// Lanes of [`Moments`] accumulated side by side (particle i into lane i mod
-/// [`LANES`]), so the per-particle sums form independent chains; [`Lanes::reduce`] adds the
-/// lanes in a fixed order, so results do not depend on the hardware.
-pub(crate) const LANES: usize = 4;
+/// Lanes of [`Moments`] accumulated side by side (particle i of a group into lane
+/// i mod [`LANES`]), so the per-particle sums form independent chains that fill one
+/// AVX-512 register each (two AVX2 registers); [`Lanes::reduce`] adds the lanes in a
+/// fixed order, so results do not depend on the hardware.
+pub(crate) const LANES: usize = 8;
 
 /// One value per lane.
 pub(crate) type G = [f64; LANES];
 
 #[derive(Clone, Copy, Debug, Default)]
 pub(crate) struct Lanes {
-    pub w: [f64; LANES],
-    pub x: [f64; LANES],
-    pub y: [f64; LANES],
-    pub t: [f64; LANES],
-    pub s: [f64; LANES],
-    pub c: [f64; LANES],
-    pub xx: [f64; LANES],
-    pub yy: [f64; LANES],
-    pub tt: [f64; LANES],
-    pub xy: [f64; LANES],
-    pub xt: [f64; LANES],
-    pub yt: [f64; LANES],
+    pub w: G,
+    pub x: G,
+    pub y: G,
+    pub t: G,
+    pub s: G,
+    pub c: G,
+    pub xx: G,
+    pub yy: G,
+    pub tt: G,
+    pub xy: G,
+    pub xt: G,
+    pub yt: G,
 }
 
 impl Lanes {
-    /// As [`Moments::add`], into lane `l`.
+    /// As [`Moments::add`] for a whole group: particle l of the group into lane l.
     #[inline(always)]
-    #[allow(clippy::too_many_arguments)]
-    pub fn add(&mut self, l: usize, w: f64, dx: f64, dy: f64, dt: f64, s: f64, c: f64) {
-        let wx = w * dx;
-        let wy = w * dy;
-        let wt = w * dt;
-        self.w[l] += w;
-        self.x[l] += wx;
-        self.y[l] += wy;
-        self.t[l] += wt;
-        self.s[l] += w * s;
-        self.c[l] += w * c;
-        self.xx[l] += wx * dx;
-        self.yy[l] += wy * dy;
-        self.tt[l] += wt * dt;
-        self.xy[l] += wx * dy;
-        self.xt[l] += wx * dt;
-        self.yt[l] += wy * dt;
-    }
-
-    /// As [`Self::add`] for a whole group: particle l of the group into lane l.
-    #[inline(always)]
-    pub fn add4(&mut self, w: G, dx: G, dy: G, dt: G, s: G, c: G) {
+    pub fn add_group(&mut self, w: &G, dx: &G, dy: &G, dt: &G, s: &G, c: &G) {
         for l in 0..LANES {
             let wx = w[l] * dx[l];
             let wy = w[l] * dy[l];
@@ -172,22 +152,28 @@ impl Lanes {
         }
     }
 
-    /// The lanes summed in order 0, 1, 2, 3.
+    /// The lanes summed in a fixed tree order.
+    #[inline(always)]
     pub fn reduce(&self) -> Moments {
-        let r = |a: &[f64; LANES]| ((a[0] + a[1]) + a[2]) + a[3];
         Moments {
-            w: r(&self.w),
-            x: r(&self.x),
-            y: r(&self.y),
-            t: r(&self.t),
-            s: r(&self.s),
-            c: r(&self.c),
-            xx: r(&self.xx),
-            yy: r(&self.yy),
-            tt: r(&self.tt),
-            xy: r(&self.xy),
-            xt: r(&self.xt),
-            yt: r(&self.yt),
+            w: reduce(&self.w),
+            x: reduce(&self.x),
+            y: reduce(&self.y),
+            t: reduce(&self.t),
+            s: reduce(&self.s),
+            c: reduce(&self.c),
+            xx: reduce(&self.xx),
+            yy: reduce(&self.yy),
+            tt: reduce(&self.tt),
+            xy: reduce(&self.xy),
+            xt: reduce(&self.xt),
+            yt: reduce(&self.yt),
         }
     }
+}
+
+/// Σ of the lanes in a fixed order: ((0+1)+(2+3)) + ((4+5)+(6+7)).
+#[inline(always)]
+pub(crate) fn reduce(a: &G) -> f64 {
+    ((a[0] + a[1]) + (a[2] + a[3])) + ((a[4] + a[5]) + (a[6] + a[7]))
 }
