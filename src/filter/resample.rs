@@ -21,43 +21,80 @@ use rayon::prelude::*;
 pub(crate) fn systematic(src: &[Chunk], dst: &mut [Chunk], prefix: &[f64], u0: f64, n: usize) {
     let block = src.first().map_or(0, |c| c.len());
     let work = |(o, out): (usize, &mut Chunk)| {
-        let start = o * block;
-        let inv_n = 1.0 / n as f64;
-        let first = (u0 + start as f64) * inv_n;
-        // Last block whose prefix ≤ first point.
-        let mut c = prefix.partition_point(|&p| p <= first).saturating_sub(1);
-        let mut i = 0usize;
-        let mut cum = prefix[c] + src[c].e[0] * src[c].k;
-        for j in 0..out.len() {
-            let t = (u0 + (start + j) as f64) * inv_n;
-            while cum <= t {
-                i += 1;
-                if i == src[c].len() {
-                    if c + 1 == src.len() {
-                        // Rounding at the very end of the CDF: keep the last particle.
-                        i -= 1;
-                        break;
-                    }
-                    c += 1;
-                    i = 0;
-                    cum = prefix[c] + src[c].e[0] * src[c].k;
-                } else {
-                    cum += src[c].e[i] * src[c].k;
-                }
-            }
-            let from = &src[c];
-            out.x[j] = from.x[i];
-            out.y[j] = from.y[i];
-            out.th[j] = from.th[i];
-            out.s[j] = from.s[i];
-            out.c[j] = from.c[i];
-        }
+        fill(src, out, prefix, u0, n, o * block);
         out.set_uniform(n);
     };
     if dst.len() > 1 {
         dst.par_iter_mut().enumerate().for_each(work);
     } else {
         dst.iter_mut().enumerate().for_each(work);
+    }
+}
+
+/// Copies written per source particle without a loop (most get 0…3 copies).
+const K: usize = 4;
+
+/// Fill `out`, which holds the output points `start..start + out.len()`.
+///
+/// Walks the source particles from the one holding the first point. Point j
+/// goes to the particle whose cumulative-weight interval [cᵢ₋₁, cᵢ) holds
+/// tⱼ = (u₀ + j)/N, so particle i ends at `end(cᵢ)` = #{j : tⱼ < cᵢ} =
+/// ⌈N cᵢ − u₀⌉, a monotone function of cᵢ (a zero weight gets no copy). Each
+/// particle's copies are written as [`K`] unconditional copies from its first
+/// point on (the next particle overwrites the surplus), so the common case has
+/// no data-dependent branch.
+fn fill(src: &[Chunk], out: &mut Chunk, prefix: &[f64], u0: f64, n: usize, start: usize) {
+    let len = out.len();
+    let nf = n as f64;
+    let (lo, hi) = (start as i64, (start + len) as i64);
+    // Output points below cumulative weight `cum`, relative to `start`, in [0, len];
+    // ⌈t⌉ by truncation and a step up (no SSE4.1 `roundsd` on baseline x86-64).
+    let end = |cum: f64| -> usize {
+        let t = nf * cum - u0;
+        let f = t as i64;
+        let e = f + i64::from((f as f64) < t);
+        (e.clamp(lo, hi) - lo) as usize
+    };
+    let first = (u0 + start as f64) / nf;
+    // Last block whose prefix ≤ first point.
+    let mut c = prefix.partition_point(|&p| p <= first).saturating_sub(1);
+    let last = src.len() - 1;
+    // Ends never decrease, so j (the next point to fill) ≤ every later end.
+    let mut j = 0usize;
+    while j < len {
+        let from = &src[c];
+        let k = from.k;
+        let m = from.len();
+        let mut cum = prefix[c];
+        for i in 0..m {
+            cum += from.e[i] * k;
+            let e = if c == last && i + 1 == m {
+                len
+            } else {
+                end(cum)
+            };
+            let (x, y, th, s, cs) = (from.x[i], from.y[i], from.th[i], from.s[i], from.c[i]);
+            // Also for 0 copies (e = j): the writes are overwritten, and a
+            // branch on the copy count would mispredict about every other particle.
+            if j + K <= len && e - j <= K {
+                out.x[j..j + K].fill(x);
+                out.y[j..j + K].fill(y);
+                out.th[j..j + K].fill(th);
+                out.s[j..j + K].fill(s);
+                out.c[j..j + K].fill(cs);
+            } else {
+                out.x[j..e].fill(x);
+                out.y[j..e].fill(y);
+                out.th[j..e].fill(th);
+                out.s[j..e].fill(s);
+                out.c[j..e].fill(cs);
+            }
+            j = e;
+            if j == len {
+                return;
+            }
+        }
+        c += 1;
     }
 }
 
