@@ -1,14 +1,24 @@
 //! Particle-filter step throughput (particle-steps/s) at N = 10³…10⁶ on 1 and 2
 //! rayon threads. Run: `cargo bench --bench filter`.
+//!
+//! The workload: a robot driving a slow S-curve, a measurement on 9 steps of 10
+//! (every 10th frame dropped, like a lossy camera), the default `[filter]`
+//! (camera σ 0.5 mm, so about one measured step in three resamples). After
+//! divan's table a summary prints, per thread count and N, the median and mean
+//! step as particle-steps/s of wall time, the process CPU time per
+//! particle-step (Linux `/proc/self/stat`; what to trust on a loaded machine),
+//! and the 1 → 2 thread speed-up of the median.
 
 use divan::counter::ItemsCount;
 use divan::{Bencher, black_box};
 use slipwatch::filter::{Observation, ParticleFilter};
 use slipwatch::model::{DiffDrive, Pose};
 use slipwatch::scenario::FilterParams;
+use std::time::Instant;
 
 fn main() {
     divan::main();
+    summary();
 }
 
 const ROBOT: DiffDrive = DiffDrive {
@@ -16,33 +26,117 @@ const ROBOT: DiffDrive = DiffDrive {
     half_axle: 0.15,
 };
 
-#[divan::bench(consts = [1, 2], args = [1_000, 10_000, 100_000, 1_000_000], max_time = 3)]
-fn step<const THREADS: usize>(bencher: Bencher, n: usize) {
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(THREADS)
-        .build()
-        .unwrap();
-    let params = FilterParams {
-        particles: n,
-        ..FilterParams::default()
-    };
-    let start = Pose::new(1.0, 1.0, 0.0);
-    let mut pf = ParticleFilter::new(&params, ROBOT, 0.1, start, 42);
-    let mut truth = start;
-    let mut t = 0u64;
-    bencher.counter(ItemsCount::new(n)).bench_local(|| {
-        t += 1;
+const SIZES: [usize; 4] = [1_000, 10_000, 100_000, 1_000_000];
+
+/// The bench's filter and its simulated robot.
+struct Workload {
+    pool: rayon::ThreadPool,
+    pf: ParticleFilter,
+    truth: Pose,
+    t: u64,
+}
+
+impl Workload {
+    fn new(threads: usize, n: usize) -> Self {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .expect("a rayon pool");
+        let params = FilterParams {
+            particles: n,
+            ..FilterParams::default()
+        };
+        let start = Pose::new(1.0, 1.0, 0.0);
+        let pf = ParticleFilter::new(&params, ROBOT, 0.1, start, 42);
+        Self {
+            pool,
+            pf,
+            truth: start,
+            t: 0,
+        }
+    }
+
+    fn step(&mut self) -> bool {
+        self.t += 1;
+        let t = self.t;
         let u = ROBOT.wheel_speeds(0.5, 0.3 * (t as f64 * 0.05).sin());
-        truth = ROBOT.propagate(truth, u, 0.1);
+        self.truth = ROBOT.propagate(self.truth, u, 0.1);
         // Every 10th frame dropped, like a lossy camera.
-        let z = Observation::new(truth);
+        let z = Observation::new(self.truth);
         let z = if t.is_multiple_of(10) { None } else { Some(&z) };
+        let pf = &mut self.pf;
         // One block runs sequentially on the calling thread whatever the pool, and
         // `install` would only add a hand-off to a pool thread to every step.
-        if n <= slipwatch::filter::BLOCK {
-            black_box(pf.step(u, z))
+        if pf.len() <= slipwatch::filter::BLOCK {
+            black_box(pf.step(u, z)).resampled
         } else {
-            black_box(pool.install(|| pf.step(u, z)))
+            self.pool.install(|| black_box(pf.step(u, z)).resampled)
         }
-    });
+    }
+}
+
+#[divan::bench(consts = [1, 2], args = SIZES, max_time = 3)]
+fn step<const THREADS: usize>(bencher: Bencher, n: usize) {
+    let mut w = Workload::new(THREADS, n);
+    bencher.counter(ItemsCount::new(n)).bench_local(|| w.step());
+}
+
+/// User + system CPU time of the whole process, s (Linux; `None` elsewhere).
+fn cpu_seconds() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
+    // Fields after the parenthesised command name; utime and stime are the 12th and 13th.
+    let rest = stat.rsplit_once(')')?.1;
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let ticks: f64 = f.get(11)?.parse::<f64>().ok()? + f.get(12)?.parse::<f64>().ok()?;
+    // USER_HZ is 100 on every Linux configuration that matters here.
+    Some(ticks / 100.0)
+}
+
+/// Median, mean step (M particle-steps/s of wall time), M particle-steps per CPU s,
+/// and the share of steps that resampled.
+fn measure(threads: usize, n: usize) -> (f64, f64, Option<f64>, f64) {
+    let mut w = Workload::new(threads, n);
+    for _ in 0..20 {
+        w.step();
+    }
+    // ≈ 3·10⁸ particle-steps, at least 40 steps; whole multiples of the 10-step pattern.
+    let steps = (3e8 / n as f64).clamp(40.0, 20_000.0) as usize / 10 * 10;
+    let mut times = Vec::with_capacity(steps);
+    let mut resampled = 0usize;
+    let cpu0 = cpu_seconds();
+    let wall0 = Instant::now();
+    for _ in 0..steps {
+        let t0 = Instant::now();
+        resampled += usize::from(w.step());
+        times.push(t0.elapsed().as_secs_f64());
+    }
+    let wall = wall0.elapsed().as_secs_f64();
+    let cpu = cpu_seconds().zip(cpu0).map(|(b, a)| b - a);
+    times.sort_by(f64::total_cmp);
+    let m = n as f64 * 1e-6;
+    let median = m / times[times.len() / 2];
+    let mean = m * steps as f64 / wall;
+    let per_cpu = cpu.filter(|&c| c > 0.05).map(|c| m * steps as f64 / c);
+    (median, mean, per_cpu, resampled as f64 / steps as f64)
+}
+
+fn summary() {
+    println!("\nfilter summary (M particle-steps/s; wall = per-step wall time, cpu = process CPU time)");
+    println!(
+        "{:>7} {:>8} {:>12} {:>10} {:>10} {:>10} {:>14}",
+        "threads", "N", "median wall", "mean wall", "per cpu-s", "resampled", "median 2t / 1t"
+    );
+    for n in SIZES {
+        let mut one = None;
+        for threads in [1, 2] {
+            let (median, mean, cpu, rs) = measure(threads, n);
+            let speedup = one.map_or(String::new(), |o: f64| format!("{:.2}×", median / o));
+            one.get_or_insert(median);
+            let cpu = cpu.map_or("–".to_string(), |c| format!("{c:.1}"));
+            println!(
+                "{threads:>7} {n:>8} {median:>12.1} {mean:>10.1} {cpu:>10} {:>9.0} % {speedup:>14}",
+                rs * 100.0
+            );
+        }
+    }
 }
