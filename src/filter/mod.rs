@@ -59,6 +59,11 @@
 //! RNG stream derived from (seed, step, block) and partial sums are merged in
 //! block order, so outputs are bit-identical for any rayon thread count.
 //! Blocks run on the current rayon pool (`ThreadPool::install` to choose one).
+//! The block kernel is one pass over groups of 8 particles (propagate, prediction
+//! moments and log weights) plus one for the weights and posterior moments,
+//! compiled for AVX-512, AVX2 and baseline x86-64 and chosen at run time; every
+//! version does the same IEEE operations in the same order (no FMA contraction,
+//! a fixed lane count), so outputs do not depend on the CPU either (tested).
 //!
 //! **Numerics.** Eq. 1 is integrated exactly (the arc of
 //! [`crate::model::DiffDrive::propagate`]) with sin θ/cos θ carried per

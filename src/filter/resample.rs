@@ -6,7 +6,8 @@
 //!
 //! Parallel and thread-count independent: the output is split into the same
 //! fixed blocks as the particles; each output block finds its first point by
-//! binary search over the per-block weight prefix sums, then walks forward.
+//! binary search over the per-block weight prefix sums, then walks forward over
+//! the source particles, each ending at ⌈N cᵢ − u₀⌉ (branch-free copies).
 //! The cumulative weight at any particle is always computed the same way
 //! (block prefix + running sum from the block's start), so which thread does
 //! the walk cannot change the choice.
