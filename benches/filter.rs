@@ -121,7 +121,9 @@ fn measure(threads: usize, n: usize) -> (f64, f64, Option<f64>, f64) {
 }
 
 fn summary() {
-    println!("\nfilter summary (M particle-steps/s; wall = per-step wall time, cpu = process CPU time)");
+    println!(
+        "\nfilter summary (M particle-steps/s; wall = per-step wall time, cpu = process CPU time)"
+    );
     println!(
         "{:>7} {:>8} {:>12} {:>10} {:>10} {:>10} {:>14}",
         "threads", "N", "median wall", "mean wall", "per cpu-s", "resampled", "median 2t / 1t"

@@ -96,9 +96,6 @@ pub(crate) struct Chunk {
     /// eᵢ: the weight is wᵢ = eᵢ · k (normalised over the whole filter).
     pub e: Vec<f64>,
     pub k: f64,
-    /// Scratch for the wheel noise of one step, left and right.
-    nl: Vec<f64>,
-    nr: Vec<f64>,
 }
 
 impl Chunk {
@@ -112,8 +109,6 @@ impl Chunk {
             la: vec![0.0; len],
             e: vec![1.0; len],
             k: 0.0,
-            nl: vec![0.0; len],
-            nr: vec![0.0; len],
         }
     }
 
@@ -196,9 +191,15 @@ impl Chunk {
         r: Pose,
         log_norm: f64,
     ) -> ChunkOut {
-        // Wheel noise: 2 standard normals per particle (ziggurat, one draw per pair).
-        normal::fill_pairs(rng, &mut self.nl, &mut self.nr);
-        kernel(self, m, lik, r, log_norm)
+        // Wheel noise: 2 standard normals per particle (ziggurat, one draw per pair),
+        // on the stack: the same 16 KiB for every block a thread runs, so it stays
+        // in L1 instead of adding 16 B per particle to the working set.
+        let n = self.len();
+        let mut nl = [0.0; CHUNK];
+        let mut nr = [0.0; CHUNK];
+        let (nl, nr) = (&mut nl[..n], &mut nr[..n]);
+        normal::fill_pairs(rng, nl, nr);
+        kernel(self, nl, nr, m, lik, r, log_norm)
     }
 
     /// Move particle `i` along Eq. 1 by `ds`, `a`.
@@ -234,6 +235,8 @@ impl Chunk {
 /// runs.
 fn kernel(
     ch: &mut Chunk,
+    nl: &[f64],
+    nr: &[f64],
     m: &Motion,
     lik: Option<&Likelihood>,
     r: Pose,
@@ -243,38 +246,42 @@ fn kernel(
     {
         if std::arch::is_x86_feature_detected!("avx512f") {
             // SAFETY: the CPU has AVX-512F (checked just above).
-            return unsafe { kernel_avx512(ch, m, lik, r, log_norm) };
+            return unsafe { kernel_avx512(ch, nl, nr, m, lik, r, log_norm) };
         }
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU has AVX2 (checked just above).
-            return unsafe { kernel_avx2(ch, m, lik, r, log_norm) };
+            return unsafe { kernel_avx2(ch, nl, nr, m, lik, r, log_norm) };
         }
     }
-    kernel_body(ch, m, lik, r, log_norm)
+    kernel_body(ch, nl, nr, m, lik, r, log_norm)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
 fn kernel_avx512(
     ch: &mut Chunk,
+    nl: &[f64],
+    nr: &[f64],
     m: &Motion,
     lik: Option<&Likelihood>,
     r: Pose,
     log_norm: f64,
 ) -> ChunkOut {
-    kernel_body(ch, m, lik, r, log_norm)
+    kernel_body(ch, nl, nr, m, lik, r, log_norm)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 fn kernel_avx2(
     ch: &mut Chunk,
+    nl: &[f64],
+    nr: &[f64],
     m: &Motion,
     lik: Option<&Likelihood>,
     r: Pose,
     log_norm: f64,
 ) -> ChunkOut {
-    kernel_body(ch, m, lik, r, log_norm)
+    kernel_body(ch, nl, nr, m, lik, r, log_norm)
 }
 
 /// The block step after the noise is drawn. Two passes over groups of [`LANES`]
@@ -285,6 +292,8 @@ fn kernel_avx2(
 #[inline(always)]
 fn kernel_body(
     ch: &mut Chunk,
+    nl: &[f64],
+    nr: &[f64],
     m: &Motion,
     lik: Option<&Likelihood>,
     r: Pose,
@@ -301,7 +310,7 @@ fn kernel_body(
     let mut max_a = [f64::NEG_INFINITY; LANES];
     let mut min_d2 = [f64::INFINITY; LANES];
     for g in (0..full).step_by(LANES) {
-        let (nl, nr) = (group(&ch.nl, g), group(&ch.nr, g));
+        let (nl, nr) = (group(nl, g), group(nr, g));
         let mut ds = [0.0; LANES];
         let mut a = [0.0; LANES];
         for l in 0..LANES {
@@ -361,8 +370,8 @@ fn kernel_body(
     let mut min_tail = f64::INFINITY;
     let mut tail = Moments::default();
     for i in full..n {
-        let wl = m.u[0] + m.sigma * ch.nl[i];
-        let wr = m.u[1] + m.sigma * ch.nr[i];
+        let wl = m.u[0] + m.sigma * nl[i];
+        let wr = m.u[1] + m.sigma * nr[i];
         ch.advance(i, m.half_r_dt * (wl + wr), m.rot_dt * (wr - wl));
         ch.add_to(&mut tail, i, ch.e[i] * k, r);
         if let Some(lik) = lik {
@@ -553,8 +562,9 @@ mod tests {
 
     /// A block with a spread cloud, non-uniform weights, a sharp-turn lane and a
     /// trailing partial group.
-    fn test_block(len: usize) -> Chunk {
+    fn test_block(len: usize) -> (Chunk, Vec<f64>, Vec<f64>) {
         let mut ch = Chunk::new(len);
+        let (mut nl, mut nr) = (vec![0.0; len], vec![0.0; len]);
         let mut rng = Stream::seed_from_u64(9);
         ch.sample_gaussian(
             &mut rng,
@@ -565,12 +575,12 @@ mod tests {
         for i in 0..len {
             ch.la[i] = -((i % 17) as f64) * 0.3;
             ch.e[i] = libm::exp(ch.la[i]);
-            ch.nl[i] = ((i * 7919) % 101) as f64 / 25.0 - 2.0;
-            ch.nr[i] = ((i * 104_729) % 103) as f64 / 25.0 - 2.0;
+            nl[i] = ((i * 7919) % 101) as f64 / 25.0 - 2.0;
+            nr[i] = ((i * 104_729) % 103) as f64 / 25.0 - 2.0;
         }
-        ch.nl[5] = -400.0; // |a| > TAYLOR_MAX: the exact-arc path
+        nl[5] = -400.0; // |a| > TAYLOR_MAX: the exact-arc path
         ch.k = 0.1;
-        ch
+        (ch, nl, nr)
     }
 
     /// Every compiled version of the block kernel gives the same bits.
@@ -589,8 +599,8 @@ mod tests {
         let r = Pose::new(1.0, 2.0, 3.1);
         for len in [CHUNK, 8 * 5 + 3] {
             for lik in [Some(&lik), None] {
-                let mut a = test_block(len);
-                let want = kernel_body(&mut a, &m, lik, r, 0.7);
+                let (mut a, nl, nr) = test_block(len);
+                let want = kernel_body(&mut a, &nl, &nr, &m, lik, r, 0.7);
                 let bits = |c: &Chunk, o: &ChunkOut| {
                     let mut v: Vec<u64> = [&c.x, &c.y, &c.th, &c.s, &c.c, &c.la, &c.e]
                         .iter()
@@ -605,8 +615,8 @@ mod tests {
                     v
                 };
                 assert!(want.prior.w > 0.0 && (lik.is_none() || want.sum_e > 0.0));
-                let mut b = test_block(len);
-                let got = kernel(&mut b, &m, lik, r, 0.7);
+                let mut b = test_block(len).0;
+                let got = kernel(&mut b, &nl, &nr, &m, lik, r, 0.7);
                 assert_eq!(
                     bits(&a, &want),
                     bits(&b, &got),
@@ -614,9 +624,9 @@ mod tests {
                 );
                 #[cfg(target_arch = "x86_64")]
                 if std::arch::is_x86_feature_detected!("avx2") {
-                    let mut b = test_block(len);
+                    let mut b = test_block(len).0;
                     // SAFETY: AVX2 checked just above.
-                    let got = unsafe { kernel_avx2(&mut b, &m, lik, r, 0.7) };
+                    let got = unsafe { kernel_avx2(&mut b, &nl, &nr, &m, lik, r, 0.7) };
                     assert_eq!(bits(&a, &want), bits(&b, &got), "AVX2 kernel, len {len}");
                 }
             }
