@@ -334,8 +334,17 @@ impl<P: RoutePlanner> Supervisor<P> {
         }
         // Only a settled diagnosis of a hardware fault stops the robot: an unsettled
         // guess (the robot came to rest before the evidence was in) may well be the floor
-        // it just slipped on, and planning around the place is then worth a try.
-        let Some(v) = r.verdict.filter(|v| v.exogenous || !v.settled) else {
+        // it just slipped on, and planning around the place is then worth a try. So may a
+        // hardware verdict whose evidence lies on or next to a patch this run already
+        // found slippery: the bank scores one alarm with no memory of place, but a
+        // motor or encoder that happens to fail exactly where the floor slipped before
+        // is far less likely than more of the same patch (a prior by location).
+        let zone = self.learned_zone();
+        let at_known_slip = self.zones.iter().any(|z| adjoins(z, &zone));
+        let Some(v) = r
+            .verdict
+            .filter(|v| v.exogenous || !v.settled || at_known_slip)
+        else {
             let why = r
                 .verdict
                 .map_or("no diagnosis: stopping to be safe".to_string(), |v| {
@@ -348,7 +357,15 @@ impl<P: RoutePlanner> Supervisor<P> {
             self.mode = Mode::Stopped;
             return;
         };
-        let zone = self.learned_zone();
+        if !v.exogenous && v.settled {
+            d.events.push(event(
+                EventKind::Diagnosed,
+                format!(
+                    "{} taken as more of the slip zone learned here before",
+                    v.what
+                ),
+            ));
+        }
         if self.replans >= MAX_REPLANS {
             d.events.push(event(
                 EventKind::GaveUp,
@@ -436,8 +453,7 @@ impl<P: RoutePlanner> Supervisor<P> {
     fn add_zone(&mut self, zone: Circle) -> Circle {
         let mut merged = zone;
         self.zones.retain(|z| {
-            let d = (z.center[0] - merged.center[0]).hypot(z.center[1] - merged.center[1]);
-            if d > z.radius + merged.radius + MARGIN {
+            if !adjoins(z, &merged) {
                 return true;
             }
             merged = enclosing(merged, *z);
@@ -501,6 +517,11 @@ impl<P: RoutePlanner> Supervisor<P> {
 }
 
 /// The smallest circle enclosing circles `a` and `b`.
+/// Two learned circles overlap or lie within [`MARGIN`] of each other: one patch.
+fn adjoins(a: &Circle, b: &Circle) -> bool {
+    (a.center[0] - b.center[0]).hypot(a.center[1] - b.center[1]) <= a.radius + b.radius + MARGIN
+}
+
 fn enclosing(a: Circle, b: Circle) -> Circle {
     let d = (b.center[0] - a.center[0]).hypot(b.center[1] - a.center[1]);
     if d + b.radius <= a.radius {
@@ -713,5 +734,42 @@ mod tests {
         }
         assert_eq!(sup.mode(), Mode::GaveUp);
         assert_eq!(sup.replans(), MAX_REPLANS);
+    }
+
+    /// Drive to `x`, raise one alarm there and stand until the supervisor decides.
+    fn alarm_at(sup: &mut Supervisor<Straight>, k: &mut usize, x: f64, v: &Verdict) {
+        *k += 1;
+        sup.update(&report(*k, true, x, Some(v)));
+        while sup.mode() != Mode::Driving && !sup.mode().is_final() {
+            *k += 1;
+            sup.update(&report(*k, false, x, Some(v)));
+        }
+    }
+
+    #[test]
+    fn a_hardware_verdict_where_the_floor_slipped_before_is_taken_as_the_floor() {
+        let s = scenario(OnFault::Replan);
+        let slip = Verdict {
+            exogenous: true,
+            what: "slip (both wheels)".into(),
+            settled: true,
+        };
+        let encoder = Verdict {
+            exogenous: false,
+            what: "encoder (right wheel)".into(),
+            settled: true,
+        };
+        let mut sup = Supervisor::new(&s, &[[0.0, 0.0], [9.0, 0.0]], Straight(Vec::new()));
+        let mut k = 0;
+        alarm_at(&mut sup, &mut k, 1.0, &slip);
+        assert_eq!((sup.mode(), sup.replans()), (Mode::Driving, 1));
+        // At the learned patch's edge: more of the same floor, so it replans again.
+        let edge = 1.0 + sup.zones()[0].radius + 0.1;
+        alarm_at(&mut sup, &mut k, edge, &encoder);
+        assert_eq!((sup.mode(), sup.replans()), (Mode::Driving, 2));
+        assert_eq!(sup.zones().len(), 1, "one patch, grown: {:?}", sup.zones());
+        // Far from anything slippery the same verdict stops the robot.
+        alarm_at(&mut sup, &mut k, 6.0, &encoder);
+        assert_eq!(sup.mode(), Mode::Stopped);
     }
 }
