@@ -123,12 +123,12 @@ struct Row {
 
 fn measure(threads: usize, n: usize) -> Row {
     let w = Workload::new(threads, n);
-    if threads == 1 {
-        // The whole loop on the pool's one thread, so its CPU clock sees every step.
-        let pool = Arc::clone(&w.pool);
-        return pool.install(move || run(w, n, true));
-    }
-    run(w, n, false)
+    // The whole loop on one of the pool's threads, as a sweep runs its runs: with one
+    // thread its CPU clock sees every step; with two the filter's blocks are shared with
+    // the other worker without a hand-off into the pool from outside at every step (the
+    // divan table above measures that hand-off: its closure runs on the main thread).
+    let pool = Arc::clone(&w.pool);
+    pool.install(move || run(w, n, threads == 1))
 }
 
 fn run(mut w: Workload, n: usize, cpu_clock: bool) -> Row {
