@@ -181,7 +181,7 @@ struct FreeFlight {
 }
 
 /// Clearance, beyond the footprint radius, that a free substep keeps from every
-/// wall, m (rapier's contact prediction distance is 2 mm).
+/// wall, m (rapier's contact prediction distance is 2 cm: 0.02 × length_unit 1 m).
 pub const FREE_MARGIN: f64 = 0.05;
 /// How far the zone query looks for walls, m.
 const FREE_LOOKAHEAD: f64 = 2.0;
