@@ -6,14 +6,14 @@
 //! body accelerates: on a slippery floor only friction moves it (`slip::accel_bound`), a push
 //! is not so limited. Exercised by `[[fault]] kind = "push"`.
 
-use super::score::{DIFFUSE_KIN, DIFFUSE_TORQUE, diffuse};
+use super::score::{DIFFUSE_TORQUE, diffuse};
 use super::signals::{Channels, Physics};
 
 pub fn loglik(c: &Channels, ph: &Physics) -> f64 {
     let kin = c.kin.map_or(0.0, |k| {
-        diffuse(k.body[0] - k.enc[0], DIFFUSE_KIN)
-            + diffuse(k.body[1] - k.enc[1], DIFFUSE_KIN)
-            + diffuse(k.lat, DIFFUSE_KIN)
+        diffuse(k.body[0] - k.enc[0], ph.diffuse_kin)
+            + diffuse(k.body[1] - k.enc[1], ph.diffuse_kin)
+            + diffuse(k.lat, ph.diffuse_kin)
     });
     let lp = c.wheel_loop.map_or(0.0, |lp| {
         let s = DIFFUSE_TORQUE * ph.max_torque;

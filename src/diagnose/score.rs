@@ -15,8 +15,12 @@ use std::f64::consts::PI;
 /// Outlier fraction and width (in σ) of the tight density.
 const OUTLIER: f64 = 0.01;
 const OUTLIER_WIDTH: f64 = 20.0;
-/// Diffuse widths: kinematic channels (rad/s of wheel speed) and torque (fraction of max).
-pub const DIFFUSE_KIN: f64 = 6.0;
+/// Diffuse widths as fractions of the robot's range: kinematic channels (of max wheel speed,
+/// [`Physics::diffuse_kin`](super::signals::Physics::diffuse_kin); 6 rad/s at the default
+/// 12) and torque (of max torque). A fixed width in rad/s would not be "the physical range"
+/// on a faster robot: at 24 rad/s a free wheel's residual of 18 rad/s sat 3 widths out, and
+/// the diffuse density lost to the tight one's outlier component, so nominal kept winning.
+pub const DIFFUSE_KIN: f64 = 0.5;
 pub const DIFFUSE_TORQUE: f64 = 0.4;
 
 fn ln_gauss(x: f64, s: f64) -> f64 {
@@ -58,8 +62,8 @@ mod tests {
 
     #[test]
     fn tight_beats_diffuse_near_zero_and_loses_far_out() {
-        assert!(tight(0.1, 0.1) > diffuse(0.1, DIFFUSE_KIN));
-        assert!(tight(3.0, 0.1) < diffuse(3.0, DIFFUSE_KIN));
+        assert!(tight(0.1, 0.1) > diffuse(0.1, 6.0));
+        assert!(tight(3.0, 0.1) < diffuse(3.0, 6.0));
         // The outlier component bounds the penalty of one wild value.
         assert!(tight(100.0, 0.1) > ln_gauss(100.0, 0.1));
         assert!((log_mean_exp(&[0.0, 0.0]) - 0.0).abs() < 1e-12);

@@ -96,6 +96,9 @@ pub struct Physics {
     pub max_torque: f64,
     /// Normal force per wheel, N.
     pub normal: f64,
+    /// Width of a diffuse kinematic channel, rad/s ([`DIFFUSE_KIN`](super::score::DIFFUSE_KIN)
+    /// × max wheel speed).
+    pub diffuse_kin: f64,
     caster_force: f64,
     caster_back: f64,
     dt: f64,
@@ -115,6 +118,7 @@ impl Physics {
             iw: rb.wheel_inertia,
             max_torque: rb.max_torque.max(1e-9),
             normal: rb.mass * G / 2.0,
+            diffuse_kin: super::score::DIFFUSE_KIN * rb.max_wheel_speed.max(1e-3),
             caster_force: CASTER * rb.mass * G,
             caster_back: 0.7 * rb.radius,
             dt: s.dt,

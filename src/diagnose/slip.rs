@@ -9,7 +9,7 @@
 //! kinematic and lateral channels are diffuse, both torque channels are free wheels, and
 //! the body's acceleration is bounded by what friction μ can give it ([`accel_bound`]).
 
-use super::score::{DIFFUSE_KIN, DIFFUSE_TORQUE, diffuse, tight};
+use super::score::{DIFFUSE_TORQUE, diffuse, tight};
 use super::signals::{Channels, Physics};
 
 /// Floor friction under a slipping wheel considered.
@@ -23,13 +23,13 @@ pub fn loglik(c: &Channels, ph: &Physics, slipping: [bool; 2], mu: f64) -> f64 {
         for (i, &free) in slipping.iter().enumerate() {
             let r = k.body[i] - k.enc[i];
             ll += if free {
-                diffuse(r, DIFFUSE_KIN)
+                diffuse(r, ph.diffuse_kin)
             } else {
                 tight(r, k.sigma[i])
             };
         }
         ll += if both {
-            diffuse(k.lat, DIFFUSE_KIN)
+            diffuse(k.lat, ph.diffuse_kin)
         } else {
             tight(k.lat, k.sigma_lat)
         };
@@ -68,6 +68,38 @@ fn accel_bound(accel: Option<([f64; 2], f64)>, a_max: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::diagnose::nominal;
+    use crate::diagnose::signals::Kin;
+    use crate::scenario::LoadedScenario;
+
+    /// Log Bayes factor slip_left : nominal of one kinematic step on a robot whose speeds
+    /// (range, readings, σ) are all `scale` times the default's.
+    fn free_wheel_evidence(scale: f64) -> f64 {
+        let mut s = LoadedScenario::embedded_default().scenario;
+        s.robot.max_wheel_speed *= scale;
+        let ph = Physics::new(&s);
+        let c = Channels {
+            kin: Some(Kin {
+                enc: [9.0 * scale; 2],
+                body: [0.0, 9.0 * scale],
+                sigma: [0.4 * scale; 2],
+                lat: 0.0,
+                sigma_lat: 0.3 * scale,
+                accel: None,
+            }),
+            wheel_loop: None,
+        };
+        loglik(&c, &ph, [true, false], 0.0) - nominal::loglik(&c, &ph)
+    }
+
+    #[test]
+    fn free_wheel_evidence_does_not_depend_on_the_speed_range() {
+        // The diffuse width follows max wheel speed, so a twice-as-fast robot's slide is the
+        // same evidence (a fixed 6 rad/s width made it 2.7 nats weaker per step at 24 rad/s).
+        let (slow, fast) = (free_wheel_evidence(1.0), free_wheel_evidence(2.0));
+        assert!(slow > 3.0, "{slow}");
+        assert!((slow - fast).abs() < 1e-9, "{slow} {fast}");
+    }
 
     #[test]
     fn acceleration_bound_is_free_inside_and_penalises_beyond() {
