@@ -86,15 +86,16 @@ fn step<const THREADS: usize>(bencher: Bencher, n: usize) {
     bencher.counter(ItemsCount::new(n)).bench_local(|| w.step());
 }
 
-/// User + system CPU time of the whole process, s (Linux; `None` elsewhere).
+/// User + system CPU time of the whole process, s (`None` if the OS does not say).
 fn cpu_seconds() -> Option<f64> {
-    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
-    // Fields after the parenthesised command name; utime and stime are the 12th and 13th.
-    let rest = stat.rsplit_once(')')?.1;
-    let f: Vec<&str> = rest.split_whitespace().collect();
-    let ticks: f64 = f.get(11)?.parse::<f64>().ok()? + f.get(12)?.parse::<f64>().ok()?;
-    // USER_HZ is 100 on every Linux configuration that matters here.
-    Some(ticks / 100.0)
+    // SAFETY: all-zero is a valid `rusage` (plain integers), which the call then fills.
+    let mut u: libc::rusage = unsafe { std::mem::zeroed() };
+    // SAFETY: `u` is a valid rusage for the call to write.
+    if unsafe { libc::getrusage(libc::RUSAGE_SELF, &mut u) } != 0 {
+        return None;
+    }
+    let secs = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
+    Some(secs(u.ru_utime) + secs(u.ru_stime))
 }
 
 /// CPU time of the calling thread, s.

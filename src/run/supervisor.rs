@@ -725,12 +725,7 @@ mod tests {
         };
         let mut k = 0;
         for _ in 0..=MAX_REPLANS {
-            k += 1;
-            sup.update(&report(k, true, 1.0, Some(&slip)));
-            while sup.mode() != Mode::Driving && !sup.mode().is_final() {
-                k += 1;
-                sup.update(&report(k, false, 1.0, Some(&slip)));
-            }
+            alarm_at(&mut sup, &mut k, 1.0, &slip);
         }
         assert_eq!(sup.mode(), Mode::GaveUp);
         assert_eq!(sup.replans(), MAX_REPLANS);
