@@ -267,6 +267,18 @@ const MEMBERS: [Member; 9] = [
     Member::External,
 ];
 
+/// Where the wheels were first held still after the alarm, and the steps since then that
+/// the body stayed there.
+#[derive(Debug, Clone, Copy)]
+struct Hold {
+    anchor: Option<Observation>,
+    steps: usize,
+}
+
+/// Steps of held wheels with the body in place after which the halt is over (0.5 s at
+/// 0.1 s: a body coasting at a few cm per step leaves a coarse camera's 3 σ within it).
+pub const STILL_CONFIRM: usize = 5;
+
 /// The hypothesis bank (see the module docs).
 #[derive(Debug, Clone)]
 pub struct Diagnoser {
@@ -280,6 +292,8 @@ pub struct Diagnoser {
     since_alarm: Option<usize>,
     /// The robot came to a standstill after the alarm.
     stopped: bool,
+    /// The wheels are held still after the alarm (see [`Diagnoser::standstill`]).
+    hold: Option<Hold>,
 }
 
 impl Diagnoser {
@@ -299,6 +313,7 @@ impl Diagnoser {
             ended: fresh(f64::NEG_INFINITY),
             since_alarm: None,
             stopped: false,
+            hold: None,
         }
     }
 
@@ -312,10 +327,10 @@ impl Diagnoser {
         if self.settled() || self.stopped || at_rest(&c, x) {
             return out;
         }
-        if self.since_alarm.is_some() && still(&c, x) {
-            // The halt is over: nothing slides at standstill, and standing tells nothing
-            // more about any hypothesis (the wheels' holding torque is static friction).
-            self.stopped = true;
+        if self.since_alarm.is_some() && self.standstill(x) {
+            // Wheels held and the body not provably moving: uninformative (the wheels'
+            // holding torque is static friction, which no hypothesis models); after
+            // STILL_CONFIRM such steps the halt is over.
             return out;
         }
         let nominal = nominal::loglik(&c, &ph);
@@ -346,6 +361,48 @@ impl Diagnoser {
         out
     }
 
+    /// After the alarm, with the wheels held still: whether the step is to be skipped as
+    /// standstill. The body may still coast — on a slippery floor the braked wheels stop
+    /// within a step while the body slides on, the most telling thing a slip does — and one
+    /// step's speed cannot tell coasting from rest on a coarse camera (its σ is a few rad/s).
+    /// Displacement can: the camera pose is compared with the one where the wheels first
+    /// held ([`Hold`]); beyond 3 σ of the two poses' noise the body moves, the step is
+    /// scored, and the anchor moves on. [`STILL_CONFIRM`] steps within it end the halt.
+    fn standstill(&mut self, x: &DiagInput) -> bool {
+        let held = x.encoders.iter().all(|&e| e.abs() < STILL_WHEEL)
+            && x.effort.iter().all(|&e| e.abs() < STILL_EFFORT);
+        if !held {
+            self.hold = None;
+            return false;
+        }
+        let z = x.camera.copied();
+        let hold = self.hold.get_or_insert(Hold {
+            anchor: z,
+            steps: 0,
+        });
+        let moved = match (hold.anchor, z) {
+            (Some(a), Some(b)) => {
+                let var = |o: &Observation| o.cov.map_or(0.0, |m| 0.5 * (m[0][0] + m[1][1]));
+                let sd = signals::CAMERA_INFLATE * (var(&a) + var(&b)).sqrt();
+                (b.pose.x - a.pose.x).hypot(b.pose.y - a.pose.y) > 3.0 * sd.max(1e-6)
+            }
+            _ => false,
+        };
+        if moved {
+            *hold = Hold {
+                anchor: z,
+                steps: 0,
+            };
+            return false;
+        }
+        hold.anchor = hold.anchor.or(z);
+        hold.steps += 1;
+        if hold.steps >= STILL_CONFIRM {
+            self.stopped = true;
+        }
+        true
+    }
+
     /// The detector declared a fault: gather [`SETTLE_STEPS`] more steps, then freeze.
     pub fn alarm(&mut self) {
         self.since_alarm.get_or_insert(0);
@@ -362,6 +419,7 @@ impl Diagnoser {
         }
         self.since_alarm = None;
         self.stopped = false;
+        self.hold = None;
     }
 
     /// Whether the diagnosis is frozen.
@@ -451,16 +509,6 @@ pub const STILL_WHEEL: f64 = 0.1;
 /// or a blocked robot is informative and not standstill).
 const STILL_EFFORT: f64 = 0.1;
 
-/// After the alarm: both wheels and the body still (the body within 3 σ of the camera at
-/// rest), and the motors only holding — the halt is over.
-fn still(c: &Channels, x: &DiagInput) -> bool {
-    x.encoders.iter().all(|&e| e.abs() < STILL_WHEEL)
-        && x.effort.iter().all(|&e| e.abs() < STILL_EFFORT)
-        && c.kin.is_none_or(|k| {
-            (0..2).all(|i| k.body[i].abs() < 3.0 * k.sigma[i]) && k.lat.abs() < 3.0 * k.sigma_lat
-        })
-}
-
 /// log(eᵃ + eᵇ).
 fn log_add(a: f64, b: f64) -> f64 {
     let hi = a.max(b);
@@ -478,4 +526,59 @@ fn at_rest(c: &Channels, x: &DiagInput) -> bool {
         && c.kin.is_none_or(|k| {
             (0..2).all(|i| k.body[i].abs() < 3.0 * k.sigma[i]) && k.lat.abs() < 3.0 * k.sigma_lat
         })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::Pose;
+    use crate::scenario::LoadedScenario;
+
+    fn at(x: f64) -> Observation {
+        let v = 0.004f64.powi(2);
+        Observation {
+            pose: Pose::new(x, 0.0, 0.0),
+            cov: Some([[v, 0.0, 0.0], [0.0, v, 0.0], [0.0, 0.0, 1e-4]]),
+        }
+    }
+
+    #[test]
+    fn a_body_coasting_past_held_wheels_is_scored_and_rest_ends_the_halt() {
+        let s = LoadedScenario::embedded_default().scenario;
+        let mut d = Diagnoser::new(&s);
+        fn held(z: &Observation) -> DiagInput<'_> {
+            DiagInput {
+                camera: Some(z),
+                encoders: [0.01, -0.01],
+                commands: [0.0; 2],
+                effort: [-0.05, -0.05],
+            }
+        }
+        // The step that raised the alarm: the wheels stopped, the body went on.
+        d.observe(&held(&at(-0.03)));
+        d.observe(&held(&at(0.0)));
+        d.alarm();
+        // Wheels held, the body sliding on at 3 cm per step (3 σ of two poses: 2.5 cm):
+        // the first step anchors, every later one counts.
+        let mut x = 0.0;
+        for _ in 0..5 {
+            x += 0.03;
+            d.observe(&held(&at(x)));
+        }
+        assert_eq!(d.since_alarm, Some(4));
+        assert!(!d.stopped);
+        // Then it stops: STILL_CONFIRM steps in place end the halt, and nothing is scored.
+        for _ in 0..STILL_CONFIRM {
+            d.observe(&held(&at(x)));
+        }
+        assert!(d.stopped);
+        assert_eq!(d.since_alarm, Some(4));
+        // Sliding with locked wheels is a slip, not anything that grips.
+        let post = d.posterior();
+        let slip = post
+            .iter()
+            .find(|p| p.0 == "slip_both")
+            .map_or(0.0, |p| p.1);
+        assert!(slip > 0.5, "{post:?}");
+    }
 }

@@ -40,16 +40,58 @@ pub fn loglik(c: &Channels, ph: &Physics, slipping: [bool; 2], mu: f64) -> f64 {
     if let Some(lp) = c.wheel_loop {
         for (i, &free) in slipping.iter().enumerate() {
             ll += if free {
-                // The tyre slides forward when the wheel outruns the body.
-                let slip = c.kin.map_or(0.0, |k| ph.r * (k.enc[i] - k.body[i]));
-                let need = ph.free_torque(lp.w[i], lp.acc[i], mu, slip);
-                tight(lp.tau[i] - need, lp.sigma)
+                free_wheel_torque(c, ph, i, mu)
             } else {
                 diffuse(lp.tau[i], DIFFUSE_TORQUE * ph.max_torque)
             };
         }
     }
     ll
+}
+
+/// Gauss–Hermite rule (9 points, probabilists' weight, normalised; the non-negative half) for
+/// the unknown slip speed of a free wheel.
+const GH_X: [f64; 5] = [
+    0.0,
+    1.023255663789133,
+    2.076847978677830,
+    3.205429002856470,
+    4.512745863399783,
+];
+const GH_W: [f64; 5] = [
+    4.063492063492063e-1,
+    2.440975028949395e-1,
+    4.991640676521782e-2,
+    2.789141321231769e-3,
+    2.234584400774661e-5,
+];
+
+/// Torque channel of a free wheel `i`. The tyre's force μN·tanh(s/s₀) pulls against the slip
+/// speed s = R (encoder − body) — the wheel outrunning the body or lagging it. The camera
+/// knows s only to R·σ of the kinematic channel, which on a coarse camera (a few cm/s) is far
+/// wider than s₀ = 5 cm/s: the force's *sign* is then unknown, and taking it from the noisy
+/// mean (as a point estimate would) scores a braking wheel on a low-μ floor against a force
+/// of the wrong sign half the time. So the likelihood is marginalised over s ~ N(ŝ, (Rσ)²)
+/// by Gauss–Hermite quadrature (without a camera pose, over the diffuse kinematic width).
+fn free_wheel_torque(c: &Channels, ph: &Physics, i: usize, mu: f64) -> f64 {
+    let Some(lp) = c.wheel_loop else {
+        return 0.0;
+    };
+    let (mean, sd) = c.kin.map_or((0.0, ph.r * ph.diffuse_kin), |k| {
+        (ph.r * (k.enc[i] - k.body[i]), ph.r * k.sigma[i])
+    });
+    let term = |x: f64, w: f64| {
+        let need = ph.free_torque(lp.w[i], lp.acc[i], mu, mean + sd * x);
+        libm::log(w) + tight(lp.tau[i] - need, lp.sigma)
+    };
+    let mut terms = [0.0; 9];
+    terms[0] = term(0.0, GH_W[0]);
+    for k in 1..5 {
+        terms[2 * k - 1] = term(GH_X[k], GH_W[k]);
+        terms[2 * k] = term(-GH_X[k], GH_W[k]);
+    }
+    let m = terms.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    m + libm::log(terms.iter().map(|t| libm::exp(t - m)).sum::<f64>())
 }
 
 /// With both wheels sliding, only friction moves the body: its acceleration cannot exceed
@@ -99,6 +141,39 @@ mod tests {
         let (slow, fast) = (free_wheel_evidence(1.0), free_wheel_evidence(2.0));
         assert!(slow > 3.0, "{slow}");
         assert!((slow - fast).abs() < 1e-9, "{slow} {fast}");
+    }
+
+    #[test]
+    fn a_coarse_camera_leaves_the_tyre_force_sign_open() {
+        // A wheel braking on μ = 0.05 needs its torque to pull against a negative slip; the
+        // camera's noisy mean says the slip is slightly positive.
+        let s = LoadedScenario::embedded_default().scenario;
+        let ph = Physics::new(&s);
+        let mu = 0.05;
+        let tau = ph.free_torque(2.0, -20.0, mu, -0.2);
+        let channels = |sigma: f64| Channels {
+            kin: Some(Kin {
+                enc: [2.0; 2],
+                body: [0.0; 2],
+                sigma: [sigma; 2],
+                lat: 0.0,
+                sigma_lat: 0.3,
+                accel: None,
+            }),
+            wheel_loop: Some(crate::diagnose::signals::Loop {
+                w: [2.0; 2],
+                acc: [-20.0; 2],
+                tau: [tau; 2],
+                sigma: 0.015,
+            }),
+        };
+        let ll = |sigma: f64| free_wheel_torque(&channels(sigma), &ph, 0, mu);
+        // Mean slip +10 cm/s. At σ = 0.3 rad/s (1.5 cm/s) its sign is sure, and wrong: the
+        // force misfits by 12 σ (down to the outlier floor). At σ = 3 rad/s (15 cm/s) a quarter of its mass is on the
+        // right side.
+        let best = tight(0.0, 0.015);
+        assert!(ll(0.3) < best - 7.0, "{}", ll(0.3));
+        assert!(ll(3.0) > best - 2.5, "{}", ll(3.0));
     }
 
     #[test]

@@ -28,6 +28,11 @@ pub struct RunRecord {
     /// The diagnosis bank's verdict (`detection.diagnosis`); empty when undetected.
     pub diagnosis_kind: String,
     pub diagnosis_wheel: String,
+    /// What the alarm answered, from ground truth: `fault` (the injected `[[fault]]` had
+    /// started), `floor` (no injected fault had acted yet, so a slippery floor zone made the
+    /// onset), empty without a detected onset. A fast robot can reach a spill before its
+    /// drawn fault starts; its diagnosis is then scored as the floor's, not the fault's.
+    pub alarm_cause: String,
     pub fault_start: Option<f64>,
     pub fault_duration: Option<f64>,
     pub onset: Option<usize>,
@@ -76,6 +81,7 @@ pub const CSV_COLUMNS: &[&str] = &[
     "wheel",
     "diagnosis_kind",
     "diagnosis_wheel",
+    "alarm_cause",
     "fault_start",
     "fault_duration",
     "onset",
@@ -136,6 +142,7 @@ impl RunRecord {
             wheel: fault.map_or(String::new(), |f| f.wheel.as_str().into()),
             diagnosis_kind: String::new(),
             diagnosis_wheel: String::new(),
+            alarm_cause: String::new(),
             fault_start: fault.and_then(|f| time(f.start)),
             fault_duration: fault.and_then(|f| time(f.duration)),
             onset: None,
@@ -180,6 +187,7 @@ impl RunRecord {
             .and_then(|x| x.latency_observable_steps);
         self.false_alarm = s.false_alarm;
         self.missed = s.missed;
+        self.alarm_cause = self.cause_of_alarm(dt).into();
         if let Some(g) = s.detection.as_ref().and_then(|x| x.diagnosis.as_ref()) {
             self.diagnosis_kind = g.kind.as_str().into();
             self.diagnosis_wheel = g.wheel.map_or(String::new(), |w| w.as_str().into());
@@ -211,6 +219,24 @@ impl RunRecord {
         });
     }
 
+    /// [`RunRecord::alarm_cause`] from the run's timing (ground truth).
+    fn cause_of_alarm(&self, dt: f64) -> &'static str {
+        match (self.detection, self.onset) {
+            (Some(k), Some(_)) if !self.false_alarm => {
+                // Step k's decision is made at k·dt; the fault acted in it if it began before.
+                let acted =
+                    self.fault != "none" && self.fault_start.is_none_or(|t0| t0 < k as f64 * dt);
+                if acted { "fault" } else { "floor" }
+            }
+            _ => "",
+        }
+    }
+
+    /// A floor zone, not the injected fault (which had not started), raised the alarm.
+    pub fn floor_first(&self) -> bool {
+        self.fault != "none" && self.alarm_cause == "floor"
+    }
+
     pub fn detected(&self) -> bool {
         !self.failed()
             && self.detection.is_some()
@@ -234,6 +260,7 @@ impl RunRecord {
             self.wheel.clone(),
             self.diagnosis_kind.clone(),
             self.diagnosis_wheel.clone(),
+            self.alarm_cause.clone(),
             o(&self.fault_start),
             o(&self.fault_duration),
             o(&self.onset),
@@ -315,6 +342,7 @@ pub fn parse_csv(text: &str) -> Result<(Vec<String>, Vec<RunRecord>), String> {
             wheel: f("wheel").to_string(),
             diagnosis_kind: f("diagnosis_kind").to_string(),
             diagnosis_wheel: f("diagnosis_wheel").to_string(),
+            alarm_cause: f("alarm_cause").to_string(),
             fault_start: opt(f("fault_start"), n, "fault_start")?,
             fault_duration: opt(f("fault_duration"), n, "fault_duration")?,
             onset: opt(f("onset"), n, "onset")?,
@@ -575,9 +603,16 @@ pub struct DiagnosisStats {
     pub exogenous_rate: Option<f64>,
 }
 
+/// Row and diagnosis group of runs whose alarm a floor zone raised before the injected fault
+/// started (see [`RunRecord::alarm_cause`]).
+pub const FLOOR_FIRST: &str = "floor zone before the fault";
+
 /// The truth a run's diagnosis is scored against: (kind, wheel) — a run without an injected
 /// fault whose onset came from a slip zone on the floor is slip, wheel not scored.
 fn injected(r: &RunRecord) -> Option<(String, Option<String>)> {
+    if r.floor_first() {
+        return Some(("slip".to_string(), None));
+    }
     match r.fault.as_str() {
         "none" => r.onset.map(|_| ("slip".to_string(), None)),
         // A push is what the *external* hypothesis stands for; it has no wheel.
@@ -586,8 +621,12 @@ fn injected(r: &RunRecord) -> Option<(String, Option<String>)> {
     }
 }
 
+/// Rows of the confusion matrix and the per-wheel table; a run whose alarm came from the floor
+/// before its injected fault started has its own row.
 fn row_label(r: &RunRecord) -> String {
-    if r.fault == "none" {
+    if r.floor_first() {
+        FLOOR_FIRST.into()
+    } else if r.fault == "none" {
         if r.onset.is_some() {
             "none (floor zone)".into()
         } else {
@@ -744,7 +783,17 @@ impl Accumulator {
                 .entry(diagnosed_label(r))
                 .or_default() += 1;
         }
-        let mut diagnosis: BTreeMap<String, DiagnosisStats> = kinds
+        // Diagnoses are grouped by what raised the alarm.
+        let mut causes: BTreeMap<String, Vec<&RunRecord>> = BTreeMap::new();
+        for r in &ok {
+            let group = if r.floor_first() {
+                FLOOR_FIRST.to_string()
+            } else {
+                r.fault.clone()
+            };
+            causes.entry(group).or_default().push(r);
+        }
+        let mut diagnosis: BTreeMap<String, DiagnosisStats> = causes
             .iter()
             .map(|(k, v)| (k.clone(), DiagnosisStats::of(v)))
             .collect();
@@ -1083,6 +1132,7 @@ mod tests {
             wheel: "both".into(),
             diagnosis_kind: latency.map_or(String::new(), |_| "slip".into()),
             diagnosis_wheel: latency.map_or(String::new(), |_| "both".into()),
+            alarm_cause: latency.map_or(String::new(), |_| "fault".into()),
             fault_start: Some(12.5),
             fault_duration: Some(2.0),
             onset: Some(126),
@@ -1228,5 +1278,42 @@ mod tests {
             roc.iter()
                 .all(|&(a, b)| (0.0..=1.0).contains(&a) && (0.0..=1.0).contains(&b))
         );
+    }
+
+    #[test]
+    fn an_alarm_before_the_fault_started_is_scored_as_the_floor() {
+        // Fault drawn at 12.5 s; detection at step 120 (12.0 s) came from a spill.
+        let mut early = rec(0, Some(2));
+        early.onset = Some(118);
+        early.detection = Some(120);
+        assert_eq!(early.cause_of_alarm(0.1), "floor");
+        early.alarm_cause = "floor".into();
+        assert!(early.floor_first());
+        // At step 126 (12.6 s) the fault had acted.
+        let on_time = rec(1, Some(0));
+        assert_eq!(on_time.cause_of_alarm(0.1), "fault");
+        // A fault-free run's alarm on a spill is the floor's; no alarm, no cause.
+        let mut spill = rec(2, Some(1));
+        spill.fault = "none".into();
+        assert_eq!(spill.cause_of_alarm(0.1), "floor");
+        assert!(!spill.floor_first());
+        assert_eq!(rec(3, None).cause_of_alarm(0.1), "");
+
+        // The early run's slip verdict is right, and it leaves the fault's own row.
+        let mut acc = Accumulator::default();
+        acc.add(&on_time);
+        acc.add(&early);
+        let s = acc.summary(meta(2));
+        assert_eq!(s.confusion[FLOOR_FIRST]["slip/both"], 1);
+        assert_eq!(s.confusion["slip/both"]["slip/both"], 1);
+        assert_eq!(s.diagnosis[FLOOR_FIRST].kind_rate, Some(1.0));
+        assert_eq!(s.diagnosis[FLOOR_FIRST].wheel_scored, 0);
+        assert_eq!(s.diagnosis["slip"].detected, 1);
+        let mut wrong = early.clone();
+        wrong.index = 2;
+        wrong.diagnosis_kind = "encoder".into();
+        acc.add(&wrong);
+        let s = acc.summary(meta(3));
+        assert_eq!(s.diagnosis[FLOOR_FIRST].exogenous_rate, Some(0.5));
     }
 }
