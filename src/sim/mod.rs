@@ -417,8 +417,10 @@ impl Sim {
         let h = self.h;
         let wp = self.wp;
         let half_mass = 0.5 * self.robot.mass;
-        let pos = self.axle();
         let (s, c) = libm::sincos(self.theta);
+        let d = self.robot.com_offset;
+        // = self.axle(), sharing its sin/cos.
+        let pos = [self.com[0] - d * c, self.com[1] - d * s];
         let ef = [c, s];
         let el = [-s, c];
         let mut slippery = false;
@@ -452,11 +454,11 @@ impl Sim {
             self.effort_acc[0][i] += tau;
             let tau = faults::actuate(&self.faults, i, t, tau);
             self.effort_acc[1][i] += tau;
-            let spin_pred =
-                wheel.speed + h * (tau + wheel::rolling_torque(&wp, wheel.speed)) / wp.inertia;
+            let roll = wheel::rolling_torque(&wp, wheel.speed);
+            let spin_pred = wheel.speed + h * (tau + roll) / wp.inertia;
             let slip = [wp.radius * spin_pred - v_long, -v_lat];
             let f = wheel::tyre_force(slip, self.inv_mass, mu * wp.normal_force, wp.slip_speed, h);
-            wheel.integrate(&wp, tau, f[0], h);
+            wheel.integrate(&wp, tau, roll, f[0], h);
             wheel.force = f;
             let fw = [
                 f[0] * ef[0] + f[1] * el[0] + half_mass * floor.slope_accel[0],

@@ -76,10 +76,11 @@ impl Wheel {
         speed_limit(p, tau, self.speed)
     }
 
-    /// Advance the spin by `h` under motor torque `tau` and the longitudinal tyre force
-    /// `f_long` (already computed for this substep).
-    pub fn integrate(&mut self, p: &WheelParams, tau: f64, f_long: f64, h: f64) {
-        let acc = (tau + rolling_torque(p, self.speed) - p.radius * f_long) / p.inertia;
+    /// Advance the spin by `h` under motor torque `tau`, rolling-resistance torque `roll`
+    /// ([`rolling_torque`] at the current spin) and the longitudinal tyre force `f_long`
+    /// (both already computed for this substep).
+    pub fn integrate(&mut self, p: &WheelParams, tau: f64, roll: f64, f_long: f64, h: f64) {
+        let acc = (tau + roll - p.radius * f_long) / p.inertia;
         self.speed += h * acc;
         self.angle += h * self.speed;
         self.torque = tau;
