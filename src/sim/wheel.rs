@@ -110,7 +110,10 @@ pub fn rolling_torque(p: &WheelParams, speed: f64) -> f64 {
 /// With the secant stiffness `K(a) = μN tanh(a/s₀)/a` the force is `F = K(a) s⁺` and the
 /// end-of-substep slip `s⁺_j = s_pred_j / (1 + h w_j K(a))` per component (W is
 /// anisotropic: the rim of a wheel is ~10× lighter than the chassis sideways), where
-/// a = |s⁺|; the scalar a is found by false position (Illinois) on [0, |s_pred|].
+/// a = |s⁺| solves g(a) = |s⁺(K(a))| − a = 0 on [0, |s_pred|]. K falls with a, so |s⁺|
+/// rises with it and the linear-regime slip |s⁺(K(0))| is a lower bound of the root: the
+/// solve starts there (within (a/s₀)²/3 of the root below saturation) and takes
+/// bracketed Newton steps, usually one or two, each costing one `tanh`.
 pub fn tyre_force(slip_pred: [f64; 2], inv_mass: [f64; 2], mu_n: f64, s0: f64, h: f64) -> [f64; 2] {
     // Slip speeds are far from overflow, so √(x² + y²) (exact IEEE, cheaper than hypot).
     let norm = |v: [f64; 2]| (v[0] * v[0] + v[1] * v[1]).sqrt();
@@ -118,55 +121,57 @@ pub fn tyre_force(slip_pred: [f64; 2], inv_mass: [f64; 2], mu_n: f64, s0: f64, h
     if mag <= 0.0 || mu_n <= 0.0 {
         return [0.0; 2];
     }
-    let secant = |a: f64| {
-        let x = a / s0;
-        if x < 1e-4 {
-            mu_n / s0 * (1.0 - x * x / 3.0)
-        } else {
-            mu_n * libm::tanh(x) / a
-        }
-    };
+    let c = [h * inv_mass[0], h * inv_mass[1]];
     let end_slip = |k: f64| {
         [
-            slip_pred[0] / (1.0 + h * inv_mass[0] * k),
-            slip_pred[1] / (1.0 + h * inv_mass[1] * k),
+            slip_pred[0] / (1.0 + c[0] * k),
+            slip_pred[1] / (1.0 + c[1] * k),
         ]
     };
-    let resid = |a: f64| {
-        let e = end_slip(secant(a));
-        norm(e) - a
-    };
-    let (mut lo, mut hi) = (0.0f64, mag);
-    let (mut flo, mut fhi) = (resid(lo), resid(hi));
-    let mut side = 0i32;
-    for _ in 0..40 {
-        if fhi >= 0.0 || hi - lo <= 1e-12 * mag {
-            break;
+    // K(a) and dK/da.
+    let stiffness = |a: f64| {
+        let x = a / s0;
+        let k0 = mu_n / s0;
+        if x < 1e-4 {
+            (k0 * (1.0 - x * x / 3.0), -k0 * 2.0 * x / (3.0 * s0))
+        } else {
+            let t = libm::tanh(x);
+            let k = mu_n * t / a;
+            (k, (k0 * (1.0 - t * t) - k) / a)
         }
-        let a = (lo * fhi - hi * flo) / (fhi - flo);
-        let fa = resid(a);
-        if fa > 0.0 {
+    };
+    // g(a), g'(a), and the stiffness and end slip at a.
+    let eval = |a: f64| {
+        let (k, dk) = stiffness(a);
+        let e = end_slip(k);
+        let n = norm(e);
+        let dn_dk =
+            -(c[0] * e[0] * e[0] / (1.0 + c[0] * k) + c[1] * e[1] * e[1] / (1.0 + c[1] * k)) / n;
+        (n - a, dn_dk * dk - 1.0, k, e)
+    };
+    let (mut lo, mut hi) = (norm(end_slip(mu_n / s0)).min(mag), mag);
+    let mut a = lo;
+    for _ in 0..40 {
+        let (g, dg, k, e) = eval(a);
+        if g.abs() <= 1e-9 * mag {
+            return [k * e[0], k * e[1]];
+        }
+        if g > 0.0 {
             lo = a;
-            flo = fa;
-            if side == -1 {
-                fhi *= 0.5;
-            }
-            side = -1;
         } else {
             hi = a;
-            fhi = fa;
-            if side == 1 {
-                flo *= 0.5;
-            }
-            side = 1;
         }
-        if fa.abs() <= 1e-9 * mag {
+        if hi - lo <= 1e-12 * mag {
             break;
         }
+        let next = a - g / dg;
+        a = if next > lo && next < hi {
+            next
+        } else {
+            0.5 * (lo + hi)
+        };
     }
-    let a = if fhi >= 0.0 { hi } else { 0.5 * (lo + hi) };
-    let k = secant(a);
-    let e = end_slip(k);
+    let (_, _, k, e) = eval(a);
     [k * e[0], k * e[1]]
 }
 
@@ -186,5 +191,46 @@ mod tests {
         let s = 0.05;
         let f = tyre_force([s, 0.0], [1.5, 0.125], 30.0, 0.01, 0.002);
         assert!(s - 0.002 * 1.5 * f[0] >= -1e-12);
+    }
+
+    /// The force solves the implicit equation: against a 200-step bisection of
+    /// g(a) = |s⁺(K(a))| − a, from the linear regime to deep saturation.
+    #[test]
+    fn tyre_force_matches_a_bisection_of_the_implicit_equation() {
+        let (w, mu_n, s0, h) = ([1.5, 0.125], 10.0, 0.01, 0.002);
+        let end = |s: [f64; 2], a: f64| {
+            let k = if a == 0.0 {
+                mu_n / s0
+            } else {
+                mu_n * (a / s0).tanh() / a
+            };
+            (
+                k,
+                [s[0] / (1.0 + h * w[0] * k), s[1] / (1.0 + h * w[1] * k)],
+            )
+        };
+        for m in [1e-7, 1e-5, 1e-3, 5e-3, 0.01, 0.03, 0.1, 1.0, 10.0] {
+            for ang in [0.0f64, 0.4, 1.2, std::f64::consts::FRAC_PI_2, 2.5] {
+                let s = [m * ang.cos(), m * ang.sin()];
+                let (mut lo, mut hi) = (0.0, m);
+                for _ in 0..200 {
+                    let a = 0.5 * (lo + hi);
+                    let e = end(s, a).1;
+                    if e[0].hypot(e[1]) > a {
+                        lo = a;
+                    } else {
+                        hi = a;
+                    }
+                }
+                let (k, e) = end(s, 0.5 * (lo + hi));
+                let f = tyre_force(s, w, mu_n, s0, h);
+                let err = (f[0] - k * e[0]).hypot(f[1] - k * e[1]);
+                assert!(
+                    err <= 1e-7 * mu_n,
+                    "slip {s:?}: {f:?} vs {:?}",
+                    [k * e[0], k * e[1]]
+                );
+            }
+        }
     }
 }
