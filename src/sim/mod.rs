@@ -16,8 +16,7 @@
 //!    wheel's contact point, and an active push fault's force at the centre of mass, then
 //!    steps rapier — or, while no wall is within reach of the
 //!    footprint, integrates the same forces itself without rapier (free flight, see
-//!    `FreeFlight`: rapier would only integrate them, at ≈ 1.4× the cost of a bare step
-//!    because a body touched every substep invalidates its caches).
+//!    `FreeFlight`: rapier would only integrate them, at the fixed cost of a rapier step).
 //!
 //! The chassis state (centre of mass, heading, velocity) is kept in f64 and is what the
 //! wheels, the caster and [`SimStep`] read; rapier's f32 body follows it.
@@ -159,34 +158,48 @@ pub struct Sim {
 ///
 /// Away from walls rapier does nothing for the chassis but integrate the
 /// applied forces (semi-implicit Euler, no damping, no gravity), which is what
-/// [`Sim`] does with its f64 master state anyway — yet every substep that
-/// touches the body makes rapier treat it as user-modified and rebuild its
-/// solver caches (≈ 1.4× the cost of a bare step). So while the axle stays
-/// inside a disc whose distance to every wall exceeds the footprint radius by
-/// [`FREE_MARGIN`], the substep integrates v += h F/m, ω += h τ/I, x += h v,
-/// θ += h ω in f64 and skips rapier; rapier's body is brought up to date (pose
-/// and velocity) before the next substep it runs. Contacts only ever happen in
-/// rapier substeps, so collisions are unchanged.
+/// [`Sim`] does with its f64 master state anyway — yet a rapier step has a fixed
+/// cost (solver set-up, narrow and broad phase: ≈ 20 k instructions for this one
+/// body, several times the rest of the substep). Rapier acts on the chassis only
+/// through contacts, and its narrow phase makes contact points only for gaps
+/// below its prediction distance (2 cm: 0.02 × length_unit 1 m). So while the
+/// footprint stays more than [`FREE_MARGIN`] (> 2 cm) from every wall all along
+/// the substep's motion, the substep integrates v += h F/m, ω += h τ/I,
+/// x += h v, θ += h ω in f64 and skips rapier; rapier's body is brought up to
+/// date (pose and velocity) before the next substep it runs. Contacts only ever
+/// happen in rapier substeps, so collisions are unchanged.
+///
+/// The test is exact and cheap enough to run every substep: the footprint is a
+/// disc about the axle, so its gap is the distance from the axle to the nearest
+/// wall rectangle minus the radius, and only the few walls near the robot are
+/// measured — those within [`NEAR_SLACK`] + radius + margin of a centre, listed
+/// again (a scan of all walls) once the axle has moved [`NEAR_SLACK`] from it.
 #[derive(Clone, Debug)]
 struct FreeFlight {
     enabled: bool,
-    /// Safe disc for the axle: centre and radius, m.
-    zone: Option<([f64; 2], f64)>,
+    /// Centre of the `near` list, m; `None`: no list yet.
+    near_centre: Option<[f64; 2]>,
+    /// Every wall rectangle within `NEAR_SLACK + radius + FREE_MARGIN` of `near_centre`.
+    near: Vec<[f64; 4]>,
     /// Rapier's body lags the f64 state (free substeps since the last rapier one).
     stale: bool,
-    /// Rapier substeps run so far (the first builds the broad phase the zone query needs).
+    /// Rapier substeps run so far (the first builds rapier's broad phase).
     rapier_steps: u64,
-    /// Rapier substeps to wait before asking again for a zone after a failed query.
-    retry_in: u32,
 }
 
-/// Clearance, beyond the footprint radius, that a free substep keeps from every
-/// wall, m (rapier's contact prediction distance is 2 cm: 0.02 × length_unit 1 m).
-pub const FREE_MARGIN: f64 = 0.05;
-/// How far the zone query looks for walls, m.
-const FREE_LOOKAHEAD: f64 = 2.0;
-/// Rapier substeps between zone queries while walls are close.
-const FREE_RETRY: u32 = 25;
+/// Gap between footprint and walls that a free substep keeps, m: rapier's contact
+/// prediction distance (2 cm) plus 5 mm for f32 rounding of rapier's walls and pose.
+pub const FREE_MARGIN: f64 = 0.025;
+/// How far the axle may move from the centre of the near-wall list before it is
+/// rebuilt, m.
+const NEAR_SLACK: f64 = 0.25;
+
+/// Squared distance from point `p` to rectangle `r` = `[x0, y0, x1, y1]` (0 inside).
+fn rect_distance_sq(p: [f64; 2], r: &[f64; 4]) -> f64 {
+    let dx = (r[0] - p[0]).max(p[0] - r[2]).max(0.0);
+    let dy = (r[1] - p[1]).max(p[1] - r[3]).max(0.0);
+    dx * dx + dy * dy
+}
 
 impl Sim {
     /// The robot at `s.task.start`, at rest, with default [`SimParams`].
@@ -264,10 +277,10 @@ impl Sim {
             omega: 0.0,
             free: FreeFlight {
                 enabled: true,
-                zone: None,
+                near_centre: None,
+                near: Vec::new(),
                 stale: false,
                 rapier_steps: 0,
-                retry_in: 0,
             },
         }
     }
@@ -276,7 +289,7 @@ impl Sim {
     /// `FreeFlight`). Off: rapier steps every substep (for validation).
     pub fn set_free_flight(&mut self, on: bool) {
         self.free.enabled = on;
-        self.free.zone = None;
+        self.free.near_centre = None;
     }
 
     /// Substeps run through rapier so far (the rest were free flight).
@@ -479,16 +492,16 @@ impl Sim {
             n_applied += 1;
         }
         let applied = &applied[..n_applied];
-        if self.free_substep(applied) {
+        if self.free_substep(applied, pos) {
             return slippery;
         }
         self.rapier_substep(applied);
         slippery
     }
 
-    /// Try the substep without rapier (see `FreeFlight`); false when a wall may be
-    /// within reach, and then nothing changed.
-    fn free_substep(&mut self, applied: &[([f64; 2], [f64; 2])]) -> bool {
+    /// Try the substep without rapier (see `FreeFlight`) from axle centre `axle`; false
+    /// when a wall may be within reach, and then nothing changed.
+    fn free_substep(&mut self, applied: &[([f64; 2], [f64; 2])], axle: [f64; 2]) -> bool {
         if !self.free.enabled || self.free.rapier_steps == 0 || self.contact {
             return false;
         }
@@ -508,21 +521,8 @@ impl Sim {
         let theta = self.theta + h * omega;
         let (s, c) = libm::sincos(theta);
         let d = self.robot.com_offset;
-        let axle = [com[0] - d * c, com[1] - d * s];
-        let inside = |z: Option<([f64; 2], f64)>| {
-            z.is_some_and(|(o, r)| (axle[0] - o[0]).hypot(axle[1] - o[1]) <= r)
-        };
-        if !inside(self.free.zone) {
-            self.free.zone = None;
-            if self.free.retry_in > 0 {
-                self.free.retry_in -= 1;
-                return false;
-            }
-            self.free.zone = self.safe_zone(self.axle());
-            if !inside(self.free.zone) {
-                self.free.retry_in = FREE_RETRY;
-                return false;
-            }
+        if !self.clear_of_walls(axle, [com[0] - d * c, com[1] - d * s]) {
+            return false;
         }
         self.vel = vel;
         self.omega = omega;
@@ -532,21 +532,37 @@ impl Sim {
         true
     }
 
-    /// A disc around `p` in which the footprint stays [`FREE_MARGIN`] clear of every wall.
-    fn safe_zone(&self, p: [f64; 2]) -> Option<([f64; 2], f64)> {
-        let q = Vector::new(p[0] as f32, p[1] as f32);
-        let clearance = match self.phys.world.project_point(
-            q,
-            FREE_LOOKAHEAD as f32,
-            true,
-            rapier2d::prelude::QueryFilter::only_fixed(),
-        ) {
-            None => FREE_LOOKAHEAD,
-            Some((_, proj)) if proj.is_inside => 0.0,
-            Some((_, proj)) => (proj.point - q).length() as f64,
-        };
-        let r = clearance - self.robot.radius - FREE_MARGIN;
-        (r > 0.0).then_some((p, r))
+    /// Whether the footprint, its centre moving from `from` to `to`, stays more than
+    /// [`FREE_MARGIN`] from every wall (see `FreeFlight`).
+    fn clear_of_walls(&mut self, from: [f64; 2], to: [f64; 2]) -> bool {
+        // Every point of the segment lies within |to − from| of `to`. (Lengths of metres:
+        // √(x² + y²) needs no overflow guard, so no hypot.)
+        let dist = |p: [f64; 2]| ((to[0] - p[0]).powi(2) + (to[1] - p[1]).powi(2)).sqrt();
+        let step = dist(from);
+        let reach = self.robot.radius + FREE_MARGIN;
+        if self
+            .free
+            .near_centre
+            .is_none_or(|c| dist(c) + step > NEAR_SLACK)
+        {
+            if step > NEAR_SLACK {
+                return false;
+            }
+            let r = reach + NEAR_SLACK;
+            self.free.near.clear();
+            self.free.near.extend(
+                self.phys
+                    .walls
+                    .iter()
+                    .filter(|w| rect_distance_sq(to, w) <= r * r),
+            );
+            self.free.near_centre = Some(to);
+        }
+        let r = reach + step;
+        self.free
+            .near
+            .iter()
+            .all(|w| rect_distance_sq(to, w) > r * r)
     }
 
     /// The substep through rapier: forces at their points, step, read back.

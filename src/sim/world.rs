@@ -66,24 +66,36 @@ pub struct PhysWorld {
     pub robot: RigidBodyHandle,
     pub robot_collider: ColliderHandle,
     pub events: ContactCounter,
+    /// The wall rectangles `[x0, y0, x1, y1]` of the fixed colliders, m ([`wall_rects`]).
+    pub walls: Vec<[f64; 4]>,
 }
 
-/// A zero-gravity physics world holding the walls of `world`, stepping at `physics_hz`.
-pub fn walls(world: &World, physics_hz: u32) -> PhysicsWorld {
-    let mut pw = PhysicsWorld::new();
-    pw.gravity = Vector::ZERO;
-    pw.integration_parameters.dt = 1.0 / physics_hz.max(1) as f32;
-    for r in world.obstacle_rects() {
-        pw.colliders.insert(wall(r));
-    }
+/// The wall rectangles `[x0, y0, x1, y1]` of `world`: its merged obstacle rectangles, then
+/// four 1 m thick walls around the map.
+pub fn wall_rects(world: &World) -> Vec<[f64; 4]> {
+    let mut rects = world.obstacle_rects();
     let b = world.grid.bounds();
     let t = 1.0;
-    for r in [
+    rects.extend([
         [b[0] - t, b[1] - t, b[2] + t, b[1]],
         [b[0] - t, b[3], b[2] + t, b[3] + t],
         [b[0] - t, b[1], b[0], b[3]],
         [b[2], b[1], b[2] + t, b[3]],
-    ] {
+    ]);
+    rects
+}
+
+/// A zero-gravity physics world holding the walls of `world`, stepping at `physics_hz`.
+pub fn walls(world: &World, physics_hz: u32) -> PhysicsWorld {
+    walls_of(&wall_rects(world), physics_hz)
+}
+
+/// A zero-gravity physics world holding one fixed cuboid per rectangle of `rects`.
+fn walls_of(rects: &[[f64; 4]], physics_hz: u32) -> PhysicsWorld {
+    let mut pw = PhysicsWorld::new();
+    pw.gravity = Vector::ZERO;
+    pw.integration_parameters.dt = 1.0 / physics_hz.max(1) as f32;
+    for &r in rects {
         pw.colliders.insert(wall(r));
     }
     pw
@@ -102,7 +114,8 @@ fn wall(r: [f64; 4]) -> Collider {
 impl PhysWorld {
     /// Walls of `world` plus the chassis of `robot` at `start` (axle-centre pose), at rest.
     pub fn new(world: &World, robot: &RobotParams, start: Pose, physics_hz: u32) -> Self {
-        let mut pw = walls(world, physics_hz);
+        let rects = wall_rects(world);
+        let mut pw = walls_of(&rects, physics_hz);
         let body = RigidBodyBuilder::dynamic()
             .translation(Vector::new(start.x as f32, start.y as f32))
             .rotation(start.theta as f32)
@@ -129,6 +142,7 @@ impl PhysWorld {
             robot: robot_body,
             robot_collider,
             events: ContactCounter::default(),
+            walls: rects,
         }
     }
 
