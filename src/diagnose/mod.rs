@@ -40,9 +40,11 @@
 //!
 //! **Settling** (the stopping rule): evidence is gathered for [`SETTLE_STEPS`] informative
 //! steps after the alarm (the halt's braking with a slipping, weak or lying wheel is the
-//! most telling manoeuvre), or until the robot stands still ([`STILL_WHEEL`]: the halt is
-//! over — nothing slides at standstill, and the wheels' holding torque is static friction
-//! that no hypothesis models), whichever comes first; then the diagnosis freezes. A verdict
+//! most telling manoeuvre), or until the robot stands still, whichever comes first; then the
+//! diagnosis freezes. Standing still is the wheels held ([`STILL_WHEEL`]) with the camera
+//! pose in place for [`STILL_CONFIRM`] steps ([`Diagnoser::standstill`]): nothing slides at
+//! standstill, and the wheels' holding torque is static friction that no hypothesis models;
+//! but a body still sliding past held wheels is the clearest slip there is, and is scored. A verdict
 //! frozen by standstill counts as settled only when decisive ([`DECISIVE`]); otherwise it
 //! stays a best guess for the supervisor (which then does not stop on it). Steps at
 //! rest (wheels and body still, no effort) carry no information about any hypothesis and
