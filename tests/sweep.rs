@@ -408,3 +408,55 @@ fn continue_study_relocks_after_every_window() {
     // Six runs on the spill route with a drawn slip: at least one window each.
     assert!(windows >= 6, "{windows}");
 }
+
+/// A robot that meets the spill before its drawn fault starts: the alarm is the floor's, and
+/// the CLI's runs.csv and summary score it so (`alarm_cause`), not against the fault.
+#[test]
+fn an_alarm_raised_by_the_floor_before_the_fault_is_scored_as_the_floor() {
+    let dir = tempfile::tempdir().unwrap();
+    // The route crosses the spill at about 31 s; every fault is drawn to start after 38 s.
+    let sc = scenario_file(
+        dir.path(),
+        "s.toml",
+        &[
+            ("duration = 20.0", "duration = 45.0"),
+            (
+                "onset = [5.0, 12.0]\nfault_free_fraction = 0.25",
+                "onset = [38.0, 42.0]\nfault_free_fraction = 0.0",
+            ),
+        ],
+        "",
+    );
+    let out = dir.path().join("out");
+    let o = bin()
+        .args(["sweep", "--runs", "3", "--jobs", "2", "-o"])
+        .arg(&out)
+        .arg(&sc)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (_, recs) = slipwatch::sweep::stats::parse_csv(&read(&out.join("runs.csv"))).unwrap();
+    assert_eq!(recs.len(), 3);
+    for r in &recs {
+        assert_eq!(r.fault, "slip");
+        let t = r.detection.unwrap() as f64 * 0.1;
+        assert!(t < r.fault_start.unwrap(), "{r:?}");
+        assert_eq!(r.alarm_cause, "floor", "{r:?}");
+    }
+    let s: serde_json::Value = serde_json::from_str(&read(&out.join("summary.json"))).unwrap();
+    let row = slipwatch::sweep::stats::FLOOR_FIRST;
+    let counted: u64 = s["confusion"][row]
+        .as_object()
+        .unwrap()
+        .values()
+        .map(|v| v.as_u64().unwrap())
+        .sum();
+    assert_eq!(counted, 3, "{}", s["confusion"]);
+    assert!(
+        s["confusion"].get("slip/both").is_none(),
+        "{}",
+        s["confusion"]
+    );
+    assert_eq!(s["diagnosis"][row]["detected"].as_u64(), Some(3));
+    assert!(s["diagnosis"].get("slip").is_none(), "{}", s["diagnosis"]);
+}

@@ -44,11 +44,11 @@
 //! diagnosis freezes. Standing still is the wheels held ([`STILL_WHEEL`]) with the camera
 //! pose in place for [`STILL_CONFIRM`] steps ([`Diagnoser::standstill`]): nothing slides at
 //! standstill, and the wheels' holding torque is static friction that no hypothesis models;
-//! but a body still sliding past held wheels is the clearest slip there is, and is scored. A verdict
-//! frozen by standstill counts as settled only when decisive ([`DECISIVE`]); otherwise it
-//! stays a best guess for the supervisor (which then does not stop on it). Steps at
-//! rest (wheels and body still, no effort) carry no information about any hypothesis and
-//! are skipped.
+//! but a body still sliding past held wheels is the clearest slip there is, and is scored.
+//! A verdict frozen by standstill counts as settled only when decisive ([`DECISIVE`]);
+//! otherwise it stays a best guess for the supervisor (which then does not stop on it).
+//! Steps at rest (wheels and body still, no effort) carry no information about any
+//! hypothesis and are skipped.
 //!
 //! The wheel-loop residual of the nominal hypothesis is also handed to the detector
 //! ([`DiagStep::loop_nis`]): a weak motor under an encoder-driven filter leaves the camera

@@ -169,8 +169,8 @@ mod tests {
         };
         let ll = |sigma: f64| free_wheel_torque(&channels(sigma), &ph, 0, mu);
         // Mean slip +10 cm/s. At σ = 0.3 rad/s (1.5 cm/s) its sign is sure, and wrong: the
-        // force misfits by 12 σ (down to the outlier floor). At σ = 3 rad/s (15 cm/s) a quarter of its mass is on the
-        // right side.
+        // force misfits by 12 σ (down to the outlier floor). At σ = 3 rad/s (15 cm/s) a
+        // quarter of its mass is on the right side.
         let best = tight(0.0, 0.015);
         assert!(ll(0.3) < best - 7.0, "{}", ll(0.3));
         assert!(ll(3.0) > best - 2.5, "{}", ll(3.0));
