@@ -229,10 +229,12 @@ impl Chunk {
     }
 }
 
-/// [`kernel_body`] compiled for the widest vector unit the CPU has. Every
-/// version performs the same IEEE operations in the same order (no FMA
-/// contraction, fixed lane count), so the results are bit-identical whichever
-/// runs.
+/// [`kernel_body`] for the widest vector unit the CPU has: AVX-512 (the
+/// portable group loops, which the compiler vectorises well with 32 registers),
+/// AVX2 (the intrinsics loops of [`super::avx2`]), or the portable loops for the
+/// baseline. Every version performs the same IEEE operations in the same order
+/// (no FMA contraction, fixed lane count), so the results are bit-identical
+/// whichever runs.
 fn kernel(
     ch: &mut Chunk,
     nl: &[f64],
@@ -253,7 +255,7 @@ fn kernel(
             return unsafe { kernel_avx2(ch, nl, nr, m, lik, r, log_norm) };
         }
     }
-    kernel_body(ch, nl, nr, m, lik, r, log_norm)
+    kernel_body(ch, nl, nr, m, lik, r, log_norm, Portable)
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -267,7 +269,7 @@ fn kernel_avx512(
     r: Pose,
     log_norm: f64,
 ) -> ChunkOut {
-    kernel_body(ch, nl, nr, m, lik, r, log_norm)
+    kernel_body(ch, nl, nr, m, lik, r, log_norm, Portable)
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -281,7 +283,180 @@ fn kernel_avx2(
     r: Pose,
     log_norm: f64,
 ) -> ChunkOut {
-    kernel_body(ch, nl, nr, m, lik, r, log_norm)
+    kernel_body(ch, nl, nr, m, lik, r, log_norm, Avx2)
+}
+
+/// Sums of the first pass over a block's whole groups: prediction moments,
+/// per-lane max aᵢ and min squared distance to z.
+pub(crate) struct Propagated {
+    pub prior: Lanes,
+    pub max_a: G,
+    pub min_d2: G,
+}
+
+/// Sums of the second pass: posterior moments, Σ eᵢ and Σ eᵢ² per lane.
+pub(crate) struct Weighted {
+    pub post: Lanes,
+    pub sum_e: G,
+    pub sum_e2: G,
+}
+
+/// Pass 1's inputs besides the block: the wheel noise, the motion, the
+/// measurement, the moments' reference pose and the log-weight normaliser.
+#[derive(Clone, Copy)]
+pub(crate) struct StepInputs<'a> {
+    pub nl: &'a [f64],
+    pub nr: &'a [f64],
+    pub m: &'a Motion,
+    pub lik: Option<&'a Likelihood>,
+    pub r: Pose,
+    pub log_norm: f64,
+}
+
+/// The two group loops of [`kernel_body`] over a block's first `full`
+/// particles (a multiple of [`LANES`]); every implementation gives the same bits.
+trait GroupPasses: Copy {
+    /// Propagate (Eq. 1, exact arc), the prediction moments, and (with `lik`)
+    /// the log weights (importance distribution = transition, so the update is
+    /// the likelihood, Eq. 11).
+    fn propagate(self, ch: &mut Chunk, inputs: &StepInputs, full: usize) -> Propagated;
+
+    /// eᵢ = exp(aᵢ − max) ∈ (0, 1] and the posterior moments.
+    fn weight(self, ch: &mut Chunk, max_a: f64, r: Pose, full: usize) -> Weighted;
+}
+
+/// The group loops in portable Rust (vectorised by the compiler).
+#[derive(Clone, Copy)]
+struct Portable;
+
+/// The group loops in AVX2 intrinsics ([`super::avx2`]). Only made by
+/// [`kernel_avx2`], which runs only on a CPU with AVX2.
+#[cfg(target_arch = "x86_64")]
+#[derive(Clone, Copy)]
+struct Avx2;
+
+#[cfg(target_arch = "x86_64")]
+impl GroupPasses for Avx2 {
+    #[inline(always)]
+    fn propagate(self, ch: &mut Chunk, inputs: &StepInputs, full: usize) -> Propagated {
+        // SAFETY: an `Avx2` exists only inside `kernel_avx2`, called after detecting AVX2.
+        unsafe { super::avx2::propagate_groups(ch, inputs, full) }
+    }
+
+    #[inline(always)]
+    fn weight(self, ch: &mut Chunk, max_a: f64, r: Pose, full: usize) -> Weighted {
+        // SAFETY: as above.
+        unsafe { super::avx2::weight_groups(ch, max_a, r, full) }
+    }
+}
+
+impl GroupPasses for Portable {
+    #[inline(always)]
+    fn propagate(self, ch: &mut Chunk, inputs: &StepInputs, full: usize) -> Propagated {
+        let StepInputs {
+            nl,
+            nr,
+            m,
+            lik,
+            r,
+            log_norm,
+        } = *inputs;
+        let k = ch.k;
+        let mut prior = Lanes::default();
+        let mut max_a = [f64::NEG_INFINITY; LANES];
+        let mut min_d2 = [f64::INFINITY; LANES];
+        for g in (0..full).step_by(LANES) {
+            let (nl, nr) = (group(nl, g), group(nr, g));
+            let mut ds = [0.0; LANES];
+            let mut a = [0.0; LANES];
+            for l in 0..LANES {
+                let wl = m.u[0] + m.sigma * nl[l];
+                let wr = m.u[1] + m.sigma * nr[l];
+                ds[l] = m.half_r_dt * (wl + wr);
+                a[l] = m.rot_dt * (wr - wl);
+            }
+            let (x, y, th) = (group(&ch.x, g), group(&ch.y, g), group(&ch.th, g));
+            let (s, c) = (group(&ch.s, g), group(&ch.c, g));
+            let mut o = [[0.0; LANES]; 5];
+            let mut big = false;
+            for l in 0..LANES {
+                let p = arc_small(x[l], y[l], th[l], s[l], c[l], ds[l], a[l]);
+                (o[0][l], o[1][l], o[2][l], o[3][l], o[4][l]) = p;
+                big |= a[l].abs() > TAYLOR_MAX;
+            }
+            if big {
+                // A sharp turn (rare): the exact arc for the lanes beyond the series.
+                for l in 0..LANES {
+                    if a[l].abs() > TAYLOR_MAX {
+                        let p = arc(x[l], y[l], th[l], s[l], c[l], ds[l], a[l]);
+                        (o[0][l], o[1][l], o[2][l], o[3][l], o[4][l]) = p;
+                    }
+                }
+            }
+            ch.x[g..g + LANES].copy_from_slice(&o[0]);
+            ch.y[g..g + LANES].copy_from_slice(&o[1]);
+            ch.th[g..g + LANES].copy_from_slice(&o[2]);
+            ch.s[g..g + LANES].copy_from_slice(&o[3]);
+            ch.c[g..g + LANES].copy_from_slice(&o[4]);
+            let e = group(&ch.e, g);
+            let mut w = [0.0; LANES];
+            let mut dx = [0.0; LANES];
+            let mut dy = [0.0; LANES];
+            let mut dt = [0.0; LANES];
+            for l in 0..LANES {
+                w[l] = e[l] * k;
+                dx[l] = o[0][l] - r.x;
+                dy[l] = o[1][l] - r.y;
+                dt[l] = wrap_small(o[2][l] - r.theta);
+            }
+            prior.add_group(&w, &dx, &dy, &dt, &o[3], &o[4]);
+            if let Some(lik) = lik {
+                let mut la = group(&ch.la, g);
+                for l in 0..LANES {
+                    let (v, d2) = log_weight(o[0][l], o[1][l], o[2][l], la[l], lik, log_norm);
+                    la[l] = v;
+                    max_a[l] = if v > max_a[l] { v } else { max_a[l] };
+                    min_d2[l] = if d2 < min_d2[l] { d2 } else { min_d2[l] };
+                }
+                ch.la[g..g + LANES].copy_from_slice(&la);
+            }
+        }
+        Propagated {
+            prior,
+            max_a,
+            min_d2,
+        }
+    }
+
+    #[inline(always)]
+    fn weight(self, ch: &mut Chunk, max_a: f64, r: Pose, full: usize) -> Weighted {
+        let mut se = [0.0; LANES];
+        let mut se2 = [0.0; LANES];
+        let mut post = Lanes::default();
+        for g in (0..full).step_by(LANES) {
+            let la = group(&ch.la, g);
+            let mut e = [0.0; LANES];
+            let (x, y, th) = (group(&ch.x, g), group(&ch.y, g), group(&ch.th, g));
+            let mut dx = [0.0; LANES];
+            let mut dy = [0.0; LANES];
+            let mut dt = [0.0; LANES];
+            for l in 0..LANES {
+                e[l] = normal::exp_nonpos(la[l] - max_a);
+                se[l] += e[l];
+                se2[l] += e[l] * e[l];
+                dx[l] = x[l] - r.x;
+                dy[l] = y[l] - r.y;
+                dt[l] = wrap_small(th[l] - r.theta);
+            }
+            ch.e[g..g + LANES].copy_from_slice(&e);
+            post.add_group(&e, &dx, &dy, &dt, &group(&ch.s, g), &group(&ch.c, g));
+        }
+        Weighted {
+            post,
+            sum_e: se,
+            sum_e2: se2,
+        }
+    }
 }
 
 /// The block step after the noise is drawn. Two passes over groups of [`LANES`]
@@ -290,6 +465,7 @@ fn kernel_avx2(
 /// weights + posterior moments (the exp needs the block's max log weight).
 /// The `n mod LANES` trailing particles go through the scalar path.
 #[inline(always)]
+#[allow(clippy::too_many_arguments)]
 fn kernel_body(
     ch: &mut Chunk,
     nl: &[f64],
@@ -298,74 +474,23 @@ fn kernel_body(
     lik: Option<&Likelihood>,
     r: Pose,
     log_norm: f64,
+    passes: impl GroupPasses,
 ) -> ChunkOut {
     let n = ch.len();
     let full = n - n % LANES;
     let mut out = ChunkOut::default();
     let k = ch.k;
 
-    // Propagate (Eq. 1, exact arc), the prediction moments, and the log weights
-    // (importance distribution = transition, so the update is the likelihood, Eq. 11).
-    let mut prior = Lanes::default();
-    let mut max_a = [f64::NEG_INFINITY; LANES];
-    let mut min_d2 = [f64::INFINITY; LANES];
-    for g in (0..full).step_by(LANES) {
-        let (nl, nr) = (group(nl, g), group(nr, g));
-        let mut ds = [0.0; LANES];
-        let mut a = [0.0; LANES];
-        for l in 0..LANES {
-            let wl = m.u[0] + m.sigma * nl[l];
-            let wr = m.u[1] + m.sigma * nr[l];
-            ds[l] = m.half_r_dt * (wl + wr);
-            a[l] = m.rot_dt * (wr - wl);
-        }
-        let (x, y, th) = (group(&ch.x, g), group(&ch.y, g), group(&ch.th, g));
-        let (s, c) = (group(&ch.s, g), group(&ch.c, g));
-        let mut o = [[0.0; LANES]; 5];
-        let mut big = false;
-        for l in 0..LANES {
-            let p = arc_small(x[l], y[l], th[l], s[l], c[l], ds[l], a[l]);
-            (o[0][l], o[1][l], o[2][l], o[3][l], o[4][l]) = p;
-            big |= a[l].abs() > TAYLOR_MAX;
-        }
-        if big {
-            // A sharp turn (rare): the exact arc for the lanes beyond the series.
-            for l in 0..LANES {
-                if a[l].abs() > TAYLOR_MAX {
-                    let p = arc(x[l], y[l], th[l], s[l], c[l], ds[l], a[l]);
-                    (o[0][l], o[1][l], o[2][l], o[3][l], o[4][l]) = p;
-                }
-            }
-        }
-        ch.x[g..g + LANES].copy_from_slice(&o[0]);
-        ch.y[g..g + LANES].copy_from_slice(&o[1]);
-        ch.th[g..g + LANES].copy_from_slice(&o[2]);
-        ch.s[g..g + LANES].copy_from_slice(&o[3]);
-        ch.c[g..g + LANES].copy_from_slice(&o[4]);
-        let e = group(&ch.e, g);
-        let mut w = [0.0; LANES];
-        let mut dx = [0.0; LANES];
-        let mut dy = [0.0; LANES];
-        let mut dt = [0.0; LANES];
-        for l in 0..LANES {
-            w[l] = e[l] * k;
-            dx[l] = o[0][l] - r.x;
-            dy[l] = o[1][l] - r.y;
-            dt[l] = wrap_small(o[2][l] - r.theta);
-        }
-        prior.add_group(&w, &dx, &dy, &dt, &o[3], &o[4]);
-        if let Some(lik) = lik {
-            let mut la = group(&ch.la, g);
-            for l in 0..LANES {
-                let (v, d2) = log_weight(o[0][l], o[1][l], o[2][l], la[l], lik, log_norm);
-                la[l] = v;
-                max_a[l] = if v > max_a[l] { v } else { max_a[l] };
-                min_d2[l] = if d2 < min_d2[l] { d2 } else { min_d2[l] };
-            }
-            ch.la[g..g + LANES].copy_from_slice(&la);
-        }
-    }
-    let mut prior = prior.reduce();
+    let inputs = StepInputs {
+        nl,
+        nr,
+        m,
+        lik,
+        r,
+        log_norm,
+    };
+    let p = passes.propagate(ch, &inputs, full);
+    let mut prior = p.prior.reduce();
     let mut max_tail = f64::NEG_INFINITY;
     let mut min_tail = f64::INFINITY;
     let mut tail = Moments::default();
@@ -387,39 +512,18 @@ fn kernel_body(
     if lik.is_none() {
         return out;
     }
-    let max_a = max_a.into_iter().fold(max_tail, f64::max);
+    let max_a = p.max_a.into_iter().fold(max_tail, f64::max);
     out.max_a = max_a;
-    out.min_d2 = min_d2.into_iter().fold(min_tail, f64::min);
+    out.min_d2 = p.min_d2.into_iter().fold(min_tail, f64::min);
     if max_a == f64::NEG_INFINITY {
         ch.e.fill(0.0);
         return out;
     }
 
-    // eᵢ = exp(aᵢ − max) ∈ (0, 1] and the posterior moments.
-    let mut se = [0.0; LANES];
-    let mut se2 = [0.0; LANES];
-    let mut post = Lanes::default();
-    for g in (0..full).step_by(LANES) {
-        let la = group(&ch.la, g);
-        let mut e = [0.0; LANES];
-        let (x, y, th) = (group(&ch.x, g), group(&ch.y, g), group(&ch.th, g));
-        let mut dx = [0.0; LANES];
-        let mut dy = [0.0; LANES];
-        let mut dt = [0.0; LANES];
-        for l in 0..LANES {
-            e[l] = normal::exp_nonpos(la[l] - max_a);
-            se[l] += e[l];
-            se2[l] += e[l] * e[l];
-            dx[l] = x[l] - r.x;
-            dy[l] = y[l] - r.y;
-            dt[l] = wrap_small(th[l] - r.theta);
-        }
-        ch.e[g..g + LANES].copy_from_slice(&e);
-        post.add_group(&e, &dx, &dy, &dt, &group(&ch.s, g), &group(&ch.c, g));
-    }
-    let mut post = post.reduce();
-    let mut se = reduce(&se);
-    let mut se2 = reduce(&se2);
+    let wgt = passes.weight(ch, max_a, r, full);
+    let mut post = wgt.post.reduce();
+    let mut se = reduce(&wgt.sum_e);
+    let mut se2 = reduce(&wgt.sum_e2);
     let mut tail = Moments::default();
     for i in full..n {
         let e = normal::exp_nonpos(ch.la[i] - max_a);
@@ -470,17 +574,20 @@ pub(crate) fn wrap_small(a: f64) -> f64 {
     }
 }
 
-const I6: f64 = 1.0 / 6.0;
-const I20: f64 = 1.0 / 20.0;
-const I42: f64 = 1.0 / 42.0;
-const I72: f64 = 1.0 / 72.0;
-const I110: f64 = 1.0 / 110.0;
-const I156: f64 = 1.0 / 156.0;
-const I12: f64 = 1.0 / 12.0;
-const I30: f64 = 1.0 / 30.0;
-const I56: f64 = 1.0 / 56.0;
-const I90: f64 = 1.0 / 90.0;
-const I132: f64 = 1.0 / 132.0;
+/// 1/k for the nested Taylor series of [`arc_small`].
+pub(crate) mod poly {
+    pub const I6: f64 = 1.0 / 6.0;
+    pub const I20: f64 = 1.0 / 20.0;
+    pub const I42: f64 = 1.0 / 42.0;
+    pub const I72: f64 = 1.0 / 72.0;
+    pub const I110: f64 = 1.0 / 110.0;
+    pub const I156: f64 = 1.0 / 156.0;
+    pub const I12: f64 = 1.0 / 12.0;
+    pub const I30: f64 = 1.0 / 30.0;
+    pub const I56: f64 = 1.0 / 56.0;
+    pub const I90: f64 = 1.0 / 90.0;
+    pub const I132: f64 = 1.0 / 132.0;
+}
 
 /// Eq. 1 integrated exactly over one step with constant wheel speeds — the
 /// same circular arc as [`crate::model::arc`], written in terms of the
@@ -535,6 +642,7 @@ pub(crate) fn arc_small(
     ds: f64,
     a: f64,
 ) -> (f64, f64, f64, f64, f64) {
+    use poly::*;
     let a2 = a * a;
     let sinc = 1.0
         - a2 * I6
@@ -600,7 +708,7 @@ mod tests {
         for len in [CHUNK, 8 * 5 + 3] {
             for lik in [Some(&lik), None] {
                 let (mut a, nl, nr) = test_block(len);
-                let want = kernel_body(&mut a, &nl, &nr, &m, lik, r, 0.7);
+                let want = kernel_body(&mut a, &nl, &nr, &m, lik, r, 0.7, Portable);
                 let bits = |c: &Chunk, o: &ChunkOut| {
                     let mut v: Vec<u64> = [&c.x, &c.y, &c.th, &c.s, &c.c, &c.la, &c.e]
                         .iter()

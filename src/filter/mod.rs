@@ -65,10 +65,11 @@
 //! block order, so outputs are bit-identical for any rayon thread count.
 //! Blocks run on the current rayon pool (`ThreadPool::install` to choose one).
 //! The block kernel is one pass over groups of 8 particles (propagate, prediction
-//! moments and log weights) plus one for the weights and posterior moments,
-//! compiled for AVX-512, AVX2 and baseline x86-64 and chosen at run time; every
-//! version does the same IEEE operations in the same order (no FMA contraction,
-//! a fixed lane count), so outputs do not depend on the CPU either (tested).
+//! moments and log weights) plus one for the weights and posterior moments, in
+//! three versions chosen at run time: the portable loops compiled for AVX-512 and
+//! for baseline x86-64, and AVX2 intrinsics (`avx2`); every version does the same
+//! IEEE operations in the same order (no FMA contraction, a fixed lane count), so
+//! outputs do not depend on the CPU either (tested).
 //!
 //! **Numerics.** Eq. 1 is integrated exactly (the arc of
 //! [`crate::model::DiffDrive::propagate`]) with sin θ/cos θ carried per
@@ -81,6 +82,8 @@
 //! 64-bit random number. Non-finite inputs never reach the particles: a non-finite wheel speed is
 //! taken as 0 rad/s and a non-finite measurement as no measurement.
 
+#[cfg(target_arch = "x86_64")]
+mod avx2;
 mod chunk;
 mod linalg;
 mod moments;

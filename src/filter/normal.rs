@@ -100,7 +100,7 @@ fn slow(t: &Tables, i: usize, u: f64, x: f64, rng: &mut Stream) -> f64 {
             }
         }
     }
-    if t.f[i + 1] + (t.f[i] - t.f[i + 1]) * open01(rng) < libm::exp(-0.5 * x * x) {
+    if t.f[i + 1] + (t.f[i] - t.f[i + 1]) * open01(rng) < exp_nonpos(-0.5 * x * x) {
         return x;
     }
     // Rejected: a fresh sample (the ziggurat restarts with new bits).
@@ -108,34 +108,46 @@ fn slow(t: &Tables, i: usize, u: f64, x: f64, rng: &mut Stream) -> f64 {
     from_bits(t, bits as u32, rng)
 }
 
+/// The constants of [`exp_nonpos`] (shared with its vector versions).
+pub(crate) mod exp_consts {
+    pub const LOG2E: f64 = std::f64::consts::LOG2_E;
+    /// ln 2 split so k·LN2_HI is exact for |k| < 2¹¹ (fdlibm).
+    pub const LN2_HI: f64 = f64::from_bits(0x3fe6_2e42_fee0_0000);
+    pub const LN2_LO: f64 = f64::from_bits(0x3dea_39ef_3579_3c76);
+    /// 1.5·2⁵²: adding it rounds to an integer held in the low mantissa bits.
+    pub const MAGIC: f64 = 6_755_399_441_055_744.0;
+    /// Taylor coefficients 1/13!, 1/12!, …, 1/1!, 1/0! (Horner order) on
+    /// |r| ≤ ln2/2 (remainder < 5e-18).
+    pub const TAYLOR: [f64; 14] = [
+        1.0 / 6_227_020_800.0,
+        1.0 / 479_001_600.0,
+        1.0 / 39_916_800.0,
+        1.0 / 3_628_800.0,
+        1.0 / 362_880.0,
+        1.0 / 40_320.0,
+        1.0 / 5_040.0,
+        1.0 / 720.0,
+        1.0 / 120.0,
+        1.0 / 24.0,
+        1.0 / 6.0,
+        0.5,
+        1.0,
+        1.0,
+    ];
+}
+
 /// e^x for x ≤ 0 (0 below −708, including −∞); value-stable across platforms.
 #[inline(always)]
 pub(crate) fn exp_nonpos(x: f64) -> f64 {
-    const LOG2E: f64 = std::f64::consts::LOG2_E;
-    // ln 2 split so k·LN2_HI is exact for |k| < 2¹¹ (fdlibm).
-    const LN2_HI: f64 = f64::from_bits(0x3fe6_2e42_fee0_0000);
-    const LN2_LO: f64 = f64::from_bits(0x3dea_39ef_3579_3c76);
-    // 1.5·2⁵²: adding it rounds to an integer held in the low mantissa bits.
-    const MAGIC: f64 = 6_755_399_441_055_744.0;
+    use exp_consts::*;
     let xc = if x > -708.0 { x } else { -708.0 };
     let t = xc * LOG2E + MAGIC;
     let kf = t - MAGIC;
     let r = (xc - kf * LN2_HI) - kf * LN2_LO;
-    // Taylor to r¹³ on |r| ≤ ln2/2 (remainder < 5e-18).
-    let mut p = 1.0 / 6_227_020_800.0;
-    p = p * r + 1.0 / 479_001_600.0;
-    p = p * r + 1.0 / 39_916_800.0;
-    p = p * r + 1.0 / 3_628_800.0;
-    p = p * r + 1.0 / 362_880.0;
-    p = p * r + 1.0 / 40_320.0;
-    p = p * r + 1.0 / 5_040.0;
-    p = p * r + 1.0 / 720.0;
-    p = p * r + 1.0 / 120.0;
-    p = p * r + 1.0 / 24.0;
-    p = p * r + 1.0 / 6.0;
-    p = p * r + 0.5;
-    p = p * r + 1.0;
-    p = p * r + 1.0;
+    let mut p = TAYLOR[0];
+    for &c in &TAYLOR[1..] {
+        p = p * r + c;
+    }
     // t's bits are MAGIC's + k, and MAGIC's low 12 bits are 0: so this is 2^k.
     let scale = f64::from_bits(t.to_bits().wrapping_add(1023) << 52);
     if x > -708.0 { p * scale } else { 0.0 }

@@ -12,7 +12,7 @@
 //! (block prefix + running sum from the block's start), so which thread does
 //! the walk cannot change the choice.
 
-use super::chunk::Chunk;
+use super::chunk::{CHUNK, Chunk};
 use rayon::prelude::*;
 
 /// Resample `src` into `dst` (same block layout, total `n` particles).
@@ -32,7 +32,7 @@ pub(crate) fn systematic(src: &[Chunk], dst: &mut [Chunk], prefix: &[f64], u0: f
     }
 }
 
-/// Copies written per source particle without a loop (most get 0…3 copies).
+/// Copies of an index written per source particle without a loop (most get 0…3).
 const K: usize = 4;
 
 /// Fill `out`, which holds the output points `start..start + out.len()`.
@@ -40,12 +40,19 @@ const K: usize = 4;
 /// Walks the source particles from the one holding the first point. Point j
 /// goes to the particle whose cumulative-weight interval [cᵢ₋₁, cᵢ) holds
 /// tⱼ = (u₀ + j)/N, so particle i ends at `end(cᵢ)` = #{j : tⱼ < cᵢ} =
-/// ⌈N cᵢ − u₀⌉, a monotone function of cᵢ (a zero weight gets no copy). Each
-/// particle's copies are written as [`K`] unconditional copies from its first
-/// point on (the next particle overwrites the surplus), so the common case has
-/// no data-dependent branch.
+/// ⌈N cᵢ − u₀⌉, a monotone function of cᵢ (a zero weight gets no copy).
+///
+/// Per source block, two loops: the first writes each output point's source
+/// index — [`K`] unconditional copies from the particle's first point on (the
+/// next particle overwrites the surplus), so the common case has no
+/// data-dependent branch and one store; the second copies the five state arrays
+/// through those indices.
 fn fill(src: &[Chunk], out: &mut Chunk, prefix: &[f64], u0: f64, n: usize, start: usize) {
     let len = out.len();
+    assert!(
+        len <= CHUNK,
+        "an output block holds at most CHUNK particles"
+    );
     let nf = n as f64;
     let (lo, hi) = (start as i64, (start + len) as i64);
     // Output points below cumulative weight `cum`, relative to `start`, in [0, len];
@@ -60,42 +67,68 @@ fn fill(src: &[Chunk], out: &mut Chunk, prefix: &[f64], u0: f64, n: usize, start
     // Last block whose prefix ≤ first point.
     let mut c = prefix.partition_point(|&p| p <= first).saturating_sub(1);
     let last = src.len() - 1;
+    // Source index (within its block) of every output point, with room for the
+    // K unconditional writes past the end.
+    let mut index = [0u16; CHUNK + K];
     // Ends never decrease, so j (the next point to fill) ≤ every later end.
     let mut j = 0usize;
     while j < len {
         let from = &src[c];
-        let k = from.k;
-        let m = from.len();
+        let (m, k) = (from.len(), from.k);
+        let weights = &from.e[..m];
+        let last_block = c == last;
+        let first_point = j;
         let mut cum = prefix[c];
-        for i in 0..m {
-            cum += from.e[i] * k;
-            let e = if c == last && i + 1 == m {
+        for (i, &e_i) in weights.iter().enumerate() {
+            cum += e_i * k;
+            let e = if last_block && i + 1 == m {
                 len
             } else {
                 end(cum)
             };
-            let (x, y, th, s, cs) = (from.x[i], from.y[i], from.th[i], from.s[i], from.c[i]);
-            // Also for 0 copies (e = j): the writes are overwritten, and a
-            // branch on the copy count would mispredict about every other particle.
-            if j + K <= len && e - j <= K {
-                out.x[j..j + K].fill(x);
-                out.y[j..j + K].fill(y);
-                out.th[j..j + K].fill(th);
-                out.s[j..j + K].fill(s);
-                out.c[j..j + K].fill(cs);
+            // i < CHUNK ≤ u16::MAX + 1 (checked by `copy_through`'s block sizes).
+            let i = i as u16;
+            if e - j <= K {
+                index[j..j + K].copy_from_slice(&[i; K]);
             } else {
-                out.x[j..e].fill(x);
-                out.y[j..e].fill(y);
-                out.th[j..e].fill(th);
-                out.s[j..e].fill(s);
-                out.c[j..e].fill(cs);
+                index[j..e].fill(i);
             }
             j = e;
             if j == len {
-                return;
+                break;
             }
         }
+        copy_through(from, out, &index[first_point..j], first_point);
         c += 1;
+    }
+}
+
+/// `out[first + q] = from[index[q]]` for the five state arrays.
+fn copy_through(from: &Chunk, out: &mut Chunk, index: &[u16], first: usize) {
+    let m = from.len();
+    let (fx, fy, ft, fs, fc) = (
+        &from.x[..m],
+        &from.y[..m],
+        &from.th[..m],
+        &from.s[..m],
+        &from.c[..m],
+    );
+    let span = first..first + index.len();
+    let (ox, oy, ot, os, oc) = (
+        &mut out.x[span.clone()],
+        &mut out.y[span.clone()],
+        &mut out.th[span.clone()],
+        &mut out.s[span.clone()],
+        &mut out.c[span],
+    );
+    for (q, &i) in index.iter().enumerate() {
+        let i = usize::from(i);
+        assert!(i < m, "a source index inside its block");
+        ox[q] = fx[i];
+        oy[q] = fy[i];
+        ot[q] = ft[i];
+        os[q] = fs[i];
+        oc[q] = fc[i];
     }
 }
 
@@ -105,23 +138,43 @@ mod tests {
     use super::*;
 
     /// Systematic resampling copies particle i ⌊N wᵢ⌋ or ⌈N wᵢ⌉ times, never
-    /// picks a zero-weight particle, and works across block boundaries.
+    /// picks a zero-weight particle, and works across block boundaries: for a
+    /// ramp of weights (0–3 copies each), and for a peaked cloud where a few
+    /// particles take hundreds of copies, one of them across an output block's end.
     #[test]
     fn counts_are_floor_or_ceil_of_n_w() {
+        let ramp = |id: usize| (id % 13) as f64 + 0.5;
+        let peaked = |id: usize| match id {
+            500 => 4000.0,
+            1020 => 900.0,
+            2100 => 2500.0,
+            _ => ((id % 5) as f64) * 0.5,
+        };
+        let patterns: [&dyn Fn(usize) -> f64; 2] = [&ramp, &peaked];
+        for pattern in patterns {
+            check_counts(pattern);
+        }
+    }
+
+    fn check_counts(weight: &dyn Fn(usize) -> f64) {
         let n = 2 * CHUNK + 300;
         let mut src: Vec<Chunk> = (0..n.div_ceil(CHUNK))
             .map(|c| Chunk::new(CHUNK.min(n - c * CHUNK)))
             .collect();
-        // Particle id in x; weights: a ramp with zeros every 7th particle.
+        // Particle id in every state array; zero weight on every 7th particle.
+        let state = |id: usize| {
+            let v = id as f64;
+            [v, -v, v * 1e-3, v + 0.5, v + 0.25]
+        };
         let mut raw = Vec::new();
         for (ci, ch) in src.iter_mut().enumerate() {
             for i in 0..ch.len() {
                 let id = ci * CHUNK + i;
-                ch.x[i] = id as f64;
+                [ch.x[i], ch.y[i], ch.th[i], ch.s[i], ch.c[i]] = state(id);
                 ch.e[i] = if id.is_multiple_of(7) {
                     0.0
                 } else {
-                    (id % 13) as f64 + 0.5
+                    weight(id)
                 };
                 raw.push(ch.e[i]);
             }
@@ -141,8 +194,10 @@ mod tests {
             systematic(&src, &mut dst, &prefix, u0, n);
             let mut counts = vec![0usize; n];
             for ch in &dst {
-                for &x in &ch.x {
-                    counts[x as usize] += 1;
+                for i in 0..ch.len() {
+                    let id = ch.x[i] as usize;
+                    counts[id] += 1;
+                    assert_eq!([ch.x[i], ch.y[i], ch.th[i], ch.s[i], ch.c[i]], state(id));
                 }
                 assert!((ch.k - 1.0 / n as f64).abs() < 1e-18);
             }
