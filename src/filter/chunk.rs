@@ -199,7 +199,15 @@ impl Chunk {
         let mut nr = [0.0; CHUNK];
         let (nl, nr) = (&mut nl[..n], &mut nr[..n]);
         normal::fill_pairs(rng, nl, nr);
-        kernel(self, nl, nr, m, lik, r, log_norm)
+        let inputs = StepInputs {
+            nl,
+            nr,
+            m,
+            lik,
+            r,
+            log_norm,
+        };
+        kernel(self, &inputs)
     }
 
     /// Move particle `i` along Eq. 1 by `ds`, `a`.
@@ -235,55 +243,31 @@ impl Chunk {
 /// baseline. Every version performs the same IEEE operations in the same order
 /// (no FMA contraction, fixed lane count), so the results are bit-identical
 /// whichever runs.
-fn kernel(
-    ch: &mut Chunk,
-    nl: &[f64],
-    nr: &[f64],
-    m: &Motion,
-    lik: Option<&Likelihood>,
-    r: Pose,
-    log_norm: f64,
-) -> ChunkOut {
+fn kernel(ch: &mut Chunk, inputs: &StepInputs) -> ChunkOut {
     #[cfg(target_arch = "x86_64")]
     {
         if std::arch::is_x86_feature_detected!("avx512f") {
             // SAFETY: the CPU has AVX-512F (checked just above).
-            return unsafe { kernel_avx512(ch, nl, nr, m, lik, r, log_norm) };
+            return unsafe { kernel_avx512(ch, inputs) };
         }
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU has AVX2 (checked just above).
-            return unsafe { kernel_avx2(ch, nl, nr, m, lik, r, log_norm) };
+            return unsafe { kernel_avx2(ch, inputs) };
         }
     }
-    kernel_body(ch, nl, nr, m, lik, r, log_norm, Portable)
+    kernel_body(ch, inputs, Portable)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
-fn kernel_avx512(
-    ch: &mut Chunk,
-    nl: &[f64],
-    nr: &[f64],
-    m: &Motion,
-    lik: Option<&Likelihood>,
-    r: Pose,
-    log_norm: f64,
-) -> ChunkOut {
-    kernel_body(ch, nl, nr, m, lik, r, log_norm, Portable)
+fn kernel_avx512(ch: &mut Chunk, inputs: &StepInputs) -> ChunkOut {
+    kernel_body(ch, inputs, Portable)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn kernel_avx2(
-    ch: &mut Chunk,
-    nl: &[f64],
-    nr: &[f64],
-    m: &Motion,
-    lik: Option<&Likelihood>,
-    r: Pose,
-    log_norm: f64,
-) -> ChunkOut {
-    kernel_body(ch, nl, nr, m, lik, r, log_norm, Avx2)
+fn kernel_avx2(ch: &mut Chunk, inputs: &StepInputs) -> ChunkOut {
+    kernel_body(ch, inputs, Avx2)
 }
 
 /// Sums of the first pass over a block's whole groups: prediction moments,
@@ -301,7 +285,7 @@ pub(crate) struct Weighted {
     pub sum_e2: G,
 }
 
-/// Pass 1's inputs besides the block: the wheel noise, the motion, the
+/// A block step's inputs besides the block: the wheel noise, the motion, the
 /// measurement, the moments' reference pose and the log-weight normaliser.
 #[derive(Clone, Copy)]
 pub(crate) struct StepInputs<'a> {
@@ -465,31 +449,21 @@ impl GroupPasses for Portable {
 /// weights + posterior moments (the exp needs the block's max log weight).
 /// The `n mod LANES` trailing particles go through the scalar path.
 #[inline(always)]
-#[allow(clippy::too_many_arguments)]
-fn kernel_body(
-    ch: &mut Chunk,
-    nl: &[f64],
-    nr: &[f64],
-    m: &Motion,
-    lik: Option<&Likelihood>,
-    r: Pose,
-    log_norm: f64,
-    passes: impl GroupPasses,
-) -> ChunkOut {
-    let n = ch.len();
-    let full = n - n % LANES;
-    let mut out = ChunkOut::default();
-    let k = ch.k;
-
-    let inputs = StepInputs {
+fn kernel_body(ch: &mut Chunk, inputs: &StepInputs, passes: impl GroupPasses) -> ChunkOut {
+    let StepInputs {
         nl,
         nr,
         m,
         lik,
         r,
         log_norm,
-    };
-    let p = passes.propagate(ch, &inputs, full);
+    } = *inputs;
+    let n = ch.len();
+    let full = n - n % LANES;
+    let mut out = ChunkOut::default();
+    let k = ch.k;
+
+    let p = passes.propagate(ch, inputs, full);
     let mut prior = p.prior.reduce();
     let mut max_tail = f64::NEG_INFINITY;
     let mut min_tail = f64::INFINITY;
@@ -708,7 +682,15 @@ mod tests {
         for len in [CHUNK, 8 * 5 + 3] {
             for lik in [Some(&lik), None] {
                 let (mut a, nl, nr) = test_block(len);
-                let want = kernel_body(&mut a, &nl, &nr, &m, lik, r, 0.7, Portable);
+                let inputs = StepInputs {
+                    nl: &nl,
+                    nr: &nr,
+                    m: &m,
+                    lik,
+                    r,
+                    log_norm: 0.7,
+                };
+                let want = kernel_body(&mut a, &inputs, Portable);
                 let bits = |c: &Chunk, o: &ChunkOut| {
                     let mut v: Vec<u64> = [&c.x, &c.y, &c.th, &c.s, &c.c, &c.la, &c.e]
                         .iter()
@@ -724,7 +706,7 @@ mod tests {
                 };
                 assert!(want.prior.w > 0.0 && (lik.is_none() || want.sum_e > 0.0));
                 let mut b = test_block(len).0;
-                let got = kernel(&mut b, &nl, &nr, &m, lik, r, 0.7);
+                let got = kernel(&mut b, &inputs);
                 assert_eq!(
                     bits(&a, &want),
                     bits(&b, &got),
@@ -734,7 +716,7 @@ mod tests {
                 if std::arch::is_x86_feature_detected!("avx2") {
                     let mut b = test_block(len).0;
                     // SAFETY: AVX2 checked just above.
-                    let got = unsafe { kernel_avx2(&mut b, &nl, &nr, &m, lik, r, 0.7) };
+                    let got = unsafe { kernel_avx2(&mut b, &inputs) };
                     assert_eq!(bits(&a, &want), bits(&b, &got), "AVX2 kernel, len {len}");
                 }
             }
