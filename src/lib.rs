@@ -28,6 +28,9 @@
 //! | [`shared_data`] | where the optional Nav2 test maps live (`../shared`, `$SLIPWATCH_SHARED`) |
 //! | [`io`] | atomic file output shared by the stages that write files |
 
+/// The slipwatch version, written into every `summary.json` (runs and sweeps).
+pub const VERSION: &str = env!("CARGO_PKG_VERSION");
+
 pub mod camera;
 pub mod control;
 pub mod detect;

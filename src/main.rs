@@ -82,6 +82,14 @@ enum Command {
         #[arg(long, value_parser = jobs_arg)]
         jobs: Option<usize>,
     },
+    /// Write a minimal, commented scenario folder NAME/ to start from.
+    New {
+        /// The folder to create (its name names the scenario).
+        name: PathBuf,
+        /// A map_server YAML to use (default: a generated room).
+        #[arg(long)]
+        map: Option<PathBuf>,
+    },
     /// Monte-Carlo sweep over seeds and random faults (`sweep merge DIR…` combines shards).
     Sweep {
         /// The scenario, or `merge` followed by shard folders.
@@ -144,6 +152,7 @@ fn main() -> ExitCode {
                 mcap: log.contains(&Log::Mcap),
             },
         ),
+        Command::New { name, map } => new_scenario(&name, map.as_deref()),
         Command::Check { scenarios } => slipwatch::scenario::validate::check_command(&scenarios),
         Command::Plan { scenario, out } => slipwatch::plan::plan_command(&scenario, out.as_deref()),
         Command::Test { paths, junit, jobs } => {
@@ -166,6 +175,33 @@ fn main() -> ExitCode {
         }),
     };
     ExitCode::from(code)
+}
+
+fn new_scenario(dir: &std::path::Path, map: Option<&std::path::Path>) -> u8 {
+    match slipwatch::scenario::starter::create(dir, map) {
+        Ok(c) => {
+            for f in &c.files {
+                println!("wrote {}", c.dir.join(f).display());
+            }
+            let file = c.dir.join("scenario.toml");
+            println!(
+                "route {:.1} m from ({}, {}) to ({}, {}), ice across it; next:\n  \
+                 slipwatch check {f}\n  slipwatch run {f}\n  slipwatch test {}",
+                c.route_m,
+                c.start[0],
+                c.start[1],
+                c.goal[0],
+                c.goal[1],
+                c.dir.display(),
+                f = file.display()
+            );
+            0
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            1
+        }
+    }
 }
 
 struct SweepArgs {

@@ -79,7 +79,7 @@ pub struct Detector {
     threshold: f64,
     /// `threshold` came from the parameters rather than a default.
     threshold_given: bool,
-    halt: bool,
+    policy: crate::scenario::OnFault,
     warmup: usize,
     window: usize,
     false_alarm: f64,
@@ -160,7 +160,7 @@ impl Detector {
             kind: p.kind,
             threshold,
             threshold_given,
-            halt: p.halt,
+            policy: p.policy(),
             warmup: p.warmup_steps.unwrap_or(DEFAULT_WARMUP_STEPS),
             window,
             false_alarm,
@@ -234,17 +234,17 @@ impl Detector {
         self.kind
     }
 
-    /// Whether the robot should stop once a fault is declared (`detector.halt`).
-    pub fn halt(&self) -> bool {
-        self.halt
+    /// What the robot does once a fault is declared (`detector.on_fault`, or what `halt` means).
+    pub fn policy(&self) -> crate::scenario::OnFault {
+        self.policy
     }
 
     /// One line naming the detector and its parameters.
     pub fn describe(&self) -> String {
         let tail = format!(
-            "warmup {} steps, halt {}; wheel-loop CUSUM (drift {}, h {}) beside it",
+            "warmup {} steps, on_fault {}; wheel-loop CUSUM (drift {}, h {}) beside it",
             self.warmup,
-            self.halt,
+            self.policy.as_str(),
             wheel_loop::DRIFT,
             wheel_loop::H
         );

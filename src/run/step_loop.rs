@@ -404,6 +404,7 @@ pub fn simulate(s: &Scenario, world: &World, opts: &LoopOptions) -> Result<RunDa
     let timing = timing::compute(&truth, start, stages.robot, s.dt, pixel, grace);
     let summary = Summary {
         scenario: s.name.clone(),
+        version: crate::VERSION.into(),
         seed: s.seed,
         dt: s.dt,
         steps: rows.len(),

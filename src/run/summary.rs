@@ -75,6 +75,9 @@ pub struct ErrorStats {
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct Summary {
     pub scenario: String,
+    /// The slipwatch version that wrote it.
+    #[serde(default)]
+    pub version: String,
     pub seed: u64,
     pub dt: f64,
     pub steps: usize,

@@ -7,6 +7,7 @@
 
 mod error;
 pub mod schema;
+pub mod starter;
 pub mod validate;
 
 pub use error::{ConfigError, line_col, locate_key, plain_message};

@@ -520,10 +520,12 @@ impl Default for FilterParams {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, Default)]
 #[serde(rename_all = "lowercase")]
 pub enum DetectorKind {
-    /// The paper: |estimate − camera pose| > threshold.
-    #[default]
+    /// The paper: |estimate − camera pose| > threshold (2 m in the paper).
     Threshold,
+    /// Σ NIS over a window against a χ² bound.
     Nis,
+    /// Page's CUSUM on the NIS: the best detector we know, so the default.
+    #[default]
     Cusum,
 }
 
@@ -560,10 +562,14 @@ impl OnFault {
 }
 
 /// `[detector]`. Parameter defaults depend on `kind` and are documented in `detect`.
+/// A key whose meaning depends on the kind (`threshold`, `window`, `drift`,
+/// `false_alarm`) is refused unless `kind` is written beside it, so a bound meant for
+/// one detector never silently becomes another's.
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct DetectorParams {
-    /// threshold | nis | cusum. Default threshold.
+    /// cusum | nis | threshold. Default cusum (drift 6, h 30); the paper's detector is
+    /// `kind = "threshold"` with `threshold = 2.0`.
     pub kind: DetectorKind,
     /// threshold: metres (default 2.0); nis: χ² bound (default from `false_alarm`);
     /// cusum: h (default 30).
@@ -596,7 +602,7 @@ impl DetectorParams {
 impl Default for DetectorParams {
     fn default() -> Self {
         Self {
-            kind: DetectorKind::Threshold,
+            kind: DetectorKind::Cusum,
             threshold: None,
             halt: true,
             on_fault: None,

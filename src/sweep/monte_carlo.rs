@@ -428,6 +428,7 @@ pub fn sweep(
     let scenario = normalised(&ls.scenario);
     let meta = SweepMeta {
         scenario: ls.scenario.name.clone(),
+        version: crate::VERSION.into(),
         seed: ls.scenario.seed,
         detector: ls.scenario.detector.kind.as_str().into(),
         dt: ls.scenario.dt,

@@ -523,6 +523,9 @@ impl GroupStats {
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct SweepMeta {
     pub scenario: String,
+    /// The slipwatch version that ran it.
+    #[serde(default)]
+    pub version: String,
     pub seed: u64,
     pub detector: String,
     pub dt: f64,
@@ -1213,6 +1216,7 @@ mod tests {
     fn meta(runs: usize) -> SweepMeta {
         SweepMeta {
             scenario: "x".into(),
+            version: crate::VERSION.into(),
             seed: 1,
             detector: "nis".into(),
             dt: 0.1,

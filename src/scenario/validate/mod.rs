@@ -79,9 +79,12 @@ pub fn check_command(paths: &[PathBuf]) -> u8 {
                 ),
             )]),
             map_file::Kind::Toml if is_zone_file(path) => check_zone_file(path),
-            map_file::Kind::Toml => load(path).and_then(|ls| validate(&ls)).map(|(_, report)| {
-                print_warnings(&report.warnings);
-                report.to_string()
+            map_file::Kind::Toml => load(path).and_then(|ls| {
+                validate(&ls).map(|(world, mut report)| {
+                    report.warnings.extend(route_warning(&ls, &world));
+                    print_warnings(&report.warnings);
+                    report.to_string()
+                })
             }),
         };
         match result {
@@ -99,6 +102,30 @@ pub fn check_command(paths: &[PathBuf]) -> u8 {
         }
     }
     code
+}
+
+/// `check` plans the route (as `run` will) and warns when planning fails or when
+/// `duration` ends the run before the timed route reaches the goal.
+fn route_warning(ls: &LoadedScenario, world: &World) -> Option<ConfigError> {
+    let s = &ls.scenario;
+    let plan = match crate::plan::plan(s, world) {
+        Ok(p) => p,
+        Err(e) => return Some(ls.error("task.goal", format!("`run` would fail: {e}"))),
+    };
+    let drive = crate::plan::trajectory::Trajectory::new(&plan.path, s).duration();
+    (drive > s.duration).then(|| {
+        ls.error(
+            "duration",
+            format!(
+                "{} s ends the run before the goal: the planned route of {:.1} m takes {:.1} s \
+                 at task.cruise_speed = {} m/s (turns and accelerations included); raise duration",
+                num(s.duration),
+                plan.length,
+                drive,
+                num(s.task.cruise_speed)
+            ),
+        )
+    })
 }
 
 /// A slip-zone file rather than a scenario: `[[zone]]` tables and no `name`.
@@ -251,6 +278,14 @@ struct Checker<'a> {
     ls: &'a LoadedScenario,
     errors: Vec<ConfigError>,
     warnings: Vec<ConfigError>,
+}
+
+/// Whether `table.key` is written in the scenario text (not filled in by a default).
+pub(crate) fn written(text: &str, table: &str, key: &str) -> bool {
+    text.parse::<toml::Table>()
+        .ok()
+        .and_then(|t| t.get(table)?.as_table()?.get(key).cloned())
+        .is_some()
 }
 
 fn finite_all(v: &[f64]) -> bool {
@@ -513,6 +548,29 @@ impl Checker<'_> {
         use crate::scenario::DetectorKind::*;
         let d = &self.ls.scenario.detector;
         let kind = d.kind;
+        // A bound means metres to `threshold`, a χ² value to `nis` and h to `cusum`:
+        // without the kind written beside it, a file from the paper (`threshold = 2.0`)
+        // would silently become a CUSUM with h = 2.
+        if !written(&self.ls.text, "detector", "kind") {
+            for (key, given) in [
+                ("threshold", d.threshold.is_some()),
+                ("window", d.window.is_some()),
+                ("drift", d.drift.is_some()),
+                ("false_alarm", d.false_alarm.is_some()),
+            ] {
+                if given {
+                    self.fail(
+                        &format!("detector.{key}"),
+                        format!(
+                            "depends on the detector kind, and `detector.kind` is not given: \
+                             write kind = \"cusum\" (the default; threshold is the CUSUM bound h), \
+                             \"nis\" (threshold is a χ² bound) or \"threshold\" (the paper: \
+                             threshold in metres, e.g. 2.0)"
+                        ),
+                    );
+                }
+            }
+        }
         if let Some(t) = d.threshold {
             self.positive("detector.threshold", t, "");
         }
@@ -1064,9 +1122,14 @@ impl Checker<'_> {
             clearance: world.clearance(x, y, cap),
             clearance_cap: cap,
         };
+        let policy_written = written(&self.ls.text, "detector", "on_fault")
+            || written(&self.ls.text, "detector", "halt");
         Report {
             budget: Budget::of(s, g.values.len() as f64),
             warnings: Vec::new(),
+            detector: crate::detect::Detector::new(&s.detector).describe(),
+            policy: (s.detector.policy(), policy_written),
+            defaults: filled_defaults(&self.ls.text, s),
             file: self.ls.file.clone(),
             name: s.name.clone(),
             seed: s.seed,
@@ -1092,6 +1155,53 @@ impl Checker<'_> {
             goal: point(s.task.goal[0], s.task.goal[1], None),
         }
     }
+}
+
+/// Tables whose left-out keys `check` lists with the defaults they get (the rest —
+/// `map`, `task` positions, faults, zones, expectations, sweep ranges — have no
+/// default a user needs to see, or are printed on lines of their own).
+const DEFAULTED_TABLES: [&str; 8] = [
+    "", "robot", "task", "planner", "floor", "camera", "filter", "output",
+];
+
+/// The keys of [`DEFAULTED_TABLES`] the scenario text leaves out, with their values
+/// in the effective scenario. Top-level keys are listed under `run`.
+fn filled_defaults(
+    text: &str,
+    s: &crate::scenario::Scenario,
+) -> Vec<(String, Vec<(String, String)>)> {
+    let (Ok(given), Ok(toml::Value::Table(full))) =
+        (text.parse::<toml::Table>(), toml::Value::try_from(s))
+    else {
+        return Vec::new();
+    };
+    let mut out = Vec::new();
+    for table in DEFAULTED_TABLES {
+        let (eff, written) = if table.is_empty() {
+            (Some(&full), Some(&given))
+        } else {
+            (
+                full.get(table).and_then(|v| v.as_table()),
+                given.get(table).and_then(|v| v.as_table()),
+            )
+        };
+        let Some(eff) = eff else { continue };
+        let keys: Vec<(String, String)> = eff
+            .iter()
+            .filter(|(k, v)| {
+                !v.is_table()
+                    && !(table.is_empty() && k.as_str() == "fault")
+                    && !(table == "floor" && k.as_str() == "zone")
+                    && written.is_none_or(|w| !w.contains_key(k.as_str()))
+            })
+            .map(|(k, v)| (k.clone(), v.to_string()))
+            .collect();
+        if !keys.is_empty() {
+            let name = if table.is_empty() { "run" } else { table };
+            out.push((name.to_string(), keys));
+        }
+    }
+    out
 }
 
 /// Length of the map's diagonal, m.

@@ -1,7 +1,9 @@
 //! The one-screen summary `slipwatch check` prints for a valid scenario.
 
 use super::budget::{Budget, bytes, num};
-use crate::scenario::{ConfigError, FaultKind, Incline, TimeSpec, UnknownAs, WheelSel, ZoneShape};
+use crate::scenario::{
+    ConfigError, FaultKind, Incline, OnFault, TimeSpec, UnknownAs, WheelSel, ZoneShape,
+};
 use crate::world::friction::shape_name;
 use std::fmt;
 use std::path::PathBuf;
@@ -26,6 +28,12 @@ pub struct Report {
     pub budget: Budget,
     /// Problems that do not stop a run, each with file, key and line.
     pub warnings: Vec<ConfigError>,
+    /// The detector that will run, with every parameter (defaults filled in).
+    pub detector: String,
+    /// `detector.on_fault` in force, and whether the file wrote it (or `halt`).
+    pub policy: (OnFault, bool),
+    /// Keys the file leaves out, per table, with the default each gets.
+    pub defaults: Vec<(String, Vec<(String, String)>)>,
 }
 
 #[derive(Debug, Clone)]
@@ -226,12 +234,34 @@ impl fmt::Display for Report {
             self.robot_radius
         )?;
         let g = &self.goal;
-        write!(
+        writeln!(
             f,
             "  goal    ({}, {}) free, {}",
             g.x,
             g.y,
             g.clearance_text()
-        )
+        )?;
+        writeln!(f, "  detect  {}", self.detector)?;
+        let (policy, written) = self.policy;
+        write!(
+            f,
+            "  policy  on_fault = \"{}\"{}: {}",
+            policy.as_str(),
+            if written { "" } else { " (default)" },
+            match policy {
+                OnFault::Halt => "stop for good at the first alarm (the paper)",
+                OnFault::Replan =>
+                    "brake, diagnose; plan around a slippery floor and drive on, stop for a hardware fault",
+                OnFault::Continue => "record the alarm and drive on",
+            }
+        )?;
+        if !self.defaults.is_empty() {
+            write!(f, "\n  defaults (keys the file leaves out)")?;
+        }
+        for (table, keys) in &self.defaults {
+            let keys: Vec<String> = keys.iter().map(|(k, v)| format!("{k} = {v}")).collect();
+            write!(f, "\n          [{table}] {}", keys.join(", "))?;
+        }
+        Ok(())
     }
 }
