@@ -1,5 +1,5 @@
 """Read a slipwatch run.mcap with the Python `mcap` library (not the Rust crate the tests
-use) and check it as Foxglove would see it: the DESIGN.md channels with their Foxglove
+use) and check it as Foxglove would see it: the channels docs/GUIDE.md lists with their Foxglove
 schema names and encodings, every message valid against the JSON schema its channel
 carries, and log times that never go back. Usage: python3 mcap_check.py run.mcap"""
 

@@ -1,5 +1,5 @@
-//! Where the optional shared test data lives: the real Nav2 maps of DESIGN.md
-//! ("Real maps for tests"), which the project must not copy.
+//! Where the optional shared test data lives: four real ROS map_server maps from the Nav2
+//! project (Apache-2.0), which the repository does not copy.
 //!
 //! Two places only: `$SLIPWATCH_SHARED` when it is set, else a `shared/` folder beside
 //! the checkout. Tests and benches that exercise the real maps ask here, run when the

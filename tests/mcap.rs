@@ -183,7 +183,7 @@ fn fault_run_log_has_foxglove_channels_counts_and_events() {
     assert_eq!(names, ["run.mcap"]);
 
     let r = read(&path);
-    // Channels of DESIGN.md "Viewer logs", with Foxglove's schema names.
+    // The channels docs/GUIDE.md lists, with Foxglove's schema names.
     let expected = [
         ("/camera/image", "foxglove.CompressedImage"),
         ("/robot/true_pose", "foxglove.PoseInFrame"),

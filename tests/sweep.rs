@@ -390,7 +390,7 @@ fn shard_syntax() {
 
 /// Issue 14: the re-lock study (`maps/studies/continue.toml`, no halt, μ = 0 slip) on a
 /// few runs: after every fault window the estimate is back within 1 cm within 5 steps for
-/// good, and no wall contact starts on a stale estimate. The README has the 200-run sweep.
+/// good, and no wall contact starts on a stale estimate. docs/results/continue.md has the 200-run sweep.
 #[test]
 fn continue_study_relocks_after_every_window() {
     let sc = Path::new(env!("CARGO_MANIFEST_DIR")).join("maps/studies/continue.toml");

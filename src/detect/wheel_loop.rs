@@ -9,7 +9,7 @@
 //! by a conservative σ (1 % of max torque, plus the transient term of
 //! `diagnose::signals::LOOP_TRANSIENT`), so its nominal values after the warm-up stay below
 //! ~0.5 on the default scenario (measured, seed 42); drift 6 and h = 60 are far above that.
-//! Measured (README, 1000-run sweep of maps/diagnose.toml): weak motors at 0–30 % torque
+//! Measured (docs/results/diagnose.md, 1000-run sweep of maps/diagnose.toml): weak motors at 0–30 % torque
 //! detected in 100 % of runs, median 5 steps from onset; no false alarm there or in the
 //! fault-free runs.
 

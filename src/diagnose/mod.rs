@@ -42,7 +42,7 @@
 //! steps after the alarm (the halt's braking with a slipping, weak or lying wheel is the
 //! most telling manoeuvre), or until the robot stands still, whichever comes first; then the
 //! diagnosis freezes. Standing still is the wheels held ([`STILL_WHEEL`]) with the camera
-//! pose in place for [`STILL_CONFIRM`] steps ([`Diagnoser::standstill`]): nothing slides at
+//! pose in place for [`STILL_CONFIRM`] steps (`Diagnoser::standstill`): nothing slides at
 //! standstill, and the wheels' holding torque is static friction that no hypothesis models;
 //! but a body still sliding past held wheels is the clearest slip there is, and is scored.
 //! A verdict frozen by standstill counts as settled only when decisive ([`DECISIVE`]);

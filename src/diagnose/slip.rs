@@ -7,7 +7,7 @@
 //! lateral speed stays zero (the gripping tyre holds every point of the axle line), but its
 //! load is unknown (its torque channel is diffuse). With both slipping nothing holds the body:
 //! kinematic and lateral channels are diffuse, both torque channels are free wheels, and
-//! the body's acceleration is bounded by what friction μ can give it ([`accel_bound`]).
+//! the body's acceleration is bounded by what friction μ can give it (`accel_bound`).
 
 use super::score::{DIFFUSE_TORQUE, diffuse, tight};
 use super::signals::{Channels, Physics};

@@ -5,7 +5,7 @@
 
 use serde::{Deserialize, Serialize};
 
-/// Planar pose of the axle centre: position [m] and heading [rad].
+/// Planar pose of the axle centre: position \[m\] and heading \[rad\].
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct Pose {
     pub x: f64,

@@ -35,7 +35,7 @@ pub struct ErrorSeries<'a> {
     pub score: &'a [f64],
     pub threshold: f64,
     pub detector: &'a str,
-    /// Fault window [s].
+    /// Fault window \[s\].
     pub fault: Option<(f64, f64)>,
     pub detection_t: Option<f64>,
 }

@@ -1,8 +1,8 @@
-//! The step loop of DESIGN.md: control → physics → encoders → camera →
+//! The step loop (docs/ARCHITECTURE.md): control → physics → encoders → camera →
 //! perception → particle filter → detector → supervisor, recorded every step.
 //!
 //! Data flows one way: each stage gets the previous stage's outputs and
-//! returns its own; [`Stages::step`] reads as the list of them. What happens
+//! returns its own; `Stages::step` reads as the list of them. What happens
 //! after a detection (halt, continue, or brake → diagnose → replan → drive on)
 //! is the [`Supervisor`]'s state machine, not a branch here. The filter,
 //! detector and supervisor see only encoder readings, commands and what
@@ -29,7 +29,7 @@ use std::path::Path;
 
 /// Steps simulated after the robot stops for good, so the stop shows in the trace.
 const HALT_TAIL_S: f64 = 2.0;
-/// A detection up to this long after the fault window still counts (DESIGN.md).
+/// A detection up to this long after the fault window still counts (later, the fault is missed).
 const GRACE_S: f64 = 2.0;
 /// Warm-up of a detector re-armed after a replan, steps (the re-seeded filter
 /// starts at the camera pose, so it converges at once).

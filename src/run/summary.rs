@@ -1,4 +1,4 @@
-//! `summary.json`: the result of one run (fields named in DESIGN.md, plus extras).
+//! `summary.json`: the result of one run (fields listed in docs/FORMATS.md).
 
 use serde::{Deserialize, Serialize};
 
@@ -27,7 +27,7 @@ pub struct Detection {
     pub diagnosis: Option<crate::diagnose::Diagnosis>,
 }
 
-/// What kind of thing happened (DESIGN.md `events`).
+/// What kind of thing happened (`events` in `summary.json`).
 #[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq)]
 #[serde(rename_all = "snake_case")]
 pub enum EventKind {

@@ -1,6 +1,6 @@
 //! The supervisor: what the robot does about a declared fault.
 //!
-//! DESIGN.md's `[detector] on_fault` as a small state machine. Each control step
+//! `[detector] on_fault` as a small state machine. Each control step
 //! the loop asks [`Supervisor::command`] for wheel speeds, then reports what the
 //! robot sensed and concluded ([`StepReport`]: the detector's alarm, the camera
 //! pose, the diagnosis) to [`Supervisor::update`], which moves between modes and

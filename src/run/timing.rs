@@ -1,6 +1,6 @@
 //! Fault timing from ground truth: onset, observability, detection, misses.
 //!
-//! DESIGN.md defines these; the harness computes them from the true state
+//! docs/FORMATS.md defines these; the harness computes them from the true state
 //! after the run, never from what the detector saw. Step `k` (from 1) spans
 //! simulated time `[(k−1)·dt, k·dt)`; its frame is taken and its decision
 //! made at `k·dt`.
@@ -10,7 +10,7 @@
 //! contradicted by more than a sensor can resolve — judged from ground truth:
 //! - *the body departs from the wheels* (slip, encoder faults, pushes): dead reckoning with
 //!   Eq. 1 from the encoder readings, started at the true pose at onset, departs from the true
-//!   pose by one camera pixel (DESIGN.md). An over-reading encoder shows this way at once: the
+//!   pose by one camera pixel. An over-reading encoder shows this way at once: the
 //!   loop turns the wheel at reading/g, and the body follows the true wheel, not the reading.
 //! - *the motor departs from its command* (actuator faults): a weak motor leaves the body
 //!   moving exactly as the encoders say, so the first rule never fires; it becomes observable
@@ -113,7 +113,7 @@ pub fn compute(
     }
 }
 
-/// DESIGN.md: from onset on, dead-reckon with Eq. 1 from the encoder readings,
+/// From onset on, dead-reckon with Eq. 1 from the encoder readings,
 /// starting at the true pose at onset; the first step whose true pose departs
 /// from it by more than one camera pixel. The caller only counts departures up to
 /// the end of the fault window plus the grace period: later, dead reckoning has

@@ -1,4 +1,4 @@
-//! `trace.csv`: one row per step, columns as DESIGN.md names them.
+//! `trace.csv`: one row per step, columns as docs/FORMATS.md lists them.
 
 use std::fmt::Write;
 

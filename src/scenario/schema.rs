@@ -1,4 +1,5 @@
-//! The scenario file schema: every key of DESIGN.md, with its default.
+//! The scenario file schema: every key a scenario may hold, with its default
+//! (docs/FORMATS.md lists them with the reason for each value).
 //!
 //! This file is the one place where defaults are documented. Every table
 //! rejects unknown keys (`deny_unknown_fields`) so a typo is an error that
@@ -19,10 +20,10 @@ pub struct Scenario {
     /// Root of every RNG stream. Default 0.
     #[serde(default)]
     pub seed: u64,
-    /// Control, camera and filter period [s]. Default 0.1 (the paper).
+    /// Control, camera and filter period \[s\]. Default 0.1 (the paper).
     #[serde(default = "d_dt")]
     pub dt: f64,
-    /// Simulated time limit [s]. Default 60.
+    /// Simulated time limit \[s\]. Default 60.
     #[serde(default = "d_duration")]
     pub duration: f64,
     /// Physics substeps per second. Default 500.
@@ -113,17 +114,17 @@ pub enum UnknownAs {
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct RobotParams {
-    /// [R] m. Default 0.05.
+    /// \[R\] m. Default 0.05.
     pub wheel_radius: f64,
-    /// [L] m, centre to wheel. Default 0.15.
+    /// \[L\] m, centre to wheel. Default 0.15.
     pub half_axle: f64,
-    /// [d] m, centre of mass ahead of the axle. Default 0.
+    /// \[d\] m, centre of mass ahead of the axle. Default 0.
     pub com_offset: f64,
-    /// [m] kg. Default 8.
+    /// \[m\] kg. Default 8.
     pub mass: f64,
-    /// [I] kg m², about the centre of mass. Default 0.12.
+    /// \[I\] kg m², about the centre of mass. Default 0.12.
     pub inertia: f64,
-    /// [I_w] kg m². Default 0.002.
+    /// \[I_w\] kg m². Default 0.002.
     pub wheel_inertia: f64,
     /// Footprint radius for collisions and planning, m. Default 0.22.
     pub radius: f64,
@@ -297,14 +298,14 @@ pub struct ZoneSpec {
     pub friction_black: Option<f64>,
     /// mask: μ where the mask is white.
     pub friction_white: Option<f64>,
-    /// Time window [s]; default: always.
+    /// Time window \[s\]; default: always.
     #[serde(default, deserialize_with = "exact::opt")]
     pub active: Option<[f64; 2]>,
     /// Optional slope.
     pub incline: Option<Incline>,
 }
 
-/// A slope: heading of the downhill direction and tilt angle [rad].
+/// A slope: heading of the downhill direction and tilt angle \[rad\].
 #[derive(Debug, Clone, Copy, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct Incline {
@@ -492,12 +493,12 @@ pub struct FilterParams {
     /// the filter consistent (NIS ≈ its χ² mean) while staying sensitive to slip. The
     /// paper-like 0.3 makes the filter blind to anything smaller than centimetres.
     pub wheel_speed_noise: f64,
-    /// σ of the camera likelihood: x, y [m], θ [rad], *added* to the covariance
+    /// σ of the camera likelihood: x, y \[m\], θ \[rad\], *added* to the covariance
     /// perception reports for each frame. Default [0.0005, 0.0005, 0.002] (slack on top
     /// of perception's own ~0.3 mm / 3 mrad at 0.025 m/px).
     #[serde(deserialize_with = "exact::array")]
     pub camera_sigma: [f64; 3],
-    /// σ of the prior p(x₀) around the start pose: x, y [m], θ [rad]. Default
+    /// σ of the prior p(x₀) around the start pose: x, y \[m\], θ \[rad\]. Default
     /// [0.002, 0.002, 0.005]: the simulator places the robot exactly at `task.start`. A prior
     /// much wider than the camera likelihood leaves few particles near the truth, and
     /// with small process noise the cloud then needs many steps to converge.
@@ -660,10 +661,10 @@ pub struct Expect {
 pub struct SweepParams {
     /// Fault kinds drawn uniformly per faulty run. Default ["slip"].
     pub kinds: Vec<FaultKind>,
-    /// Onset range [s]. Default [0.2·duration, 0.7·duration] (set from duration when absent).
+    /// Onset range \[s\]. Default [0.2·duration, 0.7·duration] (set from duration when absent).
     #[serde(deserialize_with = "exact::opt")]
     pub onset: Option<[f64; 2]>,
-    /// Fault duration range [s]. Default [1, 4].
+    /// Fault duration range \[s\]. Default [1, 4].
     #[serde(deserialize_with = "exact::array")]
     pub fault_duration: [f64; 2],
     /// Slip μ range. Default [0.0, 0.05].

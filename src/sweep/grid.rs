@@ -1,4 +1,4 @@
-//! `[sweep.grid]`: parameter grids (DESIGN.md, "Viewer logs and experiment grids").
+//! `[sweep.grid]`: parameter grids (`grid.csv` in docs/FORMATS.md).
 //!
 //! The grid maps dotted scenario keys to value lists; a sweep runs at every point of
 //! their cartesian product (keys in sorted order, the last varying fastest). A point

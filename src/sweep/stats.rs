@@ -14,7 +14,7 @@ use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::Path;
 
-/// A detection this long after the fault window still counts (DESIGN.md), s.
+/// A detection this long after the fault window still counts (later, the fault is missed), s.
 const GRACE_S: f64 = 2.0;
 
 /// One run of a sweep, reduced to what the statistics need.

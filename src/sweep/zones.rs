@@ -1,4 +1,4 @@
-//! Random slip zones for sweeps (`[sweep] zones`, DESIGN.md).
+//! Random slip zones for sweeps (`[sweep] zones`: each run draws its own, unknown to the planner).
 //!
 //! Each run draws its own circular zones from its own stream: how many, their
 //! radius and μ, and where — centred on the route the robot will plan (when

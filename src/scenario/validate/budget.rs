@@ -10,7 +10,7 @@
 //! the bytes it keeps (per step, per particle, per map cell, per roadmap
 //! node). Every number is computed in f64, so absurd inputs compare instead of
 //! overflowing. The limits are generous for real use (the shipped scenarios
-//! are 3–4 orders of magnitude below each) and are stated in the README.
+//! are 3–4 orders of magnitude below each) and are listed in docs/FORMATS.md.
 
 use crate::scenario::{FramesKind, Scenario};
 
