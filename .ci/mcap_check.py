@@ -3,6 +3,7 @@ use) and check it as Foxglove would see it: the channels docs/GUIDE.md lists wit
 schema names and encodings, every message valid against the JSON schema its channel
 carries, and log times that never go back. Usage: python3 mcap_check.py run.mcap"""
 
+import base64
 import json
 import sys
 
@@ -20,6 +21,8 @@ EXPECTED = {
     "/floor/zones": "foxglove.SceneUpdate",
     "/events": "foxglove.Log",
 }
+# The bytes each `foxglove.CompressedImage.format` starts with.
+IMAGE_MAGIC = {"jpeg": b"\xff\xd8\xff", "png": b"\x89PNG"}
 # Validating every camera frame (1 MB of base64 each) adds nothing but minutes.
 VALIDATE_AT_MOST = 40
 
@@ -57,6 +60,15 @@ def main(path):
             last_time[topic] = message.log_time
             if validated.get(topic, 0) >= VALIDATE_AT_MOST:
                 continue
+            if topic == "/camera/image":
+                img = json.loads(message.data)
+                magic = base64.b64decode(img["data"][:12])
+                want = IMAGE_MAGIC.get(img["format"])
+                if want is None or not magic.startswith(want):
+                    problems.append(
+                        f"{topic} message {counts[topic]}: format {img['format']!r} "
+                        f"but the data starts with {magic[:4].hex()}"
+                    )
             validated[topic] = validated.get(topic, 0) + 1
             if schema.id not in validators:
                 doc = json.loads(schema.data)

@@ -267,11 +267,11 @@ fn fault_run_log_has_foxglove_channels_counts_and_events() {
     assert_eq!(r.count("/filter/particles"), steps);
     assert_eq!(d.mcap.unwrap().camera_frames as usize, frames);
 
-    // A frame is a PNG of the camera's size.
+    // A frame is a JPEG (`output.mcap_image` default) of the camera's size.
     let (_, img) = r.of("/camera/image")[0];
-    assert_eq!(img["format"], "png");
-    let png = image::load_from_memory_with_format(&b64(&img["data"]), image::ImageFormat::Png)
-        .expect("a PNG");
+    assert_eq!(img["format"], "jpeg");
+    let png = image::load_from_memory_with_format(&b64(&img["data"]), image::ImageFormat::Jpeg)
+        .expect("a JPEG");
     let model = slipwatch::camera::Camera::try_new(&s, &w).unwrap();
     assert_eq!(
         (png.width(), png.height()),
@@ -513,4 +513,59 @@ fn output_mcap_key_is_off_by_default_and_round_trips() {
     let text = toml::to_string(&ls.scenario).unwrap();
     let back: Scenario = toml::from_str(&text).unwrap();
     assert!(back.output.mcap);
+}
+
+/// The default run's log, every frame in it, stays small: JPEG frames in zstd chunks
+/// (a PNG log of the same run is over 200 MB). `mcap_image = "png"` still gives PNGs.
+#[test]
+fn default_run_log_is_small_and_png_stays_on_request() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("default");
+    let o = slipwatch(&[
+        "run",
+        "-o",
+        out.to_str().unwrap(),
+        "--frames",
+        "none",
+        "--log",
+        "mcap",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let bytes = std::fs::read(out.join("run.mcap")).unwrap();
+    assert!(bytes.len() <= 30_000_000, "{} bytes", bytes.len());
+    let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+    assert!(!summary.chunk_indexes.is_empty());
+    assert!(
+        summary
+            .chunk_indexes
+            .iter()
+            .all(|c| c.compression == "zstd")
+    );
+    let r = read(&out.join("run.mcap"));
+    let frames = r.of("/camera/image");
+    let steps: u64 =
+        serde_json::from_slice::<Value>(&std::fs::read(out.join("summary.json")).unwrap()).unwrap()
+            ["steps"]
+            .as_u64()
+            .unwrap();
+    assert_eq!(frames.len() as u64, steps, "every frame is in the log");
+    assert!(frames.iter().all(|(_, f)| f["format"] == "jpeg"));
+
+    let png = short_scenario(
+        dir.path(),
+        "png.toml",
+        "[output]\nmcap = true\nframes = \"none\"\nmcap_image = \"png\"\n",
+    );
+    let out = dir.path().join("png");
+    let o = slipwatch(&["run", png.to_str().unwrap(), "-o", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let log = read(&out.join("run.mcap"));
+    let (_, img) = log.of("/camera/image")[0];
+    assert_eq!(img["format"], "png");
+    image::load_from_memory_with_format(&b64(&img["data"]), image::ImageFormat::Png).unwrap();
+
+    let bad = short_scenario(dir.path(), "bad.toml", "[output]\nmcap_jpeg_quality = 0\n");
+    let o = slipwatch(&["check", bad.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("key `output.mcap_jpeg_quality`"));
 }

@@ -142,7 +142,7 @@ pub fn run_command(scenario: Option<&Path>, o: &RunOverrides) -> u8 {
     }
     if let Some(m) = &data.mcap {
         println!(
-            "  mcap     {} ({} messages, {:.1} MB; {} frames PNG-encoded in {:.2} s)",
+            "  mcap     {} ({} messages, {:.1} MB; {} frames encoded in {:.2} s of encoder time)",
             dir.join(crate::viewer::FILE_NAME).display(),
             m.messages,
             m.bytes as f64 / 1e6,

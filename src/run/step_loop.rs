@@ -480,6 +480,12 @@ impl<'w> ViewerLog<'w> {
             path: &plan.path,
             camera: stages.cam.model(),
             every: s.output.every.max(1),
+            image: match s.output.mcap_image {
+                crate::scenario::McapImage::Png => viewer::FrameCodec::Png,
+                crate::scenario::McapImage::Jpeg => viewer::FrameCodec::Jpeg {
+                    quality: s.output.mcap_jpeg_quality,
+                },
+            },
         };
         Ok(ViewerLog {
             log: viewer::McapLog::create(path, &scene).map_err(|e| e.to_string())?,

@@ -636,6 +636,20 @@ pub struct OutputParams {
     pub every: usize,
     /// Also write `run.mcap` for Foxglove (as `run --log mcap`). Default false.
     pub mcap: bool,
+    /// How `run.mcap` stores camera frames: jpeg | png. Default jpeg (a tenth of the
+    /// size of a noisy frame's PNG; the filter always sees the raw frame).
+    pub mcap_image: McapImage,
+    /// JPEG quality of `run.mcap` frames, 1–100. Default 80.
+    pub mcap_jpeg_quality: u8,
+}
+
+/// `output.mcap_image`: the encoding of camera frames in `run.mcap`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum McapImage {
+    #[default]
+    Jpeg,
+    Png,
 }
 impl Default for OutputParams {
     fn default() -> Self {
@@ -643,6 +657,8 @@ impl Default for OutputParams {
             frames: FramesKind::Camera,
             every: 1,
             mcap: false,
+            mcap_image: McapImage::Jpeg,
+            mcap_jpeg_quality: 80,
         }
     }
 }

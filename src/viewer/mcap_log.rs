@@ -71,6 +71,49 @@ pub struct Scene<'a> {
     pub camera: &'a CameraModel,
     /// Log camera frames and particles every n-th step (`output.every`).
     pub every: usize,
+    /// How frames are stored (`output.mcap_image`).
+    pub image: FrameCodec,
+}
+
+/// The encoding of `/camera/image` frames.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FrameCodec {
+    Png,
+    Jpeg { quality: u8 },
+}
+
+impl FrameCodec {
+    /// `foxglove.CompressedImage.format`.
+    fn format(self) -> &'static str {
+        match self {
+            FrameCodec::Png => "png",
+            FrameCodec::Jpeg { .. } => "jpeg",
+        }
+    }
+
+    fn encode(self, img: &RgbImage, out: &mut Vec<u8>) -> image::ImageResult<()> {
+        match self {
+            FrameCodec::Png => encode_png(img, out),
+            FrameCodec::Jpeg { quality } => {
+                out.clear();
+                let mut enc = jpeg_encoder::Encoder::new(&mut *out, quality.clamp(1, 100));
+                // 4:2:0, as cameras and browsers do: half the bytes of 4:4:4.
+                enc.set_sampling_factor(jpeg_encoder::SamplingFactor::R_4_2_0);
+                let (w, h) = (img.width(), img.height());
+                let too_big = |_| {
+                    image::ImageError::Limits(image::error::LimitError::from_kind(
+                        image::error::LimitErrorKind::DimensionError,
+                    ))
+                };
+                let (w, h) = (
+                    u16::try_from(w).map_err(too_big)?,
+                    u16::try_from(h).map_err(too_big)?,
+                );
+                enc.encode(img.as_raw(), w, h, jpeg_encoder::ColorType::Rgb)
+                    .map_err(|e| image::ImageError::IoError(std::io::Error::other(e.to_string())))
+            }
+        }
+    }
 }
 
 /// One control step, as the step loop hands it over.
@@ -198,7 +241,11 @@ impl McapLog {
         };
         let file = File::create(&tmp).map_err(|e| err(&e))?;
         let opened = (|| -> mcap::McapResult<(McapWriter, [u16; TOPICS.len()])> {
-            let mut w = mcap::WriteOptions::new().create(BufWriter::new(file))?;
+            // One compression thread: the same bytes on every machine and run.
+            let mut w = mcap::WriteOptions::new()
+                .compression(Some(mcap::Compression::Zstd))
+                .compression_threads(0)
+                .create(BufWriter::new(file))?;
             let defs = [
                 schemas::compressed_image(),
                 schemas::image_annotations(),
@@ -246,10 +293,11 @@ impl McapLog {
             let mut encoders = Vec::with_capacity(ENCODERS);
             for k in 0..ENCODERS {
                 let rx = png_rx.clone();
+                let codec = scene.image;
                 encoders.push(
                     std::thread::Builder::new()
                         .name(format!("mcap-png-{k}"))
-                        .spawn(move || encode_loop(&rx))?,
+                        .spawn(move || encode_loop(&rx, codec))?,
                 );
             }
             let handle = std::thread::Builder::new()
@@ -464,8 +512,8 @@ impl Drop for McapLog {
     }
 }
 
-/// An encoder thread: frame → PNG → `/camera/image` JSON, sent back to the writer.
-fn encode_loop(rx: &std::sync::Mutex<Receiver<PngJob>>) {
+/// An encoder thread: frame → PNG or JPEG → `/camera/image` JSON, sent back to the writer.
+fn encode_loop(rx: &std::sync::Mutex<Receiver<PngJob>>, codec: FrameCodec) {
     let mut png = Vec::new();
     loop {
         let job = match rx.lock() {
@@ -476,14 +524,15 @@ fn encode_loop(rx: &std::sync::Mutex<Receiver<PngJob>>) {
             return;
         };
         let start = Instant::now();
-        let encoded = encode_png(&frame, &mut png)
-            .map_err(|e| format!("PNG frame: {e}"))
+        let encoded = codec
+            .encode(&frame, &mut png)
+            .map_err(|e| format!("{} frame: {e}", codec.format()))
             .and_then(|()| {
                 let img = msg::CompressedImage {
                     timestamp: Time::from_ns(ns),
                     frame_id: CAMERA_FRAME,
                     data: msg::b64(&png),
-                    format: "png",
+                    format: codec.format(),
                 };
                 serde_json::to_vec(&img).map_err(|e| e.to_string())
             })
@@ -562,6 +611,7 @@ mod tests {
                 path: &[[1.0, 1.0], [2.0, 2.0]],
                 camera: cam.model(),
                 every: 2,
+                image: FrameCodec::Png,
             },
         )
         .unwrap();

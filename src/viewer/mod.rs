@@ -30,7 +30,9 @@ pub mod msg;
 pub mod scene;
 pub mod schemas;
 
-pub use mcap_log::{Event, Level, LogError, LogStats, McapLog, Scene, StepView, TOPICS};
+pub use mcap_log::{
+    Event, FrameCodec, Level, LogError, LogStats, McapLog, Scene, StepView, TOPICS,
+};
 
 /// The file name of the log in a run's output folder.
 pub const FILE_NAME: &str = "run.mcap";

@@ -501,6 +501,12 @@ impl Checker<'_> {
         if s.output.every == 0 {
             self.fail("output.every", "must be ≥ 1 (write every n-th frame)");
         }
+        if !(1..=100).contains(&s.output.mcap_jpeg_quality) {
+            self.fail(
+                "output.mcap_jpeg_quality",
+                format!("must be 1 to 100, got {}", s.output.mcap_jpeg_quality),
+            );
+        }
 
         let sw = &s.sweep;
         if let Some(o) = sw.onset {
