@@ -101,9 +101,13 @@ enum Command {
         /// Parallel runs (default: one per core; at most 4 per core, 256).
         #[arg(long, value_parser = jobs_arg)]
         jobs: Option<usize>,
-        /// Run only shard I of N (1-based), e.g. 2/4.
+        /// Run only shard I of N (1-based), e.g. 2/4; `auto` takes it from a Slurm job
+        /// array or a Kubernetes Indexed Job.
         #[arg(long)]
-        shard: Option<slipwatch::sweep::Shard>,
+        shard: Option<ShardArg>,
+        /// Shards in all, for `--shard auto` under Kubernetes (its Job's completions).
+        #[arg(long)]
+        shards: Option<usize>,
         /// Output folder (default out/<name>-sweep/).
         #[arg(short, long)]
         out: Option<PathBuf>,
@@ -111,6 +115,24 @@ enum Command {
         #[arg(long)]
         resume: bool,
     },
+}
+
+/// `--shard I/N` or `--shard auto`.
+#[derive(Clone)]
+enum ShardArg {
+    Given(slipwatch::sweep::Shard),
+    Auto,
+}
+
+impl std::str::FromStr for ShardArg {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        if s == "auto" {
+            Ok(ShardArg::Auto)
+        } else {
+            s.parse().map(ShardArg::Given)
+        }
+    }
 }
 
 /// Most runs of one sweep.
@@ -163,6 +185,7 @@ fn main() -> ExitCode {
             runs,
             jobs,
             shard,
+            shards,
             out,
             resume,
         } => sweep(SweepArgs {
@@ -170,6 +193,7 @@ fn main() -> ExitCode {
             runs,
             jobs,
             shard,
+            shards,
             out,
             resume,
         }),
@@ -208,7 +232,8 @@ struct SweepArgs {
     args: Vec<PathBuf>,
     runs: Option<u32>,
     jobs: Option<usize>,
-    shard: Option<slipwatch::sweep::Shard>,
+    shard: Option<ShardArg>,
+    shards: Option<usize>,
     out: Option<PathBuf>,
     resume: bool,
 }
@@ -227,6 +252,7 @@ fn sweep(a: SweepArgs) -> u8 {
             ("--runs", a.runs.is_some()),
             ("--jobs", a.jobs.is_some()),
             ("--shard", a.shard.is_some()),
+            ("--shards", a.shards.is_some()),
             ("--resume", a.resume),
         ]
         .into_iter()
@@ -247,12 +273,37 @@ fn sweep(a: SweepArgs) -> u8 {
     }
     // clap has checked --runs (1 to MAX_RUNS) and --jobs (at least 1, capped).
     let runs = a.runs.unwrap_or(100) as usize;
+    let shard = match a.shard {
+        None if a.shards.is_some() => {
+            eprintln!("error: --shards N goes with --shard auto");
+            return 2;
+        }
+        None => None,
+        Some(ShardArg::Given(s)) if a.shards.is_none() => Some(s),
+        Some(ShardArg::Given(_)) => {
+            eprintln!("error: --shards N goes with --shard auto, not with --shard I/N");
+            return 2;
+        }
+        Some(ShardArg::Auto) => match slipwatch::sweep::shard_env::from_env(a.shards) {
+            Ok(auto) => {
+                eprintln!(
+                    "shard {}/{} from {}",
+                    auto.shard.index, auto.shard.count, auto.source
+                );
+                Some(auto.shard)
+            }
+            Err(e) => {
+                eprintln!("error: {e}");
+                return 2;
+            }
+        },
+    };
     slipwatch::sweep::sweep_command(
         &a.args[0],
         slipwatch::sweep::SweepOptions {
             runs,
             jobs: a.jobs,
-            shard: a.shard,
+            shard,
             out: a.out,
             progress: true,
             resume: a.resume,

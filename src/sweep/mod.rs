@@ -6,6 +6,7 @@ pub mod grid;
 pub mod grid_plot;
 pub mod monte_carlo;
 pub mod regress;
+pub mod shard_env;
 pub mod stats;
 pub mod zones;
 
