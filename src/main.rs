@@ -35,6 +35,13 @@ impl From<Frames> for FramesKind {
     }
 }
 
+/// `slipwatch schema scenario|zones`.
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum SchemaFile {
+    Scenario,
+    Zones,
+}
+
 /// Extra run logs.
 #[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 enum Log {
@@ -81,6 +88,11 @@ enum Command {
         /// Scenarios run at once (default: one per core; at most 4 per core, 256).
         #[arg(long, value_parser = jobs_arg)]
         jobs: Option<usize>,
+    },
+    /// Print the JSON Schema of scenario or slip-zone files (for editors).
+    Schema {
+        #[arg(value_enum)]
+        file: SchemaFile,
     },
     /// Write a minimal, commented scenario folder NAME/ to start from.
     New {
@@ -174,6 +186,17 @@ fn main() -> ExitCode {
                 mcap: log.contains(&Log::Mcap),
             },
         ),
+        Command::Schema { file } => {
+            use slipwatch::scenario::schema::{SchemaFor, json_schema};
+            let which = match file {
+                SchemaFile::Scenario => SchemaFor::Scenario,
+                SchemaFile::Zones => SchemaFor::Zones,
+            };
+            use std::io::Write;
+            // A closed pipe (`| head`) ends quietly.
+            let _ = std::io::stdout().write_all(json_schema(which).as_bytes());
+            0
+        }
         Command::New { name, map } => new_scenario(&name, map.as_deref()),
         Command::Check { scenarios } => slipwatch::scenario::validate::check_command(&scenarios),
         Command::Plan { scenario, out } => slipwatch::plan::plan_command(&scenario, out.as_deref()),

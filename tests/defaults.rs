@@ -249,3 +249,25 @@ fn check_warns_when_the_duration_cannot_reach_the_goal() {
     let o = slipwatch(work.path(), &["check", "room/scenario.toml"]);
     assert!(!String::from_utf8_lossy(&o.stderr).contains("warning"));
 }
+
+/// `assets/*.schema.json` are what `slipwatch schema` prints (regenerate with
+/// `slipwatch schema scenario > assets/scenario.schema.json`, and `zones`).
+#[test]
+fn committed_json_schemas_are_the_generated_ones() {
+    for (which, file) in [
+        ("scenario", "assets/scenario.schema.json"),
+        ("zones", "assets/zones.schema.json"),
+    ] {
+        let printed = ok(&slipwatch(&root(), &["schema", which]), "schema");
+        let committed = std::fs::read_to_string(root().join(file)).unwrap();
+        assert!(
+            printed == committed,
+            "{file} is stale: regenerate it with `slipwatch schema {which} > {file}`"
+        );
+        let doc: serde_json::Value = serde_json::from_str(&printed).unwrap();
+        assert_eq!(
+            doc["additionalProperties"], false,
+            "unknown keys are refused"
+        );
+    }
+}

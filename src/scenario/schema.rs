@@ -5,6 +5,7 @@
 //! rejects unknown keys (`deny_unknown_fields`) so a typo is an error that
 //! names the key instead of a silently ignored setting.
 
+use schemars::JsonSchema;
 use serde::de::{self, Deserializer, Visitor};
 use serde::{Deserialize, Serialize};
 use std::fmt;
@@ -12,7 +13,7 @@ use std::path::PathBuf;
 
 /// A whole scenario (`scenario.toml`). Only `name`, `[map]` and
 /// `task.start` / `task.goal` are required.
-#[derive(Debug, Clone, Deserialize, Serialize)]
+#[derive(Debug, Clone, Deserialize, Serialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Scenario {
     /// Output folder name: `out/<name>/`.
@@ -68,7 +69,7 @@ fn d_physics_hz() -> u32 {
 
 /// `[map]`: either `yaml` (a ROS map_server YAML) or the inline form
 /// (`image` + `resolution` + `origin`, optional thresholds).
-#[derive(Debug, Clone, Deserialize, Serialize)]
+#[derive(Debug, Clone, Deserialize, Serialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct MapSpec {
     /// map_server YAML, relative to the scenario file.
@@ -93,7 +94,7 @@ pub struct MapSpec {
     pub unknown: UnknownAs,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, Default, JsonSchema)]
 #[serde(rename_all = "lowercase")]
 pub enum MapMode {
     #[default]
@@ -102,7 +103,7 @@ pub enum MapMode {
     Raw,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, Default, JsonSchema)]
 #[serde(rename_all = "lowercase")]
 pub enum UnknownAs {
     #[default]
@@ -111,7 +112,7 @@ pub enum UnknownAs {
 }
 
 /// `[robot]`, paper symbols in brackets.
-#[derive(Debug, Clone, Deserialize, Serialize)]
+#[derive(Debug, Clone, Deserialize, Serialize, JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct RobotParams {
     /// \[R\] m. Default 0.05.
@@ -157,7 +158,7 @@ impl Default for RobotParams {
 }
 
 /// `[task]`.
-#[derive(Debug, Clone, Deserialize, Serialize)]
+#[derive(Debug, Clone, Deserialize, Serialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Task {
     /// x, y, θ.
@@ -186,7 +187,7 @@ fn d_goal_tol() -> f64 {
     0.15
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, Default, JsonSchema)]
 #[serde(rename_all = "kebab-case")]
 pub enum PlannerKind {
     #[default]
@@ -195,7 +196,7 @@ pub enum PlannerKind {
 }
 
 /// `[planner]`.
-#[derive(Debug, Clone, Deserialize, Serialize)]
+#[derive(Debug, Clone, Deserialize, Serialize, JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct PlannerParams {
     /// prm | prm-star. Default prm.
@@ -232,7 +233,7 @@ impl Default for PlannerParams {
 }
 
 /// `[floor]`.
-#[derive(Debug, Clone, Deserialize, Serialize)]
+#[derive(Debug, Clone, Deserialize, Serialize, JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct FloorSpec {
     /// Nominal μ. Default 0.8.
@@ -253,14 +254,14 @@ impl Default for FloorSpec {
 }
 
 /// A slip-zone file: `[[zone]]` tables.
-#[derive(Debug, Clone, Deserialize, Serialize, Default)]
+#[derive(Debug, Clone, Deserialize, Serialize, Default, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ZoneFile {
     #[serde(default)]
     pub zone: Vec<ZoneSpec>,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, JsonSchema)]
 #[serde(rename_all = "lowercase")]
 pub enum ZoneShape {
     Polygon,
@@ -271,7 +272,7 @@ pub enum ZoneShape {
 
 /// One slip zone. Which geometry keys apply depends on `shape`;
 /// validation rejects keys of another shape.
-#[derive(Debug, Clone, Deserialize, Serialize)]
+#[derive(Debug, Clone, Deserialize, Serialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ZoneSpec {
     pub name: Option<String>,
@@ -306,14 +307,14 @@ pub struct ZoneSpec {
 }
 
 /// A slope: heading of the downhill direction and tilt angle \[rad\].
-#[derive(Debug, Clone, Copy, Deserialize, Serialize)]
+#[derive(Debug, Clone, Copy, Deserialize, Serialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Incline {
     pub direction: f64,
     pub angle: f64,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, JsonSchema)]
 #[serde(rename_all = "lowercase")]
 pub enum FaultKind {
     Slip,
@@ -334,7 +335,7 @@ impl FaultKind {
     }
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, Default, JsonSchema)]
 #[serde(rename_all = "lowercase")]
 pub enum WheelSel {
     Left,
@@ -373,6 +374,18 @@ fn ser_random<S: serde::Serializer>(s: S) -> Result<S::Ok, S::Error> {
     s.serialize_str("random")
 }
 
+impl JsonSchema for TimeSpec {
+    fn schema_name() -> std::borrow::Cow<'static, str> {
+        "TimeSpec".into()
+    }
+    fn json_schema(_: &mut schemars::SchemaGenerator) -> schemars::Schema {
+        schemars::json_schema!({
+            "description": "Seconds, or \"random\" (drawn from the seed).",
+            "anyOf": [{ "type": "number" }, { "const": "random" }]
+        })
+    }
+}
+
 impl<'de> Deserialize<'de> for TimeSpec {
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
         struct V;
@@ -403,7 +416,7 @@ impl<'de> Deserialize<'de> for TimeSpec {
 }
 
 /// `[[fault]]`. Parameters of other kinds are rejected by validation.
-#[derive(Debug, Clone, Deserialize, Serialize)]
+#[derive(Debug, Clone, Deserialize, Serialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct FaultSpec {
     pub kind: FaultKind,
@@ -439,7 +452,7 @@ pub struct FaultSpec {
 pub const DEFAULT_PUSH_FORCE: f64 = 80.0;
 
 /// `[camera]`.
-#[derive(Debug, Clone, Deserialize, Serialize)]
+#[derive(Debug, Clone, Deserialize, Serialize, JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct CameraParams {
     /// Default 0.025.
@@ -469,7 +482,7 @@ impl Default for CameraParams {
     }
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, Default, JsonSchema)]
 #[serde(rename_all = "lowercase")]
 pub enum FilterInput {
     #[default]
@@ -478,7 +491,7 @@ pub enum FilterInput {
 }
 
 /// `[filter]`.
-#[derive(Debug, Clone, Deserialize, Serialize)]
+#[derive(Debug, Clone, Deserialize, Serialize, JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct FilterParams {
     /// N. Default 1000.
@@ -518,7 +531,7 @@ impl Default for FilterParams {
     }
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, Default, JsonSchema)]
 #[serde(rename_all = "lowercase")]
 pub enum DetectorKind {
     /// The paper: |estimate − camera pose| > threshold (2 m in the paper).
@@ -541,7 +554,7 @@ impl DetectorKind {
 }
 
 /// What the robot does once a fault is declared (`detector.on_fault`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, JsonSchema)]
 #[serde(rename_all = "lowercase")]
 pub enum OnFault {
     /// Stop for good (the paper).
@@ -566,7 +579,7 @@ impl OnFault {
 /// A key whose meaning depends on the kind (`threshold`, `window`, `drift`,
 /// `false_alarm`) is refused unless `kind` is written beside it, so a bound meant for
 /// one detector never silently becomes another's.
-#[derive(Debug, Clone, Deserialize, Serialize)]
+#[derive(Debug, Clone, Deserialize, Serialize, JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct DetectorParams {
     /// cusum | nis | threshold. Default cusum (drift 6, h 30); the paper's detector is
@@ -615,7 +628,7 @@ impl Default for DetectorParams {
     }
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, Default, JsonSchema)]
 #[serde(rename_all = "lowercase")]
 pub enum FramesKind {
     None,
@@ -626,7 +639,7 @@ pub enum FramesKind {
 }
 
 /// `[output]`.
-#[derive(Debug, Clone, Deserialize, Serialize)]
+#[derive(Debug, Clone, Deserialize, Serialize, JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct OutputParams {
     /// none | camera | view | both. Default camera.
@@ -644,7 +657,7 @@ pub struct OutputParams {
 }
 
 /// `output.mcap_image`: the encoding of camera frames in `run.mcap`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, Default, JsonSchema)]
 #[serde(rename_all = "lowercase")]
 pub enum McapImage {
     #[default]
@@ -664,7 +677,7 @@ impl Default for OutputParams {
 }
 
 /// `[expect]`, checked by `slipwatch test`; all keys optional.
-#[derive(Debug, Clone, Deserialize, Serialize, Default)]
+#[derive(Debug, Clone, Deserialize, Serialize, Default, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Expect {
     pub detected: Option<bool>,
@@ -678,7 +691,7 @@ pub struct Expect {
 }
 
 /// `[sweep]`: ranges drawn per run by `slipwatch sweep` and for `"random"` times.
-#[derive(Debug, Clone, Deserialize, Serialize)]
+#[derive(Debug, Clone, Deserialize, Serialize, JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct SweepParams {
     /// Fault kinds drawn uniformly per faulty run. Default ["slip"].
@@ -696,6 +709,7 @@ pub struct SweepParams {
     pub fault_free_fraction: f64,
     /// `[sweep.grid]`: dotted scenario key → values; the sweep runs `--runs` runs at
     /// every point of the cartesian product (see `sweep::grid`). Default none.
+    #[schemars(with = "std::collections::BTreeMap<String, Vec<serde_json::Value>>")]
     pub grid: std::collections::BTreeMap<String, Vec<toml::Value>>,
     /// Random slip zones each run draws, unknown to the planner. Default: none.
     pub zones: Option<ZoneDraw>,
@@ -715,7 +729,7 @@ impl Default for SweepParams {
 }
 
 /// `[sweep] zones = { … }`: each run of a sweep draws its own circular slip zones.
-#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq, JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct ZoneDraw {
     /// How many zones, drawn uniformly from [low, high]. Default [1, 2].
@@ -778,4 +792,24 @@ mod exact {
             .map(|pts| pts.into_iter().map(fixed).collect())
             .transpose()
     }
+}
+
+/// Which file a JSON Schema describes (`slipwatch schema scenario|zones`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SchemaFor {
+    Scenario,
+    Zones,
+}
+
+/// The JSON Schema of scenario or slip-zone files, pretty-printed: editors that validate
+/// TOML against a JSON Schema (taplo, Even Better TOML) complete and check keys with it.
+/// `assets/scenario.schema.json` and `assets/zones.schema.json` are these texts.
+pub fn json_schema(which: SchemaFor) -> String {
+    let schema = match which {
+        SchemaFor::Scenario => schemars::schema_for!(Scenario),
+        SchemaFor::Zones => schemars::schema_for!(ZoneFile),
+    };
+    let mut text = serde_json::to_string_pretty(&schema).expect("a schema serialises");
+    text.push('\n');
+    text
 }
