@@ -7,13 +7,17 @@
 //! | `threshold` | \|estimate − camera pose\| (m), the paper §IV-B | 2.0 m | [`threshold`] |
 //! | `nis` | Σ NIS over `window` steps (default 1) | χ²(3·window) upper quantile at `false_alarm` (default 1e-6) ≈ 30.66 | [`nis`] |
 //! | `cusum` | Page's CUSUM g of NIS − `drift` (default 6) | h = 30 | [`cusum`] |
+//! | `external` | whatever the user's program answers | its own | [`external`] |
 //!
 //! `threshold` (when given) overrides the default bound of every kind. Each
-//! module documents how to calibrate its parameters.
+//! module documents how to calibrate its parameters. Every detector, built in or a user's,
+//! implements [`plugin::FaultDetector`].
 //!
 //! Beside the camera statistic runs the [`wheel_loop`] test (a CUSUM on the diagnosis bank's
 //! nominal wheel-loop residual, fed through [`Detector::update_with_loop`]); either raises the
-//! alarm. It sees what the camera cannot: a weak motor under an encoder-driven filter.
+//! alarm. It sees what the camera cannot: a weak motor under an encoder-driven filter. It is
+//! part of the built-in detectors only: an external detector is the whole detector, and
+//! gets the residual in its step request to run such a test itself.
 //!
 //! Common rules:
 //! - **Warm-up**: no alarm during the first `warmup_steps` (default 20: the filter
@@ -23,20 +27,21 @@
 //! - **Missing data**: a step without a measurement (or without an NIS) holds
 //!   the detector's state and score — missing data never raises an alarm.
 //! - **Latching**: once raised, the alarm stays raised; `first_alarm` marks the
-//!   step it was raised, and a [`FaultClass`] guess ([`classify()`]) is made then.
+//!   step it was raised.
 //! - Out-of-range parameters (non-finite or ≤ 0 threshold, window 0,
 //!   `false_alarm` outside (0, 1), negative drift) fall back to the defaults;
 //!   [`check`] reports them as errors naming the key, for scenario validation.
 
 pub mod chi2;
-pub mod classify;
 pub mod cusum;
+pub mod external;
 pub mod nis;
+pub mod plugin;
 pub mod threshold;
 pub mod wheel_loop;
 
 pub use crate::scenario::DetectorKind;
-pub use classify::{FaultClass, Wheel, classify};
+pub use plugin::{FaultDetector, Output, StepInput, UserDiagnosis};
 
 use crate::filter::{FilterStep, Observation};
 use crate::scenario::DetectorParams;
@@ -53,8 +58,6 @@ pub struct DetectorStep {
     pub alarm: bool,
     /// True only on the step the alarm was first raised.
     pub first_alarm: bool,
-    /// The fault-class guess, from the first alarm on.
-    pub class: Option<FaultClass>,
     /// No measurement this step: the state and score were held.
     pub held: bool,
     /// Still inside the warm-up (alarms suppressed).
@@ -76,6 +79,7 @@ enum Stat {
 #[derive(Clone, Debug)]
 pub struct Detector {
     kind: DetectorKind,
+    params: DetectorParams,
     threshold: f64,
     /// `threshold` came from the parameters rather than a default.
     threshold_given: bool,
@@ -87,7 +91,6 @@ pub struct Detector {
     stat: Stat,
     steps: usize,
     alarm: bool,
-    class: Option<FaultClass>,
     score: f64,
     wheel_loop: wheel_loop::LoopCusum,
 }
@@ -144,7 +147,9 @@ impl Detector {
                 pos_or(p.threshold, f64::NAN),
                 Stat::Nis(nis::NisWindow::new(window)),
             ),
-            DetectorKind::Cusum => (
+            // An external detector is its own process (`external::External`); built as
+            // a CUSUM here only so every kind has a statistic.
+            DetectorKind::Cusum | DetectorKind::External => (
                 pos_or(p.threshold, cusum::DEFAULT_H),
                 Stat::Cusum(cusum::Cusum::new(drift)),
             ),
@@ -158,6 +163,7 @@ impl Detector {
         };
         Self {
             kind: p.kind,
+            params: p.clone(),
             threshold,
             threshold_given,
             halt: p.halt,
@@ -168,7 +174,6 @@ impl Detector {
             stat,
             steps: 0,
             alarm: false,
-            class: None,
             score: 0.0,
             wheel_loop: wheel_loop::LoopCusum::default(),
         }
@@ -211,13 +216,11 @@ impl Detector {
         if !warmup && !self.alarm && (camera || by_loop) {
             self.alarm = true;
             first_alarm = true;
-            self.class = classify(fs);
         }
         DetectorStep {
             score: self.score,
             alarm: self.alarm,
             first_alarm,
-            class: self.class,
             held,
             warmup,
             loop_score,
@@ -264,10 +267,36 @@ impl Detector {
                 nis::DOF * self.window,
                 self.false_alarm
             ),
-            DetectorKind::Cusum => format!(
+            DetectorKind::Cusum | DetectorKind::External => format!(
                 "cusum: g = max(0, g + NIS - {}) > h = {}; {tail}",
                 self.drift, self.threshold
             ),
         }
+    }
+}
+
+impl FaultDetector for Detector {
+    fn describe(&self) -> String {
+        Detector::describe(self)
+    }
+
+    fn threshold(&self) -> f64 {
+        self.threshold
+    }
+
+    fn step(&mut self, x: &StepInput) -> Result<Output, String> {
+        let ds = self.update_with_loop(x.filter, x.measurement, x.loop_nis);
+        Ok(Output {
+            score: ds.score,
+            alarm: ds.alarm,
+            diagnosis: None,
+        })
+    }
+
+    fn rearm(&mut self, warmup_steps: usize) -> Result<(), String> {
+        let mut p = self.params.clone();
+        p.warmup_steps = Some(warmup_steps);
+        *self = Detector::new(&p);
+        Ok(())
     }
 }

@@ -111,6 +111,10 @@ impl DiagKind {
     pub fn exogenous(self) -> bool {
         matches!(self, DiagKind::Slip | DiagKind::External)
     }
+    /// As `summary.json` states it: `None` for `unknown`, which is neither.
+    pub fn exogenous_or_unknown(self) -> Option<bool> {
+        (self != DiagKind::Unknown).then(|| self.exogenous())
+    }
 }
 
 /// Which wheel(s).
@@ -137,8 +141,9 @@ impl WheelSide {
 pub struct Diagnosis {
     pub kind: DiagKind,
     pub wheel: Option<WheelSide>,
-    /// Environment (slip, external) rather than the robot's hardware.
-    pub exogenous: bool,
+    /// Environment (slip, external) rather than the robot's hardware; `None` (null) for
+    /// `unknown`, which is neither.
+    pub exogenous: Option<bool>,
     /// Posterior of the diagnosed hypothesis given that there is a fault.
     pub confidence: f64,
     /// Posterior of every hypothesis (nominal included), keys as in the module table.
@@ -159,10 +164,10 @@ impl Diagnosis {
             "diagnosis: {}{}, {}, p = {:.2}",
             self.kind.as_str(),
             wheel,
-            if self.exogenous {
-                "exogenous (floor/environment)"
-            } else {
-                "endogenous (robot hardware)"
+            match self.exogenous {
+                Some(true) => "exogenous (floor/environment)",
+                Some(false) => "endogenous (robot hardware)",
+                None => "cause unknown",
             },
             self.confidence
         )
@@ -497,7 +502,7 @@ impl Diagnoser {
         Diagnosis {
             kind,
             wheel,
-            exogenous: kind.exogenous(),
+            exogenous: kind.exogenous_or_unknown(),
             confidence,
             posterior: post.into_iter().map(|(k, v)| (k.to_string(), v)).collect(),
         }

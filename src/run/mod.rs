@@ -18,7 +18,7 @@ pub mod supervisor;
 pub mod timing;
 pub mod trace;
 
-pub use step_loop::{LoopOptions, RunData, simulate, write_outputs};
+pub use step_loop::{LoopOptions, RunData, simulate, simulate_with, write_outputs};
 pub use summary::Summary;
 
 use crate::scenario::{FramesKind, LoadedScenario, validate};

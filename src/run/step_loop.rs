@@ -15,7 +15,7 @@ use super::supervisor::{Circle, StepReport, Supervisor, Verdict};
 use super::timing::{self, TruthStep};
 use super::trace::TraceRow;
 use crate::camera::{self, Camera, Measurement};
-use crate::detect::{Detector, DetectorStep};
+use crate::detect::{Detector, DetectorKind, FaultDetector, StepInput, external::External};
 use crate::diagnose::{DiagInput, DiagKind, Diagnoser, Diagnosis};
 use crate::filter::{FilterStep, Observation, ParticleFilter};
 use crate::model::{DiffDrive, Pose};
@@ -74,6 +74,16 @@ struct StepOutput {
     ds: DetectorStep,
 }
 
+/// The detector's answer of one step, with the loop's latch.
+#[derive(Debug, Clone, Copy)]
+struct DetectorStep {
+    score: f64,
+    /// From the first alarm on (until a re-arm).
+    alarm: bool,
+    /// Only on the step the alarm was first raised.
+    first_alarm: bool,
+}
+
 /// The stages of the loop and the state they carry from step to step.
 struct Stages<'a> {
     s: &'a Scenario,
@@ -83,14 +93,18 @@ struct Stages<'a> {
     cam_rng: rng::Stream,
     filter: ParticleFilter,
     filters_made: u64,
-    detector: Detector,
+    detector: Box<dyn FaultDetector + 'a>,
+    /// The detector's alarm, latched (cleared by a re-arm).
+    alarmed: bool,
+    /// The detector's own diagnosis, from the alarm on (its latest), when it gives one.
+    user_diagnosis: Option<Diagnosis>,
     diagnoser: Diagnoser,
     /// The diagnosis of the first detection, once settled.
     first_diagnosis: Option<Diagnosis>,
     supervisor: Supervisor<WorldPlanner<'a>>,
     estimate: Pose,
-    /// The first detection: (step, the detector's class label).
-    detection: Option<(usize, Option<String>)>,
+    /// The step of the first detection.
+    detection: Option<usize>,
     /// The step the robot stopped for good, if it did.
     stopped_at: Option<usize>,
     events: Vec<Event>,
@@ -106,15 +120,24 @@ impl<'a> Stages<'a> {
         world: &'a World,
         faults: &[ResolvedFault],
         planner: plan::Planner,
+        detector: Option<Box<dyn FaultDetector + 'a>>,
     ) -> Result<Self, String> {
         let path = planner.plan().path;
         let robot = DiffDrive::new(s.robot.wheel_radius, s.robot.half_axle);
         let start = Pose::new(s.task.start[0], s.task.start[1], s.task.start[2]);
+        let cam = Camera::try_new(s, world).map_err(|e| e.to_string())?;
+        let detector: Box<dyn FaultDetector + 'a> = match detector {
+            Some(d) => d,
+            None if s.detector.kind == DetectorKind::External => {
+                Box::new(External::start(s, cam.model())?)
+            }
+            None => Box::new(Detector::new(&s.detector)),
+        };
         Ok(Stages {
             s,
             robot,
             physics: Sim::new(s, world, faults),
-            cam: Camera::try_new(s, world).map_err(|e| e.to_string())?,
+            cam,
             cam_rng: rng::stream(s.seed, "camera"),
             filter: ParticleFilter::new(
                 &s.filter,
@@ -124,7 +147,9 @@ impl<'a> Stages<'a> {
                 rng::derive(s.seed, "filter"),
             ),
             filters_made: 1,
-            detector: Detector::new(&s.detector),
+            detector,
+            alarmed: false,
+            user_diagnosis: None,
             diagnoser: Diagnoser::new(s),
             first_diagnosis: None,
             supervisor: Supervisor::new(
@@ -147,7 +172,7 @@ impl<'a> Stages<'a> {
     }
 
     /// One control step `k` (1-based), stage by stage.
-    fn step(&mut self, k: usize) -> StepOutput {
+    fn step(&mut self, k: usize) -> Result<StepOutput, String> {
         let t_start = (k - 1) as f64 * self.s.dt;
         let cmd = self.supervisor.command(t_start, self.estimate);
         let st = self.physics.step(cmd);
@@ -167,22 +192,52 @@ impl<'a> Stages<'a> {
             commands: cmd,
             effort: st.effort,
         });
-        let ds = self.detector.update_with_loop(&fs, z.as_ref(), dg.loop_nis);
+        let wants_frame = self.detector.wants_frames();
+        let answer = self.detector.step(&StepInput {
+            step: k,
+            t: st.t,
+            encoders: st.encoders,
+            commands: cmd,
+            effort: st.effort,
+            measurement: z.as_ref(),
+            filter: &fs,
+            loop_nis: dg.loop_nis,
+            frame: frame.as_ref().filter(|_| wants_frame),
+        })?;
+        let first_alarm = answer.alarm && !self.alarmed;
+        self.alarmed |= answer.alarm;
+        if self.alarmed
+            && let Some(d) = answer.diagnosis
+        {
+            self.user_diagnosis = Some(d.to_diagnosis());
+        }
+        let ds = DetectorStep {
+            score: answer.score,
+            alarm: self.alarmed,
+            first_alarm,
+        };
         if ds.first_alarm {
             self.diagnoser.alarm();
             // The model is known to be wrong now: lean on the camera from the next step.
             self.filter.set_fault_declared(true);
         }
         self.estimate = fs.estimate;
-        self.supervise(k, &st, &fs, &ds, measurement.map(|m| m.pose));
-        StepOutput {
+        self.supervise(k, &st, &fs, &ds, measurement.map(|m| m.pose))?;
+        Ok(StepOutput {
             cmd,
             st,
             frame,
             measurement,
             fs,
             ds,
-        }
+        })
+    }
+
+    /// The diagnosis in force: the detector's own when it gave one, else the bank's.
+    fn diagnosis(&self) -> Diagnosis {
+        self.user_diagnosis
+            .clone()
+            .unwrap_or_else(|| self.diagnoser.current())
     }
 
     /// Camera and perception: the frame, and the pose read from its pixels.
@@ -195,17 +250,18 @@ impl<'a> Stages<'a> {
     }
 
     /// What the robot concludes about a fault, as the supervisor needs it: the
-    /// diagnosis (final once settled), from the first detection on.
+    /// diagnosis (final once settled; a detector's own diagnosis is final as given), from
+    /// the first detection on.
     fn verdict(&self) -> Option<Verdict> {
         self.detection.is_some().then(|| {
-            let d = self.diagnoser.current();
+            let d = self.diagnosis();
             // Only a diagnosed hardware fault stops the robot: an unclear one may still be
             // the floor, and planning around the place is then worth a try.
             let endogenous = matches!(d.kind, DiagKind::Actuator | DiagKind::Encoder);
             Verdict {
                 exogenous: !endogenous,
                 what: d.caption().trim_start_matches("diagnosis: ").to_string(),
-                settled: self.diagnoser.settled(),
+                settled: self.user_diagnosis.is_some() || self.diagnoser.settled(),
             }
         })
     }
@@ -218,12 +274,15 @@ impl<'a> Stages<'a> {
         fs: &FilterStep,
         ds: &DetectorStep,
         measured: Option<Pose>,
-    ) {
+    ) -> Result<(), String> {
         if ds.first_alarm && self.detection.is_none() {
-            self.detection = Some((k, ds.class.map(|c| c.to_string())));
+            self.detection = Some(k);
         }
-        if self.detection.is_some() && self.first_diagnosis.is_none() && self.diagnoser.settled() {
-            self.first_diagnosis = Some(self.diagnoser.current());
+        if self.detection.is_some()
+            && self.first_diagnosis.is_none()
+            && (self.user_diagnosis.is_some() || self.diagnoser.settled())
+        {
+            self.first_diagnosis = Some(self.diagnosis());
         }
         let verdict = self.verdict();
         let d = self.supervisor.update(&StepReport {
@@ -265,9 +324,9 @@ impl<'a> Stages<'a> {
             self.estimate = pose;
         }
         if d.rearm_detector {
-            let mut p = self.s.detector.clone();
-            p.warmup_steps = Some(REARM_WARMUP_STEPS);
-            self.detector = Detector::new(&p);
+            self.detector.rearm(REARM_WARMUP_STEPS)?;
+            self.alarmed = false;
+            self.user_diagnosis = None;
             self.diagnoser.reset();
         }
         if let Some(path) = d.new_path {
@@ -285,17 +344,17 @@ impl<'a> Stages<'a> {
                 detail: "goal reached".into(),
             });
         }
+        Ok(())
     }
 
     /// The caption lines of a view frame.
     fn caption(&self, out: &StepOutput) -> Vec<String> {
         let mode = self.supervisor.mode();
-        let status = match &self.detection {
-            Some((step, class)) => format!(
-                "FAULT DECLARED at {:.1} s by {}{}",
-                *step as f64 * self.s.dt,
+        let status = match self.detection {
+            Some(step) => format!(
+                "FAULT DECLARED at {:.1} s by {}",
+                step as f64 * self.s.dt,
                 self.s.detector.kind.as_str(),
-                class.as_deref().map_or(String::new(), |c| format!(": {c}"))
             ),
             None if out.frame.is_none() => "frame dropped".into(),
             None => "nominal".into(),
@@ -311,18 +370,40 @@ impl<'a> Stages<'a> {
             ),
         ];
         if self.detection.is_some() {
-            lines.push(self.diagnoser.current().caption());
+            lines.push(self.diagnosis().caption());
         }
         lines
     }
 }
 
-/// Run scenario `s` (already validated) on `world`.
+/// Run scenario `s` (already validated) on `world` with the detector it names.
 pub fn simulate(s: &Scenario, world: &World, opts: &LoopOptions) -> Result<RunData, String> {
+    run_loop(s, world, opts, None)
+}
+
+/// Run scenario `s` (already validated) on `world` with a detector of the caller's
+/// ([`crate::detect::FaultDetector`]) in place of the one `[detector]` names; the
+/// `[detector]` table still sets `on_fault`. Scored exactly as [`simulate`] scores the
+/// built-ins. [`crate::run::run_with`] loads and validates a scenario file first.
+pub fn simulate_with<'a>(
+    s: &'a Scenario,
+    world: &'a World,
+    opts: &LoopOptions,
+    detector: Box<dyn FaultDetector + 'a>,
+) -> Result<RunData, String> {
+    run_loop(s, world, opts, Some(detector))
+}
+
+fn run_loop<'a>(
+    s: &'a Scenario,
+    world: &'a World,
+    opts: &LoopOptions,
+    detector: Option<Box<dyn FaultDetector + 'a>>,
+) -> Result<RunData, String> {
     let faults = sim::resolve_faults(s);
     let planner = plan::Planner::new(s, world).map_err(|e| format!("planning failed: {e}"))?;
     let plan = planner.plan();
-    let mut stages = Stages::new(s, world, &faults, planner)?;
+    let mut stages = Stages::new(s, world, &faults, planner, detector)?;
     let mut frames = match &opts.frames {
         Some((kind, dir)) => FrameRecorder::new(*kind, dir, s.output.every, &s.name)?,
         None => None,
@@ -339,7 +420,7 @@ pub fn simulate(s: &Scenario, world: &World, opts: &LoopOptions) -> Result<RunDa
     let mut dropped = 0;
     let mut contacts = 0;
     for k in 1..=n_steps {
-        let out = stages.step(k);
+        let out = stages.step(k)?;
         contacts = out.st.contacts;
         dropped += usize::from(out.frame.is_none());
         if let Some(rec) = frames.as_mut() {
@@ -393,6 +474,7 @@ pub fn simulate(s: &Scenario, world: &World, opts: &LoopOptions) -> Result<RunDa
     if let Some(p) = progress {
         p.finish_and_clear();
     }
+    stages.detector.finish(rows.len())?;
     let frames_written = match frames {
         Some(rec) => rec.finish()?,
         None => 0,
@@ -418,12 +500,12 @@ pub fn simulate(s: &Scenario, world: &World, opts: &LoopOptions) -> Result<RunDa
             .collect(),
         fault_onset_step: timing.onset_step,
         observable_step: timing.observable_step,
-        detection: stages.detection.clone().map(|(step, class)| {
+        detection: stages.detection.map(|step| {
             let diagnosis = stages
                 .first_diagnosis
                 .clone()
-                .unwrap_or_else(|| stages.diagnoser.current());
-            detection_record(s, &timing, step, class, diagnosis)
+                .unwrap_or_else(|| stages.diagnosis());
+            detection_record(s, &timing, step, diagnosis)
         }),
         false_alarm: timing.false_alarm,
         missed: timing.missed,
@@ -580,7 +662,6 @@ fn detection_record(
     s: &Scenario,
     timing: &timing::Timing,
     step: usize,
-    class: Option<String>,
     diagnosis: Diagnosis,
 ) -> Detection {
     let latency = timing.onset_step.map(|o| step as i64 - o as i64);
@@ -591,7 +672,6 @@ fn detection_record(
         latency_steps: latency,
         latency_s: latency.map(|l| l as f64 * s.dt),
         latency_observable_steps: timing.observable_step.map(|o| step as i64 - o as i64),
-        class,
         diagnosis: Some(diagnosis),
     }
 }
@@ -705,7 +785,11 @@ pub fn write_outputs(
         &plan::render_roadmap(world, &data.plan, s),
     )?;
     let learned = sm.detection.as_ref().and_then(|d| {
-        super::learn::learn(&data.rows, d.step, s.dt, s.robot.half_axle, d.class.clone())
+        let what = d
+            .diagnosis
+            .as_ref()
+            .map(|g| g.caption().trim_start_matches("diagnosis: ").to_string());
+        super::learn::learn(&data.rows, d.step, s.dt, s.robot.half_axle, what)
     });
     if let Some(z) = learned {
         let text = super::learn::zone_file(&s.name, &world.avoid, &[z]);

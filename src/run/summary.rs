@@ -20,8 +20,6 @@ pub struct Detection {
     pub latency_s: Option<f64>,
     /// `step − observable_step`.
     pub latency_observable_steps: Option<i64>,
-    /// The detector's guess of what went wrong.
-    pub class: Option<String>,
     /// The hypothesis bank's diagnosis (`crate::diagnose`), settled after the alarm.
     #[serde(default)]
     pub diagnosis: Option<crate::diagnose::Diagnosis>,
@@ -138,9 +136,6 @@ impl Summary {
                 }
                 if let Some(l) = d.latency_observable_steps {
                     s += &format!(" ({l} after observable)");
-                }
-                if let Some(c) = &d.class {
-                    s += &format!(", looks like: {c}");
                 }
                 s += "\n";
                 if let Some(g) = &d.diagnosis {

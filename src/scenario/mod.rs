@@ -183,7 +183,10 @@ impl LoadedScenario {
     }
 
     pub fn from_text(file: PathBuf, source: Source, text: String) -> Result<Self, ConfigError> {
-        let scenario: Scenario = parse_toml(&file, &text)?;
+        let mut scenario: Scenario = parse_toml(&file, &text)?;
+        if let Source::Dir(d) = &source {
+            scenario.detector.dir = Some(d.clone());
+        }
         Ok(Self {
             scenario,
             file,

@@ -525,6 +525,8 @@ pub enum DetectorKind {
     Threshold,
     Nis,
     Cusum,
+    /// A user's detector in its own process (`detect::external`).
+    External,
 }
 
 impl DetectorKind {
@@ -533,8 +535,22 @@ impl DetectorKind {
             DetectorKind::Threshold => "threshold",
             DetectorKind::Nis => "nis",
             DetectorKind::Cusum => "cusum",
+            DetectorKind::External => "external",
         }
     }
+}
+
+/// `detector.frames`: what an external detector receives of each camera frame.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum ExternalFrames {
+    /// No frame (the perceived pose and its covariance only).
+    #[default]
+    None,
+    /// The frame as a base64 PNG.
+    Png,
+    /// The frame as base64 RGB8 bytes, row-major from the top-left pixel.
+    Raw,
 }
 
 /// What the robot does once a fault is declared (`detector.on_fault`).
@@ -563,7 +579,7 @@ impl OnFault {
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct DetectorParams {
-    /// threshold | nis | cusum. Default threshold.
+    /// threshold | nis | cusum | external. Default threshold.
     pub kind: DetectorKind,
     /// threshold: metres (default 2.0); nis: χ² bound (default from `false_alarm`);
     /// cusum: h (default 30).
@@ -581,6 +597,23 @@ pub struct DetectorParams {
     pub false_alarm: Option<f64>,
     /// Steps after start during which no alarm is raised (filter convergence). Default 20.
     pub warmup_steps: Option<usize>,
+    /// external: the program and its arguments; it runs in the scenario file's folder, so
+    /// relative paths resolve against that folder.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub command: Vec<String>,
+    /// external: none | png | raw. Default none.
+    #[serde(skip_serializing_if = "is_no_frames")]
+    pub frames: ExternalFrames,
+    /// external: seconds the detector may take to answer one message. Default 10.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub step_timeout: Option<f64>,
+    /// Folder of the scenario file (where `command` runs); set on loading, not a key.
+    #[serde(skip)]
+    pub dir: Option<PathBuf>,
+}
+
+fn is_no_frames(f: &ExternalFrames) -> bool {
+    *f == ExternalFrames::None
 }
 impl DetectorParams {
     /// The fault policy in force: `on_fault`, else what `halt` means.
@@ -604,6 +637,10 @@ impl Default for DetectorParams {
             drift: None,
             false_alarm: None,
             warmup_steps: None,
+            command: Vec::new(),
+            frames: ExternalFrames::None,
+            step_timeout: None,
+            dir: None,
         }
     }
 }

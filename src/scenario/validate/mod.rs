@@ -549,6 +549,39 @@ impl Checker<'_> {
                 self.non_negative("detector.drift", v, "");
             }
         }
+        self.external_detector();
+    }
+
+    /// `kind = "external"`: a program to run and a positive `step_timeout`. Its keys beside a
+    /// built-in kind are only warned about, so a grid over `detector.kind` can compare both.
+    fn external_detector(&mut self) {
+        let d = &self.ls.scenario.detector;
+        if d.kind != crate::scenario::DetectorKind::External {
+            let given = [
+                ("command", !d.command.is_empty()),
+                ("frames", d.frames != crate::scenario::ExternalFrames::None),
+                ("step_timeout", d.step_timeout.is_some()),
+            ];
+            for (key, set) in given {
+                if set {
+                    let w = self.ls.error(
+                        &format!("detector.{key}"),
+                        format!(
+                            "applies to kind = \"external\" only; ignored with kind = \"{}\"",
+                            d.kind.as_str()
+                        ),
+                    );
+                    self.warnings.push(w);
+                }
+            }
+            return;
+        }
+        if let Some(t) = d.step_timeout {
+            self.positive("detector.step_timeout", t, " s");
+        }
+        if let Err(m) = crate::detect::external::check_command(&d.command, d.dir.as_deref()) {
+            self.fail("detector.command", m);
+        }
     }
 
     fn fault(&mut self, i: usize, f: &FaultSpec) {
