@@ -3,7 +3,7 @@
 //! what the encoders report, which keep reporting full speed).
 
 use rand_distr::{Distribution, Normal};
-use slipwatch::detect::{Detector, DetectorKind, DetectorStep, FaultClass, Wheel, check};
+use slipwatch::detect::{Detector, DetectorKind, DetectorStep, check};
 use slipwatch::filter::{FilterStep, Observation, ParticleFilter};
 use slipwatch::model::{DiffDrive, Pose, wrap_angle};
 use slipwatch::rng::{Stream, stream};
@@ -256,7 +256,7 @@ fn warmup_missing_data_and_latching() {
                 first = Some(i);
             }
             if first.is_some() {
-                assert!(d.alarm && d.class.is_some());
+                assert!(d.alarm);
             }
         }
         assert!(first.is_some(), "{kind:?} never alarmed");
@@ -320,53 +320,34 @@ fn defaults_and_descriptions() {
     assert!(check(&p).unwrap_err().contains("detector.drift"));
 }
 
-fn class_of(fault: Fault, seed: u64) -> FaultClass {
-    let onset = 80;
-    let run = simulate(
-        DetectorKind::Nis,
-        seed,
-        onset + 40,
-        fault,
-        onset,
-        &synthetic_filter(),
-    );
-    let a = run
-        .first_alarm()
-        .unwrap_or_else(|| panic!("{fault:?} missed"));
-    run.steps[a].1.class.unwrap()
-}
-
+/// Every synthetic fault pattern (both wheels, one wheel, pushed forward, sliding
+/// sideways) raises the NIS alarm soon after onset and not before.
 #[test]
-fn classifies_the_fault_pattern() {
+fn every_fault_pattern_is_detected_after_onset() {
+    let onset = 80;
     for seed in 0..4 {
-        assert_eq!(
-            class_of(Fault::Slip(0.0), seed),
-            FaultClass::TractionLoss { wheel: Wheel::Both }
-        );
-        assert_eq!(
-            class_of(Fault::Slip(0.3), seed),
-            FaultClass::TractionLoss { wheel: Wheel::Both }
-        );
-        assert_eq!(
-            class_of(Fault::OneWheel(0, 0.0), seed),
-            FaultClass::TractionLoss { wheel: Wheel::Left }
-        );
-        assert_eq!(
-            class_of(Fault::OneWheel(1, 0.0), seed),
-            FaultClass::TractionLoss {
-                wheel: Wheel::Right
-            }
-        );
-        assert_eq!(class_of(Fault::Push(0.04), seed), FaultClass::ExcessMotion);
-        assert_eq!(class_of(Fault::Slide(0.04), seed), FaultClass::LateralSlide);
-    }
-    assert_eq!(
-        FaultClass::TractionLoss {
-            wheel: Wheel::Right
+        for fault in [
+            Fault::Slip(0.0),
+            Fault::Slip(0.3),
+            Fault::OneWheel(0, 0.0),
+            Fault::OneWheel(1, 0.0),
+            Fault::Push(0.04),
+            Fault::Slide(0.04),
+        ] {
+            let run = simulate(
+                DetectorKind::Nis,
+                seed,
+                onset + 40,
+                fault,
+                onset,
+                &synthetic_filter(),
+            );
+            let a = run
+                .first_alarm()
+                .unwrap_or_else(|| panic!("{fault:?} missed (seed {seed})"));
+            assert!((onset..onset + 40).contains(&a), "{fault:?}: alarm at {a}");
         }
-        .to_string(),
-        "one-sided slip (right wheel)"
-    );
+    }
 }
 
 #[test]

@@ -219,7 +219,7 @@ fn nav2_holdout_diagnoses_slip_and_weak_motor() {
             .unwrap_or_else(|| panic!("{}", d.summary.text()));
         assert_eq!(g.kind.as_str(), kind.as_str(), "{}", d.summary.text());
         assert_eq!(g.wheel.map(|w| w.as_str()), Some(wheel.as_str()));
-        assert_eq!(g.exogenous, exo);
+        assert_eq!(g.exogenous, Some(exo));
     }
 }
 

@@ -1,0 +1,401 @@
+//! `detector.kind = "external"`: a user's detector in its own process.
+//!
+//! A good one (the shipped `examples/detectors/cusum.py`) is scored exactly like the
+//! built-in `cusum`; bad ones (a program that will not start, one that crashes at step
+//! 100, prints garbage or stops answering) fail the run with an error naming the detector,
+//! the step and its stderr, leave no process behind, and fail only their own run in a sweep.
+
+use slipwatch::run::{LoopOptions, simulate};
+use slipwatch::scenario::{LoadedScenario, validate};
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// A detector that misbehaves on purpose: `bad.py MODE STEP` answers like a detector that
+/// never alarms until step STEP, then crashes, prints garbage or hangs. It writes its pid
+/// to `pids` first, so the test can check that nothing is left running.
+const BAD: &str = r#"
+import json, os, sys, time
+mode, at = sys.argv[1], int(sys.argv[2])
+with open("pids", "a") as f:
+    f.write(f"{os.getpid()}\n")
+seed_mod = int(sys.argv[3]) if len(sys.argv) > 3 else None
+for line in sys.stdin:
+    msg = json.loads(line)
+    if msg["type"] == "hello":
+        if mode == "crash" and seed_mod is not None and msg["seed"] % seed_mod == 0:
+            at = 30
+        elif seed_mod is not None:
+            at = 10**9
+        print(json.dumps({"type": "ready", "name": "bad"}), flush=True)
+    elif msg["type"] == "step":
+        if msg["step"] == at:
+            if mode == "crash":
+                print("about to fail on step", msg["step"], file=sys.stderr, flush=True)
+                raise RuntimeError("boom at step %d" % msg["step"])
+            if mode == "garbage":
+                print("hello, I am not JSON", flush=True)
+                continue
+            if mode == "hang":
+                print("thinking very hard", file=sys.stderr, flush=True)
+                time.sleep(3600)
+        print(json.dumps({"type": "result", "score": 0.0, "alarm": False}), flush=True)
+    elif msg["type"] == "bye":
+        break
+"#;
+
+/// `maps/diagnose.toml` (slip, weak-motor and encoder draws) written into `dir` with the
+/// map paths made absolute and `[detector]` replaced by `detector`.
+fn scenario(dir: &Path, name: &str, detector: &str) -> PathBuf {
+    let maps = root().join("maps");
+    let text = std::fs::read_to_string(maps.join("diagnose.toml")).unwrap();
+    let (head, tail) = text.split_once("[detector]").unwrap();
+    let tail = &tail[tail.find("\n[").unwrap()..];
+    let text = format!("{head}[detector]\n{detector}\n{tail}")
+        .replace(
+            "yaml = \"shelves.yaml\"",
+            &format!("yaml = {:?}", maps.join("shelves.yaml")),
+        )
+        .replace(
+            "zones = [\"spill.toml\"]",
+            &format!("zones = [{:?}]", maps.join("spill.toml")),
+        )
+        .replace("frames = \"camera\"", "frames = \"none\"");
+    let path = dir.join(format!("{name}.toml"));
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+fn bad_detector(dir: &Path, args: &str) -> String {
+    std::fs::write(dir.join("bad.py"), BAD).unwrap();
+    format!("kind = \"external\"\ncommand = [\"python3\", \"bad.py\", {args}]\nstep_timeout = 0.5")
+}
+
+/// Validate and simulate; the run's error.
+fn run_error(path: &Path) -> (String, Duration) {
+    let ls = LoadedScenario::from_path(path).unwrap();
+    let (world, _) = validate::validate(&ls).unwrap();
+    let t = Instant::now();
+    match simulate(&ls.scenario, &world, &LoopOptions::default()) {
+        Ok(d) => panic!("the run succeeded: {}", d.summary.text()),
+        Err(e) => (e, t.elapsed()),
+    }
+}
+
+/// No process whose pid a detector wrote to `dir/pids` is still alive (zombies included:
+/// a reaped child has no /proc entry).
+fn assert_none_left(dir: &Path) {
+    let pids = std::fs::read_to_string(dir.join("pids")).unwrap();
+    assert!(!pids.trim().is_empty());
+    for pid in pids.lines() {
+        assert!(
+            !Path::new(&format!("/proc/{pid}")).exists(),
+            "detector process {pid} is still there"
+        );
+    }
+}
+
+fn python() -> bool {
+    let ok = Command::new("python3")
+        .arg("--version")
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !ok {
+        println!("python3 not found: skipping the external-detector test");
+    }
+    ok
+}
+
+#[test]
+fn a_crash_at_step_100_fails_the_run_naming_the_step_and_stderr() {
+    if !python() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let path = scenario(
+        dir.path(),
+        "crash",
+        &bad_detector(dir.path(), "\"crash\", \"100\""),
+    );
+    let (e, _) = run_error(&path);
+    assert!(
+        e.contains("external detector `python3 bad.py crash 100`"),
+        "{e}"
+    );
+    assert!(e.contains("step 100") && e.contains("exited"), "{e}");
+    assert!(e.contains("RuntimeError: boom at step 100"), "{e}");
+    assert!(e.contains("about to fail on step 100"), "{e}");
+    assert_none_left(dir.path());
+}
+
+#[test]
+fn garbage_on_stdout_fails_the_run() {
+    if !python() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let path = scenario(
+        dir.path(),
+        "garbage",
+        &bad_detector(dir.path(), "\"garbage\", \"40\""),
+    );
+    let (e, _) = run_error(&path);
+    assert!(
+        e.contains("step 40") && e.contains("not a protocol message"),
+        "{e}"
+    );
+    assert!(e.contains("hello, I am not JSON"), "{e}");
+    assert_none_left(dir.path());
+}
+
+#[test]
+fn a_hung_detector_fails_within_step_timeout() {
+    if !python() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let path = scenario(
+        dir.path(),
+        "hang",
+        &bad_detector(dir.path(), "\"hang\", \"50\""),
+    );
+    let (e, took) = run_error(&path);
+    assert!(
+        e.contains("step 50") && e.contains("no reply within 0.500 s"),
+        "{e}"
+    );
+    assert!(e.contains("thinking very hard"), "{e}");
+    // 49 steps of simulation, the 0.5 s timeout, the kill: far less than the hour it sleeps.
+    assert!(took < Duration::from_secs(20), "{took:?}");
+    assert_none_left(dir.path());
+}
+
+#[test]
+fn a_detector_that_will_not_start_is_refused_clearly() {
+    let dir = tempfile::tempdir().unwrap();
+    // Not there at all: `check` refuses it, naming the key.
+    let path = scenario(
+        dir.path(),
+        "missing",
+        "kind = \"external\"\ncommand = [\"./no_such_detector\"]",
+    );
+    let ls = LoadedScenario::from_path(&path).unwrap();
+    let errors = validate::validate(&ls).unwrap_err();
+    let text = format!("{}", errors[0]);
+    assert!(
+        text.contains("detector.command") && text.contains("no_such_detector"),
+        "{text}"
+    );
+    // No command at all.
+    let path = scenario(dir.path(), "empty", "kind = \"external\"");
+    let ls = LoadedScenario::from_path(&path).unwrap();
+    let text = format!("{}", validate::validate(&ls).unwrap_err()[0]);
+    assert!(
+        text.contains("detector.command") && text.contains("needs the program"),
+        "{text}"
+    );
+    // Not executable: validation passes (the file is there), the start fails.
+    std::fs::write(dir.path().join("noexec.sh"), "#!/bin/sh\n").unwrap();
+    let path = scenario(
+        dir.path(),
+        "noexec",
+        "kind = \"external\"\ncommand = [\"./noexec.sh\"]",
+    );
+    let (e, _) = run_error(&path);
+    assert!(e.contains("`./noexec.sh`: cannot start it"), "{e}");
+    if !python() {
+        return;
+    }
+    // The interpreter starts but the script is not there: it exits before `ready`.
+    let path = scenario(
+        dir.path(),
+        "noscript",
+        "kind = \"external\"\ncommand = [\"python3\", \"no_such_script.py\"]",
+    );
+    let (e, _) = run_error(&path);
+    assert!(e.contains("hello") && e.contains("exited"), "{e}");
+    assert!(e.contains("no_such_script.py"), "{e}");
+}
+
+/// `slipwatch` (the binary) with `args`; (exit code, stdout, stderr).
+fn cli(args: &[&str]) -> (i32, String, String) {
+    let o = Command::new(env!("CARGO_BIN_EXE_slipwatch"))
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        o.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&o.stdout).into(),
+        String::from_utf8_lossy(&o.stderr).into(),
+    )
+}
+
+fn csv_rows(path: &Path) -> Vec<std::collections::BTreeMap<String, String>> {
+    let mut r = csv::Reader::from_path(path).unwrap();
+    let header = r.headers().unwrap().clone();
+    r.records()
+        .map(|rec| {
+            let rec = rec.unwrap();
+            header
+                .iter()
+                .zip(rec.iter())
+                .map(|(h, v)| (h.to_string(), v.to_string()))
+                .collect()
+        })
+        .collect()
+}
+
+#[test]
+fn in_a_sweep_a_crashing_detector_fails_only_its_own_runs() {
+    if !python() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    // Crashes at step 30 in runs whose seed is even.
+    let det = bad_detector(dir.path(), "\"crash\", \"0\", \"2\"");
+    let path = scenario(dir.path(), "sweep", &det);
+    let out = dir.path().join("out");
+    let (code, _, err) = cli(&[
+        "sweep",
+        path.to_str().unwrap(),
+        "--runs",
+        "4",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 1, "{err}");
+    let rows = csv_rows(&out.join("runs.csv"));
+    assert_eq!(rows.len(), 4);
+    for r in &rows {
+        let even = r["seed"].parse::<u64>().unwrap() % 2 == 0;
+        let status = if even { "failed" } else { "ok" };
+        assert_eq!(r["status"], status, "{r:?}");
+        if even {
+            assert!(
+                r["error"].contains("step 30") && r["error"].contains("boom"),
+                "{r:?}"
+            );
+            assert_eq!(r["detection"], "", "{r:?}");
+        }
+    }
+    assert_none_left(dir.path());
+}
+
+/// The columns a detector is scored by.
+const SCORED: [&str; 7] = [
+    "detection",
+    "latency",
+    "latency_observable",
+    "false_alarm",
+    "missed",
+    "alarm_cause",
+    "replans",
+];
+
+/// 20 draws of slips, weak motors and encoder faults, with `on_fault = "replan"` (the
+/// detector is re-armed after each replan): `examples/detectors/cusum.py` scores exactly
+/// as the built-in `cusum`, run by run.
+#[test]
+fn the_external_cusum_example_scores_exactly_like_the_builtin_cusum() {
+    if !python() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let cusum = root().join("examples/detectors/cusum.py");
+    let sweep = |name: &str, detector: &str| {
+        let path = scenario(
+            dir.path(),
+            name,
+            &format!("{detector}\non_fault = \"replan\"\nwarmup_steps = 20"),
+        );
+        let out = dir.path().join(name);
+        let (code, stdout, err) = cli(&[
+            "sweep",
+            path.to_str().unwrap(),
+            "--runs",
+            "20",
+            "-o",
+            out.to_str().unwrap(),
+        ]);
+        assert_eq!(code, 0, "{stdout}\n{err}");
+        csv_rows(&out.join("runs.csv"))
+    };
+    let builtin = sweep("builtin", "kind = \"cusum\"");
+    let external = sweep(
+        "external",
+        &format!("kind = \"external\"\ncommand = [\"python3\", {cusum:?}]"),
+    );
+    assert_eq!(builtin.len(), 20);
+    for (b, e) in builtin.iter().zip(&external) {
+        assert_eq!(e["status"], "ok", "{e:?}");
+        for c in SCORED {
+            assert_eq!(b[c], e[c], "run {} column {c}", b["index"]);
+        }
+    }
+    // The draws exercise every rule: slips and weak motors detected, replans (re-arming).
+    let detected = |kind: &str| {
+        builtin
+            .iter()
+            .filter(|r| r["fault"] == kind && !r["detection"].is_empty())
+            .count()
+    };
+    assert!(
+        detected("slip") > 0 && detected("actuator") > 0,
+        "{builtin:?}"
+    );
+    assert!(
+        builtin.iter().any(|r| r["replans"] != "0"),
+        "no replan in {builtin:?}"
+    );
+}
+
+/// A reply's diagnosis is what the supervisor acts on: an alarm diagnosed as a weak left
+/// motor stops a `replan` robot for good, and summary.json records that diagnosis.
+#[test]
+fn a_detectors_own_diagnosis_drives_the_supervisor() {
+    if !python() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("motor.py"),
+        r#"
+import json, sys
+for line in sys.stdin:
+    m = json.loads(line)
+    if m["type"] == "hello":
+        print(json.dumps({"type": "ready"}), flush=True)
+    elif m["type"] == "step":
+        r = {"type": "result", "score": float(m["step"]), "alarm": m["step"] >= 40}
+        if r["alarm"]:
+            r["diagnosis"] = {"kind": "actuator", "wheel": "left", "confidence": 0.75}
+        print(json.dumps(r), flush=True)
+"#,
+    )
+    .unwrap();
+    let path = scenario(
+        dir.path(),
+        "motor",
+        "kind = \"external\"\ncommand = [\"python3\", \"motor.py\"]\non_fault = \"replan\"",
+    );
+    let out = dir.path().join("out");
+    let (code, stdout, err) = cli(&["run", path.to_str().unwrap(), "-o", out.to_str().unwrap()]);
+    assert_eq!(code, 0, "{stdout}\n{err}");
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let d = &s["detection"];
+    assert_eq!(d["step"], 40, "{d}");
+    assert_eq!(d["detector"], "external");
+    assert_eq!(d["diagnosis"]["kind"], "actuator", "{d}");
+    assert_eq!(d["diagnosis"]["wheel"], "left", "{d}");
+    assert_eq!(d["diagnosis"]["exogenous"], false, "{d}");
+    assert_eq!(d["diagnosis"]["confidence"], 0.75, "{d}");
+    assert!(d.get("class").is_none(), "{d}");
+    assert_eq!(s["replans"], 0);
+    assert_eq!(s["halted"], true);
+    assert_eq!(s["goal_reached"], false);
+}
