@@ -12,8 +12,48 @@
 //!
 //! A reply's diagnosis is what the supervisor acts on (`on_fault = "replan"` replans around
 //! an exogenous one and stops for an endogenous one); without one the built-in bank
-//! diagnoses. To run a scenario with your own detector, see
-//! [`crate::run::simulate_with`].
+//! diagnoses.
+//!
+//! A complete user detector, run on the embedded default scenario (an oil spill and a
+//! slip fault) and scored like the built-ins ([`crate::run::run_with`]; the lower-level
+//! [`crate::run::simulate_with`] takes a validated scenario and its world):
+//!
+//! ```
+//! use slipwatch::detect::{FaultDetector, Output, StepInput};
+//! use slipwatch::scenario::LoadedScenario;
+//!
+//! /// Alarm when the camera pose and the filter's prediction disagree by more than 5 cm
+//! /// for `need` steps running, after a warm-up.
+//! struct Disagreement { need: usize, run: usize, steps: usize, warmup: usize }
+//!
+//! impl FaultDetector for Disagreement {
+//!     fn describe(&self) -> String {
+//!         format!("camera vs prediction > 5 cm for {} steps", self.need)
+//!     }
+//!     fn step(&mut self, x: &StepInput) -> Result<Output, String> {
+//!         self.steps += 1;
+//!         let gap = x.measurement.map(|z| z.pose.distance(&x.filter.predicted));
+//!         match gap {
+//!             Some(g) if g > 0.05 => self.run += 1,
+//!             Some(_) => self.run = 0,
+//!             None => {} // a dropped frame holds the count
+//!         }
+//!         let alarm = self.steps > self.warmup && self.run >= self.need;
+//!         Ok(Output { score: gap.unwrap_or(0.0), alarm, diagnosis: None })
+//!     }
+//!     fn rearm(&mut self, warmup: usize) -> Result<(), String> {
+//!         (self.run, self.steps, self.warmup) = (0, 0, warmup);
+//!         Ok(())
+//!     }
+//! }
+//!
+//! let ls = LoadedScenario::embedded_default();
+//! let detector = Disagreement { need: 5, run: 0, steps: 0, warmup: 20 };
+//! let data = slipwatch::run::run_with(&ls, Box::new(detector))?;
+//! let s = &data.summary;
+//! assert!(s.detection.is_some() && !s.false_alarm && !s.missed, "{}", s.text());
+//! # Ok::<(), String>(())
+//! ```
 
 use crate::diagnose::{DiagKind, Diagnosis, WheelSide};
 use crate::filter::{FilterStep, Observation};

@@ -78,6 +78,24 @@ pub fn load_or_report(scenario: Option<&Path>) -> Option<LoadedScenario> {
     }
 }
 
+/// Validate `ls` and run it with `detector` in place of the one its `[detector]` names
+/// (which still sets `on_fault`); nothing is written. The library entry point for a user's
+/// detector: the summary is scored exactly as `slipwatch run` scores the built-ins (see
+/// [`crate::detect::plugin`] for a complete example).
+pub fn run_with(
+    ls: &LoadedScenario,
+    detector: Box<dyn crate::detect::FaultDetector>,
+) -> Result<RunData, String> {
+    let (world, _) = validate::validate(ls).map_err(|errors| {
+        errors
+            .iter()
+            .map(|e| e.to_string())
+            .collect::<Vec<_>>()
+            .join("\n")
+    })?;
+    simulate_with(&ls.scenario, &world, &LoopOptions::default(), detector)
+}
+
 /// `slipwatch run`: returns the process exit code.
 pub fn run_command(scenario: Option<&Path>, o: &RunOverrides) -> u8 {
     let Some(mut ls) = load_or_report(scenario) else {
