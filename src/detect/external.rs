@@ -183,7 +183,7 @@ pub struct External {
     /// How messages name it: its command line.
     name: String,
     child: Child,
-    to_child: Option<Sender<Vec<u8>>>,
+    to_child: Option<Writer>,
     from_child: Receiver<Result<String, String>>,
     stderr: Arc<Mutex<VecDeque<String>>>,
     stderr_done: Receiver<()>,
@@ -280,7 +280,11 @@ impl External {
         let mut ext = External {
             name,
             child,
-            to_child: Some(spawn_writer(stdin)),
+            to_child: Some(if p.frames == ExternalFrames::None {
+                Writer::Direct(stdin)
+            } else {
+                Writer::Thread(spawn_writer(stdin))
+            }),
             from_child: spawn_reader(stdout),
             stderr: tail,
             stderr_done,
@@ -364,10 +368,11 @@ impl External {
     fn send(&mut self, msg: &ToDetector, at: &str) -> Result<(), String> {
         let mut line = serde_json::to_vec(msg).map_err(|e| format!("encoding {at}: {e}"))?;
         line.push(b'\n');
-        let sent = self
-            .to_child
-            .as_ref()
-            .is_some_and(|tx| tx.send(line).is_ok());
+        let sent = match self.to_child.as_mut() {
+            Some(Writer::Direct(w)) => w.write_all(&line).and_then(|()| w.flush()).is_ok(),
+            Some(Writer::Thread(tx)) => tx.send(line).is_ok(),
+            None => false,
+        };
         if sent {
             Ok(())
         } else {
@@ -572,6 +577,16 @@ impl Drop for External {
     fn drop(&mut self) {
         self.kill();
     }
+}
+
+/// How messages reach the child's stdin. Without frames a message is a few hundred bytes
+/// and the child has answered every earlier one, so a write lands in the pipe's buffer at
+/// once and is made directly (a thread hop per step costs more than the write). Frames
+/// can be larger than the buffer, and a child that stopped reading would block the
+/// write past the timeout: they go through a thread.
+enum Writer {
+    Direct(ChildStdin),
+    Thread(Sender<Vec<u8>>),
 }
 
 /// Writes each line it is given to the child's stdin, until the sender goes or a write fails.
