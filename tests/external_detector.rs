@@ -399,3 +399,25 @@ for line in sys.stdin:
     assert_eq!(s["halted"], true);
     assert_eq!(s["goal_reached"], false);
 }
+
+/// `slipwatch test` checks `[expect]` of a scenario with an external detector as of any
+/// other: the example CUSUM detects the default scenario's slip in time.
+#[test]
+fn slipwatch_test_checks_expectations_of_an_external_detector() {
+    if !python() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let cusum = root().join("examples/detectors/cusum.py");
+    let det = format!("kind = \"external\"\ncommand = [\"python3\", {cusum:?}]");
+    let path = scenario(dir.path(), "expect", &det);
+    let mut text = std::fs::read_to_string(&path).unwrap();
+    text += "\n[expect]\ndetected = true\nfalse_alarm = false\nmax_latency_steps = 15\n";
+    std::fs::write(&path, &text).unwrap();
+    let (code, stdout, err) = cli(&["test", path.to_str().unwrap()]);
+    assert_eq!(code, 0, "{stdout}\n{err}");
+    // An expectation the detector cannot meet fails the same way a built-in's does.
+    std::fs::write(&path, text.replace("detected = true", "detected = false")).unwrap();
+    let (code, stdout, err) = cli(&["test", path.to_str().unwrap()]);
+    assert_eq!(code, 1, "{stdout}\n{err}");
+}
