@@ -405,7 +405,7 @@ impl External {
         if tail.is_empty() {
             msg += "; it wrote nothing to stderr";
         } else {
-            msg += &format!("; the last lines of its stderr:\n");
+            msg += "; the last lines of its stderr:\n";
             for l in &tail {
                 msg += &format!("  | {l}\n");
             }
