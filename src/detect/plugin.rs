@@ -54,6 +54,17 @@
 //! assert!(s.detection.is_some() && !s.false_alarm && !s.missed, "{}", s.text());
 //! # Ok::<(), String>(())
 //! ```
+//!
+//! What a detector gets is [`StepInput`] and nothing else: the simulator's ground truth
+//! (true pose, velocity, delivered torque, whether a fault is active) is not in it, so a
+//! detector cannot read it:
+//!
+//! ```compile_fail
+//! use slipwatch::detect::StepInput;
+//! fn cheat(x: &StepInput) -> f64 {
+//!     x.true_pose.x // no such field: the true pose goes to the recorder only
+//! }
+//! ```
 
 use crate::diagnose::{DiagKind, Diagnosis, WheelSide};
 use crate::filter::{FilterStep, Observation};

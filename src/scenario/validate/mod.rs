@@ -567,7 +567,8 @@ impl Checker<'_> {
                     let w = self.ls.error(
                         &format!("detector.{key}"),
                         format!(
-                            "applies to kind = \"external\" only; ignored with kind = \"{}\"",
+                            "applies to kind = \"external\" only; ignored with kind = \"{}\" \
+                             (set kind = \"external\" to run a detector of your own)",
                             d.kind.as_str()
                         ),
                     );
