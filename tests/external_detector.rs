@@ -421,3 +421,35 @@ fn slipwatch_test_checks_expectations_of_an_external_detector() {
     let (code, stdout, err) = cli(&["test", path.to_str().unwrap()]);
     assert_eq!(code, 1, "{stdout}\n{err}");
 }
+
+/// External keys beside a built-in kind are warned about, not refused (a grid over
+/// `detector.kind` shares them); a non-positive `step_timeout` is refused.
+#[test]
+fn external_keys_beside_a_builtin_kind_warn_and_bad_timeouts_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = scenario(
+        dir.path(),
+        "warn",
+        "kind = \"cusum\"\ncommand = [\"python3\", \"det.py\"]\nstep_timeout = 2.0",
+    );
+    let ls = LoadedScenario::from_path(&path).unwrap();
+    let (_, report) = validate::validate(&ls).unwrap();
+    let w: Vec<String> = report.warnings.iter().map(|w| w.to_string()).collect();
+    assert_eq!(w.len(), 2, "{w:?}");
+    assert!(
+        w[0].contains("detector.command") && w[0].contains("ignored"),
+        "{w:?}"
+    );
+    assert!(w[1].contains("detector.step_timeout"), "{w:?}");
+    let path = scenario(
+        dir.path(),
+        "timeout",
+        "kind = \"external\"\ncommand = [\"python3\"]\nstep_timeout = 0.0",
+    );
+    let ls = LoadedScenario::from_path(&path).unwrap();
+    let text = format!("{}", validate::validate(&ls).unwrap_err()[0]);
+    assert!(
+        text.contains("detector.step_timeout") && text.contains("> 0"),
+        "{text}"
+    );
+}
