@@ -4,8 +4,11 @@
 //! `tests/scenarios/clean.toml`, a fault-free drive to the goal, 3 repeats) runs the scenario
 //! with the built-in `cusum` and with `examples/detectors/cusum.py` (`frames = "none"`),
 //! timing each detector's `step` (request, the child's answer, reply) apart from the rest
-//! of the step, and the child's start-up (spawn to `ready`) apart from both. Prints the
-//! medians in µs per step.
+//! of the step, and the child's start-up (spawn to `ready`) apart from both. Wall time on a
+//! shared host includes waiting to be scheduled, so the CPU time of each whole run (this
+//! process and its reaped children, getrusage(2)) is reported too: the external run's
+//! extra CPU per step, start-up included, is what the detector costs the machine. Prints
+//! the medians in µs per step.
 
 use slipwatch::detect::external::External;
 use slipwatch::detect::{Detector, FaultDetector, Output, StepInput};
@@ -38,6 +41,18 @@ impl<D: FaultDetector> FaultDetector for Timed<D> {
     }
 }
 
+/// CPU time used so far by this process and by its reaped children, µs.
+fn cpu_us() -> f64 {
+    let of = |who| {
+        // SAFETY: getrusage fills the struct it is given.
+        let mut u: libc::rusage = unsafe { std::mem::zeroed() };
+        unsafe { libc::getrusage(who, &mut u) };
+        let t = |v: libc::timeval| v.tv_sec as f64 * 1e6 + v.tv_usec as f64;
+        t(u.ru_utime) + t(u.ru_stime)
+    };
+    of(libc::RUSAGE_SELF) + of(libc::RUSAGE_CHILDREN)
+}
+
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
     v[v.len() / 2]
@@ -64,13 +79,21 @@ fn main() {
     ];
     let camera = slipwatch::camera::Camera::try_new(&ext, &world).expect("camera");
     let (mut whole, mut builtin, mut external, mut startup) = (vec![], vec![], vec![], vec![]);
+    let (mut cpu_builtin, mut cpu_external, mut cpu_startup) = (vec![], vec![], vec![]);
     let mut steps = 0;
     for _ in 0..repeat {
+        // Start-up alone: spawn, hello / ready, bye, reaped.
+        let cpu0 = cpu_us();
+        let mut e = External::start(&ext, camera.model()).expect("detector starts");
+        e.finish(0).expect("bye");
+        drop(e);
+        cpu_startup.push(cpu_us() - cpu0);
         let t = Instant::now();
         let d = simulate(&ls.scenario, &world, &LoopOptions::default()).expect("run");
         steps = d.summary.steps;
         whole.push(t.elapsed().as_secs_f64() * 1e6 / steps as f64);
         for (kind, out) in [(0, &mut builtin), (1, &mut external)] {
+            let cpu0 = cpu_us();
             let spent = std::rc::Rc::new(std::cell::Cell::new(Duration::ZERO));
             let det: Box<dyn FaultDetector> = if kind == 0 {
                 Box::new(Timed {
@@ -88,6 +111,12 @@ fn main() {
             let d = simulate_with(&ls.scenario, &world, &LoopOptions::default(), det).expect("run");
             assert_eq!(d.summary.steps, steps, "the detectors must agree");
             out.push(spent.get().as_secs_f64() * 1e6 / steps as f64);
+            let cpu = (cpu_us() - cpu0) / steps as f64;
+            if kind == 0 {
+                cpu_builtin.push(cpu);
+            } else {
+                cpu_external.push(cpu);
+            }
         }
     }
     let (w, b, e) = (median(whole), median(builtin), median(external));
@@ -104,5 +133,21 @@ fn main() {
     println!(
         "  external start-up (spawn to ready)      {:9.1} ms",
         median(startup)
+    );
+    let (cb, ce, cs) = (
+        median(cpu_builtin),
+        median(cpu_external),
+        median(cpu_startup),
+    );
+    let per_step = ce - cb - cs / steps as f64;
+    println!("  CPU per step, built-in run              {cb:9.1} µs");
+    println!("  CPU per step, external run              {ce:9.1} µs");
+    println!(
+        "  CPU of the external start-up            {:9.1} ms",
+        cs / 1e3
+    );
+    println!(
+        "  CPU per step of the external detector   {per_step:9.1} µs = {:.1} % of the built-in step (start-up apart)",
+        100.0 * per_step / cb
     );
 }

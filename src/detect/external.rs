@@ -21,7 +21,9 @@ use std::collections::VecDeque;
 use std::io::{BufRead, BufReader, Read, Write};
 use std::path::Path;
 use std::process::{Child, ChildStdin, Command, Stdio};
-use std::sync::mpsc::{self, Receiver, RecvTimeoutError, Sender};
+#[cfg(not(unix))]
+use std::sync::mpsc::RecvTimeoutError;
+use std::sync::mpsc::{self, Receiver, Sender};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
@@ -184,7 +186,7 @@ pub struct External {
     name: String,
     child: Child,
     to_child: Option<Writer>,
-    from_child: Receiver<Result<String, String>>,
+    from_child: Lines,
     stderr: Arc<Mutex<VecDeque<String>>>,
     stderr_done: Receiver<()>,
     timeout: Duration,
@@ -285,7 +287,7 @@ impl External {
             } else {
                 Writer::Thread(spawn_writer(stdin))
             }),
-            from_child: spawn_reader(stdout),
+            from_child: Lines::new(stdout),
             stderr: tail,
             stderr_done,
             timeout: Duration::from_secs_f64(step_timeout),
@@ -336,16 +338,16 @@ impl External {
         wait: Duration,
     ) -> Result<FromDetector, String> {
         self.send(msg, at)?;
-        let line = match self.from_child.recv_timeout(wait) {
-            Ok(Ok(line)) => line,
-            Ok(Err(e)) => return Err(self.fail(at, &e)),
-            Err(RecvTimeoutError::Timeout) => {
+        let line = match self.from_child.next(Instant::now() + wait) {
+            Got::Line(line) => line,
+            Got::Failed(e) => return Err(self.fail(at, &e)),
+            Got::Timeout => {
                 return Err(self.fail(
                     at,
                     &format!("no reply within {:.3} s (step_timeout)", wait.as_secs_f64()),
                 ));
             }
-            Err(RecvTimeoutError::Disconnected) => {
+            Got::Eof => {
                 let status = self.exit_status();
                 return Err(self.fail(at, &format!("it exited ({status}) without replying")));
             }
@@ -602,7 +604,111 @@ fn spawn_writer(mut stdin: ChildStdin) -> Sender<Vec<u8>> {
     tx
 }
 
+/// What reading one line of the child's stdout gave.
+enum Got {
+    Line(String),
+    Timeout,
+    Eof,
+    Failed(String),
+}
+
+/// The child's stdout, read a line at a time with a deadline. On Unix the loop itself
+/// waits for the pipe (poll(2)): no thread hand-off on the way back, and a descendant that
+/// keeps the pipe open cannot block it past the deadline either.
+#[cfg(unix)]
+struct Lines {
+    out: std::process::ChildStdout,
+    pending: Vec<u8>,
+    eof: bool,
+}
+
+#[cfg(unix)]
+impl Lines {
+    fn new(out: std::process::ChildStdout) -> Self {
+        Lines {
+            out,
+            pending: Vec::new(),
+            eof: false,
+        }
+    }
+
+    fn next(&mut self, deadline: Instant) -> Got {
+        use std::os::fd::AsRawFd;
+        loop {
+            if let Some(i) = self.pending.iter().position(|&b| b == b'\n') {
+                let rest = self.pending.split_off(i + 1);
+                let line = std::mem::replace(&mut self.pending, rest);
+                let line = String::from_utf8_lossy(&line).trim_end().to_string();
+                if line.is_empty() {
+                    continue;
+                }
+                return Got::Line(line);
+            }
+            if self.eof {
+                return Got::Eof;
+            }
+            if self.pending.len() as u64 >= MAX_LINE {
+                return Got::Failed(format!("it wrote a line longer than {MAX_LINE} bytes"));
+            }
+            let left = deadline.saturating_duration_since(Instant::now());
+            let ms = i32::try_from(left.as_millis()).unwrap_or(i32::MAX);
+            let mut fd = libc::pollfd {
+                fd: self.out.as_raw_fd(),
+                events: libc::POLLIN,
+                revents: 0,
+            };
+            // SAFETY: one valid pollfd for the duration of the call.
+            let n = unsafe { libc::poll(&mut fd, 1, ms.max(if left.is_zero() { 0 } else { 1 })) };
+            if n < 0 {
+                let e = std::io::Error::last_os_error();
+                if e.kind() == std::io::ErrorKind::Interrupted {
+                    continue;
+                }
+                return Got::Failed(format!("waiting for its output: {e}"));
+            }
+            if n == 0 {
+                if Instant::now() >= deadline {
+                    return Got::Timeout;
+                }
+                continue;
+            }
+            // Readable (or hung up): a read returns what is there without blocking.
+            let mut buf = [0u8; 16 * 1024];
+            match self.out.read(&mut buf) {
+                Ok(0) => self.eof = true,
+                Ok(k) => self.pending.extend_from_slice(&buf[..k]),
+                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+                Err(e) => return Got::Failed(format!("reading its output: {e}")),
+            }
+        }
+    }
+}
+
+/// Elsewhere a thread reads the lines and the loop waits on a channel.
+#[cfg(not(unix))]
+struct Lines(Receiver<Result<String, String>>);
+
+#[cfg(not(unix))]
+impl Lines {
+    fn new(out: std::process::ChildStdout) -> Self {
+        Lines(spawn_reader(out))
+    }
+
+    fn next(&mut self, deadline: Instant) -> Got {
+        match self
+            .0
+            .recv_timeout(deadline.saturating_duration_since(Instant::now()))
+        {
+            Ok(Ok(line)) => Got::Line(line),
+            Ok(Err(e)) => Got::Failed(e),
+            Err(RecvTimeoutError::Timeout) => Got::Timeout,
+            Err(RecvTimeoutError::Disconnected) => Got::Eof,
+        }
+    }
+}
+
 /// Reads the child's stdout line by line; the channel closes at end of file.
+#[cfg(not(unix))]
 fn spawn_reader(stdout: std::process::ChildStdout) -> Receiver<Result<String, String>> {
     let (tx, rx) = mpsc::channel();
     std::thread::spawn(move || {
