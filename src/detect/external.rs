@@ -10,8 +10,10 @@
 //! A bad detector fails the run, never the harness: a program that will not start, exits,
 //! prints something that is not a message, or takes longer than `step_timeout` to answer
 //! gives an error naming the detector, the step and the tail of its stderr. The child is
-//! killed and reaped on every path ([`Drop`]), and the pipes are served by threads, so a
-//! child that stops reading cannot block the loop past the timeout.
+//! killed and reaped on every path ([`Drop`]). Replies are awaited with a deadline
+//! (poll(2) on Unix), stderr is drained by a thread, and large messages (frames) are
+//! written by a thread, so a child that stops reading or answering cannot block the loop
+//! past the timeout.
 
 use super::plugin::{FaultDetector, Output, StepInput, UserDiagnosis};
 use crate::camera::CameraModel;
