@@ -453,3 +453,59 @@ fn external_keys_beside_a_builtin_kind_warn_and_bad_timeouts_are_refused() {
         "{text}"
     );
 }
+
+/// `frames = "png"` and `"raw"`: every step request carries the camera frame, of the size
+/// `hello` announces; `"none"` carries none. The detector checks and gives up otherwise.
+#[test]
+fn frames_reach_the_detector_as_announced() {
+    if !python() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("frames.py"),
+        r#"
+import base64, json, sys
+mode = sys.argv[1]
+def fail(m):
+    print(json.dumps({"type": "error", "message": m}), flush=True)
+    sys.exit(1)
+for line in sys.stdin:
+    m = json.loads(line)
+    if m["type"] == "hello":
+        w, h = m["camera"]["width"], m["camera"]["height"]
+        if m["frames"] != mode:
+            fail("hello.frames is " + m["frames"])
+        print(json.dumps({"type": "ready"}), flush=True)
+    elif m["type"] == "step":
+        f = m.get("frame")
+        if mode == "none":
+            if f is not None:
+                fail("a frame without frames")
+        else:
+            if f is None or f["encoding"] != mode or (f["width"], f["height"]) != (w, h):
+                fail("bad frame header at step %d" % m["step"])
+            data = base64.b64decode(f["data"])
+            if mode == "png" and not data.startswith(b"\x89PNG\r\n\x1a\n"):
+                fail("not a PNG")
+            if mode == "raw" and len(data) != w * h * 3:
+                fail("raw frame of %d bytes" % len(data))
+        print(json.dumps({"type": "result", "score": 0.0, "alarm": m["step"] >= 30}),
+              flush=True)
+    elif m["type"] == "bye":
+        break
+"#,
+    )
+    .unwrap();
+    for mode in ["none", "png", "raw"] {
+        let det = format!(
+            "kind = \"external\"\ncommand = [\"python3\", \"frames.py\", \"{mode}\"]\nframes = \"{mode}\""
+        );
+        let path = scenario(dir.path(), mode, &det);
+        let ls = LoadedScenario::from_path(&path).unwrap();
+        let (world, _) = validate::validate(&ls).unwrap();
+        let d = simulate(&ls.scenario, &world, &LoopOptions::default())
+            .unwrap_or_else(|e| panic!("frames = {mode}: {e}"));
+        assert_eq!(d.summary.detection.map(|x| x.step), Some(30), "{mode}");
+    }
+}
