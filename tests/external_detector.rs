@@ -509,3 +509,42 @@ for line in sys.stdin:
         assert_eq!(d.summary.detection.map(|x| x.step), Some(30), "{mode}");
     }
 }
+
+/// A sweep with an external detector killed part-way resumes to the same `runs.csv` as an
+/// uninterrupted one.
+#[test]
+fn a_killed_sweep_with_an_external_detector_resumes_to_the_same_rows() {
+    if !python() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let cusum = root().join("examples/detectors/cusum.py");
+    let det = format!("kind = \"external\"\ncommand = [\"python3\", {cusum:?}]");
+    let path = scenario(dir.path(), "resume", &det);
+    let sweep = |out: &str, resume: bool| {
+        let mut c = Command::new(env!("CARGO_BIN_EXE_slipwatch"));
+        c.args(["sweep", "--runs", "6", "--jobs", "1", "-o"])
+            .arg(dir.path().join(out))
+            .arg(&path)
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null());
+        if resume {
+            c.arg("--resume");
+        }
+        c
+    };
+    assert!(sweep("whole", false).status().unwrap().success());
+    let whole = std::fs::read_to_string(dir.path().join("whole/runs.csv")).unwrap();
+    let mut child = sweep("killed", false).spawn().unwrap();
+    let csv = dir.path().join("killed/runs.csv");
+    let t = Instant::now();
+    while std::fs::read_to_string(&csv).map_or(0, |s| s.lines().count()) < 3 {
+        assert!(t.elapsed() < Duration::from_secs(120), "no rows");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    assert!(dir.path().join("killed/INCOMPLETE").exists());
+    assert!(sweep("killed", true).status().unwrap().success());
+    assert_eq!(std::fs::read_to_string(&csv).unwrap(), whole);
+}
