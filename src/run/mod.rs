@@ -18,7 +18,7 @@ pub mod supervisor;
 pub mod timing;
 pub mod trace;
 
-pub use step_loop::{LoopOptions, RunData, simulate, write_outputs};
+pub use step_loop::{LoopOptions, RunData, simulate, simulate_with, write_outputs};
 pub use summary::Summary;
 
 use crate::scenario::{FramesKind, LoadedScenario, validate};
@@ -76,6 +76,24 @@ pub fn load_or_report(scenario: Option<&Path>) -> Option<LoadedScenario> {
             None
         }
     }
+}
+
+/// Validate `ls` and run it with `detector` in place of the one its `[detector]` names
+/// (which still sets `on_fault`); nothing is written. The library entry point for a user's
+/// detector: the summary is scored exactly as `slipwatch run` scores the built-ins (see
+/// [`crate::detect::plugin`] for a complete example).
+pub fn run_with(
+    ls: &LoadedScenario,
+    detector: Box<dyn crate::detect::FaultDetector>,
+) -> Result<RunData, String> {
+    let (world, _) = validate::validate(ls).map_err(|errors| {
+        errors
+            .iter()
+            .map(|e| e.to_string())
+            .collect::<Vec<_>>()
+            .join("\n")
+    })?;
+    simulate_with(&ls.scenario, &world, &LoopOptions::default(), detector)
 }
 
 /// `slipwatch run`: returns the process exit code.

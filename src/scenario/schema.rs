@@ -541,6 +541,8 @@ pub enum DetectorKind {
     /// Page's CUSUM on the NIS: the best detector we know, so the default.
     #[default]
     Cusum,
+    /// A user's detector in its own process (`detect::external`).
+    External,
 }
 
 impl DetectorKind {
@@ -549,8 +551,22 @@ impl DetectorKind {
             DetectorKind::Threshold => "threshold",
             DetectorKind::Nis => "nis",
             DetectorKind::Cusum => "cusum",
+            DetectorKind::External => "external",
         }
     }
+}
+
+/// `detector.frames`: what an external detector receives of each camera frame.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, Default, JsonSchema)]
+#[serde(rename_all = "lowercase")]
+pub enum ExternalFrames {
+    /// No frame (the perceived pose and its covariance only).
+    #[default]
+    None,
+    /// The frame as a base64 PNG.
+    Png,
+    /// The frame as base64 RGB8 bytes, row-major from the top-left pixel.
+    Raw,
 }
 
 /// What the robot does once a fault is declared (`detector.on_fault`).
@@ -582,8 +598,8 @@ impl OnFault {
 #[derive(Debug, Clone, Deserialize, Serialize, JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct DetectorParams {
-    /// cusum | nis | threshold. Default cusum (drift 6, h 30); the paper's detector is
-    /// `kind = "threshold"` with `threshold = 2.0`.
+    /// cusum | nis | threshold | external. Default cusum (drift 6, h 30); the paper's
+    /// detector is `kind = "threshold"` with `threshold = 2.0`.
     pub kind: DetectorKind,
     /// threshold: metres (default 2.0); nis: χ² bound (default from `false_alarm`);
     /// cusum: h (default 30).
@@ -601,6 +617,23 @@ pub struct DetectorParams {
     pub false_alarm: Option<f64>,
     /// Steps after start during which no alarm is raised (filter convergence). Default 20.
     pub warmup_steps: Option<usize>,
+    /// external: the program and its arguments; it runs in the scenario file's folder, so
+    /// relative paths resolve against that folder.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub command: Vec<String>,
+    /// external: none | png | raw. Default none.
+    #[serde(skip_serializing_if = "is_no_frames")]
+    pub frames: ExternalFrames,
+    /// external: seconds the detector may take to answer one message. Default 10.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub step_timeout: Option<f64>,
+    /// Folder of the scenario file (where `command` runs); set on loading, not a key.
+    #[serde(skip)]
+    pub dir: Option<PathBuf>,
+}
+
+fn is_no_frames(f: &ExternalFrames) -> bool {
+    *f == ExternalFrames::None
 }
 impl DetectorParams {
     /// The fault policy in force: `on_fault`, else what `halt` means.
@@ -624,6 +657,10 @@ impl Default for DetectorParams {
             drift: None,
             false_alarm: None,
             warmup_steps: None,
+            command: Vec::new(),
+            frames: ExternalFrames::None,
+            step_timeout: None,
+            dir: None,
         }
     }
 }

@@ -563,6 +563,9 @@ impl Checker<'_> {
                 ("window", d.window.is_some()),
                 ("drift", d.drift.is_some()),
                 ("false_alarm", d.false_alarm.is_some()),
+                ("command", !d.command.is_empty()),
+                ("frames", d.frames != crate::scenario::ExternalFrames::None),
+                ("step_timeout", d.step_timeout.is_some()),
             ] {
                 if given {
                     self.fail(
@@ -570,8 +573,9 @@ impl Checker<'_> {
                         format!(
                             "depends on the detector kind, and `detector.kind` is not given: \
                              write kind = \"cusum\" (the default; threshold is the CUSUM bound h), \
-                             \"nis\" (threshold is a χ² bound) or \"threshold\" (the paper: \
-                             threshold in metres, e.g. 2.0)"
+                             \"nis\" (threshold is a χ² bound), \"threshold\" (the paper: \
+                             threshold in metres, e.g. 2.0) or \"external\" (your own detector: \
+                             command, frames, step_timeout)"
                         ),
                     );
                 }
@@ -612,6 +616,40 @@ impl Checker<'_> {
             } else {
                 self.non_negative("detector.drift", v, "");
             }
+        }
+        self.external_detector();
+    }
+
+    /// `kind = "external"`: a program to run and a positive `step_timeout`. Its keys beside a
+    /// built-in kind are only warned about, so a grid over `detector.kind` can compare both.
+    fn external_detector(&mut self) {
+        let d = &self.ls.scenario.detector;
+        if d.kind != crate::scenario::DetectorKind::External {
+            let given = [
+                ("command", !d.command.is_empty()),
+                ("frames", d.frames != crate::scenario::ExternalFrames::None),
+                ("step_timeout", d.step_timeout.is_some()),
+            ];
+            for (key, set) in given {
+                if set {
+                    let w = self.ls.error(
+                        &format!("detector.{key}"),
+                        format!(
+                            "applies to kind = \"external\" only; ignored with kind = \"{}\" \
+                             (set kind = \"external\" to run a detector of your own)",
+                            d.kind.as_str()
+                        ),
+                    );
+                    self.warnings.push(w);
+                }
+            }
+            return;
+        }
+        if let Some(t) = d.step_timeout {
+            self.positive("detector.step_timeout", t, " s");
+        }
+        if let Err(m) = crate::detect::external::check_command(&d.command, d.dir.as_deref()) {
+            self.fail("detector.command", m);
         }
     }
 
