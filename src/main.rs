@@ -126,7 +126,18 @@ fn jobs_arg(s: &str) -> Result<usize, String> {
     Ok(n)
 }
 
+/// Let a closed pipe end the process as it ends other command-line tools (quietly, by
+/// SIGPIPE) instead of a panic on the next print: `slipwatch check … | head -1`.
+fn quiet_on_closed_pipe() {
+    #[cfg(unix)]
+    // SAFETY: called first in main, before any thread exists; SIG_DFL is always valid.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
+
 fn main() -> ExitCode {
+    quiet_on_closed_pipe();
     let cli = Cli::parse();
     let code = match cli.command {
         Command::Run {

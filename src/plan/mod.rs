@@ -48,7 +48,7 @@ pub use collision::{Circle, Collider};
 pub use render::render_roadmap;
 pub use trajectory::{RefState, Trajectory};
 
-use crate::scenario::{LoadedScenario, PlannerKind, Scenario};
+use crate::scenario::{PlannerKind, Scenario};
 use crate::world::World;
 use std::fmt;
 use std::path::Path;
@@ -560,8 +560,19 @@ pub fn plan_command(scenario: &Path, out: Option<&Path>) -> u8 {
 }
 
 fn plan_command_inner(scenario: &Path, out: Option<&Path>) -> Result<(), String> {
-    let ls = LoadedScenario::from_path(scenario).map_err(|e| e.to_string())?;
-    let world = World::build(&ls).map_err(|e| e.to_string())?;
+    use crate::scenario::validate;
+    let joined = |errors: Vec<crate::scenario::ConfigError>| {
+        errors
+            .iter()
+            .map(|e| e.to_string())
+            .collect::<Vec<_>>()
+            .join("\nerror: ")
+    };
+    // What `check` refuses (a name that is no folder name, a budget over the limits)
+    // is refused here too, before anything is written.
+    let ls = validate::load(scenario).map_err(joined)?;
+    let (world, report) = validate::validate(&ls).map_err(joined)?;
+    validate::print_warnings(&report.warnings);
     let s = &ls.scenario;
     let t0 = Instant::now();
     let plan = plan(s, &world).map_err(|e| format!("{}: {e}", scenario.display()))?;
@@ -569,7 +580,16 @@ fn plan_command_inner(scenario: &Path, out: Option<&Path>) -> Result<(), String>
     let dir = out
         .map(Path::to_path_buf)
         .unwrap_or_else(|| Path::new("out").join(&s.name));
-    std::fs::create_dir_all(&dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+    let keep: Vec<std::path::PathBuf> = crate::scenario::inputs_read().into_keys().collect();
+    let _owned = crate::io::folder::take(
+        &dir,
+        &crate::io::Claim {
+            kind: crate::io::Kind::Run,
+            command: "plan",
+            outputs: &["roadmap.png", "path.csv"],
+            keep: &keep,
+        },
+    )?;
     let png = dir.join("roadmap.png");
     write_png_atomic(&png, &render_roadmap(&world, &plan, s))
         .map_err(|e| format!("cannot write {}: {e}", png.display()))?;

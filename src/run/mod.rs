@@ -25,8 +25,7 @@ use crate::scenario::{FramesKind, LoadedScenario, validate};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-/// Every file a run writes into its folder (besides `frames/`): what a new run
-/// into the same folder clears first.
+/// Every file a run writes into its folder (besides `frames/`).
 pub const RUN_OUTPUTS: &[&str] = &[
     "summary.json",
     "trace.csv",
@@ -37,18 +36,36 @@ pub const RUN_OUTPUTS: &[&str] = &[
     "run.mcap",
 ];
 
-/// Take `dir` for a run: lock it, clear an earlier run's outputs, mark it incomplete.
-pub fn own_run_folder(dir: &Path) -> Result<io::DirLock, String> {
-    let lock = io::DirLock::acquire(dir)?;
-    io::clear_outputs(
+/// What a run claims in its folder: [`RUN_OUTPUTS`], the marker, and its frames.
+fn run_claim() -> Vec<&'static str> {
+    let mut v = RUN_OUTPUTS.to_vec();
+    v.extend([
+        io::INCOMPLETE,
+        "frames/",
+        "frames/camera_#.png",
+        "frames/view_#.png",
+        "frames/index.csv",
+    ]);
+    v
+}
+
+/// Take `dir` for a run (see [`io::folder`]): lock it, refuse a folder that is not a
+/// run's, clear an earlier run's outputs (never the files this process read as
+/// inputs), mark it incomplete.
+pub fn own_run_folder(dir: &Path) -> Result<io::OutputDir, String> {
+    let keep: Vec<PathBuf> = crate::scenario::inputs_read().into_keys().collect();
+    let owned = io::folder::take(
         dir,
-        RUN_OUTPUTS,
-        &[("frames", crate::camera::frames::is_frame_output)],
-    )
-    .map_err(|e| format!("clearing earlier outputs in {}: {e}", dir.display()))?;
+        &io::Claim {
+            kind: io::Kind::Run,
+            command: "run",
+            outputs: &run_claim(),
+            keep: &keep,
+        },
+    )?;
     io::mark_incomplete(dir, "run in progress or interrupted\n")
         .map_err(|e| format!("{}: {e}", dir.display()))?;
-    Ok(lock)
+    Ok(owned)
 }
 
 /// Overrides from the command line.

@@ -73,6 +73,13 @@ impl Source {
                         err
                     }
                 })?;
+                if !meta.is_file() {
+                    return Err(ConfigError::new(
+                        &shown,
+                        None,
+                        "not a regular file (a folder, FIFO or device); name a file",
+                    ));
+                }
                 if meta.len() > limit {
                     return Err(ConfigError::new(
                         &shown,
@@ -80,8 +87,11 @@ impl Source {
                         format!("file is {} bytes, over the limit of {limit}", meta.len()),
                     ));
                 }
-                std::fs::read(&path)
-                    .map_err(|e| ConfigError::new(&shown, None, format!("cannot read file: {e}")))
+                let bytes = std::fs::read(&path).map_err(|e| {
+                    ConfigError::new(&shown, None, format!("cannot read file: {e}"))
+                })?;
+                record_input(&path, &bytes);
+                Ok(bytes)
             }
             Source::Embedded => {
                 let name = rel.to_string_lossy();
@@ -100,6 +110,24 @@ impl Source {
         String::from_utf8(bytes)
             .map_err(|_| ConfigError::new(self.display(rel), None, "file is not valid UTF-8"))
     }
+}
+
+/// Every input file this process has read through [`Source::read`], with the FNV-1a
+/// hash of its bytes: what a sweep's hash covers and what a run never deletes.
+static INPUTS: std::sync::Mutex<std::collections::BTreeMap<PathBuf, String>> =
+    std::sync::Mutex::new(std::collections::BTreeMap::new());
+
+fn record_input(path: &Path, bytes: &[u8]) {
+    let hash = crate::sweep::fnv_hex(bytes);
+    if let Ok(mut m) = INPUTS.lock() {
+        m.insert(path.to_path_buf(), hash);
+    }
+}
+
+/// The input files read so far (as the scenario named them, joined to its folder) and
+/// the hashes of their bytes.
+pub fn inputs_read() -> std::collections::BTreeMap<PathBuf, String> {
+    INPUTS.lock().map(|m| m.clone()).unwrap_or_default()
 }
 
 /// A parsed scenario with where it came from.

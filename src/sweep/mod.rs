@@ -9,5 +9,5 @@ pub mod regress;
 pub mod stats;
 pub mod zones;
 
-pub use monte_carlo::{Shard, SweepOptions, merge_command, sweep_command};
+pub use monte_carlo::{Shard, SweepOptions, fnv_hex, merge_command, sweep_command};
 pub use regress::test_command;

@@ -38,7 +38,7 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
-/// Files a sweep (or merge) writes into its folder: what a fresh sweep clears first.
+/// Files a sweep (or merge) writes into its folder: what it claims there.
 const SWEEP_OUTPUTS: &[&str] = &[
     "runs.csv",
     "scenario.json",
@@ -48,7 +48,22 @@ const SWEEP_OUTPUTS: &[&str] = &[
     "grid.csv",
     "grid.png",
     "confusion.png",
+    io::INCOMPLETE,
 ];
+
+/// Take `out` afresh for `command` (`sweep` or `merge`; see [`io::folder`]).
+fn own_sweep_folder(out: &Path, command: &str) -> Result<io::OutputDir, String> {
+    let keep: Vec<PathBuf> = crate::scenario::inputs_read().into_keys().collect();
+    io::folder::take(
+        out,
+        &io::Claim {
+            kind: io::Kind::Sweep,
+            command,
+            outputs: SWEEP_OUTPUTS,
+            keep: &keep,
+        },
+    )
+}
 
 /// Which runs of a sweep this process does.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -208,14 +223,19 @@ pub fn normalised(s: &Scenario) -> serde_json::Value {
     serde_json::to_value(s).unwrap_or(serde_json::Value::Null)
 }
 
-/// FNV-1a (64 bit) of the normalised scenario's JSON text, as hex.
-pub fn scenario_hash(v: &serde_json::Value) -> String {
+/// FNV-1a (64 bit) of `bytes`, as hex.
+pub fn fnv_hex(bytes: &[u8]) -> String {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for b in v.to_string().bytes() {
+    for &b in bytes {
         h ^= b as u64;
         h = h.wrapping_mul(0x0100_0000_01b3);
     }
     format!("{h:016x}")
+}
+
+/// FNV-1a (64 bit) of the normalised scenario's JSON text, as hex.
+pub fn scenario_hash(v: &serde_json::Value) -> String {
+    fnv_hex(v.to_string().as_bytes())
 }
 
 fn flatten(v: &serde_json::Value, prefix: &str, out: &mut BTreeMap<String, String>) {
@@ -277,10 +297,9 @@ fn io_err(p: &Path) -> impl Fn(std::io::Error) -> String + '_ {
     move |e| format!("{}: {e}", p.display())
 }
 
-/// Start a fresh sweep in `out`: clear earlier outputs, mark, write the scenario and header.
+/// Start a fresh sweep in `out` (taken by [`own_sweep_folder`]): mark, write the
+/// scenario and header.
 fn start_fresh(out: &Path, meta: &SweepMeta, scenario: &serde_json::Value) -> Result<(), String> {
-    io::clear_outputs(out, SWEEP_OUTPUTS, &[])
-        .map_err(|e| format!("clearing earlier outputs in {}: {e}", out.display()))?;
     let m = serde_json::to_string_pretty(meta).map_err(|e| e.to_string())? + "\n";
     io::mark_incomplete(out, &m).map_err(io_err(out))?;
     let sj = serde_json::to_string_pretty(scenario).map_err(|e| e.to_string())? + "\n";
@@ -437,7 +456,11 @@ pub fn sweep(
         grid: grid::keys(ls),
         points: points.len(),
     };
-    let _lock = io::DirLock::acquire(out_dir)?;
+    let _owned = if o.resume {
+        io::folder::reopen(out_dir, io::Kind::Sweep, "sweep")?
+    } else {
+        own_sweep_folder(out_dir, "sweep")?
+    };
     let mut acc = stats::Accumulator::default();
     let mut done = 0;
     if o.resume {
@@ -642,7 +665,17 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<stats::SweepSummary, String
     let mut records: Vec<RunRecord> = shards.into_iter().flat_map(|s| s.records).collect();
     records.sort_by_key(|r| r.index);
     meta.shard = "1/1".into();
-    let _lock = io::DirLock::acquire(out)?;
+    if let Ok(o) = std::fs::canonicalize(out) {
+        for s in dirs {
+            if std::fs::canonicalize(s).is_ok_and(|c| c == o) {
+                return Err(format!(
+                    "{}: is one of the shards being merged; merge into another folder",
+                    out.display()
+                ));
+            }
+        }
+    }
+    let _owned = own_sweep_folder(out, "merge")?;
     start_fresh(out, &meta, &scenario)?;
     let mut csv = stats::csv_line(&stats::csv_header(&meta.grid));
     let mut acc = stats::Accumulator::default();
