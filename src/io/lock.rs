@@ -268,8 +268,9 @@ mod tests {
     ) -> std::thread::JoinHandle<Result<DirLock, String>> {
         std::thread::spawn(move || {
             HOOK.with(|h| {
+                let once = std::sync::atomic::AtomicBool::new(false);
                 *h.borrow_mut() = Some(Box::new(move |s| {
-                    if s == step {
+                    if s == step && !once.swap(true, std::sync::atomic::Ordering::SeqCst) {
                         at.wait();
                         go.wait();
                     }

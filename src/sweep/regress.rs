@@ -3,9 +3,13 @@
 //! Every `*.toml` under the given files or folders is parsed as TOML; one with
 //! an `expect` table (in any TOML spelling: `[expect]`, `[ expect ]`,
 //! `expect = { … }`, dotted `expect.x = …`) is run (in parallel, with rayon)
-//! and its expectations checked; one without is reported as skipped, never
-//! dropped silently;
-//! results print in a fixed order whatever the scheduling. `--junit FILE`
+//! and its expectations checked. A file either runs, or is skipped for having no
+//! expectations at all (and only if `check` accepts it), or fails: a file `check`
+//! refuses fails whether or not it has an `expect` table, and an empty `[expect]`,
+//! which would check nothing, fails too. Folders are searched for `*.toml` in any
+//! letter case; links to folders are not followed (a link loop cannot repeat or hang
+//! the suite), links to files are, and a file reached twice runs once. Results print
+//! in a fixed order whatever the scheduling. `--junit FILE`
 //! writes a JUnit XML report.
 
 use super::expect::{self, Failure};
@@ -54,16 +58,25 @@ pub fn collect(paths: &[PathBuf]) -> Result<Vec<PathBuf>, String> {
         }
     }
     out.sort();
-    out.dedup();
+    // One file reached by two paths (a link, `a/../a`) runs once.
+    let mut seen = std::collections::BTreeSet::new();
+    out.retain(|p| seen.insert(std::fs::canonicalize(p).unwrap_or_else(|_| p.clone())));
     Ok(out)
 }
 
 fn walk(dir: &Path, out: &mut Vec<PathBuf>) -> std::io::Result<()> {
     for entry in std::fs::read_dir(dir)? {
-        let p = entry?.path();
+        let entry = entry?;
+        let p = entry.path();
+        let is_link = entry.file_type()?.is_symlink();
         if p.is_dir() {
-            walk(&p, out)?;
-        } else if p.extension().is_some_and(|e| e == "toml") {
+            if !is_link {
+                walk(&p, out)?;
+            }
+        } else if p
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("toml"))
+        {
             out.push(p);
         }
     }
@@ -97,16 +110,19 @@ fn missing_shared(errors: &[ConfigError]) -> Option<String> {
 pub fn run_case(file: &Path) -> CaseResult {
     let t0 = Instant::now();
     let mut name = file.display().to_string();
-    if has_expect(file) == Some(false) {
-        return CaseResult {
-            file: file.to_path_buf(),
-            name,
-            outcome: Outcome::Skipped("no [expect] table, so nothing to check".into()),
-            seconds: t0.elapsed().as_secs_f64(),
-            detail: String::new(),
-        };
-    }
+    let no_expect = has_expect(file) == Some(false);
     let (outcome, detail) = match validate::load(file) {
+        // Skipped only if `check` accepts it: a misspelt `[expects]` fails here.
+        Ok(ls) if no_expect => match validate::validate(&ls) {
+            Ok(_) => (
+                Outcome::Skipped("no [expect] table, so nothing to check".into()),
+                String::new(),
+            ),
+            Err(errors) => match missing_shared(&errors) {
+                Some(why) => (Outcome::Skipped(why), String::new()),
+                None => (Outcome::Error(join(&errors)), String::new()),
+            },
+        },
         Err(errors) => match missing_shared(&errors) {
             Some(why) => (Outcome::Skipped(why), String::new()),
             None => (Outcome::Error(join(&errors)), String::new()),
@@ -152,6 +168,19 @@ fn run_loaded(ls: &LoadedScenario) -> (Outcome, String) {
             String::new(),
         );
     };
+    if serde_json::to_value(expect).is_ok_and(|v| {
+        v.as_object()
+            .is_some_and(|m| m.values().all(|x| x.is_null()))
+    }) {
+        return (
+            Outcome::Error(format!(
+                "{}: expect: the table is empty, so it would check nothing; give an expectation \
+                 (e.g. `detected = true`) or remove the table",
+                ls.file.display()
+            )),
+            String::new(),
+        );
+    }
     match simulate(&ls.scenario, &world, &LoopOptions::default()) {
         Err(e) => (Outcome::Error(e), String::new()),
         Ok(data) => {
@@ -279,16 +308,6 @@ pub fn test_command(paths: &[PathBuf], junit_path: Option<&Path>, jobs: Option<u
             return 1;
         }
     };
-    if !files.iter().any(|f| has_expect(f) != Some(false)) {
-        for f in &files {
-            println!(
-                "SKIP {}: no [expect] table, so nothing to check",
-                f.display()
-            );
-        }
-        eprintln!("error: no scenario with an [expect] table under the given paths");
-        return 1;
-    }
     let results = run_all(&files, jobs);
     let (mut pass, mut fail, mut skip) = (0, 0, 0);
     for r in &results {
@@ -319,6 +338,10 @@ pub fn test_command(paths: &[PathBuf], junit_path: Option<&Path>, jobs: Option<u
         }
     }
     println!("scenarios: {pass} passed, {fail} failed, {skip} skipped");
+    if pass + fail == 0 {
+        eprintln!("error: no scenario with an [expect] table under the given paths");
+        return 1;
+    }
     if let Some(p) = junit_path
         && let Err(e) = crate::io::write_atomic(p, junit(&results).as_bytes())
     {

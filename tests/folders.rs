@@ -1,0 +1,355 @@
+//! One table of hostile output-folder layouts, tried against every command that writes
+//! a folder (`run`, `plan`, `sweep`, `sweep merge`) and against `test`: foreign files,
+//! symbolic links out of the folder, another command's folder, a lock naming a live pid.
+//! Whatever the layout, no file a command did not make is deleted or changed, nothing
+//! outside the folder is touched, and a refusal says why.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_slipwatch"))
+}
+
+/// A short clean scenario (a run, plan and 2-run sweep take a second or two).
+fn scenario(dir: &Path) -> PathBuf {
+    let root = env!("CARGO_MANIFEST_DIR");
+    let text = std::fs::read_to_string(Path::new(root).join("tests/scenarios/clean.toml"))
+        .unwrap()
+        .replace("../../maps/", &format!("{root}/maps/"))
+        .replace("duration = 60.0", "duration = 6.0");
+    let p = dir.join("clean.toml");
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Cmd {
+    Run,
+    Plan,
+    Sweep,
+    Merge,
+}
+
+const CMDS: [Cmd; 4] = [Cmd::Run, Cmd::Plan, Cmd::Sweep, Cmd::Merge];
+
+impl Cmd {
+    fn is_sweep(self) -> bool {
+        matches!(self, Cmd::Sweep | Cmd::Merge)
+    }
+}
+
+struct Env {
+    _t: tempfile::TempDir,
+    root: PathBuf,
+    sc: PathBuf,
+    /// A finished 2-run sweep, the shard `merge` reads.
+    shard: PathBuf,
+}
+
+fn env() -> Env {
+    let t = tempfile::tempdir().unwrap();
+    let root = t.path().to_path_buf();
+    let sc = scenario(&root);
+    let shard = root.join("shard");
+    let o = invoke(Cmd::Sweep, &sc, &shard, &shard);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    Env {
+        _t: t,
+        root,
+        sc,
+        shard,
+    }
+}
+
+fn invoke(c: Cmd, sc: &Path, out: &Path, shard: &Path) -> std::process::Output {
+    let mut cmd = bin();
+    match c {
+        Cmd::Run => cmd
+            .arg("run")
+            .arg(sc)
+            .args(["--frames", "camera", "-o"])
+            .arg(out),
+        Cmd::Plan => cmd.arg("plan").arg(sc).arg("-o").arg(out),
+        Cmd::Sweep => cmd
+            .arg("sweep")
+            .arg(sc)
+            .args(["--runs", "2", "--jobs", "1", "-o"])
+            .arg(out),
+        Cmd::Merge => cmd.args(["sweep", "merge"]).arg(shard).arg("-o").arg(out),
+    };
+    cmd.output().unwrap()
+}
+
+/// Every file under `dir` (not following links) with its bytes; links as their target.
+fn snapshot(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
+    let mut m = BTreeMap::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        let Ok(rd) = std::fs::read_dir(&d) else {
+            continue;
+        };
+        for e in rd {
+            let p = e.unwrap().path();
+            let meta = std::fs::symlink_metadata(&p).unwrap();
+            if meta.file_type().is_symlink() {
+                let t = std::fs::read_link(&p).unwrap();
+                m.insert(p, t.to_string_lossy().as_bytes().to_vec());
+            } else if meta.is_dir() {
+                stack.push(p);
+            } else {
+                m.insert(p.clone(), std::fs::read(&p).unwrap());
+            }
+        }
+    }
+    m
+}
+
+/// What a layout must lead to.
+#[derive(Debug, PartialEq)]
+enum Want {
+    /// Exit 0, and the named foreign files kept.
+    Ok,
+    /// Exit 1 with a message containing this, nothing in the folder changed.
+    Refused(&'static str),
+}
+
+struct Layout {
+    name: &'static str,
+    /// Build the layout in `out` (files outside go under `outside`); returns the
+    /// foreign files that must survive unchanged.
+    build: fn(&Env, Cmd, &Path, &Path),
+    want: fn(Cmd) -> Want,
+}
+
+fn write(p: &Path, text: &str) {
+    std::fs::create_dir_all(p.parent().unwrap()).unwrap();
+    std::fs::write(p, text).unwrap();
+}
+
+/// The files of issue 25's first item: a user's own files with output names.
+const USER_FILES: &[&str] = &[
+    "summary.json",
+    "trace.csv",
+    "runs.csv",
+    "scenario.json",
+    "grid.csv",
+    "roadmap.png",
+    "path.csv",
+    "frames/camera_00001.png",
+    "frames/index.csv",
+];
+
+/// Make `out` a folder of command `c` (by running it).
+fn made_by(env: &Env, c: Cmd, out: &Path) {
+    let o = invoke(c, &env.sc, out, &env.shard);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
+
+fn layouts() -> Vec<Layout> {
+    vec![
+        Layout {
+            name: "a user's files with output names, no record",
+            build: |_, _, out, _| {
+                for f in USER_FILES {
+                    write(&out.join(f), "mine");
+                }
+            },
+            want: |_| Want::Refused("holds no record of slipwatch outputs"),
+        },
+        Layout {
+            name: "one unrelated user file",
+            build: |_, _, out, _| write(&out.join("notes.txt"), "mine"),
+            want: |_| Want::Refused("is not empty"),
+        },
+        Layout {
+            name: "our own earlier folder with user files beside",
+            build: |env, c, out, _| {
+                made_by(env, c, out);
+                write(&out.join("notes.txt"), "mine");
+                write(&out.join("frames/keep.txt"), "mine");
+            },
+            want: |_| Want::Ok,
+        },
+        Layout {
+            name: "the other kind of folder (a run's for a sweep, a sweep's for a run)",
+            build: |env, c, out, _| {
+                made_by(env, if c.is_sweep() { Cmd::Run } else { Cmd::Sweep }, out)
+            },
+            want: |c| {
+                Want::Refused(if c.is_sweep() {
+                    "holds the outputs of a run"
+                } else {
+                    "holds the outputs of a sweep"
+                })
+            },
+        },
+        Layout {
+            name: "frames a link to a folder outside",
+            build: |env, c, out, outside| {
+                made_by(env, c, out);
+                let _ = std::fs::remove_dir_all(out.join("frames"));
+                write(&outside.join("camera_00000.png"), "theirs");
+                write(&outside.join("index.csv"), "theirs");
+                std::os::unix::fs::symlink(outside, out.join("frames")).unwrap();
+            },
+            want: |c| {
+                if c.is_sweep() || c == Cmd::Plan {
+                    // Not a name they write; the link is left as it is.
+                    Want::Ok
+                } else {
+                    Want::Refused("`frames` is a symbolic link")
+                }
+            },
+        },
+        Layout {
+            name: "an output replaced by a link to a file outside",
+            build: |env, c, out, outside| {
+                made_by(env, c, out);
+                let f = if c == Cmd::Plan {
+                    "path.csv"
+                } else {
+                    "summary.json"
+                };
+                std::fs::remove_file(out.join(f)).unwrap();
+                write(&outside.join("victim.json"), "theirs");
+                std::os::unix::fs::symlink(outside.join("victim.json"), out.join(f)).unwrap();
+            },
+            want: |_| Want::Refused("is a symbolic link"),
+        },
+        Layout {
+            name: "a user file where an output of this command goes, in a folder of the same kind",
+            build: |env, c, out, _| {
+                // A plan's folder holds no trace.csv; a merged sweep's has runs.csv.
+                made_by(env, Cmd::Plan, out);
+                write(&out.join("trace.csv"), "mine");
+                let _ = c;
+            },
+            want: |c| {
+                if c == Cmd::Run {
+                    Want::Refused("`trace.csv` is in the way")
+                } else if c.is_sweep() {
+                    Want::Refused("holds the outputs of a run")
+                } else {
+                    Want::Ok
+                }
+            },
+        },
+        Layout {
+            name: "a lock file naming pid 1 (alive), left by a killed writer",
+            build: |_, _, out, _| write(&out.join(".slipwatch.lock"), "1\n"),
+            want: |_| Want::Ok,
+        },
+        Layout {
+            name: "the output path is a file",
+            build: |_, _, out, _| write(out, "mine"),
+            want: |_| Want::Refused("not a folder"),
+        },
+    ]
+}
+
+#[test]
+fn every_command_against_every_hostile_layout() {
+    let env = env();
+    let mut failures = Vec::new();
+    for (i, l) in layouts().iter().enumerate() {
+        for c in CMDS {
+            let case = env.root.join(format!("case{i}-{c:?}"));
+            let (out, outside) = (case.join("out"), case.join("outside"));
+            std::fs::create_dir_all(&outside).unwrap();
+            (l.build)(&env, c, &out, &outside);
+            let before = snapshot(&case);
+            let o = invoke(c, &env.sc, &out, &env.shard);
+            let err = String::from_utf8_lossy(&o.stderr).into_owned();
+            let after = snapshot(&case);
+            let want = (l.want)(c);
+            let what = format!("{} / {c:?}", l.name);
+            if err.contains("panicked") {
+                failures.push(format!("{what}: panicked: {err}"));
+                continue;
+            }
+            // Nothing outside the folder changes, ever.
+            let outside_of = |m: &BTreeMap<PathBuf, Vec<u8>>| {
+                m.iter()
+                    .filter(|(p, _)| p.starts_with(&outside))
+                    .map(|(p, b)| (p.clone(), b.clone()))
+                    .collect::<Vec<_>>()
+            };
+            if outside_of(&before) != outside_of(&after) {
+                failures.push(format!("{what}: changed files outside the folder"));
+            }
+            match want {
+                Want::Refused(msg) => {
+                    if o.status.code() != Some(1) || !err.contains(msg) {
+                        failures.push(format!(
+                            "{what}: wanted a refusal with `{msg}`, got {:?}: {err}",
+                            o.status.code()
+                        ));
+                    }
+                    if before != after {
+                        failures.push(format!("{what}: a refused command changed the folder"));
+                    }
+                }
+                Want::Ok => {
+                    if o.status.code() != Some(0) {
+                        failures.push(format!("{what}: failed: {err}"));
+                    }
+                    // Files the command did not make are kept byte for byte.
+                    for (p, b) in &before {
+                        let name = p.file_name().unwrap().to_string_lossy();
+                        let user = name == "notes.txt" || name == "keep.txt";
+                        if user && after.get(p) != Some(b) {
+                            failures.push(format!("{what}: {} changed", p.display()));
+                        }
+                    }
+                    if out.join(".slipwatch.lock").exists() {
+                        failures.push(format!("{what}: lock left behind"));
+                    }
+                }
+            }
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+#[test]
+fn test_never_writes_into_the_folders_it_reads_and_survives_link_loops() {
+    let t = tempfile::tempdir().unwrap();
+    let d = t.path().join("suite");
+    std::fs::create_dir_all(d.join("sub")).unwrap();
+    scenario(&d);
+    std::fs::rename(d.join("clean.toml"), d.join("sub/clean.toml")).unwrap();
+    // Two link loops (each to an ancestor) and a link out of the folder.
+    std::os::unix::fs::symlink(&d, d.join("sub/loop1")).unwrap();
+    std::os::unix::fs::symlink(d.join("sub"), d.join("sub/loop2")).unwrap();
+    std::os::unix::fs::symlink(t.path(), d.join("up")).unwrap();
+    write(&d.join("notes.txt"), "mine");
+    let before = snapshot(t.path());
+    let o = bin()
+        .arg("test")
+        .arg(&d)
+        .stdin(std::process::Stdio::null())
+        .output()
+        .unwrap();
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{out}{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    // The one scenario runs once, however many links lead to it.
+    assert_eq!(out.matches("PASS").count(), 1, "{out}");
+    assert_eq!(before, snapshot(t.path()));
+}
