@@ -328,8 +328,11 @@ fn test_never_writes_into_the_folders_it_reads_and_survives_link_loops() {
     let t = tempfile::tempdir().unwrap();
     let d = t.path().join("suite");
     std::fs::create_dir_all(d.join("sub")).unwrap();
-    scenario(&d);
-    std::fs::rename(d.join("clean.toml"), d.join("sub/clean.toml")).unwrap();
+    let text = std::fs::read_to_string(scenario(&d))
+        .unwrap()
+        .replace("goal_reached = true", "goal_reached = false");
+    std::fs::write(d.join("sub/clean.toml"), text).unwrap();
+    std::fs::remove_file(d.join("clean.toml")).unwrap();
     // Two link loops (each to an ancestor) and a link out of the folder.
     std::os::unix::fs::symlink(&d, d.join("sub/loop1")).unwrap();
     std::os::unix::fs::symlink(d.join("sub"), d.join("sub/loop2")).unwrap();
@@ -352,4 +355,59 @@ fn test_never_writes_into_the_folders_it_reads_and_survives_link_loops() {
     // The one scenario runs once, however many links lead to it.
     assert_eq!(out.matches("PASS").count(), 1, "{out}");
     assert_eq!(before, snapshot(t.path()));
+}
+
+#[test]
+fn a_run_never_deletes_its_own_input_and_plan_validates_first() {
+    let t = tempfile::tempdir().unwrap();
+    let sc = scenario(t.path());
+    let learn = t.path().join("learn");
+    let o = invoke(Cmd::Run, &sc, &learn, &learn);
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    // What a detecting run would have learned there, then named as an input.
+    let zones = learn.join("learned_zones.toml");
+    let root = env!("CARGO_MANIFEST_DIR");
+    std::fs::copy(Path::new(root).join("maps/spill.toml"), &zones).unwrap();
+    let bytes = std::fs::read(&zones).unwrap();
+    let text = std::fs::read_to_string(&sc).unwrap()
+        + &format!("\n[planner]\navoid = [{:?}]\n", zones.to_str().unwrap());
+    let sc2 = t.path().join("avoid.toml");
+    std::fs::write(&sc2, text).unwrap();
+    let o = invoke(Cmd::Run, &sc2, &learn, &learn);
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(std::fs::read(&zones).unwrap(), bytes, "the input was replaced or deleted");
+    // A name `check` refuses never becomes a path for `plan`.
+    for name in ["/abs/victim", "../../escaped", "two\\nlines"] {
+        let text = std::fs::read_to_string(&sc)
+            .unwrap()
+            .replace("name = \"clean-route\"", &format!("name = \"{name}\""));
+        let p = t.path().join("bad.toml");
+        std::fs::write(&p, text).unwrap();
+        let o = bin().current_dir(t.path()).arg("plan").arg(&p).output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "{name}: {err}");
+        assert!(err.contains("name"), "{name}: {err}");
+        assert!(!t.path().join("out").exists() && !Path::new("/abs/victim").exists());
+    }
+}
+
+#[test]
+fn a_closed_pipe_ends_quietly() {
+    let t = tempfile::tempdir().unwrap();
+    let sc = scenario(t.path());
+    let args: Vec<&Path> = std::iter::repeat_n(sc.as_path(), 200).collect();
+    let mut child = bin()
+        .arg("check")
+        .args(&args)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Read one byte, then close the pipe, as `| head -c1` does.
+    use std::io::Read;
+    let mut one = [0u8; 1];
+    child.stdout.take().unwrap().read_exact(&mut one).unwrap();
+    let o = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!err.contains("panicked") && !err.contains("Broken pipe"), "{err}");
 }

@@ -32,13 +32,16 @@ fn a_run_clears_its_own_earlier_outputs_and_nothing_else() {
     let dir = tempfile::tempdir().unwrap();
     let sc = clean_scenario(dir.path());
     let out = dir.path().join("out");
-    std::fs::create_dir_all(out.join("frames")).unwrap();
-    // What an earlier run that detected (and wrote more frames) would have left.
+    // An earlier run into the folder (with view frames) ...
+    let o = run(&sc, &out, "both");
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    // ... that also detected, wrote more frames and left temporary files of a killed
+    // mcap log and frame (its own names); and the user's files beside them.
     for f in [
         "learned_zones.toml",
         "run.mcap",
+        ".run.mcap.77-3.tmp",
         "frames/camera_00999.png",
-        "frames/view_00000.png",
         "frames/.camera_00001.png.77-3.tmp",
         "notes.txt",
         "frames/keep.txt",
@@ -55,6 +58,7 @@ fn a_run_clears_its_own_earlier_outputs_and_nothing_else() {
     for gone in [
         "learned_zones.toml",
         "run.mcap",
+        ".run.mcap.77-3.tmp",
         "frames/camera_00999.png",
         "frames/view_00000.png",
         "frames/.camera_00001.png.77-3.tmp",
@@ -89,32 +93,36 @@ fn a_run_clears_its_own_earlier_outputs_and_nothing_else() {
 }
 
 #[test]
-fn a_second_writer_is_refused_and_a_stale_lock_reclaimed() {
+fn a_second_writer_is_refused_and_a_left_lock_never_blocks() {
     let dir = tempfile::tempdir().unwrap();
     let sc = clean_scenario(dir.path());
     let out = dir.path().join("out");
-    std::fs::create_dir_all(&out).unwrap();
-    // Held by a live process (this test).
-    std::fs::write(
-        out.join(".slipwatch.lock"),
-        format!("{}\n", std::process::id()),
-    )
-    .unwrap();
-    std::fs::write(out.join("summary.json"), "{\"kept\": true}").unwrap();
+    let o = run(&sc, &out, "none");
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    let summary = std::fs::read(out.join("summary.json")).unwrap();
+    // Held by a live process (this test), as slipwatch holds it: a kernel lock.
+    let held = std::fs::OpenOptions::new()
+        .create(true)
+        .truncate(false)
+        .write(true)
+        .open(out.join(".slipwatch.lock"))
+        .unwrap();
+    held.lock().unwrap();
+    std::fs::write(out.join(".slipwatch.lock"), r#"{"pid": 7, "host": "h", "command": "sweep"}"#)
+        .unwrap();
     let o = run(&sc, &out, "none");
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(1), "{stderr}");
     assert!(
-        stderr.contains("in use by another slipwatch process"),
+        stderr.contains("in use by slipwatch sweep (pid 7 on host h"),
         "{stderr}"
     );
     // The refused writer touched nothing.
-    assert_eq!(
-        std::fs::read_to_string(out.join("summary.json")).unwrap(),
-        "{\"kept\": true}"
-    );
-    // Left by a process that no longer runs.
-    std::fs::write(out.join(".slipwatch.lock"), "4294967295\n").unwrap();
+    assert_eq!(std::fs::read(out.join("summary.json")).unwrap(), summary);
+    drop(held);
+    // Left by a killed writer and naming a live pid (1: init, or slipwatch itself in a
+    // container): no kernel lock holds it, so it never blocks.
+    std::fs::write(out.join(".slipwatch.lock"), "1\n").unwrap();
     let o = run(&sc, &out, "none");
     assert_eq!(
         o.status.code(),
@@ -147,7 +155,7 @@ fn two_concurrent_runs_never_mix_frames() {
     let ok = [&a, &b].iter().filter(|o| o.status.success()).count();
     let refused = [&a, &b]
         .iter()
-        .filter(|o| String::from_utf8_lossy(&o.stderr).contains("in use by another"))
+        .filter(|o| String::from_utf8_lossy(&o.stderr).contains("in use by"))
         .count();
     assert!(ok + refused == 2 && ok >= 1, "{ok} ok, {refused} refused");
     let s: serde_json::Value =
@@ -159,6 +167,13 @@ fn two_concurrent_runs_never_mix_frames() {
 
 #[test]
 fn an_interrupted_run_is_marked_incomplete_and_releases_its_lock() {
+    // SIGTERM (what `kill`, systemd and container runtimes send) as SIGINT.
+    for signal in ["-INT", "-TERM"] {
+        interrupted_run(signal);
+    }
+}
+
+fn interrupted_run(signal: &str) {
     let dir = tempfile::tempdir().unwrap();
     let sc = clean_scenario(dir.path()).with_file_name("long.toml");
     let root = env!("CARGO_MANIFEST_DIR");
@@ -184,14 +199,14 @@ fn an_interrupted_run_is_marked_incomplete_and_releases_its_lock() {
         std::thread::sleep(std::time::Duration::from_millis(5));
     }
     let st = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
+        .args([signal, &child.id().to_string()])
         .status()
         .unwrap();
     assert!(st.success());
     let code = child.wait().unwrap().code();
     if code != Some(0) {
         // Cut short: says so, frees the folder, and has no summary or index.
-        assert_eq!(code, Some(130));
+        assert_eq!(code, Some(130), "{signal}");
         assert!(out.join("INCOMPLETE").exists());
         assert!(!out.join(".slipwatch.lock").exists());
         assert!(!out.join("summary.json").exists());

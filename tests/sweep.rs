@@ -302,7 +302,7 @@ fn two_sweeps_into_one_folder_one_is_refused() {
     let codes = (a.status.code(), b.status.code());
     let refused = [&a, &b]
         .iter()
-        .filter(|o| String::from_utf8_lossy(&o.stderr).contains("in use by another slipwatch"))
+        .filter(|o| String::from_utf8_lossy(&o.stderr).contains("in use by slipwatch"))
         .count();
     // Both may succeed only one after the other; normally the second is refused.
     assert!(
@@ -459,4 +459,68 @@ fn an_alarm_raised_by_the_floor_before_the_fault_is_scored_as_the_floor() {
     );
     assert_eq!(s["diagnosis"][row]["detected"].as_u64(), Some(3));
     assert!(s["diagnosis"].get("slip").is_none(), "{}", s["diagnosis"]);
+}
+
+#[test]
+fn merge_checks_run_indices_and_never_writes_over_a_shard() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = scenario_file(dir.path(), "s.toml", &[("duration = 20.0", "duration = 6.0")], "");
+    let d = |s: &str| dir.path().join(s);
+    for (shard, out) in [("1/2", "a"), ("2/2", "b")] {
+        let o = bin()
+            .args(["sweep", "--runs", "4", "--jobs", "1", "--shard", shard, "-o"])
+            .arg(d(out))
+            .arg(&sc)
+            .output()
+            .unwrap();
+        assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    let merge = |out: &str| {
+        bin()
+            .args(["sweep", "merge"])
+            .arg(d("a"))
+            .arg(d("b"))
+            .arg("-o")
+            .arg(d(out))
+            .output()
+            .unwrap()
+    };
+    // Into one of its own shards: refused, the shard intact.
+    let before = read(&d("a/runs.csv"));
+    let o = merge("a");
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("is one of the shards being merged"));
+    assert_eq!(read(&d("a/runs.csv")), before);
+    // Run 99 in place of run 2: as many rows, the wrong runs.
+    let edited: String = before
+        .lines()
+        .map(|l| match l.strip_prefix("2,") {
+            Some(rest) => format!("99,{rest}\n"),
+            None => format!("{l}\n"),
+        })
+        .collect();
+    assert_ne!(edited, before);
+    std::fs::write(d("a/runs.csv"), edited).unwrap();
+    let o = merge("m");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("holds run 99, where shard 1/2 of this sweep has run 2"), "{err}");
+    assert!(!d("m").exists());
+}
+
+#[test]
+fn resume_into_a_missing_folder_is_refused_and_creates_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = scenario_file(dir.path(), "s.toml", &[], "");
+    let out = dir.path().join("nowhere/sweep");
+    let o = bin()
+        .args(["sweep", "--runs", "2", "--resume", "-o"])
+        .arg(&out)
+        .arg(&sc)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("nothing to resume"), "{err}");
+    assert!(!dir.path().join("nowhere").exists());
 }

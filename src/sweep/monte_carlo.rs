@@ -593,12 +593,53 @@ fn read_shard(d: &Path) -> Result<ShardDir, String> {
             d.display()
         ));
     }
+    check_indices(d, &s.meta, &records)?;
     Ok(ShardDir {
         dir: d.to_path_buf(),
         meta: s.meta,
         scenario,
         records,
     })
+}
+
+/// The rows of shard `meta.shard` ("I/N") must be exactly its runs: the indices
+/// `i < runs` with `i mod N = I−1`, in order (not merely as many rows).
+fn check_indices(d: &Path, meta: &SweepMeta, records: &[RunRecord]) -> Result<(), String> {
+    let p = d.join("runs.csv");
+    let shard: Shard = meta
+        .shard
+        .parse()
+        .map_err(|e| format!("{}: summary.json: meta.shard: {e}", d.display()))?;
+    let want = (0..meta.runs as u64).filter(|i| *i as usize % shard.count == shard.index - 1);
+    let mut got = records.iter().map(|r| r.index);
+    for (k, w) in want.enumerate() {
+        match got.next() {
+            Some(g) if g == w => {}
+            Some(g) => {
+                return Err(format!(
+                    "{}: row {} holds run {g}, where shard {} of this sweep has run {w}",
+                    p.display(),
+                    k + 1,
+                    meta.shard
+                ));
+            }
+            None => {
+                return Err(format!(
+                    "{}: ends after {k} rows; shard {} of this sweep has run {w} next",
+                    p.display(),
+                    meta.shard
+                ));
+            }
+        }
+    }
+    if let Some(g) = got.next() {
+        return Err(format!(
+            "{}: holds run {g} beyond the runs of shard {}",
+            p.display(),
+            meta.shard
+        ));
+    }
+    Ok(())
 }
 
 /// `sweep merge DIR…`: combine shard folders into `out`.
