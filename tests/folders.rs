@@ -363,19 +363,37 @@ fn a_run_never_deletes_its_own_input_and_plan_validates_first() {
     let sc = scenario(t.path());
     let learn = t.path().join("learn");
     let o = invoke(Cmd::Run, &sc, &learn, &learn);
-    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     // What a detecting run would have learned there, then named as an input.
     let zones = learn.join("learned_zones.toml");
-    let root = env!("CARGO_MANIFEST_DIR");
-    std::fs::copy(Path::new(root).join("maps/spill.toml"), &zones).unwrap();
+    std::fs::write(
+        &zones,
+        "[[zone]]\nname = \"learned\"\nfriction = 0.03\nshape = \"polygon\"\n\
+         points = [[19.2, 0.2], [19.8, 0.2], [19.8, 0.6], [19.2, 0.6]]\n",
+    )
+    .unwrap();
     let bytes = std::fs::read(&zones).unwrap();
     let text = std::fs::read_to_string(&sc).unwrap()
         + &format!("\n[planner]\navoid = [{:?}]\n", zones.to_str().unwrap());
     let sc2 = t.path().join("avoid.toml");
     std::fs::write(&sc2, text).unwrap();
     let o = invoke(Cmd::Run, &sc2, &learn, &learn);
-    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
-    assert_eq!(std::fs::read(&zones).unwrap(), bytes, "the input was replaced or deleted");
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert_eq!(
+        std::fs::read(&zones).unwrap(),
+        bytes,
+        "the input was replaced or deleted"
+    );
     // A name `check` refuses never becomes a path for `plan`.
     for name in ["/abs/victim", "../../escaped", "two\\nlines"] {
         let text = std::fs::read_to_string(&sc)
@@ -383,7 +401,12 @@ fn a_run_never_deletes_its_own_input_and_plan_validates_first() {
             .replace("name = \"clean-route\"", &format!("name = \"{name}\""));
         let p = t.path().join("bad.toml");
         std::fs::write(&p, text).unwrap();
-        let o = bin().current_dir(t.path()).arg("plan").arg(&p).output().unwrap();
+        let o = bin()
+            .current_dir(t.path())
+            .arg("plan")
+            .arg(&p)
+            .output()
+            .unwrap();
         let err = String::from_utf8_lossy(&o.stderr);
         assert_eq!(o.status.code(), Some(1), "{name}: {err}");
         assert!(err.contains("name"), "{name}: {err}");
@@ -409,5 +432,8 @@ fn a_closed_pipe_ends_quietly() {
     child.stdout.take().unwrap().read_exact(&mut one).unwrap();
     let o = child.wait_with_output().unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(!err.contains("panicked") && !err.contains("Broken pipe"), "{err}");
+    assert!(
+        !err.contains("panicked") && !err.contains("Broken pipe"),
+        "{err}"
+    );
 }

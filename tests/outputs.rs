@@ -34,7 +34,12 @@ fn a_run_clears_its_own_earlier_outputs_and_nothing_else() {
     let out = dir.path().join("out");
     // An earlier run into the folder (with view frames) ...
     let o = run(&sc, &out, "both");
-    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     // ... that also detected, wrote more frames and left temporary files of a killed
     // mcap log and frame (its own names); and the user's files beside them.
     for f in [
@@ -98,7 +103,12 @@ fn a_second_writer_is_refused_and_a_left_lock_never_blocks() {
     let sc = clean_scenario(dir.path());
     let out = dir.path().join("out");
     let o = run(&sc, &out, "none");
-    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     let summary = std::fs::read(out.join("summary.json")).unwrap();
     // Held by a live process (this test), as slipwatch holds it: a kernel lock.
     let held = std::fs::OpenOptions::new()
@@ -108,8 +118,11 @@ fn a_second_writer_is_refused_and_a_left_lock_never_blocks() {
         .open(out.join(".slipwatch.lock"))
         .unwrap();
     held.lock().unwrap();
-    std::fs::write(out.join(".slipwatch.lock"), r#"{"pid": 7, "host": "h", "command": "sweep"}"#)
-        .unwrap();
+    std::fs::write(
+        out.join(".slipwatch.lock"),
+        r#"{"pid": 7, "host": "h", "command": "sweep"}"#,
+    )
+    .unwrap();
     let o = run(&sc, &out, "none");
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(1), "{stderr}");

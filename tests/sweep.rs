@@ -464,16 +464,28 @@ fn an_alarm_raised_by_the_floor_before_the_fault_is_scored_as_the_floor() {
 #[test]
 fn merge_checks_run_indices_and_never_writes_over_a_shard() {
     let dir = tempfile::tempdir().unwrap();
-    let sc = scenario_file(dir.path(), "s.toml", &[("duration = 20.0", "duration = 6.0")], "");
+    let sc = scenario_file(
+        dir.path(),
+        "s.toml",
+        &[("duration = 20.0", "duration = 6.0")],
+        "",
+    );
     let d = |s: &str| dir.path().join(s);
     for (shard, out) in [("1/2", "a"), ("2/2", "b")] {
         let o = bin()
-            .args(["sweep", "--runs", "4", "--jobs", "1", "--shard", shard, "-o"])
+            .args([
+                "sweep", "--runs", "4", "--jobs", "1", "--shard", shard, "-o",
+            ])
             .arg(d(out))
             .arg(&sc)
             .output()
             .unwrap();
-        assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+        assert_eq!(
+            o.status.code(),
+            Some(0),
+            "{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
     }
     let merge = |out: &str| {
         bin()
@@ -504,7 +516,10 @@ fn merge_checks_run_indices_and_never_writes_over_a_shard() {
     let o = merge("m");
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(1), "{err}");
-    assert!(err.contains("holds run 99, where shard 1/2 of this sweep has run 2"), "{err}");
+    assert!(
+        err.contains("holds run 99, where shard 1/2 of this sweep has run 2"),
+        "{err}"
+    );
     assert!(!d("m").exists());
 }
 
