@@ -437,3 +437,37 @@ fn a_closed_pipe_ends_quietly() {
         "{err}"
     );
 }
+
+#[test]
+fn a_test_file_runs_or_is_skipped_for_no_expectations_or_fails() {
+    let t = tempfile::tempdir().unwrap();
+    let base = std::fs::read_to_string(scenario(t.path()))
+        .unwrap()
+        .replace("goal_reached = true", "goal_reached = false");
+    let no_expect = base[..base.find("[expect]").unwrap()].to_string();
+    // (file, contents, wanted tag)
+    let cases = [
+        ("ok.toml", base.clone(), "PASS"),
+        ("upper.TOML", base.clone(), "PASS"),
+        ("none.toml", no_expect.clone(), "SKIP"),
+        ("plural.toml", base.replace("[expect]", "[expects]"), "FAIL"),
+        ("capital.toml", base.replace("[expect]", "[Expect]"), "FAIL"),
+        (
+            "after_output.toml",
+            no_expect.clone() + "[output]\nframes = \"none\"\nexpect = { detected = false }\n",
+            "FAIL",
+        ),
+        ("empty.toml", no_expect.clone() + "[expect]\n", "FAIL"),
+    ];
+    for (name, text, want) in &cases {
+        let d = t.path().join(name.replace('.', "_"));
+        std::fs::create_dir(&d).unwrap();
+        std::fs::write(d.join(name), text).unwrap();
+        let o = bin().arg("test").arg(&d).output().unwrap();
+        let out = String::from_utf8_lossy(&o.stdout);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(out.contains(&format!("{want} ")), "{name}: {out}{err}");
+        let code = if *want == "PASS" { 0 } else { 1 };
+        assert_eq!(o.status.code(), Some(code), "{name}: {out}{err}");
+    }
+}
