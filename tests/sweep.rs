@@ -539,3 +539,24 @@ fn resume_into_a_missing_folder_is_refused_and_creates_nothing() {
     assert!(err.contains("nothing to resume"), "{err}");
     assert!(!dir.path().join("nowhere").exists());
 }
+
+#[test]
+fn a_grid_whose_point_count_overflows_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    // 64 keys × 2 values: 2⁶⁴ points, which a plain product wraps to 0 ("0 runs").
+    let mut grid = String::from("\n[sweep.grid]\n");
+    for k in 0..64 {
+        grid += &format!("\"x.k{k:02}\" = [1, 2]\n");
+    }
+    let sc = scenario_file(dir.path(), "g.toml", &[], &grid);
+    let out = dir.path().join("out");
+    let o = bin()
+        .args(["sweep", "--runs", "1", "-o"])
+        .arg(&out)
+        .arg(&sc)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("more than the 100000 allowed"), "{err}");
+}

@@ -31,6 +31,9 @@ pub fn keys(ls: &LoadedScenario) -> Vec<String> {
     ls.scenario.sweep.grid.keys().cloned().collect()
 }
 
+/// Most points of one grid.
+pub const MAX_POINTS: usize = 100_000;
+
 /// Every point of the grid of `ls` (one point with no values without a grid),
 /// each validated; all problems are reported.
 pub fn points(ls: &LoadedScenario, world: &World) -> Result<Vec<GridPoint>, Vec<ConfigError>> {
@@ -52,13 +55,18 @@ pub fn points(ls: &LoadedScenario, world: &World) -> Result<Vec<GridPoint>, Vec<
             errors.push(bad(k, "is not a scenario key a grid can set".into()));
         }
     }
-    let n: usize = grid.values().map(Vec::len).product();
-    if n > 100_000 {
+    // Checked: 64 keys of 2 values would wrap a plain product to 0 points.
+    let n = grid
+        .values()
+        .try_fold(1usize, |a, v| a.checked_mul(v.len()));
+    if n.is_none_or(|n| n > MAX_POINTS) {
+        let count = n.map_or_else(|| "more than 2⁶⁴".to_string(), |n| n.to_string());
         errors.push(bad(
             grid.keys().next().map_or("", String::as_str),
-            format!("the grid has {n} points, more than the 100000 allowed"),
+            format!("the grid has {count} points, more than the {MAX_POINTS} allowed"),
         ));
     }
+    let n = n.unwrap_or(0);
     if !errors.is_empty() {
         return Err(errors);
     }
