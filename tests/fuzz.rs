@@ -1,6 +1,8 @@
 //! Property tests: the scenario, zone-file, map-YAML and image parsers (and
 //! validation behind them) return errors on garbage, never panic. Inputs are
-//! random bytes and strings plus valid files mutated with TOML/YAML-ish tokens.
+//! random bytes and strings plus valid files mutated with TOML/YAML-ish tokens; also
+//! mutated `[sweep.grid]` tables and `[sweep] zones` lists, and random output-folder
+//! layouts (foreign files, links out of the folder, records of either kind).
 
 use proptest::prelude::*;
 use proptest::test_runner::Config;
@@ -577,4 +579,160 @@ fn scenarios_on_real_maps_survive_mutation_for_a_while() {
             }),
         )
     });
+}
+
+/// Grid keys and values, zone-draw lists and folder layouts that a sweep or a run meets.
+const GRID_KEYS: &[&str] = &[
+    "\"filter.particles\"",
+    "\"detector.threshold\"",
+    "\"detector.window\"",
+    "\"sweep.grid.x\"",
+    "\"a..b\"",
+    "\"\"",
+    "\"map.origin\"",
+    "\"task.goal\"",
+    "\"duration\"",
+];
+const GRID_VALUES: &[&str] = &[
+    "[]",
+    "[1]",
+    "[1, 2]",
+    "[nan]",
+    "[inf, -inf]",
+    "[1e300]",
+    "[0]",
+    "[-1]",
+    "[\"x\"]",
+    "[[1, 2]]",
+    "[true]",
+    "[1, \"a\"]",
+    "[1e11]",
+];
+const ZONE_LISTS: &[&str] = &[
+    "count = [1, 2]",
+    "count = [0, 0]",
+    "count = [3, 1]",
+    "count = [1, 2, 3]",
+    "radius = [100, 200]",
+    "radius = [0.5, 1.5]",
+    "radius = [-1, 1]",
+    "radius = [nan, 1]",
+    "friction = [0.012, 0.03]",
+    "friction = [2, 3]",
+    "on_route = true",
+    "on_route = 1",
+];
+
+proptest! {
+    #![proptest_config(config(48))]
+
+    /// A default scenario with a mutated `[sweep.grid]` and `[sweep] zones`: validation
+    /// and the grid's expansion return errors, never panic or abort.
+    #[test]
+    fn mutated_grids_and_zone_lists_never_panic(
+        keys in prop::collection::vec((0..GRID_KEYS.len(), 0..GRID_VALUES.len()), 0..5),
+        zones in prop::collection::vec(0..ZONE_LISTS.len(), 0..4),
+    ) {
+        let base = LoadedScenario::embedded_default()
+            .text
+            .replace("\"shelves.yaml\"", &format!("{:?}", maps().join("shelves.yaml")))
+            .replace("\"spill.toml\"", &format!("{:?}", maps().join("spill.toml")));
+        let mut text = base;
+        if !zones.is_empty() {
+            let list: Vec<&str> = zones.iter().map(|&z| ZONE_LISTS[z]).collect();
+            text = text.replacen("[sweep]\n", &format!("[sweep]\nzones = {{ {} }}\n", list.join(", ")), 1);
+        }
+        text += "\n[sweep.grid]\n";
+        let mut seen = std::collections::BTreeSet::new();
+        for (k, v) in keys {
+            if seen.insert(k) {
+                text += &format!("{} = {}\n", GRID_KEYS[k], GRID_VALUES[v]);
+            }
+        }
+        let ls = LoadedScenario::from_text(PathBuf::from("fuzz.toml"), Source::Dir(maps()), text);
+        if let Ok(ls) = ls
+            && let Ok((world, _)) = validate(&ls)
+        {
+            let _ = slipwatch::sweep::grid::points(&ls, &world);
+        }
+    }
+
+    /// Random output-folder layouts (foreign files with output names, links out of the
+    /// folder, records of either kind or garbage, lock files): taking the folder never
+    /// panics, never changes a file outside it, and never deletes or changes a file its
+    /// record did not name.
+    #[test]
+    fn random_folder_layouts_keep_what_is_not_ours(
+        entries in prop::collection::vec((0..10usize, 0..4usize), 0..8),
+        kind in 0..2usize,
+    ) {
+        use slipwatch::io::{self, Claim, Kind};
+        let t = tempfile::tempdir().unwrap();
+        let (out, outside) = (t.path().join("out"), t.path().join("outside"));
+        std::fs::create_dir_all(out.join("frames")).unwrap();
+        std::fs::create_dir_all(&outside).unwrap();
+        std::fs::write(outside.join("victim"), "theirs").unwrap();
+        const NAMES: &[&str] = &["summary.json", "runs.csv", "frames/camera_00001.png",
+            "frames/index.csv", "notes.txt", "frames", ".slipwatch-outputs.json",
+            ".slipwatch.lock", ".run.mcap.1-1.tmp", "grid.csv"];
+        let mut record_names: Vec<String> = Vec::new();
+        for (n, how) in entries {
+            let p = out.join(NAMES[n]);
+            let _ = std::fs::remove_file(&p);
+            match (NAMES[n], how) {
+                ("frames", 0) => {
+                    let _ = std::fs::remove_dir_all(&p);
+                    let _ = std::os::unix::fs::symlink(&outside, &p);
+                }
+                ("frames", _) => {}
+                (".slipwatch-outputs.json", h) => {
+                    record_names = vec!["summary.json".into(), "frames/".into(), "frames/camera_#.png".into()];
+                    let text = match h {
+                        0 => "garbage".to_string(),
+                        _ => serde_json::json!({
+                            "kind": if h == 1 { "run" } else { "sweep" },
+                            "command": "fuzz", "version": "0", "outputs": record_names,
+                        }).to_string(),
+                    };
+                    let _ = std::fs::write(&p, text);
+                    if h == 0 { record_names.clear(); }
+                }
+                (_, 0) => { let _ = std::os::unix::fs::symlink(outside.join("victim"), &p); }
+                _ => { let _ = std::fs::write(&p, "mine"); }
+            }
+        }
+        let snap = |d: &Path| -> Vec<(PathBuf, Vec<u8>)> {
+            let mut v = Vec::new();
+            for sub in ["", "frames"] {
+                let Ok(rd) = std::fs::read_dir(d.join(sub)) else { continue };
+                for e in rd.flatten() {
+                    let p = e.path();
+                    if std::fs::symlink_metadata(&p).is_ok_and(|m| m.is_file()) {
+                        v.push((p.clone(), std::fs::read(&p).unwrap()));
+                    }
+                }
+            }
+            v.sort();
+            v
+        };
+        let (out_before, outside_before) = (snap(&out), snap(&outside));
+        let claim = Claim {
+            kind: if kind == 0 { Kind::Run } else { Kind::Sweep },
+            command: "fuzz",
+            outputs: &["summary.json", "runs.csv", "frames/", "frames/camera_#.png", "frames/index.csv"],
+            keep: &[],
+        };
+        let taken = io::folder::take(&out, &claim);
+        prop_assert_eq!(snap(&outside), outside_before);
+        let after = snap(&out);
+        for (p, bytes) in &out_before {
+            let rel = p.strip_prefix(&out).unwrap().to_string_lossy().into_owned();
+            // The lock's name is slipwatch's own, whatever a file of that name held.
+            let ours = rel == ".slipwatch.lock" || taken.is_ok() && (record_names.contains(&rel)
+                || rel.starts_with("frames/camera_") || rel == ".slipwatch-outputs.json");
+            if !ours {
+                prop_assert!(after.iter().any(|(q, b)| q == p && b == bytes), "{} changed", rel);
+            }
+        }
+    }
 }
