@@ -471,3 +471,39 @@ fn a_test_file_runs_or_is_skipped_for_no_expectations_or_fails() {
         assert_eq!(o.status.code(), Some(code), "{name}: {out}{err}");
     }
 }
+
+#[test]
+fn a_fifo_named_as_an_input_is_refused_not_waited_on() {
+    let t = tempfile::tempdir().unwrap();
+    let fifo = t.path().join("zones.toml");
+    assert!(
+        Command::new("mkfifo")
+            .arg(&fifo)
+            .status()
+            .unwrap()
+            .success()
+    );
+    let text = std::fs::read_to_string(scenario(t.path())).unwrap()
+        + &format!("\n[planner]\navoid = [{:?}]\n", fifo.to_str().unwrap());
+    let sc = t.path().join("fifo.toml");
+    std::fs::write(&sc, text).unwrap();
+    let mut child = bin()
+        .arg("check")
+        .arg(&sc)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let t0 = std::time::Instant::now();
+    while child.try_wait().unwrap().is_none() {
+        if t0.elapsed().as_secs() > 30 {
+            child.kill().unwrap();
+            panic!("check blocked on a FIFO");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let o = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("not a regular file"), "{err}");
+}
