@@ -20,7 +20,7 @@ fn main() {
             let path = slipwatch::plan::plan(&s, &w)
                 .map(|p| p.path)
                 .unwrap_or_default();
-            let z = zones::draw(&s, &w, d, &path, s.seed);
+            let z = zones::draw(&s, &w, d, &path, s.seed).expect("sweep zones");
             for z in &z {
                 println!("  zone {:?} μ {:.3}", z.geometry, z.friction);
             }

@@ -133,7 +133,8 @@ fn replanned_routes_keep_their_clearance_past_the_shelf_corner() {
             s.sweep.zones.as_ref().unwrap(),
             &path,
             s.seed,
-        );
+        )
+        .unwrap();
         let w = zones::with_zones(&point.world, &drawn);
         let data = simulate(&s, &w, &LoopOptions::default()).unwrap();
         assert!(

@@ -560,3 +560,81 @@ fn a_grid_whose_point_count_overflows_is_refused() {
     assert_eq!(o.status.code(), Some(1), "{err}");
     assert!(err.contains("more than the 100000 allowed"), "{err}");
 }
+
+#[test]
+fn an_edited_input_file_splits_shards_and_refuses_a_resume_naming_the_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let maps = Path::new(env!("CARGO_MANIFEST_DIR")).join("maps");
+    let zones = dir.path().join("spill.toml");
+    std::fs::copy(maps.join("spill.toml"), &zones).unwrap();
+    let sc = scenario_file(
+        dir.path(),
+        "s.toml",
+        &[("duration = 20.0", "duration = 6.0")],
+        "",
+    );
+    let text = read(&sc).replace(&format!("{:?}", maps.join("spill.toml")), "\"spill.toml\"");
+    std::fs::write(&sc, text).unwrap();
+    let d = |s: &str| dir.path().join(s);
+    let sweep = |shard: &str, out: &str, resume: bool| {
+        let mut c = bin();
+        c.args([
+            "sweep", "--runs", "2", "--jobs", "1", "--shard", shard, "-o",
+        ])
+        .arg(d(out))
+        .arg(&sc);
+        if resume {
+            c.arg("--resume");
+        }
+        c.output().unwrap()
+    };
+    assert_eq!(sweep("1/2", "a", false).status.code(), Some(0));
+    // The same scenario, the zone file's μ edited from 0.03 to 0.6.
+    let edited = read(&zones).replace("friction = 0.03", "friction = 0.6");
+    assert_ne!(edited, read(&zones));
+    std::fs::write(&zones, edited).unwrap();
+    assert_eq!(sweep("2/2", "b", false).status.code(), Some(0));
+    let o = bin()
+        .args(["sweep", "merge"])
+        .arg(d("a"))
+        .arg(d("b"))
+        .arg("-o")
+        .arg(d("m"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("inputs.spill.toml"), "{err}");
+    let o = sweep("1/2", "a", true);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("inputs.spill.toml"), "{err}");
+}
+
+#[test]
+fn sweep_zones_that_cannot_be_drawn_fail_the_runs() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = scenario_file(
+        dir.path(),
+        "z.toml",
+        &[
+            ("duration = 20.0", "duration = 6.0"),
+            (
+                "onset = [5.0, 12.0]",
+                "onset = [3.0, 4.0]\nzones = { count = [1, 1], radius = [100, 200], friction = [0.01, 0.02] }",
+            ),
+        ],
+        "",
+    );
+    let out = dir.path().join("out");
+    let o = bin()
+        .args(["sweep", "--runs", "2", "--jobs", "1", "-o"])
+        .arg(&out)
+        .arg(&sc)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("2 of 2 runs failed"), "{err}");
+    assert!(read(&out.join("runs.csv")).contains("could not be placed"));
+}

@@ -113,12 +113,23 @@ impl Source {
 }
 
 /// Every input file this process has read through [`Source::read`], with the FNV-1a
-/// hash of its bytes: what a sweep's hash covers and what a run never deletes.
+/// hash of its bytes: what a run never deletes.
 static INPUTS: std::sync::Mutex<std::collections::BTreeMap<PathBuf, String>> =
     std::sync::Mutex::new(std::collections::BTreeMap::new());
 
+thread_local! {
+    /// The inputs read on this thread inside [`record_inputs`].
+    static RECORDING: std::cell::RefCell<Option<std::collections::BTreeMap<PathBuf, String>>> =
+        const { std::cell::RefCell::new(None) };
+}
+
 fn record_input(path: &Path, bytes: &[u8]) {
     let hash = crate::sweep::fnv_hex(bytes);
+    RECORDING.with(|r| {
+        if let Some(m) = r.borrow_mut().as_mut() {
+            m.insert(path.to_path_buf(), hash.clone());
+        }
+    });
     if let Ok(mut m) = INPUTS.lock() {
         m.insert(path.to_path_buf(), hash);
     }
@@ -128,6 +139,15 @@ fn record_input(path: &Path, bytes: &[u8]) {
 /// the hashes of their bytes.
 pub fn inputs_read() -> std::collections::BTreeMap<PathBuf, String> {
     INPUTS.lock().map(|m| m.clone()).unwrap_or_default()
+}
+
+/// Run `f` and return, besides its result, the input files it read on this thread
+/// (path → hash of the bytes).
+pub fn record_inputs<T>(f: impl FnOnce() -> T) -> (T, std::collections::BTreeMap<PathBuf, String>) {
+    let outer = RECORDING.with(|r| r.borrow_mut().replace(Default::default()));
+    let out = f();
+    let read = RECORDING.with(|r| std::mem::replace(&mut *r.borrow_mut(), outer));
+    (out, read.unwrap_or_default())
 }
 
 /// A parsed scenario with where it came from.

@@ -183,7 +183,13 @@ fn record_run(base: &Scenario, world: &World, index: u64, r: u64) -> RunRecord {
             let path = crate::plan::plan(&s, world)
                 .map(|p| p.path)
                 .unwrap_or_default();
-            let zones = super::zones::draw(&s, world, d, &path, s.seed);
+            let zones = match super::zones::draw(&s, world, d, &path, s.seed) {
+                Ok(z) => z,
+                Err(e) => {
+                    rec.error = Some(e);
+                    return rec;
+                }
+            };
             rec.route_around = Some(super::zones::route_around(&s, world, &zones));
             drawn = super::zones::with_zones(world, &zones);
             &drawn
@@ -309,6 +315,28 @@ fn start_fresh(out: &Path, meta: &SweepMeta, scenario: &serde_json::Value) -> Re
     io::write_atomic(&p, &stats::csv_line(&stats::csv_header(&meta.grid))).map_err(io_err(&p))
 }
 
+/// How the sweep in `out` (`theirs`) differs from this one: the metadata, with the
+/// scenario keys that changed (from its `scenario.json`) in place of their hash.
+fn changes(
+    out: &Path,
+    theirs: &SweepMeta,
+    meta: &SweepMeta,
+    scenario: &serde_json::Value,
+) -> Vec<String> {
+    let mut d = meta_differences(theirs, meta);
+    if theirs.scenario_hash != meta.scenario_hash
+        && let Ok(text) = std::fs::read_to_string(out.join("scenario.json"))
+        && let Ok(old) = serde_json::from_str::<serde_json::Value>(&text)
+    {
+        let keys = scenario_differences(&old, scenario);
+        if !keys.is_empty() {
+            d.retain(|x| !x.starts_with("scenario_hash "));
+            d.extend(keys);
+        }
+    }
+    d
+}
+
 /// What a resumed sweep finds in `out`.
 enum Resumed {
     /// The finished rows (a prefix of this shard's runs).
@@ -319,7 +347,12 @@ enum Resumed {
 
 /// Read an interrupted sweep in `out`: check it is this sweep, keep its whole rows
 /// (a torn last line is cut off), and return them.
-fn resume_state(out: &Path, meta: &SweepMeta, indices: &[u64]) -> Result<Resumed, String> {
+fn resume_state(
+    out: &Path,
+    meta: &SweepMeta,
+    scenario: &serde_json::Value,
+    indices: &[u64],
+) -> Result<Resumed, String> {
     let dir = out.display();
     let marker = out.join(io::INCOMPLETE);
     if !marker.exists() {
@@ -335,7 +368,7 @@ fn resume_state(out: &Path, meta: &SweepMeta, indices: &[u64]) -> Result<Resumed
         if s.meta != *meta {
             return Err(format!(
                 "{dir}: holds a finished sweep of other settings, not this one: {}",
-                meta_differences(&s.meta, meta).join(", ")
+                changes(out, &s.meta, meta, scenario).join(", ")
             ));
         }
         return Ok(Resumed::Complete(Box::new(s)));
@@ -350,7 +383,7 @@ fn resume_state(out: &Path, meta: &SweepMeta, indices: &[u64]) -> Result<Resumed
     if theirs != *meta {
         return Err(format!(
             "{dir}: the interrupted sweep there has other settings, so it cannot be resumed with these: {}",
-            meta_differences(&theirs, meta).join(", ")
+            changes(out, &theirs, meta, scenario).join(", ")
         ));
     }
     let p = out.join("runs.csv");
@@ -416,6 +449,30 @@ fn jobs_within_memory(points: &[GridPoint], jobs: usize) -> usize {
     jobs
 }
 
+/// The bytes' hash of every input file the scenario (and each grid point) reads, keyed
+/// by its path relative to the scenario's folder where it lies under it.
+fn input_hashes(ls: &LoadedScenario, points: &[GridPoint]) -> BTreeMap<String, String> {
+    let ((), read) = crate::scenario::record_inputs(|| {
+        let _ = validate::validate(ls);
+        for p in points.iter().filter(|p| !p.values.is_empty()) {
+            let _ = validate::validate(&p.scenario);
+        }
+    });
+    let root = match &ls.source {
+        crate::scenario::Source::Dir(d) => Some(d.clone()),
+        crate::scenario::Source::Embedded => None,
+    };
+    read.into_iter()
+        .map(|(p, h)| {
+            let rel = root
+                .as_deref()
+                .and_then(|r| p.strip_prefix(r).ok())
+                .unwrap_or(&p);
+            (rel.to_string_lossy().into_owned(), h)
+        })
+        .collect()
+}
+
 /// Run a sweep and write `runs.csv`, `summary.json`, `latency.png`, `roc.png`
 /// (and `grid.csv`, `grid.png` for a grid).
 pub fn sweep(
@@ -445,6 +502,7 @@ pub fn sweep(
         .filter(|i| *i as usize % shard.count == shard.index - 1)
         .collect();
     let scenario = normalised(&ls.scenario);
+    let inputs = input_hashes(ls, &points);
     let meta = SweepMeta {
         scenario: ls.scenario.name.clone(),
         seed: ls.scenario.seed,
@@ -455,6 +513,8 @@ pub fn sweep(
         scenario_hash: scenario_hash(&scenario),
         grid: grid::keys(ls),
         points: points.len(),
+        inputs,
+        version: env!("CARGO_PKG_VERSION").into(),
     };
     let _owned = if o.resume {
         io::folder::reopen(out_dir, io::Kind::Sweep, "sweep")?
@@ -464,7 +524,7 @@ pub fn sweep(
     let mut acc = stats::Accumulator::default();
     let mut done = 0;
     if o.resume {
-        match resume_state(out_dir, &meta, &indices)? {
+        match resume_state(out_dir, &meta, &scenario, &indices)? {
             Resumed::Complete(s) => return Ok(*s),
             Resumed::Partial(recs) => {
                 done = recs.len();

@@ -540,6 +540,14 @@ pub struct SweepMeta {
     /// Grid points (1 without a grid); `runs` = points × runs per point.
     #[serde(default = "one")]
     pub points: usize,
+    /// Every input file the scenario reads (map YAML and image, zone, mask and avoid
+    /// files; named relative to the scenario's folder where they lie under it) → the
+    /// FNV-1a hash of its bytes: shards or a resume with an edited input differ here.
+    #[serde(default)]
+    pub inputs: std::collections::BTreeMap<String, String>,
+    /// The slipwatch version that made the sweep.
+    #[serde(default)]
+    pub version: String,
 }
 
 fn one() -> usize {
@@ -1221,6 +1229,8 @@ mod tests {
             scenario_hash: String::new(),
             grid: Vec::new(),
             points: 1,
+            inputs: Default::default(),
+            version: String::new(),
         }
     }
 

@@ -1,4 +1,4 @@
-//! Random slip zones for sweeps (`[sweep] zones`, DESIGN.md).
+//! Random slip zones for sweeps (`[sweep] zones`).
 //!
 //! Each run draws its own circular zones from its own stream: how many, their
 //! radius and μ, and where — centred on the route the robot will plan (when
@@ -7,6 +7,8 @@
 //! diagnosis, replanning, goal reached). No zone covers the start or the goal.
 //! [`route_around`] tells whether a route around the drawn zones exists at all,
 //! so goal-reached rates can be given over the runs where reaching it was possible.
+//! A zone that cannot be placed (too large for the map, or no free cell far enough
+//! from the start and goal) is an error of the run, never left out silently.
 
 use crate::plan;
 use crate::rng;
@@ -14,13 +16,19 @@ use crate::scenario::{Scenario, ZoneDraw};
 use crate::world::{FrictionField, World, Zone};
 use rand::RngExt;
 
-/// Draws tried per zone before it is left out (start and goal too close everywhere).
+/// Draws tried per zone before the run fails (start and goal too close everywhere).
 const TRIES: usize = 64;
 /// Clearance between a zone and the start or goal footprint, m.
 const END_CLEARANCE: f64 = 0.2;
 
 /// The zones of the run with seed `seed`, along `path` (the planned route).
-pub fn draw(s: &Scenario, world: &World, d: &ZoneDraw, path: &[[f64; 2]], seed: u64) -> Vec<Zone> {
+pub fn draw(
+    s: &Scenario,
+    world: &World,
+    d: &ZoneDraw,
+    path: &[[f64; 2]],
+    seed: u64,
+) -> Result<Vec<Zone>, String> {
     let mut r = rng::stream(seed, "sweep-zones");
     let count = r.random_range(d.count[0]..=d.count[1].max(d.count[0]));
     let start = [s.task.start[0], s.task.start[1]];
@@ -50,16 +58,21 @@ pub fn draw(s: &Scenario, world: &World, d: &ZoneDraw, path: &[[f64; 2]], seed: 
                 .all(|e| (e[0] - c[0]).hypot(e[1] - c[1]) > keep_off);
             (free && off_ends).then_some(c)
         });
-        if let Some(center) = center {
-            zones.push(Zone::circle(
-                format!("sweep zone {k}"),
-                center,
-                radius,
-                friction,
+        let Some(center) = center else {
+            return Err(format!(
+                "sweep.zones: zone {} of {count} (radius {radius:.2} m) could not be placed in {TRIES} \
+                 draws on a free cell {keep_off:.2} m from the start and the goal; lower sweep.zones.radius",
+                k + 1
             ));
-        }
+        };
+        zones.push(Zone::circle(
+            format!("sweep zone {k}"),
+            center,
+            radius,
+            friction,
+        ));
     }
-    zones
+    Ok(zones)
 }
 
 /// `world` with `zones` added to its floor.

@@ -413,8 +413,15 @@ impl McapLog {
             buf.flush().map_err(|e| e.to_string())?;
             Ok(stats)
         });
-        let mut stats = result.map_err(|msg| self.error(msg))?;
-        std::fs::rename(&self.tmp, &self.path).map_err(|e| self.error(e.to_string()))?;
+        // A failed finish (a full disk) removes its temporary file, keeping the error.
+        let mut stats = result.map_err(|msg| {
+            let _ = std::fs::remove_file(&self.tmp);
+            self.error(msg)
+        })?;
+        std::fs::rename(&self.tmp, &self.path).map_err(|e| {
+            let _ = std::fs::remove_file(&self.tmp);
+            self.error(e.to_string())
+        })?;
         stats.bytes = std::fs::metadata(&self.path).map_or(0, |m| m.len());
         Ok(stats)
     }

@@ -40,6 +40,8 @@ pub const STEP_BYTES: f64 = 512.0;
 pub const PARTICLE_BYTES: f64 = 160.0;
 /// Bytes per map cell: the grid, the decoded image and the planner's clearance data.
 pub const CELL_BYTES: f64 = 8.0;
+/// Bytes per step of the detector's window (its ring of scores).
+pub const WINDOW_BYTES: f64 = 16.0;
 /// Bytes per roadmap node and neighbour (node, edge list, k-d tree).
 pub const EDGE_BYTES: f64 = 48.0;
 
@@ -83,9 +85,13 @@ impl Budget {
     }
 
     /// Estimated bytes by the key that drives them.
-    fn shares(&self, s: &Scenario) -> [(&'static str, f64); 4] {
+    fn shares(&self, s: &Scenario) -> [(&'static str, f64); 5] {
         let p = &s.planner;
         [
+            (
+                "detector.window",
+                s.detector.window.unwrap_or(1) as f64 * WINDOW_BYTES,
+            ),
             ("duration", self.steps * STEP_BYTES),
             ("filter.particles", self.particles as f64 * PARTICLE_BYTES),
             ("map", self.map_cells * CELL_BYTES),
@@ -159,6 +165,19 @@ impl Budget {
                     "gives {} particle updates (particles × steps), over the limit of {}",
                     num(self.particle_steps),
                     num(MAX_PARTICLE_STEPS)
+                ),
+            ));
+        }
+        // A window longer than any run (`detector.window = 1e11`) only allocates.
+        if let Some(w) = s.detector.window
+            && w as f64 > MAX_STEPS
+        {
+            out.push((
+                "detector.window",
+                format!(
+                    "{} steps is over the limit of {} (the most control steps of a run)",
+                    num(w as f64),
+                    num(MAX_STEPS)
                 ),
             ));
         }
@@ -277,6 +296,11 @@ mod tests {
         };
         assert_eq!(keys(&long_fine), ["physics_hz"]); // 5e8 substeps
         assert_eq!(keys(&|s| s.dt = 1e20), ["dt"]);
+        assert_eq!(
+            keys(&|s| s.detector.window = Some(100_000_000_000)),
+            ["detector.window"]
+        );
+        assert!(keys(&|s| s.detector.window = Some(1000)).is_empty());
         assert_eq!(
             keys(&|s| s.planner.neighbors = 1 << 20),
             ["planner.neighbors"]
