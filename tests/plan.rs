@@ -374,10 +374,11 @@ fn plan_command_writes_png_and_csv() {
     assert_eq!(rows.last().unwrap(), &vec![18.0, 10.0]);
     let img = image::open(out.join("roadmap.png")).unwrap();
     assert_eq!((img.width(), img.height()), (1200, 720));
-    // No temp files left behind.
+    // No temp files left behind (beside the folder's record of its outputs).
     let names: Vec<_> = std::fs::read_dir(&out)
         .unwrap()
         .map(|e| e.unwrap().file_name())
+        .filter(|n| n != slipwatch::io::MANIFEST)
         .collect();
     assert_eq!(names.len(), 2, "{names:?}");
     assert_eq!(
