@@ -132,8 +132,14 @@ fn every_spelling_of_expect_is_run_and_files_without_one_are_skipped() {
 
 #[test]
 fn a_folder_without_any_expectation_is_an_error() {
+    // A valid scenario with no [expect] table: skipped, and nothing left to test.
     let dir = tempfile::tempdir().unwrap();
-    std::fs::write(dir.path().join("x.toml"), "name = \"x\"\n").unwrap();
+    let root = env!("CARGO_MANIFEST_DIR");
+    let text = std::fs::read_to_string(Path::new(root).join("tests/scenarios/clean.toml"))
+        .unwrap()
+        .replace("../../maps/", &format!("{root}/maps/"));
+    let text = &text[..text.find("[expect]").unwrap()];
+    std::fs::write(dir.path().join("x.toml"), text).unwrap();
     let out = Command::new(env!("CARGO_BIN_EXE_slipwatch"))
         .arg("test")
         .arg(dir.path())
@@ -141,4 +147,13 @@ fn a_folder_without_any_expectation_is_an_error() {
         .unwrap();
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stdout).contains("SKIP"));
+    // One that `check` refuses is not skipped: it fails.
+    std::fs::write(dir.path().join("x.toml"), "name = \"x\"\n").unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_slipwatch"))
+        .arg("test")
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stdout).contains("FAIL"));
 }
