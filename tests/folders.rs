@@ -247,6 +247,24 @@ fn layouts() -> Vec<Layout> {
             },
         },
         Layout {
+            name: "a user file under an output name our last run did not write",
+            build: |env, c, out, _| {
+                made_by(env, c, out);
+                // No grid, no mcap log: the record no longer names these.
+                let f = if c.is_sweep() { "grid.csv" } else { "run.mcap" };
+                write(&out.join(f), "mine");
+            },
+            want: |c| {
+                if c == Cmd::Plan {
+                    Want::Ok
+                } else if c.is_sweep() {
+                    Want::Refused("`grid.csv` is in the way")
+                } else {
+                    Want::Refused("`run.mcap` is in the way")
+                }
+            },
+        },
+        Layout {
             name: "a lock file naming pid 1 (alive), left by a killed writer",
             build: |_, _, out, _| write(&out.join(".slipwatch.lock"), "1\n"),
             want: |_| Want::Ok,
@@ -362,24 +380,38 @@ fn a_run_never_deletes_its_own_input_and_plan_validates_first() {
     let t = tempfile::tempdir().unwrap();
     let sc = scenario(t.path());
     let learn = t.path().join("learn");
-    let o = invoke(Cmd::Run, &sc, &learn, &learn);
+    // The default scenario detects its oil spill and learns a zone into `learn`.
+    let maps = Path::new(env!("CARGO_MANIFEST_DIR")).join("maps");
+    let default = std::fs::read_to_string(maps.join("default.toml"))
+        .unwrap()
+        .replace(
+            "\"shelves.yaml\"",
+            &format!("{:?}", maps.join("shelves.yaml")),
+        )
+        .replace("\"spill.toml\"", &format!("{:?}", maps.join("spill.toml")));
+    let first = t.path().join("first.toml");
+    std::fs::write(&first, &default).unwrap();
+    let o = invoke(Cmd::Run, &first, &learn, &learn);
     assert_eq!(
         o.status.code(),
         Some(0),
         "{}",
         String::from_utf8_lossy(&o.stderr)
     );
-    // What a detecting run would have learned there, then named as an input.
     let zones = learn.join("learned_zones.toml");
-    std::fs::write(
-        &zones,
-        "[[zone]]\nname = \"learned\"\nfriction = 0.03\nshape = \"polygon\"\n\
-         points = [[19.2, 0.2], [19.8, 0.2], [19.8, 0.6], [19.2, 0.6]]\n",
-    )
-    .unwrap();
-    let bytes = std::fs::read(&zones).unwrap();
-    let text = std::fs::read_to_string(&sc).unwrap()
-        + &format!("\n[planner]\navoid = [{:?}]\n", zones.to_str().unwrap());
+    let bytes = std::fs::read(&zones).expect("the default run learns a zone");
+    // The next run (no spill, no injected fault) plans around it, reading it from the folder it
+    // writes into, and detects nothing: its input must survive.
+    let (a, b) = (
+        default.find("[floor]").unwrap(),
+        default.find("[camera]").unwrap(),
+    );
+    let no_fault = format!("{}{}", &default[..a], &default[b..]);
+    let text = no_fault.replacen(
+        "[planner]\n",
+        &format!("[planner]\navoid = [{:?}]\n", zones.to_str().unwrap()),
+        1,
+    );
     let sc2 = t.path().join("avoid.toml");
     std::fs::write(&sc2, text).unwrap();
     let o = invoke(Cmd::Run, &sc2, &learn, &learn);
@@ -389,11 +421,12 @@ fn a_run_never_deletes_its_own_input_and_plan_validates_first() {
         "{}",
         String::from_utf8_lossy(&o.stderr)
     );
-    assert_eq!(
-        std::fs::read(&zones).unwrap(),
-        bytes,
-        "the input was replaced or deleted"
-    );
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(learn.join("summary.json")).unwrap())
+            .unwrap();
+    let now = std::fs::read(&zones).expect("the run deleted its own input");
+    assert!(s["detection"].is_null(), "{s}");
+    assert_eq!(now, bytes, "the input was replaced");
     // A name `check` refuses never becomes a path for `plan`.
     for name in ["/abs/victim", "../../escaped", "two\\nlines"] {
         let text = std::fs::read_to_string(&sc)

@@ -352,6 +352,25 @@ pub fn take(dir: &Path, claim: &Claim) -> Result<OutputDir, String> {
     })
 }
 
+impl OutputDir {
+    /// The work is done: narrow the record to the outputs that exist (sequences and
+    /// folders stay), so a file a user later puts under a name this command could have
+    /// written but did not (a `grid.csv` beside a sweep without a grid) is not ours.
+    pub fn settle(&self) -> Result<(), String> {
+        let Some(mut m) = read_manifest(&self.dir)? else {
+            return Ok(());
+        };
+        m.outputs.retain(|o| {
+            o.contains('#')
+                || o.ends_with('/')
+                || std::fs::symlink_metadata(self.dir.join(o)).is_ok_and(|m| m.is_file())
+        });
+        let text = serde_json::to_string_pretty(&m).map_err(|e| e.to_string())? + "\n";
+        let p = self.dir.join(MANIFEST);
+        super::write_atomic(&p, text.as_bytes()).map_err(|e| format!("{}: {e}", p.display()))
+    }
+}
+
 /// Reopen `dir` to continue the work of `kind` there (`sweep --resume`): the folder must
 /// exist and hold a record of that kind; nothing is created or removed.
 pub fn reopen(dir: &Path, kind: Kind, command: &str) -> Result<OutputDir, String> {
@@ -444,6 +463,15 @@ mod tests {
             assert!(!d.join(gone).exists(), "{gone}");
         }
         assert!(d.join("notes.txt").exists() && d.join("frames/keep.txt").exists());
+        // Settled after writing only summary.json: a run.mcap put there later is not ours.
+        let owned = take(&d, &claim(Kind::Run)).unwrap();
+        std::fs::write(d.join("summary.json"), "x").unwrap();
+        owned.settle().unwrap();
+        drop(owned);
+        std::fs::write(d.join("run.mcap"), "mine").unwrap();
+        let e = take(&d, &claim(Kind::Run)).unwrap_err();
+        assert!(e.contains("`run.mcap` is in the way"), "{e}");
+        std::fs::remove_file(d.join("run.mcap")).unwrap();
         // Another kind is refused, and so is a folder with no record.
         let e = take(&d, &claim(Kind::Sweep)).unwrap_err();
         assert!(e.contains("outputs of a run"), "{e}");

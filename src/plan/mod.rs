@@ -581,7 +581,7 @@ fn plan_command_inner(scenario: &Path, out: Option<&Path>) -> Result<(), String>
         .map(Path::to_path_buf)
         .unwrap_or_else(|| Path::new("out").join(&s.name));
     let keep: Vec<std::path::PathBuf> = crate::scenario::inputs_read().into_keys().collect();
-    let _owned = crate::io::folder::take(
+    let owned = crate::io::folder::take(
         &dir,
         &crate::io::Claim {
             kind: crate::io::Kind::Run,
@@ -609,6 +609,7 @@ fn plan_command_inner(scenario: &Path, out: Option<&Path>) -> Result<(), String>
         plan.draws,
         took.as_secs_f64() * 1e3
     );
+    owned.settle()?;
     println!("wrote {} and {}", png.display(), csv.display());
     Ok(())
 }

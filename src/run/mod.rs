@@ -124,7 +124,7 @@ pub fn run_command(scenario: Option<&Path>, o: &RunOverrides) -> u8 {
         .out
         .clone()
         .unwrap_or_else(|| Path::new("out").join(&s.name));
-    let _lock = match own_run_folder(&dir) {
+    let owned = match own_run_folder(&dir) {
         Ok(l) => l,
         Err(e) => {
             eprintln!("error: {e}");
@@ -147,6 +147,10 @@ pub fn run_command(scenario: Option<&Path>, o: &RunOverrides) -> u8 {
     };
     if let Err(e) = write_outputs(&dir, &world, s, &data).and_then(|()| io::mark_complete(&dir)) {
         eprintln!("error: writing outputs to {}: {e}", dir.display());
+        return 1;
+    }
+    if let Err(e) = owned.settle() {
+        eprintln!("error: {e}");
         return 1;
     }
     print!("{}", data.summary.text());

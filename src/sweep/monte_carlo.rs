@@ -516,7 +516,7 @@ pub fn sweep(
         inputs,
         version: env!("CARGO_PKG_VERSION").into(),
     };
-    let _owned = if o.resume {
+    let owned = if o.resume {
         io::folder::reopen(out_dir, io::Kind::Sweep, "sweep")?
     } else {
         own_sweep_folder(out_dir, "sweep")?
@@ -612,6 +612,7 @@ pub fn sweep(
     stats::write_reports(out_dir, &summary, &acc)
         .map_err(|e| format!("{}: {e}", out_dir.display()))?;
     io::mark_complete(out_dir).map_err(io_err(out_dir))?;
+    owned.settle()?;
     Ok(summary)
 }
 
@@ -776,7 +777,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<stats::SweepSummary, String
             }
         }
     }
-    let _owned = own_sweep_folder(out, "merge")?;
+    let owned = own_sweep_folder(out, "merge")?;
     start_fresh(out, &meta, &scenario)?;
     let mut csv = stats::csv_line(&stats::csv_header(&meta.grid));
     let mut acc = stats::Accumulator::default();
@@ -789,6 +790,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<stats::SweepSummary, String
     let summary = acc.summary(meta);
     stats::write_reports(out, &summary, &acc).map_err(|e| format!("{}: {e}", out.display()))?;
     io::mark_complete(out).map_err(io_err(out))?;
+    owned.settle()?;
     Ok(summary)
 }
 
