@@ -40,12 +40,9 @@ fn a_run_clears_its_own_earlier_outputs_and_nothing_else() {
         "{}",
         String::from_utf8_lossy(&o.stderr)
     );
-    // ... that also detected, wrote more frames and left temporary files of a killed
-    // mcap log and frame (its own names); and the user's files beside them.
+    // ... with more frames and the temporary file of a frame (its own names), and the
+    // user's files beside them.
     for f in [
-        "learned_zones.toml",
-        "run.mcap",
-        ".run.mcap.77-3.tmp",
         "frames/camera_00999.png",
         "frames/.camera_00001.png.77-3.tmp",
         "notes.txt",
@@ -61,9 +58,6 @@ fn a_run_clears_its_own_earlier_outputs_and_nothing_else() {
         String::from_utf8_lossy(&o.stderr)
     );
     for gone in [
-        "learned_zones.toml",
-        "run.mcap",
-        ".run.mcap.77-3.tmp",
         "frames/camera_00999.png",
         "frames/view_00000.png",
         "frames/.camera_00001.png.77-3.tmp",
@@ -224,9 +218,12 @@ fn interrupted_run(signal: &str) {
         assert!(!out.join(".slipwatch.lock").exists());
         assert!(!out.join("summary.json").exists());
         assert!(!out.join("frames/index.csv").exists());
+        // What a killed `--log mcap` run leaves: its log's temporary file.
+        std::fs::write(out.join(".run.mcap.77-3.tmp"), "partial").unwrap();
     }
-    // The next run into the folder replaces all of it.
+    // The next run into the folder replaces all of it, temporary files too.
     let o = run(&sc.with_file_name("clean.toml"), &out, "none");
     assert_eq!(o.status.code(), Some(0));
     assert!(!out.join("INCOMPLETE").exists() && !out.join("frames").exists());
+    assert!(!out.join(".run.mcap.77-3.tmp").exists());
 }
