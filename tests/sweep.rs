@@ -302,7 +302,7 @@ fn two_sweeps_into_one_folder_one_is_refused() {
     let codes = (a.status.code(), b.status.code());
     let refused = [&a, &b]
         .iter()
-        .filter(|o| String::from_utf8_lossy(&o.stderr).contains("in use by another slipwatch"))
+        .filter(|o| String::from_utf8_lossy(&o.stderr).contains("in use by slipwatch"))
         .count();
     // Both may succeed only one after the other; normally the second is refused.
     assert!(
@@ -459,4 +459,182 @@ fn an_alarm_raised_by_the_floor_before_the_fault_is_scored_as_the_floor() {
     );
     assert_eq!(s["diagnosis"][row]["detected"].as_u64(), Some(3));
     assert!(s["diagnosis"].get("slip").is_none(), "{}", s["diagnosis"]);
+}
+
+#[test]
+fn merge_checks_run_indices_and_never_writes_over_a_shard() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = scenario_file(
+        dir.path(),
+        "s.toml",
+        &[("duration = 20.0", "duration = 6.0")],
+        "",
+    );
+    let d = |s: &str| dir.path().join(s);
+    for (shard, out) in [("1/2", "a"), ("2/2", "b")] {
+        let o = bin()
+            .args([
+                "sweep", "--runs", "4", "--jobs", "1", "--shard", shard, "-o",
+            ])
+            .arg(d(out))
+            .arg(&sc)
+            .output()
+            .unwrap();
+        assert_eq!(
+            o.status.code(),
+            Some(0),
+            "{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+    }
+    let merge = |out: &str| {
+        bin()
+            .args(["sweep", "merge"])
+            .arg(d("a"))
+            .arg(d("b"))
+            .arg("-o")
+            .arg(d(out))
+            .output()
+            .unwrap()
+    };
+    // Into one of its own shards: refused, the shard intact.
+    let before = read(&d("a/runs.csv"));
+    let o = merge("a");
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("is one of the shards being merged"));
+    assert_eq!(read(&d("a/runs.csv")), before);
+    // Run 99 in place of run 2: as many rows, the wrong runs.
+    let edited: String = before
+        .lines()
+        .map(|l| match l.strip_prefix("2,") {
+            Some(rest) => format!("99,{rest}\n"),
+            None => format!("{l}\n"),
+        })
+        .collect();
+    assert_ne!(edited, before);
+    std::fs::write(d("a/runs.csv"), edited).unwrap();
+    let o = merge("m");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("holds run 99, where shard 1/2 of this sweep has run 2"),
+        "{err}"
+    );
+    assert!(!d("m").exists());
+}
+
+#[test]
+fn resume_into_a_missing_folder_is_refused_and_creates_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = scenario_file(dir.path(), "s.toml", &[], "");
+    let out = dir.path().join("nowhere/sweep");
+    let o = bin()
+        .args(["sweep", "--runs", "2", "--resume", "-o"])
+        .arg(&out)
+        .arg(&sc)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("nothing to resume"), "{err}");
+    assert!(!dir.path().join("nowhere").exists());
+}
+
+#[test]
+fn a_grid_whose_point_count_overflows_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    // 64 keys × 2 values: 2⁶⁴ points, which a plain product wraps to 0 ("0 runs").
+    let mut grid = String::from("\n[sweep.grid]\n");
+    for k in 0..64 {
+        grid += &format!("\"x.k{k:02}\" = [1, 2]\n");
+    }
+    let sc = scenario_file(dir.path(), "g.toml", &[], &grid);
+    let out = dir.path().join("out");
+    let o = bin()
+        .args(["sweep", "--runs", "1", "-o"])
+        .arg(&out)
+        .arg(&sc)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("more than the 100000 allowed"), "{err}");
+}
+
+#[test]
+fn an_edited_input_file_splits_shards_and_refuses_a_resume_naming_the_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let maps = Path::new(env!("CARGO_MANIFEST_DIR")).join("maps");
+    let zones = dir.path().join("spill.toml");
+    std::fs::copy(maps.join("spill.toml"), &zones).unwrap();
+    let sc = scenario_file(
+        dir.path(),
+        "s.toml",
+        &[("duration = 20.0", "duration = 6.0")],
+        "",
+    );
+    let text = read(&sc).replace(&format!("{:?}", maps.join("spill.toml")), "\"spill.toml\"");
+    std::fs::write(&sc, text).unwrap();
+    let d = |s: &str| dir.path().join(s);
+    let sweep = |shard: &str, out: &str, resume: bool| {
+        let mut c = bin();
+        c.args([
+            "sweep", "--runs", "2", "--jobs", "1", "--shard", shard, "-o",
+        ])
+        .arg(d(out))
+        .arg(&sc);
+        if resume {
+            c.arg("--resume");
+        }
+        c.output().unwrap()
+    };
+    assert_eq!(sweep("1/2", "a", false).status.code(), Some(0));
+    // The same scenario, the zone file's μ edited from 0.03 to 0.6.
+    let edited = read(&zones).replace("friction = 0.03", "friction = 0.6");
+    assert_ne!(edited, read(&zones));
+    std::fs::write(&zones, edited).unwrap();
+    assert_eq!(sweep("2/2", "b", false).status.code(), Some(0));
+    let o = bin()
+        .args(["sweep", "merge"])
+        .arg(d("a"))
+        .arg(d("b"))
+        .arg("-o")
+        .arg(d("m"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("inputs.spill.toml"), "{err}");
+    let o = sweep("1/2", "a", true);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("inputs.spill.toml"), "{err}");
+}
+
+#[test]
+fn sweep_zones_that_cannot_be_drawn_fail_the_runs() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = scenario_file(
+        dir.path(),
+        "z.toml",
+        &[
+            ("duration = 20.0", "duration = 6.0"),
+            (
+                "onset = [5.0, 12.0]",
+                "onset = [3.0, 4.0]\nzones = { count = [1, 1], radius = [100, 200], friction = [0.01, 0.02] }",
+            ),
+        ],
+        "",
+    );
+    let out = dir.path().join("out");
+    let o = bin()
+        .args(["sweep", "--runs", "2", "--jobs", "1", "-o"])
+        .arg(&out)
+        .arg(&sc)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("2 of 2 runs failed"), "{err}");
+    assert!(read(&out.join("runs.csv")).contains("could not be placed"));
 }

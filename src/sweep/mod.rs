@@ -10,5 +10,5 @@ pub mod shard_env;
 pub mod stats;
 pub mod zones;
 
-pub use monte_carlo::{Shard, SweepOptions, merge_command, sweep_command};
+pub use monte_carlo::{Shard, SweepOptions, fnv_hex, merge_command, sweep_command};
 pub use regress::test_command;

@@ -38,7 +38,7 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
-/// Files a sweep (or merge) writes into its folder: what a fresh sweep clears first.
+/// Files a sweep (or merge) writes into its folder: what it claims there.
 const SWEEP_OUTPUTS: &[&str] = &[
     "runs.csv",
     "scenario.json",
@@ -48,7 +48,22 @@ const SWEEP_OUTPUTS: &[&str] = &[
     "grid.csv",
     "grid.png",
     "confusion.png",
+    io::INCOMPLETE,
 ];
+
+/// Take `out` afresh for `command` (`sweep` or `merge`; see [`io::folder`]).
+fn own_sweep_folder(out: &Path, command: &str) -> Result<io::OutputDir, String> {
+    let keep: Vec<PathBuf> = crate::scenario::inputs_read().into_keys().collect();
+    io::folder::take(
+        out,
+        &io::Claim {
+            kind: io::Kind::Sweep,
+            command,
+            outputs: SWEEP_OUTPUTS,
+            keep: &keep,
+        },
+    )
+}
 
 /// Which runs of a sweep this process does.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -168,7 +183,13 @@ fn record_run(base: &Scenario, world: &World, index: u64, r: u64) -> RunRecord {
             let path = crate::plan::plan(&s, world)
                 .map(|p| p.path)
                 .unwrap_or_default();
-            let zones = super::zones::draw(&s, world, d, &path, s.seed);
+            let zones = match super::zones::draw(&s, world, d, &path, s.seed) {
+                Ok(z) => z,
+                Err(e) => {
+                    rec.error = Some(e);
+                    return rec;
+                }
+            };
             rec.route_around = Some(super::zones::route_around(&s, world, &zones));
             drawn = super::zones::with_zones(world, &zones);
             &drawn
@@ -208,14 +229,19 @@ pub fn normalised(s: &Scenario) -> serde_json::Value {
     serde_json::to_value(s).unwrap_or(serde_json::Value::Null)
 }
 
-/// FNV-1a (64 bit) of the normalised scenario's JSON text, as hex.
-pub fn scenario_hash(v: &serde_json::Value) -> String {
+/// FNV-1a (64 bit) of `bytes`, as hex.
+pub fn fnv_hex(bytes: &[u8]) -> String {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for b in v.to_string().bytes() {
+    for &b in bytes {
         h ^= b as u64;
         h = h.wrapping_mul(0x0100_0000_01b3);
     }
     format!("{h:016x}")
+}
+
+/// FNV-1a (64 bit) of the normalised scenario's JSON text, as hex.
+pub fn scenario_hash(v: &serde_json::Value) -> String {
+    fnv_hex(v.to_string().as_bytes())
 }
 
 fn flatten(v: &serde_json::Value, prefix: &str, out: &mut BTreeMap<String, String>) {
@@ -277,10 +303,9 @@ fn io_err(p: &Path) -> impl Fn(std::io::Error) -> String + '_ {
     move |e| format!("{}: {e}", p.display())
 }
 
-/// Start a fresh sweep in `out`: clear earlier outputs, mark, write the scenario and header.
+/// Start a fresh sweep in `out` (taken by [`own_sweep_folder`]): mark, write the
+/// scenario and header.
 fn start_fresh(out: &Path, meta: &SweepMeta, scenario: &serde_json::Value) -> Result<(), String> {
-    io::clear_outputs(out, SWEEP_OUTPUTS, &[])
-        .map_err(|e| format!("clearing earlier outputs in {}: {e}", out.display()))?;
     let m = serde_json::to_string_pretty(meta).map_err(|e| e.to_string())? + "\n";
     io::mark_incomplete(out, &m).map_err(io_err(out))?;
     let sj = serde_json::to_string_pretty(scenario).map_err(|e| e.to_string())? + "\n";
@@ -288,6 +313,28 @@ fn start_fresh(out: &Path, meta: &SweepMeta, scenario: &serde_json::Value) -> Re
     io::write_atomic(&p, sj.as_bytes()).map_err(io_err(&p))?;
     let p = out.join("runs.csv");
     io::write_atomic(&p, &stats::csv_line(&stats::csv_header(&meta.grid))).map_err(io_err(&p))
+}
+
+/// How the sweep in `out` (`theirs`) differs from this one: the metadata, with the
+/// scenario keys that changed (from its `scenario.json`) in place of their hash.
+fn changes(
+    out: &Path,
+    theirs: &SweepMeta,
+    meta: &SweepMeta,
+    scenario: &serde_json::Value,
+) -> Vec<String> {
+    let mut d = meta_differences(theirs, meta);
+    if theirs.scenario_hash != meta.scenario_hash
+        && let Ok(text) = std::fs::read_to_string(out.join("scenario.json"))
+        && let Ok(old) = serde_json::from_str::<serde_json::Value>(&text)
+    {
+        let keys = scenario_differences(&old, scenario);
+        if !keys.is_empty() {
+            d.retain(|x| !x.starts_with("scenario_hash "));
+            d.extend(keys);
+        }
+    }
+    d
 }
 
 /// What a resumed sweep finds in `out`.
@@ -300,7 +347,12 @@ enum Resumed {
 
 /// Read an interrupted sweep in `out`: check it is this sweep, keep its whole rows
 /// (a torn last line is cut off), and return them.
-fn resume_state(out: &Path, meta: &SweepMeta, indices: &[u64]) -> Result<Resumed, String> {
+fn resume_state(
+    out: &Path,
+    meta: &SweepMeta,
+    scenario: &serde_json::Value,
+    indices: &[u64],
+) -> Result<Resumed, String> {
     let dir = out.display();
     let marker = out.join(io::INCOMPLETE);
     if !marker.exists() {
@@ -316,7 +368,7 @@ fn resume_state(out: &Path, meta: &SweepMeta, indices: &[u64]) -> Result<Resumed
         if s.meta != *meta {
             return Err(format!(
                 "{dir}: holds a finished sweep of other settings, not this one: {}",
-                meta_differences(&s.meta, meta).join(", ")
+                changes(out, &s.meta, meta, scenario).join(", ")
             ));
         }
         return Ok(Resumed::Complete(Box::new(s)));
@@ -331,7 +383,7 @@ fn resume_state(out: &Path, meta: &SweepMeta, indices: &[u64]) -> Result<Resumed
     if theirs != *meta {
         return Err(format!(
             "{dir}: the interrupted sweep there has other settings, so it cannot be resumed with these: {}",
-            meta_differences(&theirs, meta).join(", ")
+            changes(out, &theirs, meta, scenario).join(", ")
         ));
     }
     let p = out.join("runs.csv");
@@ -397,6 +449,30 @@ fn jobs_within_memory(points: &[GridPoint], jobs: usize) -> usize {
     jobs
 }
 
+/// The bytes' hash of every input file the scenario (and each grid point) reads, keyed
+/// by its path relative to the scenario's folder where it lies under it.
+fn input_hashes(ls: &LoadedScenario, points: &[GridPoint]) -> BTreeMap<String, String> {
+    let ((), read) = crate::scenario::record_inputs(|| {
+        let _ = validate::validate(ls);
+        for p in points.iter().filter(|p| !p.values.is_empty()) {
+            let _ = validate::validate(&p.scenario);
+        }
+    });
+    let root = match &ls.source {
+        crate::scenario::Source::Dir(d) => Some(d.clone()),
+        crate::scenario::Source::Embedded => None,
+    };
+    read.into_iter()
+        .map(|(p, h)| {
+            let rel = root
+                .as_deref()
+                .and_then(|r| p.strip_prefix(r).ok())
+                .unwrap_or(&p);
+            (rel.to_string_lossy().into_owned(), h)
+        })
+        .collect()
+}
+
 /// Run a sweep and write `runs.csv`, `summary.json`, `latency.png`, `roc.png`
 /// (and `grid.csv`, `grid.png` for a grid).
 pub fn sweep(
@@ -426,6 +502,7 @@ pub fn sweep(
         .filter(|i| *i as usize % shard.count == shard.index - 1)
         .collect();
     let scenario = normalised(&ls.scenario);
+    let inputs = input_hashes(ls, &points);
     let meta = SweepMeta {
         scenario: ls.scenario.name.clone(),
         version: crate::VERSION.into(),
@@ -437,12 +514,17 @@ pub fn sweep(
         scenario_hash: scenario_hash(&scenario),
         grid: grid::keys(ls),
         points: points.len(),
+        inputs,
     };
-    let _lock = io::DirLock::acquire(out_dir)?;
+    let owned = if o.resume {
+        io::folder::reopen(out_dir, io::Kind::Sweep, "sweep")?
+    } else {
+        own_sweep_folder(out_dir, "sweep")?
+    };
     let mut acc = stats::Accumulator::default();
     let mut done = 0;
     if o.resume {
-        match resume_state(out_dir, &meta, &indices)? {
+        match resume_state(out_dir, &meta, &scenario, &indices)? {
             Resumed::Complete(s) => return Ok(*s),
             Resumed::Partial(recs) => {
                 done = recs.len();
@@ -530,6 +612,7 @@ pub fn sweep(
     stats::write_reports(out_dir, &summary, &acc)
         .map_err(|e| format!("{}: {e}", out_dir.display()))?;
     io::mark_complete(out_dir).map_err(io_err(out_dir))?;
+    owned.settle()?;
     Ok(summary)
 }
 
@@ -571,12 +654,53 @@ fn read_shard(d: &Path) -> Result<ShardDir, String> {
             d.display()
         ));
     }
+    check_indices(d, &s.meta, &records)?;
     Ok(ShardDir {
         dir: d.to_path_buf(),
         meta: s.meta,
         scenario,
         records,
     })
+}
+
+/// The rows of shard `meta.shard` ("I/N") must be exactly its runs: the indices
+/// `i < runs` with `i mod N = I−1`, in order (not merely as many rows).
+fn check_indices(d: &Path, meta: &SweepMeta, records: &[RunRecord]) -> Result<(), String> {
+    let p = d.join("runs.csv");
+    let shard: Shard = meta
+        .shard
+        .parse()
+        .map_err(|e| format!("{}: summary.json: meta.shard: {e}", d.display()))?;
+    let want = (0..meta.runs as u64).filter(|i| *i as usize % shard.count == shard.index - 1);
+    let mut got = records.iter().map(|r| r.index);
+    for (k, w) in want.enumerate() {
+        match got.next() {
+            Some(g) if g == w => {}
+            Some(g) => {
+                return Err(format!(
+                    "{}: row {} holds run {g}, where shard {} of this sweep has run {w}",
+                    p.display(),
+                    k + 1,
+                    meta.shard
+                ));
+            }
+            None => {
+                return Err(format!(
+                    "{}: ends after {k} rows; shard {} of this sweep has run {w} next",
+                    p.display(),
+                    meta.shard
+                ));
+            }
+        }
+    }
+    if let Some(g) = got.next() {
+        return Err(format!(
+            "{}: holds run {g} beyond the runs of shard {}",
+            p.display(),
+            meta.shard
+        ));
+    }
+    Ok(())
 }
 
 /// `sweep merge DIR…`: combine shard folders into `out`.
@@ -643,7 +767,17 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<stats::SweepSummary, String
     let mut records: Vec<RunRecord> = shards.into_iter().flat_map(|s| s.records).collect();
     records.sort_by_key(|r| r.index);
     meta.shard = "1/1".into();
-    let _lock = io::DirLock::acquire(out)?;
+    if let Ok(o) = std::fs::canonicalize(out) {
+        for s in dirs {
+            if std::fs::canonicalize(s).is_ok_and(|c| c == o) {
+                return Err(format!(
+                    "{}: is one of the shards being merged; merge into another folder",
+                    out.display()
+                ));
+            }
+        }
+    }
+    let owned = own_sweep_folder(out, "merge")?;
     start_fresh(out, &meta, &scenario)?;
     let mut csv = stats::csv_line(&stats::csv_header(&meta.grid));
     let mut acc = stats::Accumulator::default();
@@ -656,6 +790,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<stats::SweepSummary, String
     let summary = acc.summary(meta);
     stats::write_reports(out, &summary, &acc).map_err(|e| format!("{}: {e}", out.display()))?;
     io::mark_complete(out).map_err(io_err(out))?;
+    owned.settle()?;
     Ok(summary)
 }
 
