@@ -11,18 +11,29 @@
 //! be up to half a cell diagonal closer to an obstacle than the footprint, so
 //! the reference can only be slightly *shorter* than what is feasible.
 //!
-//! The default test checks a subset (two of our maps and depot, 12 pairs each)
-//! and the pairs that used to go round a narrow gap on depot and warehouse;
+//! Maps: the project's two, the four Nav2 maps (skipped when absent), three
+//! public ROS maps kept in `maps/public/` (AWS RoboMaker small house and
+//! bookstore, the TurtleBot3 world) and three generated ones (a maze, rooms
+//! joined by doors from 0.55 to 1.3 m wide, a field of random clutter), all
+//! with a 0.22 m robot and 0.05 m clearance at the default planner settings.
+//! Pairs come from a seeded stream apart from the planner's. Every pair is
+//! connected for the reference, so a planning error is a false "no path".
+//! The grid search fallback ([`plan::Plan::grid_fallback`]) is counted, and the
+//! roadmap-only figures are given apart.
+//!
+//! The default test checks a subset (five maps × 8 pairs) and the pairs that
+//! used to go round a narrow gap on depot and warehouse;
 //! `cargo test --release --test path_quality -- --ignored --nocapture` runs the
-//! full measurement (five maps × 30 pairs) and prints the table.
+//! full measurement (twelve maps × 30 pairs) and prints the table.
 
 use rand::RngExt;
-use slipwatch::plan::{self, Collider};
+use slipwatch::plan::{self, Collider, MapPrep};
 use slipwatch::scenario::{LoadedScenario, Source};
-use slipwatch::world::World;
+use slipwatch::world::{OccupancyGrid, World};
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
 use std::path::Path;
+use std::sync::Arc;
 use std::time::Instant;
 
 const FOOTPRINT: f64 = 0.27;
@@ -247,12 +258,16 @@ fn our_map(name: &str, rel: &str) -> MapCase {
     }
 }
 
-fn nav2_map(dir: &Path, yaml: &str) -> MapCase {
+fn yaml_scenario(dir: &Path, yaml: &str) -> LoadedScenario {
     let text = format!(
         "name = \"{yaml}\"\n[map]\nyaml = \"{yaml}.yaml\"\nunknown = \"occupied\"\n[task]\nstart = [0.0, 0.0, 0.0]\ngoal = [1.0, 1.0]\n"
     );
-    let ls = LoadedScenario::from_text(dir.join("pq.toml"), Source::Dir(dir.to_path_buf()), text)
-        .expect("scenario parses");
+    LoadedScenario::from_text(dir.join("pq.toml"), Source::Dir(dir.to_path_buf()), text)
+        .expect("scenario parses")
+}
+
+fn nav2_map(dir: &Path, yaml: &str) -> MapCase {
+    let ls = yaml_scenario(dir, yaml);
     let world = World::build(&ls).expect("world builds");
     MapCase {
         name: yaml.into(),
@@ -261,21 +276,181 @@ fn nav2_map(dir: &Path, yaml: &str) -> MapCase {
     }
 }
 
+/// A generated map: `grid` with the scenario of a map file (whose map is not loaded).
+fn generated(name: &str, grid: OccupancyGrid) -> MapCase {
+    let ls = yaml_scenario(&manifest().join("maps/public"), "small_house");
+    let world = World::with_grid(&ls, grid).expect("world builds");
+    MapCase {
+        name: name.into(),
+        ls,
+        world,
+    }
+}
+
+/// Mark cells whose centre lies in `[x0, y0, x1, y1]` (m) occupied.
+fn fill(g: &mut OccupancyGrid, r: [f64; 4]) {
+    let res = g.resolution;
+    let i0 = ((r[0] - g.origin[0]) / res).round().max(0.0) as usize;
+    let j0 = ((r[1] - g.origin[1]) / res).round().max(0.0) as usize;
+    let i1 = (((r[2] - g.origin[0]) / res).round().max(0.0) as usize).min(g.width);
+    let j1 = (((r[3] - g.origin[1]) / res).round().max(0.0) as usize).min(g.height);
+    for j in j0..j1 {
+        for i in i0..i1 {
+            g.set(i, j, 100);
+        }
+    }
+}
+
+/// A perfect maze (depth-first, seeded) of 12 × 12 cells of 1.2 m, 0.1 m walls.
+fn maze() -> OccupancyGrid {
+    let (n, cell, wall) = (12usize, 1.2, 0.1);
+    let side = n as f64 * cell + wall;
+    let mut g = OccupancyGrid::filled(
+        (side / 0.05).round() as usize,
+        (side / 0.05).round() as usize,
+        0.05,
+        [0.0, 0.0],
+        0,
+    );
+    // Walls: right (east) and top (north) of every cell, removed where the maze opens.
+    let mut east = vec![true; n * n];
+    let mut north = vec![true; n * n];
+    let mut seen = vec![false; n * n];
+    let mut rng = slipwatch::rng::stream(3, "path-quality maze");
+    let mut stack = vec![0usize];
+    seen[0] = true;
+    while let Some(&c) = stack.last() {
+        let (i, j) = (c % n, c / n);
+        let mut next = Vec::new();
+        if i + 1 < n && !seen[c + 1] {
+            next.push(c + 1);
+        }
+        if i > 0 && !seen[c - 1] {
+            next.push(c - 1);
+        }
+        if j + 1 < n && !seen[c + n] {
+            next.push(c + n);
+        }
+        if j > 0 && !seen[c - n] {
+            next.push(c - n);
+        }
+        if next.is_empty() {
+            stack.pop();
+            continue;
+        }
+        let m = next[rng.random_range(0..next.len())];
+        match m {
+            m if m == c + 1 => east[c] = false,
+            m if m + 1 == c => east[m] = false,
+            m if m == c + n => north[c] = false,
+            _ => north[m] = false,
+        }
+        seen[m] = true;
+        stack.push(m);
+    }
+    fill(&mut g, [0.0, 0.0, side, wall]);
+    fill(&mut g, [0.0, 0.0, wall, side]);
+    for c in 0..n * n {
+        let (x, y) = ((c % n) as f64 * cell + wall, (c / n) as f64 * cell + wall);
+        if east[c] {
+            fill(&mut g, [x + cell - wall, y - wall, x + cell, y + cell]);
+        }
+        if north[c] {
+            fill(&mut g, [x - wall, y + cell - wall, x + cell, y + cell]);
+        }
+    }
+    g
+}
+
+/// 6 × 4 rooms of 5 × 5 m with 0.15 m walls; every inner wall has a door whose
+/// width is drawn from 0.55–1.3 m (the footprint disc is 0.54 m wide).
+fn rooms() -> OccupancyGrid {
+    let (nx, ny, room, wall) = (6usize, 4usize, 5.0, 0.15);
+    let (wm, hm) = (nx as f64 * room + wall, ny as f64 * room + wall);
+    let mut g = OccupancyGrid::filled(
+        (wm / 0.05).round() as usize,
+        (hm / 0.05).round() as usize,
+        0.05,
+        [0.0, 0.0],
+        0,
+    );
+    let mut rng = slipwatch::rng::stream(5, "path-quality rooms");
+    let door = |rng: &mut slipwatch::rng::Stream| {
+        let w: f64 = rng.random_range(0.55..1.3);
+        let at: f64 = rng.random_range(0.5..room - 0.5 - w);
+        (at, w)
+    };
+    for i in 0..=nx {
+        let x = i as f64 * room;
+        for j in 0..ny {
+            let y = j as f64 * room;
+            if i == 0 || i == nx {
+                fill(&mut g, [x, y, x + wall, y + room + wall]);
+                continue;
+            }
+            let (at, w) = door(&mut rng);
+            fill(&mut g, [x, y, x + wall, y + at]);
+            fill(&mut g, [x, y + at + w, x + wall, y + room + wall]);
+        }
+    }
+    for j in 0..=ny {
+        let y = j as f64 * room;
+        for i in 0..nx {
+            let x = i as f64 * room;
+            if j == 0 || j == ny {
+                fill(&mut g, [x, y, x + room + wall, y + wall]);
+                continue;
+            }
+            let (at, w) = door(&mut rng);
+            fill(&mut g, [x, y, x + at, y + wall]);
+            fill(&mut g, [x + at + w, y, x + room + wall, y + wall]);
+        }
+    }
+    g
+}
+
+/// A 25 × 25 m field with 90 random boxes of 0.2–2 m sides.
+fn clutter() -> OccupancyGrid {
+    let side = 25.0;
+    let mut g = OccupancyGrid::filled(500, 500, 0.05, [0.0, 0.0], 0);
+    let mut rng = slipwatch::rng::stream(9, "path-quality clutter");
+    for _ in 0..90 {
+        let (w, h): (f64, f64) = (rng.random_range(0.2..2.0), rng.random_range(0.2..2.0));
+        let (x, y): (f64, f64) = (
+            rng.random_range(0.0..side - w),
+            rng.random_range(0.0..side - h),
+        );
+        fill(&mut g, [x, y, x + w, y + h]);
+    }
+    g
+}
+
 #[derive(Debug)]
 struct Row {
     map: String,
+    cells: usize,
     pairs: usize,
     median: f64,
     p90: f64,
     max: f64,
+    /// False "no path" (every pair is connected for the reference).
     failures: usize,
+    /// Pairs the grid search planned (the roadmap left them apart).
+    fallbacks: usize,
+    /// Roadmap-only p90 and max (pairs without the fallback).
+    prm_p90: f64,
+    prm_max: f64,
+    /// Mean warm plan time (map preprocessing reused), ms.
     ms: f64,
-    /// Narrow-passage nodes the roadmap starts with, and the ms to find them.
+    /// Map preprocessing (collider, distance transform, passages), ms.
+    prep_ms: f64,
     passages: usize,
-    passage_ms: f64,
 }
 
 fn quantile(sorted: &[f64], q: f64) -> f64 {
+    if sorted.is_empty() {
+        return f64::NAN;
+    }
     let k = ((sorted.len() as f64 - 1.0) * q).round() as usize;
     sorted[k]
 }
@@ -289,22 +464,23 @@ fn measure(m: &MapCase, pairs: usize) -> Row {
     assert_eq!(s.planner.samples, 500);
     let grid = Grid::new(&m.world, FOOTPRINT);
     let t0 = Instant::now();
-    let passages = plan::passages::passage_nodes(&m.world, FOOTPRINT, 250).len();
-    let passage_ms = t0.elapsed().as_secs_f64() * 1e3;
+    let prep = Arc::new(MapPrep::new(&m.world, FOOTPRINT).expect("preprocesses"));
+    let prep_ms = t0.elapsed().as_secs_f64() * 1e3;
     let col = Collider::new(&m.world, FOOTPRINT);
     let b = m.world.grid.bounds();
-    let mut rng = slipwatch::rng::stream(7, &format!("path-quality {}", m.name));
+    let mut rng = slipwatch::rng::stream(11, &format!("path-quality pairs {}", m.name));
     let point = |rng: &mut slipwatch::rng::Stream| loop {
         let p = [rng.random_range(b[0]..b[2]), rng.random_range(b[1]..b[3])];
         if grid.free_at(p) && col.point_free(p) {
             return p;
         }
     };
-    let (mut ratios, mut failures, mut ms) = (Vec::new(), 0, 0.0);
+    let (mut ratios, mut prm_ratios, mut failures, mut fallbacks, mut ms) =
+        (Vec::new(), Vec::new(), 0, 0, 0.0);
     let mut tries = 0;
     while ratios.len() + failures < pairs {
         tries += 1;
-        assert!(tries < 20 * pairs, "{}: too few connected pairs", m.name);
+        assert!(tries < 40 * pairs, "{}: too few connected pairs", m.name);
         let (a, g) = (point(&mut rng), point(&mut rng));
         if (a[0] - g[0]).hypot(a[1] - g[1]) < 1.0 {
             continue;
@@ -325,15 +501,26 @@ fn measure(m: &MapCase, pairs: usize) -> Row {
         s.task.goal = g;
         s.seed = tries as u64;
         let t0 = Instant::now();
-        match plan::plan(&s, &m.world) {
+        match plan::plan_with(&s, &m.world, &prep) {
             Ok(p) => {
                 ms += t0.elapsed().as_secs_f64() * 1e3;
                 let r = p.length / reference;
-                if r > 1.05 {
+                if r > 1.03 || p.grid_fallback {
                     println!(
-                        "  {}: {a:.2?} → {g:.2?}: {:.2} m vs reference {reference:.2} m ({r:.3})",
-                        m.name, p.length
+                        "  {}: {a:.2?} → {g:.2?}: {:.2} m vs reference {reference:.2} m ({r:.3}){}",
+                        m.name,
+                        p.length,
+                        if p.grid_fallback {
+                            " grid fallback"
+                        } else {
+                            ""
+                        }
                     );
+                }
+                if p.grid_fallback {
+                    fallbacks += 1;
+                } else {
+                    prm_ratios.push(r);
                 }
                 ratios.push(r);
             }
@@ -344,51 +531,110 @@ fn measure(m: &MapCase, pairs: usize) -> Row {
         }
     }
     ratios.sort_by(f64::total_cmp);
+    prm_ratios.sort_by(f64::total_cmp);
     let n = ratios.len().max(1);
     Row {
         map: m.name.clone(),
+        cells: m.world.grid.width * m.world.grid.height,
         pairs,
         median: quantile(&ratios, 0.5),
         p90: quantile(&ratios, 0.9),
         max: *ratios.last().unwrap_or(&f64::NAN),
         failures,
+        fallbacks,
+        prm_p90: quantile(&prm_ratios, 0.9),
+        prm_max: *prm_ratios.last().unwrap_or(&f64::NAN),
         ms: ms / n as f64,
-        passages,
-        passage_ms,
+        prep_ms,
+        passages: prep.passages().len(),
     }
 }
 
-fn maps(nav2: &[&str]) -> Vec<MapCase> {
-    let mut v = vec![
-        our_map("shelves", "maps/default.toml"),
-        our_map("office", "maps/office.toml"),
-    ];
-    match slipwatch::shared_data::nav2_maps(manifest()) {
-        Some(dir) => v.extend(nav2.iter().map(|y| nav2_map(&dir, y))),
-        None => slipwatch::shared_data::report_skip("path quality on the Nav2 maps"),
+const NAV2: [&str; 4] = ["depot", "depot_speed", "tb3_sandbox", "warehouse"];
+const PUBLIC: [&str; 3] = ["small_house", "bookstore", "tb3_world"];
+
+/// The maps named in `names` (our two, Nav2, public, generated), in that order.
+fn maps(names: &[&str]) -> Vec<MapCase> {
+    let want = |n: &str| names.contains(&n);
+    let mut v = Vec::new();
+    if want("shelves") {
+        v.push(our_map("shelves", "maps/default.toml"));
+    }
+    if want("office") {
+        v.push(our_map("office", "maps/office.toml"));
+    }
+    if NAV2.iter().any(|n| want(n)) {
+        match slipwatch::shared_data::nav2_maps(manifest()) {
+            Some(dir) => v.extend(NAV2.iter().filter(|n| want(n)).map(|y| nav2_map(&dir, y))),
+            None => slipwatch::shared_data::report_skip("path quality on the Nav2 maps"),
+        }
+    }
+    let public = manifest().join("maps/public");
+    v.extend(
+        PUBLIC
+            .iter()
+            .filter(|n| want(n))
+            .map(|y| nav2_map(&public, y)),
+    );
+    if want("maze") {
+        v.push(generated("maze", maze()));
+    }
+    if want("rooms") {
+        v.push(generated("rooms", rooms()));
+    }
+    if want("clutter") {
+        v.push(generated("clutter", clutter()));
     }
     v
 }
 
 fn check(cases: &[MapCase], pairs: usize) {
-    println!("| map | pairs | median | p90 | max | failures | mean plan ms | passage nodes (ms) |");
-    println!("|---|---|---|---|---|---|---|---|");
     let rows: Vec<Row> = cases.iter().map(|m| measure(m, pairs)).collect();
+    println!(
+        "| map | cells | pairs | false no-path | grid fallback | median | p90 | max | PRM-only p90 | PRM-only max | warm plan ms | prep ms | passage nodes |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for r in &rows {
         println!(
-            "| {} | {} | {:.3} | {:.3} | {:.3} | {} | {:.1} | {} ({:.1}) |",
-            r.map, r.pairs, r.median, r.p90, r.max, r.failures, r.ms, r.passages, r.passage_ms
+            "| {} | {} | {} | {} | {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.1} | {:.1} | {} |",
+            r.map,
+            r.cells,
+            r.pairs,
+            r.failures,
+            r.fallbacks,
+            r.median,
+            r.p90,
+            r.max,
+            r.prm_p90,
+            r.prm_max,
+            r.ms,
+            r.prep_ms,
+            r.passages
         );
     }
+    let mut all: Vec<f64> = Vec::new();
+    for r in &rows {
+        all.push(r.max);
+    }
+    let total: usize = rows.iter().map(|r| r.pairs).sum();
+    let fails: usize = rows.iter().map(|r| r.failures).sum();
+    let falls: usize = rows.iter().map(|r| r.fallbacks).sum();
+    println!(
+        "all: {} maps, {total} pairs, {fails} false no-path, {falls} grid fallbacks",
+        rows.len()
+    );
     for r in &rows {
         assert_eq!(r.failures, 0, "{r:?}");
-        assert!(r.median <= 1.02 && r.p90 <= 1.05 && r.max <= 1.15, "{r:?}");
+        assert!(r.median <= 1.02 && r.p90 <= 1.03 && r.max <= 1.15, "{r:?}");
     }
 }
 
 #[test]
 fn paths_are_near_shortest_on_a_subset() {
-    check(&maps(&["depot"]), 12);
+    check(
+        &maps(&["shelves", "office", "depot", "small_house", "rooms"]),
+        8,
+    );
 }
 
 /// The pairs whose paths went round before the roadmap had narrow-passage nodes
@@ -426,13 +672,34 @@ fn former_detours_through_narrow_gaps_are_gone() {
     }
 }
 
-/// `PATH_QUALITY_MAPS=depot,warehouse` restricts the full measurement to some maps.
+/// `PATH_QUALITY_MAPS=depot,warehouse` restricts the full measurement to some
+/// maps, `PATH_QUALITY_PAIRS=N` sets the pairs per map.
 #[test]
-#[ignore = "full measurement: five maps × 30 pairs (~30 s; the default suite runs the subset)"]
-fn paths_are_near_shortest_on_five_maps() {
-    let mut cases = maps(&["depot", "tb3_sandbox", "warehouse"]);
-    if let Ok(only) = std::env::var("PATH_QUALITY_MAPS") {
-        cases.retain(|m| only.split(',').any(|n| n == m.name));
-    }
-    check(&cases, 30);
+#[ignore = "full measurement: twelve maps × 30 pairs (the default suite runs the subset)"]
+fn paths_are_near_shortest_on_twelve_maps() {
+    let all = [
+        "shelves",
+        "office",
+        "depot",
+        "depot_speed",
+        "tb3_sandbox",
+        "warehouse",
+        "small_house",
+        "bookstore",
+        "tb3_world",
+        "maze",
+        "rooms",
+        "clutter",
+    ];
+    let only = std::env::var("PATH_QUALITY_MAPS").unwrap_or_default();
+    let names: Vec<&str> = if only.is_empty() {
+        all.to_vec()
+    } else {
+        only.split(',').collect()
+    };
+    let pairs = std::env::var("PATH_QUALITY_PAIRS")
+        .ok()
+        .and_then(|p| p.parse().ok())
+        .unwrap_or(30);
+    check(&maps(&names), pairs);
 }

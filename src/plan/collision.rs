@@ -207,15 +207,20 @@ impl Collider {
         .unwrap_or(true)
     }
 
-    /// Whether the footprint swept along the segment `a → b` (a capsule) touches no obstacle.
-    pub fn segment_free(&self, a: [f64; 2], b: [f64; 2]) -> bool {
-        if !self.inside(a)
-            || !self.inside(b)
-            || self
+    /// Whether the footprint swept along `a → b` stays in the map and clear of
+    /// the keep-out circles (the map's obstacles are not checked).
+    pub fn keep_out_segment_free(&self, a: [f64; 2], b: [f64; 2]) -> bool {
+        self.inside(a)
+            && self.inside(b)
+            && !self
                 .keep_out
                 .iter()
                 .any(|z| z.hits_segment(a, b, self.radius))
-        {
+    }
+
+    /// Whether the footprint swept along the segment `a → b` (a capsule) touches no obstacle.
+    pub fn segment_free(&self, a: [f64; 2], b: [f64; 2]) -> bool {
+        if !self.keep_out_segment_free(a, b) {
             return false;
         }
         let Some(c) = &self.compound else {

@@ -35,7 +35,9 @@
 pub mod astar;
 pub mod collision;
 pub mod corners;
+pub mod gridsearch;
 pub mod passages;
+pub mod prep;
 pub mod prm;
 pub mod regions;
 pub mod render;
@@ -45,6 +47,7 @@ pub mod trajectory;
 pub mod unionfind;
 
 pub use collision::{Circle, Collider};
+pub use prep::MapPrep;
 pub use render::render_roadmap;
 pub use trajectory::{RefState, Trajectory};
 
@@ -52,6 +55,7 @@ use crate::scenario::{LoadedScenario, PlannerKind, Scenario};
 use crate::world::World;
 use std::fmt;
 use std::path::Path;
+use std::sync::Arc;
 use std::time::Instant;
 
 /// The roadmap graph: node positions and undirected edges (index pairs, low first).
@@ -78,6 +82,9 @@ pub struct Plan {
     pub length: f64,
     /// Footprint radius used for collision checks (radius + clearance), m.
     pub footprint: f64,
+    /// The roadmap left start and goal apart and the path comes from the grid
+    /// search ([`gridsearch`]), the last resort; its vertices were added to the roadmap.
+    pub grid_fallback: bool,
 }
 
 /// Why planning failed.
@@ -179,21 +186,20 @@ impl fmt::Display for PlanError {
                 match same_region {
                     Some(false) => write!(
                         f,
-                        "start and goal are in different free regions of the map inflated by the \
-                         footprint — no planner can connect them; move task.start/task.goal or \
-                         reduce robot.radius/planner.clearance"
+                        "start and goal are not connected in the map inflated by the footprint \
+                         (a search over every grid cell found no way) — no planner can connect \
+                         them; move task.start/task.goal or reduce robot.radius/planner.clearance"
                     ),
                     Some(true) => write!(
                         f,
                         "start and goal are in the same free region of the map inflated by the \
-                         footprint, so a path likely exists through a passage too narrow for \
-                         the roadmap even after growing it (narrow-passage samples included); \
-                         raise planner.samples (or planner.neighbors)"
+                         footprint, yet no route for it was found"
                     ),
                     None => write!(
                         f,
-                        "start or goal is not free on the inflated grid (too close to an obstacle \
-                         at cell resolution)"
+                        "start or goal has no free grid cell within two cells that it can reach \
+                         in a straight line (it hugs an obstacle at the map's resolution); move it \
+                         away from the wall or reduce robot.radius/planner.clearance"
                     ),
                 }
             }
@@ -215,6 +221,12 @@ pub fn plan(s: &Scenario, world: &World) -> Result<Plan, PlanError> {
     Planner::new(s, world).map(Planner::into_plan)
 }
 
+/// As [`plan`] with the map's preprocessing already done (`prep` must be for
+/// `world` and the footprint `robot.radius + planner.clearance`).
+pub fn plan_with(s: &Scenario, world: &World, prep: &Arc<MapPrep>) -> Result<Plan, PlanError> {
+    Planner::with_prep(s, world, Arc::clone(prep)).map(Planner::into_plan)
+}
+
 /// Longest straight way out of a keep-out zone [`Planner::replan`] looks for, m.
 pub const ESCAPE_MAX: f64 = 5.0;
 /// Directions tried for the way out (besides straight away from each zone's centre).
@@ -223,8 +235,9 @@ const ESCAPE_DIRECTIONS: usize = 72;
 /// A roadmap built once for a scenario, queried at the start ([`Planner::plan`])
 /// and again from wherever the robot is, around keep-out zones ([`Planner::replan`]).
 pub struct Planner {
-    /// Footprint checker: robot.radius + planner.clearance against the map and `[planner] avoid`.
-    col: Collider,
+    /// The map's preprocessing: footprint checker (robot.radius + planner.clearance
+    /// against the map and `[planner] avoid`), passage nodes, grid cell classes.
+    prep: Arc<MapPrep>,
     /// The bare robot radius, for the way out of a zone.
     robot_radius: f64,
     cfg: prm::PrmConfig,
@@ -234,23 +247,61 @@ pub struct Planner {
     initial: Plan,
 }
 
+/// Check the planner settings of `s`; the footprint radius.
+fn check_params(s: &Scenario) -> Result<f64, PlanError> {
+    let p = &s.planner;
+    if p.kind == PlannerKind::Prm && p.neighbors == 0 {
+        return Err(PlanError::BadParams(
+            "planner.neighbors must be at least 1 for kind = \"prm\"".into(),
+        ));
+    }
+    let finite_ok = p.clearance.is_finite() && s.robot.radius.is_finite();
+    if !finite_ok || p.clearance < 0.0 || s.robot.radius <= 0.0 {
+        return Err(PlanError::BadParams(
+            "robot.radius must be > 0 and planner.clearance ≥ 0".into(),
+        ));
+    }
+    Ok(s.robot.radius + p.clearance)
+}
+
 impl Planner {
     /// Build the roadmap for `s` on `world` and plan from `task.start` to `task.goal`.
     pub fn new(s: &Scenario, world: &World) -> Result<Planner, PlanError> {
+        let footprint = check_params(s)?;
+        Self::with_prep(s, world, Arc::new(MapPrep::new(world, footprint)?))
+    }
+
+    /// As [`Planner::new`], reusing the map's preprocessing (built once per map
+    /// and footprint with [`MapPrep::new`], shared by every run and replan).
+    ///
+    /// The roadmap gets every narrow-passage node of the map (up to
+    /// [`prm::max_seeds`]) on top of the `planner.samples` uniform samples.
+    /// When it leaves start and goal apart, the grid search over the same
+    /// collider ([`gridsearch::search`]) is the last resort: it finds the path
+    /// ([`Plan::grid_fallback`]; its vertices join the roadmap for replans) or
+    /// proves that start and goal are not connected for the footprint.
+    pub fn with_prep(
+        s: &Scenario,
+        world: &World,
+        prep: Arc<MapPrep>,
+    ) -> Result<Planner, PlanError> {
+        let footprint = check_params(s)?;
         let p = &s.planner;
-        if p.kind == PlannerKind::Prm && p.neighbors == 0 {
-            return Err(PlanError::BadParams(
-                "planner.neighbors must be at least 1 for kind = \"prm\"".into(),
-            ));
+        if prep.footprint() != footprint
+            || prep.mask().w != world.grid.width
+            || prep.mask().h != world.grid.height
+        {
+            return Err(PlanError::BadParams(format!(
+                "the map preprocessing was built for a footprint of {:.3} m on a {} × {} grid, \
+                 not {footprint:.3} m on {} × {}",
+                prep.footprint(),
+                prep.mask().w,
+                prep.mask().h,
+                world.grid.width,
+                world.grid.height
+            )));
         }
-        let finite_ok = p.clearance.is_finite() && s.robot.radius.is_finite();
-        if !finite_ok || p.clearance < 0.0 || s.robot.radius <= 0.0 {
-            return Err(PlanError::BadParams(
-                "robot.radius must be > 0 and planner.clearance ≥ 0".into(),
-            ));
-        }
-        let footprint = s.robot.radius + p.clearance;
-        let col = Collider::new(world, footprint);
+        let col = prep.collider();
         let start = [s.task.start[0], s.task.start[1]];
         let goal = s.task.goal;
         for (key, at) in [("task.start", start), ("task.goal", goal)] {
@@ -269,26 +320,43 @@ impl Planner {
             p.neighbors,
             p.stop_when_connected,
         );
-        let seeds = passages::passage_nodes(world, footprint, prm::max_seeds(p.samples));
+        let seeds = &prep.passages()[..prep.passages().len().min(prm::max_seeds(p.samples))];
         let mut rng = crate::rng::stream(s.seed, "planner");
-        let built = prm::build(&col, start, goal, &seeds, &cfg, &mut rng);
-        let roadmap = Roadmap {
+        // The initial build does not grow: the grid search is the better last resort.
+        let build_cfg = prm::PrmConfig {
+            max_samples: cfg.samples,
+            ..cfg
+        };
+        let built = prm::build(col, start, goal, seeds, &build_cfg, &mut rng);
+        let mut roadmap = Roadmap {
             nodes: built.nodes,
             edges: built.edges,
         };
         let query = built
             .connected
-            .then(|| query(&col, &roadmap.nodes, &roadmap.edges, 0, 1))
+            .then(|| query(col, &roadmap.nodes, &roadmap.edges, 0, 1))
             .flatten();
-        let Some((raw_path, path)) = query else {
-            return Err(PlanError::NoPath {
-                samples: built.samples,
-                draws: built.draws,
-                nodes: roadmap.nodes.len(),
-                edges: roadmap.edges.len(),
-                footprint,
-                same_region: regions::same_region(world, footprint, start, goal),
-            });
+        let (raw_path, path, grid_fallback) = match query {
+            Some((raw, path)) => (raw, path, false),
+            None => {
+                let no_path = |same_region| PlanError::NoPath {
+                    samples: built.samples,
+                    draws: built.draws,
+                    nodes: roadmap.nodes.len(),
+                    edges: roadmap.edges.len(),
+                    footprint,
+                    same_region,
+                };
+                let raw =
+                    match gridsearch::search(prep.mask(), col, start, goal, prep.mask_complete()) {
+                        gridsearch::GridResult::Path(raw) => raw,
+                        gridsearch::GridResult::Disconnected => return Err(no_path(Some(false))),
+                        gridsearch::GridResult::Unlinked => return Err(no_path(None)),
+                    };
+                add_chain(&mut roadmap, &raw);
+                let path = finish(col, &raw);
+                (raw, path, true)
+            }
         };
         let initial = Plan {
             length: path_length(&path),
@@ -298,9 +366,10 @@ impl Planner {
             samples_tried: built.samples,
             draws: built.draws,
             footprint,
+            grid_fallback,
         };
         Ok(Planner {
-            col,
+            prep,
             robot_radius: s.robot.radius,
             cfg,
             seed: s.seed,
@@ -350,7 +419,7 @@ impl Planner {
                 "replanning: position {from:?} is not finite"
             )));
         }
-        let col = self.col.with_keep_out(avoid);
+        let col = self.prep.collider().with_keep_out(avoid);
         let r = col.radius();
         if let Some(zone) = avoid.iter().find(|z| z.hits_point(self.goal, r)) {
             return Err(PlanError::GoalInZone {
@@ -434,6 +503,7 @@ impl Planner {
             samples_tried: self.initial.samples_tried + grown,
             draws: self.initial.draws + prm.draws,
             footprint: self.initial.footprint,
+            grid_fallback: false,
         })
     }
 
@@ -445,7 +515,7 @@ impl Planner {
         from: [f64; 2],
         avoid: &[Circle],
     ) -> Result<[f64; 2], PlanError> {
-        let bare = self.col.with_radius(self.robot_radius);
+        let bare = self.prep.collider().with_radius(self.robot_radius);
         let no_exit = PlanError::NoExit {
             at: from,
             radius: self.robot_radius,
@@ -502,6 +572,28 @@ impl Planner {
 
 type Polyline = Vec<[f64; 2]>;
 
+/// A free polyline pulled taut, its sharp corners rounded.
+fn finish(col: &Collider, raw: &[[f64; 2]]) -> Polyline {
+    corners::round_corners(col, &taut::pull_taut(col, raw))
+}
+
+/// Add the grid search's free polyline (start = node 0 … goal = node 1) to the
+/// roadmap as a chain of nodes and edges, so replans can use it.
+fn add_chain(rm: &mut Roadmap, raw: &[[f64; 2]]) {
+    let n = raw.len();
+    let mut prev = 0;
+    for (k, &p) in raw.iter().enumerate().skip(1) {
+        let id = if k == n - 1 {
+            1
+        } else {
+            rm.nodes.push(p);
+            rm.nodes.len() - 1
+        };
+        rm.edges.push((prev.min(id), prev.max(id)));
+        prev = id;
+    }
+}
+
 /// Query `from → to` on a roadmap, post-processed: (raw node path, final path).
 ///
 /// Two candidates, each pulled taut: the any-angle route (Lazy Theta*, which
@@ -517,7 +609,7 @@ fn query(
 ) -> Option<(Polyline, Polyline)> {
     let finish = |idx: Vec<usize>| {
         let raw: Vec<[f64; 2]> = idx.iter().map(|&i| nodes[i]).collect();
-        let path = corners::round_corners(col, &taut::pull_taut(col, &raw));
+        let path = finish(col, &raw);
         (raw, path)
     };
     let theta = astar::lazy_theta_star(nodes, edges, from, to, col).map(finish);
@@ -589,6 +681,12 @@ fn plan_command_inner(scenario: &Path, out: Option<&Path>) -> Result<(), String>
         plan.draws,
         took.as_secs_f64() * 1e3
     );
+    if plan.grid_fallback {
+        println!(
+            "the roadmap left start and goal apart: the path comes from the grid search \
+             (last resort; cyan in roadmap.png)"
+        );
+    }
     println!("wrote {} and {}", png.display(), csv.display());
     Ok(())
 }

@@ -27,6 +27,8 @@
 //! Known waste: free cells enclosed inside an obstacle's outline (shelves
 //! drawn as rectangles) can get nodes too; they are unreachable but harmless.
 
+use super::collision::F32_MARGIN;
+use super::gridsearch::{BLOCKED, CellMask, FREE, HALF_MOVE, MAYBE, SAFE};
 use crate::world::World;
 
 /// Smallest angle between two nearest obstacles, seen from a gap cell, rad (135°).
@@ -174,9 +176,61 @@ fn distance_transform(blocked: &[bool], w: usize, h: usize) -> (Vec<f64>, Vec<Si
 /// Narrow-passage node candidates for a footprint of radius `footprint` m on
 /// `world`, narrowest first, at most `max` (deterministic; no random draws).
 pub fn passage_nodes(world: &World, footprint: f64, max: usize) -> Vec<[f64; 2]> {
+    scan(world, footprint, max, None, false)
+}
+
+/// [`passage_nodes`] with each node's [`FLANKS`] (nodes ahead and behind it
+/// along the passage) and, from the same distance transform, the footprint's
+/// cell classes ([`CellMask`]) for the grid search.
+pub fn passages_and_mask(world: &World, footprint: f64, max: usize) -> (Vec<[f64; 2]>, CellMask) {
+    let g = &world.grid;
+    let mut mask = CellMask {
+        w: g.width,
+        h: g.height,
+        res: g.resolution,
+        origin: g.origin,
+        class: vec![BLOCKED; g.width * g.height],
+    };
+    let nodes = scan(world, footprint, max, Some(&mut mask.class), true);
+    (nodes, mask)
+}
+
+/// Half the diagonal of a cell, in cells.
+const HALF_DIAG: f64 = std::f64::consts::FRAC_1_SQRT_2;
+
+/// Classify a free cell from its squared distance `d2` (cells²) to the nearest
+/// blocked cell centre at offset `rel` (cells), for a collider radius `rc` (cells).
+fn classify(d2: f64, rel: [f64; 2], rc: f64, eps: f64) -> u8 {
+    // The nearest blocked square is at least the centre distance less half a
+    // diagonal away, and at most the distance to the nearest centre's square.
+    let upper = (rel[0].abs() - 0.5)
+        .max(0.0)
+        .hypot((rel[1].abs() - 0.5).max(0.0));
+    let lower = d2.sqrt() - HALF_DIAG;
+    if upper <= rc {
+        BLOCKED
+    } else if lower > rc + HALF_MOVE + eps {
+        SAFE
+    } else if lower > rc + eps {
+        FREE
+    } else {
+        MAYBE
+    }
+}
+
+fn scan(
+    world: &World,
+    footprint: f64,
+    max: usize,
+    mut class: Option<&mut Vec<u8>>,
+    flanks: bool,
+) -> Vec<[f64; 2]> {
     let g = &world.grid;
     let (gw, gh) = (g.width, g.height);
-    if max == 0 || gw == 0 || gh == 0 || !footprint.is_finite() || footprint <= 0.0 {
+    if gw == 0 || gh == 0 || !footprint.is_finite() || footprint <= 0.0 {
+        return Vec::new();
+    }
+    if max == 0 && class.is_none() {
         return Vec::new();
     }
     // Padded by one blocked cell on every side: the map edge is an obstacle.
@@ -194,12 +248,16 @@ pub fn passage_nodes(world: &World, footprint: f64, max: usize) -> Vec<[f64; 2]>
     let lo = footprint / res;
     let hi = footprint * (1.0 + WIDE) / res + 0.5;
     let cos2 = GAP_ANGLE.cos().powi(2);
+    // The collider's radius in cells, and a margin for its f32 arithmetic.
+    let rc = (footprint + F32_MARGIN) / res;
+    let eps = F32_MARGIN / res;
     // Rows y − 1, y, y + 1 of the transform, in slots (y mod 3).
     let mut d2 = vec![vec![f64::INFINITY; w]; 3];
     let mut site = vec![vec![NO_SITE; w]; 3];
     let mut pass = RowPass::new(w);
     // (squared gap width in cells², node position in padded cells).
-    let mut cand: Vec<(f64, [f64; 2])> = Vec::new();
+    // (squared gap width, node position, obstacle-to-obstacle vector), cells.
+    let mut cand: Vec<(f64, [f64; 2], [f64; 2])> = Vec::new();
     for yn in 0..h {
         pass.run(&col_site, yn, &mut d2[yn % 3], &mut site[yn % 3]);
         if yn < 2 {
@@ -210,10 +268,16 @@ pub fn passage_nodes(world: &World, footprint: f64, max: usize) -> Vec<[f64; 2]>
         let rel = |s: Site, x: usize, y: usize| [s[0] as f64 - x as f64, s[1] as f64 - y as f64];
         for x in 1..w - 1 {
             let dc = d2[y % 3][x];
-            if blocked[y * w + x] || !(dc > lo * lo && dc <= hi * hi) {
+            let sc = site[y % 3][x];
+            if let Some(cl) = class.as_deref_mut()
+                && !blocked[y * w + x]
+                && sc != NO_SITE
+            {
+                cl[(y - 1) * gw + x - 1] = classify(dc, rel(sc, x, y), rc, eps);
+            }
+            if max == 0 || blocked[y * w + x] || !(dc > lo * lo && dc <= hi * hi) {
                 continue;
             }
-            let sc = site[y % 3][x];
             let a = rel(sc, x, y);
             let la2 = a[0] * a[0] + a[1] * a[1];
             // Angle ≥ GAP_ANGLE (obtuse): a·b < 0 and (a·b)² ≥ cos²·|a|²·|b|².
@@ -236,7 +300,11 @@ pub fn passage_nodes(world: &World, footprint: f64, max: usize) -> Vec<[f64; 2]>
                 let (s, o) = ([sc[0] as f64, sc[1] as f64], [o[0] as f64, o[1] as f64]);
                 let width2 = (s[0] - o[0]).powi(2) + (s[1] - o[1]).powi(2);
                 if width2 > 4.0 * lo * lo && width2 <= 4.0 * hi * hi {
-                    cand.push((width2, [0.5 * (s[0] + o[0]), 0.5 * (s[1] + o[1])]));
+                    cand.push((
+                        width2,
+                        [0.5 * (s[0] + o[0]), 0.5 * (s[1] + o[1])],
+                        [o[0] - s[0], o[1] - s[1]],
+                    ));
                 }
             }
         }
@@ -255,7 +323,15 @@ pub fn passage_nodes(world: &World, footprint: f64, max: usize) -> Vec<[f64; 2]>
     );
     let mut buckets: Vec<Vec<[f64; 2]>> = vec![Vec::new(); bw * bh];
     let mut out = Vec::new();
-    for &(_, p) in &cand {
+    let to_world = |p: [f64; 2]| {
+        // Padded cell (x, y) is grid cell (x − 1, y − 1): its centre is at
+        // origin + (x − 1 + 0.5)·res.
+        [
+            g.origin[0] + (p[0] - 0.5) * res,
+            g.origin[1] + (p[1] - 0.5) * res,
+        ]
+    };
+    for &(_, p, across) in &cand {
         if out.len() >= max {
             break;
         }
@@ -271,15 +347,26 @@ pub fn passage_nodes(world: &World, footprint: f64, max: usize) -> Vec<[f64; 2]>
             continue;
         }
         buckets[by * bw + bx].push(p);
-        // Padded cell (x, y) is grid cell (x − 1, y − 1): its centre is at
-        // origin + (x − 1 + 0.5)·res.
-        out.push([
-            g.origin[0] + (p[0] - 0.5) * res,
-            g.origin[1] + (p[1] - 0.5) * res,
-        ]);
+        out.push(to_world(p));
+        // Flanks: along the passage (across the obstacle-to-obstacle line) on
+        // both sides, so that the waist node has neighbours it can see
+        // straight through a doorway too tight for any slanted edge.
+        let l = across[0].hypot(across[1]);
+        if flanks && l > 0.0 {
+            let along = [-across[1] / l, across[0] / l];
+            for d in FLANKS {
+                for sgn in [1.0, -1.0] {
+                    let k = sgn * d * footprint / res;
+                    out.push(to_world([p[0] + k * along[0], p[1] + k * along[1]]));
+                }
+            }
+        }
     }
     out
 }
+
+/// Distances of the flank nodes from a passage node, in footprint radii.
+pub const FLANKS: [f64; 2] = [1.5, 3.0];
 
 #[cfg(test)]
 mod tests {

@@ -1,8 +1,8 @@
 //! Probabilistic roadmap construction (PRM and PRM*).
 //!
-//! Start and goal are nodes 0 and 1. `samples` is the roadmap size: given
-//! seeds (narrow-passage nodes, [`super::passages`]; at most half the budget)
-//! come first, the rest are free samples drawn uniformly in the free box of the map (rejection: a
+//! Start and goal are nodes 0 and 1. Given seeds (narrow-passage nodes,
+//! [`super::passages`]) come first; then `samples` free samples drawn
+//! uniformly in the free box of the map (rejection: a
 //! sample whose footprint collides is discarded); each new node is connected
 //! to its k nearest nodes, found with a k-d tree (kiddo) or — the benchmark
 //! baseline — by brute force, when the swept footprint along the edge is free
@@ -251,14 +251,23 @@ fn max_draws(cfg: &PrmConfig) -> usize {
         .max(10_000)
 }
 
-/// Most narrow-passage seeds [`build`] takes for a budget of `samples`: half of it.
+/// Most narrow-passage seeds the planner gives [`build`] for a budget of
+/// `samples`: [`SEEDS_PER_SAMPLE`] × `samples`, at least [`MIN_SEED_CAP`].
+/// They come on top of the uniform samples, so the roadmap grows with the
+/// map's passage count; the cap only bounds the build time on huge maps
+/// (where the grid search still guarantees a path).
 pub fn max_seeds(samples: usize) -> usize {
-    samples / 2
+    samples.saturating_mul(SEEDS_PER_SAMPLE).max(MIN_SEED_CAP)
 }
 
+/// Passage seeds per uniform sample, at most (see [`max_seeds`]).
+pub const SEEDS_PER_SAMPLE: usize = 4;
+/// Passage seeds allowed whatever the budget (see [`max_seeds`]).
+pub const MIN_SEED_CAP: usize = 500;
+
 /// Build a roadmap. `start` and `goal` must already be free. `seeds` (e.g.
-/// [`super::passages::passage_nodes`]) become nodes first where free, at most
-/// [`max_seeds`]`(cfg.samples)` of them, counted in the budget.
+/// [`super::passages::passage_nodes`]) become nodes first where free; the
+/// `cfg.samples` uniform samples come on top of them.
 pub fn build(
     col: &Collider,
     start: [f64; 2],
@@ -270,18 +279,19 @@ pub fn build(
     let mut prm = Prm::from_graph(vec![start, goal], Vec::new());
     // Try the direct connection first: open maps need no samples for connectivity.
     prm.link(col, 0, 1);
-    for &p in seeds.iter().take(max_seeds(cfg.samples)) {
+    for &p in seeds {
         if col.point_free(p) {
             prm.add_node(p);
         }
     }
+    let seeded = prm.nodes.len();
     let max_draws = max_draws(cfg);
     // The budget: `samples` uniform samples (batches only matter for the early stop).
     loop {
         if cfg.stop_when_connected && prm.connected(0, 1) {
             break;
         }
-        let sampled = prm.nodes.len() - 2;
+        let sampled = prm.nodes.len() - seeded;
         if sampled >= cfg.samples || prm.draws >= max_draws {
             break;
         }
@@ -293,7 +303,7 @@ pub fn build(
         }
     }
     // Still apart: keep growing, into narrow passages too.
-    prm.grow_until_connected(col, (0, 1), 2, cfg, rng);
+    prm.grow_until_connected(col, (0, 1), seeded, cfg, rng);
     let connected = prm.connected(0, 1);
     Built {
         samples: prm.nodes.len() - 2,

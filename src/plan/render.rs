@@ -136,9 +136,22 @@ pub fn render_roadmap(world: &World, plan: &Plan, s: &Scenario) -> RgbImage {
     if let Some(p) = pb.finish() {
         pm.fill_path(&p, &paint(30, 60, 140, 230), FillRule::Winding, id, None);
     }
-    // Raw A* path, then the smoothed one.
+    // Raw A* path (cyan, in a cyan frame, when the grid search found it), then the smoothed one.
+    let raw_paint = if plan.grid_fallback {
+        paint(0, 190, 210, 240)
+    } else {
+        paint(245, 150, 30, 230)
+    };
     if let Some(p) = polyline(&v, &plan.raw_path) {
-        pm.stroke_path(&p, &paint(245, 150, 30, 230), &stroke(1.5 * unit), id, None);
+        pm.stroke_path(&p, &raw_paint, &stroke(1.5 * unit), id, None);
+    }
+    if plan.grid_fallback {
+        let (w, h) = (pm.width() as f32, pm.height() as f32);
+        let b = 3.0 * unit;
+        if let Some(r) = tiny_skia::Rect::from_xywh(b, b, w - 2.0 * b, h - 2.0 * b) {
+            let frame = PathBuilder::from_rect(r);
+            pm.stroke_path(&frame, &raw_paint, &stroke(2.0 * b), id, None);
+        }
     }
     if let Some(p) = polyline(&v, &plan.path) {
         pm.stroke_path(&p, &paint(215, 25, 35, 255), &stroke(2.5 * unit), id, None);
