@@ -9,19 +9,22 @@
 //!   roadmap starting with the narrow-passage nodes `plan()` uses (found once
 //!   outside the timing, like the collider; `passage_nodes` times that step).
 //!   `prm_any_angle`: build + Lazy Theta* instead.
-//! - `planner_new` / `planner_new_star`: everything `plan()` does (collider,
-//!   roadmap, query, taut pulling, corner arcs).
+//! - `planner_new` / `planner_new_star`: everything `plan()` does cold
+//!   (map preprocessing — collider, distance transform, passage nodes, cell
+//!   classes — then roadmap, query, taut pulling, corner arcs);
+//!   `plan_warm` / `plan_warm_star`: the same with the map preprocessing
+//!   reused ([`MapPrep`], built once); `map_prep`: that preprocessing alone.
 //! - `kdtree` / `brute_force`: build + A* with the kiddo k-d tree vs a
 //!   brute-force neighbour baseline, 250 … 4000 samples, k = 10.
 //!
 //! `cargo bench --bench plan`
 
 use slipwatch::plan::prm::{self, NeighborSearch, PrmConfig};
-use slipwatch::plan::{Collider, astar, passages};
+use slipwatch::plan::{Collider, MapPrep, astar, passages};
 use slipwatch::scenario::{LoadedScenario, Source};
 use slipwatch::world::World;
 use std::path::{Path, PathBuf};
-use std::sync::LazyLock;
+use std::sync::{Arc, LazyLock};
 
 fn main() {
     divan::main();
@@ -154,7 +157,9 @@ fn planner_new_with(samples: usize, kind: &str) -> usize {
         .unwrap_or(0)
 }
 
-/// The whole `plan()`: collider, roadmap, query, taut pulling, corner arcs.
+/// The whole `plan()` cold (the first plan on a loaded map): map preprocessing
+/// (collider, distance transform, passages, cell classes), roadmap, query, taut
+/// pulling, corner arcs.
 #[divan::bench(args = OMPL_SIZES, sample_count = 20)]
 fn planner_new(samples: usize) -> usize {
     planner_new_with(divan::black_box(samples), "prm")
@@ -163,6 +168,38 @@ fn planner_new(samples: usize) -> usize {
 #[divan::bench(args = OMPL_SIZES, sample_count = 20)]
 fn planner_new_star(samples: usize) -> usize {
     planner_new_with(divan::black_box(samples), "prm-star")
+}
+
+/// The map preprocessing of depot for the default footprint, built once for the warm rows.
+static PREP: LazyLock<Arc<MapPrep>> =
+    LazyLock::new(|| Arc::new(MapPrep::new(&SETUP.world, 0.27).expect("prep")));
+
+fn plan_warm_with(samples: usize, kind: &str) -> usize {
+    let s = &*SETUP;
+    let sc: slipwatch::scenario::Scenario = toml::from_str(&scenario_text(samples, kind)).unwrap();
+    slipwatch::plan::plan_with(&sc, &s.world, &PREP)
+        .map(|p| p.path.len())
+        .unwrap_or(0)
+}
+
+/// The whole `plan()` warm: the map preprocessing reused (as every run of a
+/// sweep on one map and every replan can).
+#[divan::bench(args = OMPL_SIZES, sample_count = 20)]
+fn plan_warm(samples: usize) -> usize {
+    plan_warm_with(divan::black_box(samples), "prm")
+}
+
+#[divan::bench(args = OMPL_SIZES, sample_count = 20)]
+fn plan_warm_star(samples: usize) -> usize {
+    plan_warm_with(divan::black_box(samples), "prm-star")
+}
+
+/// The map preprocessing alone: collider + distance transform, passage nodes, cell classes.
+#[divan::bench(sample_count = 20)]
+fn map_prep() -> usize {
+    MapPrep::new(&SETUP.world, divan::black_box(0.27))
+        .map(|p| p.passages().len())
+        .unwrap_or(0)
 }
 
 const SIZES: [usize; 5] = [250, 500, 1000, 2000, 4000];

@@ -517,6 +517,12 @@ fn measure(m: &MapCase, pairs: usize) -> Row {
                         }
                     );
                 }
+                if let Some(dir) = std::env::var_os("PATH_QUALITY_PNG").filter(|_| r > 1.05) {
+                    // Figures of the worst pairs, for looking into them.
+                    let png = Path::new(&dir).join(format!("{}-{tries}.png", m.name));
+                    let img = plan::render_roadmap(&m.world, &p, &s);
+                    plan::write_png_atomic(&png, &img).expect("png written");
+                }
                 if p.grid_fallback {
                     fallbacks += 1;
                 } else {
@@ -673,7 +679,8 @@ fn former_detours_through_narrow_gaps_are_gone() {
 }
 
 /// `PATH_QUALITY_MAPS=depot,warehouse` restricts the full measurement to some
-/// maps, `PATH_QUALITY_PAIRS=N` sets the pairs per map.
+/// maps, `PATH_QUALITY_PAIRS=N` sets the pairs per map; `PATH_QUALITY_PNG=DIR`
+/// writes the roadmap figure of every pair over 1.05 there.
 #[test]
 #[ignore = "full measurement: twelve maps × 30 pairs (the default suite runs the subset)"]
 fn paths_are_near_shortest_on_twelve_maps() {

@@ -196,35 +196,98 @@ fn walled(gap: f64, samples: usize) -> (tempfile::TempDir, LoadedScenario, World
 }
 
 #[test]
-fn no_path_says_different_regions_after_growing_to_the_cap() {
+fn no_path_says_not_connected_without_growing() {
     let (_d, ls, w) = walled(0.0, 200);
     let e = plan::plan(&ls.scenario, &w).unwrap_err();
     let msg = e.to_string();
     println!("{msg}");
-    // Not connected at the budget: the roadmap grew to GROWTH_CAP × samples first.
-    let cap = 200 * plan::prm::GROWTH_CAP;
+    // The grid search proves it at the budget: no growth, no advice to raise samples.
     assert!(matches!(
         e,
         PlanError::NoPath {
             samples,
             same_region: Some(false),
             ..
-        } if samples == cap
+        } if samples < 200 + 50
     ));
     assert!(
-        msg.contains(&format!("{cap} samples")) && msg.contains("different free regions"),
+        msg.contains("not connected in the map inflated by the footprint")
+            && !msg.contains("raise"),
         "{msg}"
     );
 }
 
+/// Passage nodes (with their flanks) that are free for the footprint: the roadmap's seeds.
+fn free_seeds(w: &World, s: &Scenario) -> usize {
+    let fp = s.robot.radius + s.planner.clearance;
+    let prep = plan::MapPrep::new(w, fp).unwrap();
+    prep.passages()
+        .iter()
+        .filter(|&&p| prep.collider().point_free(p))
+        .count()
+}
+
+#[test]
+fn too_few_samples_fall_back_to_the_grid_search() {
+    // 5 samples cannot connect the shelves map; the grid search finds the path,
+    // near as short as with the full budget, and replans can use it.
+    let (ls, w) = load("maps/default.toml");
+    let mut s = ls.scenario.clone();
+    s.planner.samples = 5;
+    let p = plan::plan(&s, &w).expect("plans by the grid search");
+    assert!(p.grid_fallback);
+    assert_collision_free(&w, &s, &p);
+    assert_eq!(p.path.first(), Some(&[s.task.start[0], s.task.start[1]]));
+    assert_eq!(p.path.last(), Some(&s.task.goal));
+    let full = plan::plan(&ls.scenario, &w).expect("plans");
+    assert!(!full.grid_fallback);
+    println!("grid {:.3} m, roadmap {:.3} m", p.length, full.length);
+    assert!(
+        p.length <= full.length * 1.03,
+        "{} vs {}",
+        p.length,
+        full.length
+    );
+    // The fallback's vertices joined the roadmap: a replan from the route's middle
+    // needs no growth.
+    let planner = plan::Planner::new(&s, &w).unwrap();
+    let mid = p.raw_path[p.raw_path.len() / 2];
+    let r = planner.replan(mid, &[]).expect("replans");
+    assert_eq!(r.samples_tried, p.samples_tried);
+    assert_eq!(r.path.last(), Some(&s.task.goal));
+}
+
+#[test]
+fn a_shared_map_preprocessing_gives_the_same_plan() {
+    let (ls, w) = load("maps/office.toml");
+    let s = &ls.scenario;
+    let fp = s.robot.radius + s.planner.clearance;
+    let prep = std::sync::Arc::new(plan::MapPrep::new(&w, fp).unwrap());
+    for seed in 0..3 {
+        let mut s = s.clone();
+        s.seed = seed;
+        assert_eq!(plan::plan_with(&s, &w, &prep), plan::plan(&s, &w));
+    }
+    // A preprocessing for another footprint is refused with a clear error.
+    let mut fat = s.clone();
+    fat.planner.clearance += 0.1;
+    let e = plan::plan_with(&fat, &w, &prep).unwrap_err();
+    assert!(matches!(e, PlanError::BadParams(_)), "{e}");
+    assert!(e.to_string().contains("footprint"), "{e}");
+    assert!(plan::MapPrep::new(&w, f64::NAN).is_err());
+}
+
 #[test]
 fn narrow_gap_is_found_without_raising_samples() {
-    // Gap 0.7 m, footprint diameter 0.5 m: the passage node (one of the 3 samples)
+    // Gap 0.7 m, footprint diameter 0.5 m: the passage node (on top of the 3 samples)
     // sits in it, so the roadmap goes through without growing.
     let (_d, ls, w) = walled(0.7, 3);
     let p = plan::plan(&ls.scenario, &w).expect("plans through the gap");
     println!("{} samples, {} draws", p.samples_tried, p.draws);
-    assert_eq!(p.samples_tried, 3);
+    let seeds = free_seeds(&w, &ls.scenario);
+    assert!(seeds >= 1);
+    assert!(!p.grid_fallback);
+    assert_eq!(p.samples_tried, 3 + seeds);
     assert_collision_free(&w, &ls.scenario, &p);
     assert!(
         p.path
@@ -243,12 +306,16 @@ fn narrow_gap_is_found_without_raising_samples() {
     // With a large budget it goes through too, and the early stop is honoured when asked.
     let (_d, ls, w) = walled(0.7, 2000);
     let full = plan::plan(&ls.scenario, &w).expect("plans through the gap");
-    assert_eq!(full.samples_tried, 2000);
+    assert_eq!(full.samples_tried, 2000 + seeds);
     assert_collision_free(&w, &ls.scenario, &full);
     let mut s = ls.scenario.clone();
     s.planner.stop_when_connected = true;
     let early = plan::plan(&s, &w).expect("plans through the gap");
-    assert!(early.samples_tried < 2000, "{}", early.samples_tried);
+    assert!(
+        early.samples_tried < 2000 + seeds,
+        "{}",
+        early.samples_tried
+    );
     assert_collision_free(&w, &s, &early);
 }
 

@@ -34,9 +34,16 @@ use crate::world::World;
 /// Smallest angle between two nearest obstacles, seen from a gap cell, rad (135°).
 pub const GAP_ANGLE: f64 = 2.356;
 /// Gaps whose half width exceeds the footprint by at most this many footprint radii.
-pub const WIDE: f64 = 2.0;
+pub const WIDE: f64 = 8.0;
 /// Least distance between two passage nodes, in footprint radii.
 pub const SPACING: f64 = 2.0;
+/// Most distance between passage nodes asked for, in footprint radii: a gap's
+/// nodes are spaced by its half width less the footprint, between [`SPACING`]
+/// and this (wide gaps need fewer nodes along them).
+pub const MAX_SPACING: f64 = 6.0;
+/// Gaps whose half width exceeds the footprint by at most this many footprint
+/// radii get [`FLANKS`] (wider ones are entered at any angle).
+pub const FLANK_WIDE: f64 = 2.0;
 
 /// Cell coordinates of the nearest blocked cell; `NO_SITE` when there is none.
 type Site = [u32; 2];
@@ -314,15 +321,20 @@ fn scan(
             .then(a.1[1].total_cmp(&b.1[1]))
             .then(a.1[0].total_cmp(&b.1[0]))
     });
-    // Narrowest first, one per SPACING (a bucket grid of that size finds neighbours).
-    let spacing = SPACING * footprint / res;
-    let bucket = spacing.max(1.0);
+    // Narrowest first, spaced by the gap's width (a bucket grid of the largest
+    // spacing finds the neighbours).
+    let fp_cells = footprint / res;
+    let spacing_of = |width2: f64| {
+        (0.5 * width2.sqrt() - fp_cells).clamp(SPACING * fp_cells, MAX_SPACING * fp_cells)
+    };
+    let bucket = (MAX_SPACING * fp_cells).max(1.0);
     let (bw, bh) = (
         (w as f64 / bucket).ceil() as usize + 1,
         (h as f64 / bucket).ceil() as usize + 1,
     );
     let mut buckets: Vec<Vec<[f64; 2]>> = vec![Vec::new(); bw * bh];
     let mut out = Vec::new();
+    let flank_width2 = (2.0 * (1.0 + FLANK_WIDE) * fp_cells).powi(2);
     let to_world = |p: [f64; 2]| {
         // Padded cell (x, y) is grid cell (x − 1, y − 1): its centre is at
         // origin + (x − 1 + 0.5)·res.
@@ -331,10 +343,11 @@ fn scan(
             g.origin[1] + (p[1] - 0.5) * res,
         ]
     };
-    for &(_, p, across) in &cand {
+    for &(width2, p, across) in &cand {
         if out.len() >= max {
             break;
         }
+        let spacing = spacing_of(width2);
         let (bx, by) = ((p[0] / bucket) as usize, (p[1] / bucket) as usize);
         let near = (bx.saturating_sub(1)..=(bx + 1).min(bw - 1)).any(|i| {
             (by.saturating_sub(1)..=(by + 1).min(bh - 1)).any(|j| {
@@ -352,7 +365,7 @@ fn scan(
         // both sides, so that the waist node has neighbours it can see
         // straight through a doorway too tight for any slanted edge.
         let l = across[0].hypot(across[1]);
-        if flanks && l > 0.0 {
+        if flanks && l > 0.0 && width2 <= flank_width2 {
             let along = [-across[1] / l, across[0] / l];
             for d in FLANKS {
                 for sgn in [1.0, -1.0] {

@@ -37,7 +37,15 @@ impl MapPrep {
             )));
         }
         let col = Collider::new(world, footprint);
-        let (passages, mask) = passages::passages_and_mask(world, footprint, usize::MAX);
+        let (mut passages, mask) = passages::passages_and_mask(world, footprint, usize::MAX);
+        let res = world.grid.resolution;
+        passages.retain_mut(|p| match nudge(&col, *p, res) {
+            Some(q) => {
+                *p = q;
+                true
+            }
+            None => false,
+        });
         Ok(MapPrep {
             footprint,
             col,
@@ -57,7 +65,8 @@ impl MapPrep {
         &self.col
     }
 
-    /// All narrow-passage nodes of the map, narrowest first.
+    /// All narrow-passage nodes of the map (with their flanks), narrowest
+    /// first, each free for the footprint (moved by up to half a cell to be so).
     pub fn passages(&self) -> &[[f64; 2]] {
         &self.passages
     }
@@ -71,4 +80,27 @@ impl MapPrep {
     pub fn mask_complete(&self) -> bool {
         self.mask_complete
     }
+}
+
+/// `p`, or the nearest free point of a few within one cell of it: a passage
+/// node is placed at cell precision, and in a gap with less slack than a cell
+/// the exact midpoint may be off by that much. `None` when none is free.
+fn nudge(col: &Collider, p: [f64; 2], res: f64) -> Option<[f64; 2]> {
+    if col.point_free(p) {
+        return Some(p);
+    }
+    const STEPS: [f64; 4] = [0.25, -0.25, 0.5, -0.5];
+    let mut tries: Vec<[f64; 2]> = Vec::with_capacity(24);
+    for &dy in &[0.0, 0.25, -0.25, 0.5, -0.5] {
+        for &dx in &[0.0, STEPS[0], STEPS[1], STEPS[2], STEPS[3]] {
+            if dx != 0.0 || dy != 0.0 {
+                tries.push([dx, dy]);
+            }
+        }
+    }
+    tries.sort_by(|a, b| a[0].hypot(a[1]).total_cmp(&b[0].hypot(b[1])));
+    tries
+        .into_iter()
+        .map(|d| [p[0] + d[0] * res, p[1] + d[1] * res])
+        .find(|&q| col.point_free(q))
 }

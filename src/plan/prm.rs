@@ -131,7 +131,14 @@ pub struct Prm {
     pub draws: usize,
     /// `nodes[first_new..]` still need connecting.
     first_new: usize,
+    /// `nodes[2..seed_end]` are passage seeds, linked to [`SEED_K_FACTOR`] × k neighbours.
+    seed_end: usize,
 }
+
+/// Passage seeds try this many times k nearest neighbours: a doorway node's
+/// nearest are mostly its own chain and flanks, and the rooms it joins need
+/// links too (the door-to-door routes across a room).
+pub const SEED_K_FACTOR: usize = 3;
 
 impl Prm {
     /// A roadmap from nodes and (already checked) edges.
@@ -142,6 +149,7 @@ impl Prm {
         }
         Prm {
             first_new: nodes.len(),
+            seed_end: 0,
             seen: edges.iter().copied().collect(),
             nodes,
             edges,
@@ -285,6 +293,7 @@ pub fn build(
         }
     }
     let seeded = prm.nodes.len();
+    prm.seed_end = seeded;
     let max_draws = max_draws(cfg);
     // The budget: `samples` uniform samples (batches only matter for the early stop).
     loop {
@@ -321,6 +330,7 @@ fn connect(prm: &mut Prm, col: &Collider, first_new: usize, k: usize, search: Ne
         return;
     }
     let want = (k + 1).min(n); // the node itself comes back too
+    let want_seed = (SEED_K_FACTOR * k + 1).min(n);
     let tree = match search {
         NeighborSearch::KdTree => ImmutableKdTree::<f64, 2>::new_from_slice(&prm.nodes).ok(),
         NeighborSearch::BruteForce => None,
@@ -328,6 +338,11 @@ fn connect(prm: &mut Prm, col: &Collider, first_new: usize, k: usize, search: Ne
     let mut nbrs: Vec<(f64, usize)> = Vec::with_capacity(n);
     for q in first_new..n {
         nbrs.clear();
+        let want = if (2..prm.seed_end).contains(&q) {
+            want_seed
+        } else {
+            want
+        };
         let nodes = &prm.nodes;
         match &tree {
             Some(t) => {
