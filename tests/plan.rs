@@ -217,6 +217,34 @@ fn no_path_says_not_connected_without_growing() {
     );
 }
 
+/// 30 × 30 m (0.1 m cells), walls at y = 10 (x < 22) and y = 20 (x > 8):
+/// start (2, 5), goal (2, 25), 500 samples.
+fn serpentine() -> (tempfile::TempDir, LoadedScenario, World) {
+    let dir = tempfile::tempdir().unwrap();
+    let n = 300usize;
+    let mut px = vec![254u8; n * n];
+    for i in 0..n {
+        let x = i as f64 * 0.1;
+        for (y, on) in [(10.0, x < 22.0), (20.0, x > 8.0)] {
+            if on {
+                let j = (y / 0.1) as usize;
+                for jj in j..j + 3 {
+                    px[(n - 1 - jj) * n + i] = 0;
+                }
+            }
+        }
+    }
+    let mut pgm = format!("P5\n{n} {n}\n255\n").into_bytes();
+    pgm.extend(px);
+    std::fs::write(dir.path().join("s.pgm"), pgm).unwrap();
+    let text = "name = \"serpentine\"\n[map]\nimage = \"s.pgm\"\nresolution = 0.1\n[task]\nstart = [2.0, 5.0, 0.0]\ngoal = [2.0, 25.0]\n";
+    let file = dir.path().join("s.toml");
+    std::fs::write(&file, text).unwrap();
+    let ls = LoadedScenario::from_path(&file).unwrap();
+    let world = World::build(&ls).unwrap();
+    (dir, ls, world)
+}
+
 /// Passage nodes (with their flanks) that are free for the footprint: the roadmap's seeds.
 fn free_seeds(w: &World, s: &Scenario) -> usize {
     let fp = s.robot.radius + s.planner.clearance;
@@ -229,11 +257,12 @@ fn free_seeds(w: &World, s: &Scenario) -> usize {
 
 #[test]
 fn too_few_samples_fall_back_to_the_grid_search() {
-    // 5 samples cannot connect the shelves map; the grid search finds the path,
-    // near as short as with the full budget, and replans can use it.
-    let (ls, w) = load("maps/default.toml");
+    // 2 samples cannot connect an S of 10 m wide corridors (no narrow passage
+    // either); the grid search finds the path, near as short as with the full
+    // budget, and replans can use it.
+    let (_d, ls, w) = serpentine();
     let mut s = ls.scenario.clone();
-    s.planner.samples = 5;
+    s.planner.samples = 2;
     let p = plan::plan(&s, &w).expect("plans by the grid search");
     assert!(p.grid_fallback);
     assert_collision_free(&w, &s, &p);
@@ -354,15 +383,19 @@ fn passage_nodes_sit_in_the_gaps_only() {
     let (_d, _ls, w) = slit(500);
     let nodes = plan::passages::passage_nodes(&w, 0.27, 250);
     println!("{nodes:?}");
-    // A chain along the slit, on its centre line; none along a lone wall, in the
-    // room's corners or in the 3 m opening (too wide to be a narrow passage).
-    assert!(nodes.len() >= 5, "{nodes:?}");
+    // A chain along the slit, on its centre line, and a sparser one across the
+    // 3 m opening at the top (its nodes spaced by its width); none along a lone
+    // wall or in the room's corners.
+    let slit_nodes = nodes.iter().filter(|p| (p[1] - 5.975).abs() < 0.03).count();
+    assert!(slit_nodes >= 5, "{nodes:?}");
     assert!(
-        nodes
-            .iter()
-            .all(|p| (p[1] - 5.975).abs() < 0.03 && (p[0] - 12.0).abs() <= 1.5),
+        nodes.iter().all(
+            |p| ((p[1] - 5.975).abs() < 0.03 || (p[1] - 10.5).abs() < 0.05)
+                && (p[0] - 12.0).abs() <= 1.5
+        ),
         "{nodes:?}"
     );
+    assert!(nodes.len() - slit_nodes <= 3, "{nodes:?}");
 }
 
 #[test]
