@@ -5,32 +5,42 @@
 //! The paper plans with a PRM (its Fig. 3); this module reproduces that and
 //! explains failures. Pipeline of [`Planner::new`] (and [`plan`]):
 //!
+//! 0. [`prep`]: the map's preprocessing for the footprint, once per map
+//!    ([`MapPrep`], shared by every run of a sweep and every replan through
+//!    [`Planner::with_prep`] / [`plan_with`]): the collider, and one exact
+//!    distance transform giving the narrow-passage nodes and the cell classes
+//!    of the grid search.
 //! 1. [`collision`]: the footprint (`robot.radius + planner.clearance`) against
 //!    the merged obstacle rectangles as parry2d cuboids; edges are swept
 //!    (capsule) checks, so no obstacle can be stepped over.
-//! 2. [`prm`]: `planner.samples` nodes: narrow-passage nodes from the grid's
-//!    distance transform ([`passages`], at most half the budget), the rest
-//!    uniform samples in free space from `stream(seed, "planner")`; k nearest neighbours via a kiddo k-d tree
-//!    (k fixed, or PRM*'s k(n) = ⌈e·(1 + 1/d)·ln n⌉), union-find components.
-//!    The full budget is used unless `planner.stop_when_connected`; when start
-//!    and goal are still apart, growth goes on (bridge-test samples for narrow
-//!    passages) up to [`prm::GROWTH_CAP`] × `samples`.
+//! 2. [`prm`]: every passage node of the map ([`passages`]: medial-axis nodes
+//!    of gaps up to [`passages::WIDE`] footprint radii wider than the
+//!    footprint, spaced by the gap's width, with flank nodes through
+//!    doorways; up to [`prm::max_seeds`]) on top of `planner.samples` uniform
+//!    samples in free space from `stream(seed, "planner")`, so the roadmap
+//!    grows with the map's passage count; k nearest neighbours via a kiddo
+//!    k-d tree (k fixed, or PRM*'s k(n) = ⌈e·(1 + 1/d)·ln n⌉; passage nodes
+//!    try [`prm::SEED_K_FACTOR`] × k), union-find components. The full budget
+//!    is used unless `planner.stop_when_connected`.
 //! 3. [`astar::lazy_theta_star`] (any-angle, so the route is chosen by
 //!    near-taut lengths) and [`astar::astar`] on the roadmap, each then pulled
 //!    taut ([`taut`]: corner cutting and pulling against the inflated
 //!    obstacles); the shorter wins; then [`corners`] (sharp corners replaced
 //!    by collision-checked arcs). Every segment is a swept check, so the
 //!    footprint + clearance of the roadmap edges is kept.
-//! 4. [`trajectory`]: the polyline as a timed reference.
+//! 4. When the roadmap leaves start and goal apart, the last resort is
+//!    [`gridsearch`]: exact A* over the grid's cells on the same collider. It
+//!    finds the path ([`Plan::grid_fallback`]; `roadmap.png` draws it cyan in
+//!    a cyan frame and `slipwatch plan` says so), or proves that start and
+//!    goal are not connected for the footprint: then [`PlanError::NoPath`]
+//!    says that plainly, with no advice to raise the samples.
+//! 5. [`trajectory`]: the polyline as a timed reference.
 //!
 //! [`Planner::replan`] reuses the roadmap after a fault: it drops the nodes and
 //! edges that keep-out circles cover, links the robot's position in, re-queries
-//! (growing a copy of the roadmap if the zones cut every route) and, when the
-//! robot stands inside a zone, first leaves it by the shortest straight way.
-//!
-//! When there is no path, [`PlanError::NoPath`] says how many samples were
-//! tried and — by a flood fill over the footprint-inflated grid
-//! ([`regions`]) — whether start and goal are in different free regions.
+//! (growing a copy of the roadmap — uniform and bridge-test samples, up to
+//! [`prm::GROWTH_CAP`] × `samples` — if the zones cut every route) and, when
+//! the robot stands inside a zone, first leaves it by the shortest straight way.
 
 pub mod astar;
 pub mod collision;
@@ -124,7 +134,8 @@ pub enum PlanError {
         nodes: usize,
         edges: usize,
         footprint: f64,
-        /// From the inflated-grid flood fill: `Some(false)` = different free regions.
+        /// From the grid search ([`gridsearch`]): `Some(false)` = not connected for
+        /// the footprint, `None` = start or goal cannot reach a free cell.
         same_region: Option<bool>,
     },
 }
@@ -166,8 +177,8 @@ impl fmt::Display for PlanError {
             } => write!(
                 f,
                 "replanning: no path from ({:.3}, {:.3}) to task.goal around {zones} keep-out \
-                 zone(s), even after growing the roadmap by {samples} samples to {nodes} nodes: \
-                 the zones likely close every route",
+                 zone(s), after growing the roadmap by {samples} samples to {nodes} nodes and a \
+                 search over every grid cell: the zones close every route for the footprint",
                 from[0], from[1]
             ),
             PlanError::NoPath {
@@ -399,7 +410,8 @@ impl Planner {
     /// roadmap built at the start is reused: nodes and edges the circles cover
     /// are dropped, `from` is linked to its nearest remaining nodes, and only if
     /// that leaves `from` and the goal apart is a copy grown (as in [`prm`], from
-    /// `stream(seed, "planner.replan")`). If `from` is not free (inside a
+    /// `stream(seed, "planner.replan")`), and if that fails too the grid search
+    /// around the circles decides ([`Plan::grid_fallback`]). If `from` is not free (inside a
     /// circle, or within the clearance of an obstacle) the path starts with the
     /// shortest straight way out that the bare robot disc can drive; `Plan.path`
     /// then begins at `from`, and its first segment is the only one that enters
@@ -480,6 +492,26 @@ impl Planner {
             .connected(s, 1)
             .then(|| query(&col, &prm.nodes, &prm.edges, s, 1))
             .flatten();
+        // The grid search around the zones is the last resort here too.
+        let (found, grid_fallback) = match found {
+            Some(f) => (Some(f), false),
+            None => {
+                let grid = gridsearch::search(
+                    self.prep.mask(),
+                    &col,
+                    start,
+                    self.goal,
+                    self.prep.mask_complete(),
+                );
+                match grid {
+                    gridsearch::GridResult::Path(raw) => {
+                        let path = finish(&col, &raw);
+                        (Some((raw, path)), true)
+                    }
+                    _ => (None, false),
+                }
+            }
+        };
         let Some((mut raw_path, mut path)) = found else {
             return Err(PlanError::NoReplan {
                 from,
@@ -503,7 +535,7 @@ impl Planner {
             samples_tried: self.initial.samples_tried + grown,
             draws: self.initial.draws + prm.draws,
             footprint: self.initial.footprint,
-            grid_fallback: false,
+            grid_fallback,
         })
     }
 

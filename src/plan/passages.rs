@@ -16,13 +16,19 @@
 //! ≥ [`GAP_ANGLE`]): the cell is on the medial axis between two obstacles,
 //! not near a single wall or in a concave corner (90°). The two obstacles
 //! give the gap's width and its centre, midway between them. Gaps whose half
-//! width exceeds the footprint by at most [`WIDE`] footprint radii are the
-//! narrow passages; narrowest first, one per [`SPACING`] footprint radii,
-//! their centres become roadmap nodes (a chain along a long corridor; in a
-//! short doorway the node at its waist). [`super::prm::build`] counts them
-//! inside the `samples` budget (at most half of it), and checks each with the
-//! collider like any sample. The transform's second pass runs row by row and
-//! keeps three rows, so memory is ~5 bytes per cell.
+//! width exceeds the footprint by at most [`WIDE`] footprint radii get nodes
+//! (the medial axis of corridors and doorways, as in MAPRM, Wilmarth, Amato &
+//! Stiller 1999); narrowest first, spaced by the gap's half width less the
+//! footprint (between [`SPACING`] and [`MAX_SPACING`] footprint radii), their
+//! centres become roadmap nodes (a chain along a long corridor; in a short
+//! doorway the node at its waist). Through a doorway barely wider than the
+//! footprint no slanted edge is free, so [`passages_and_mask`] adds
+//! [`FLANKS`]: nodes ahead and behind the waist along the passage, which
+//! see it straight. [`super::prm::build`] adds them to the `samples` budget,
+//! and checks each with the collider like any sample. The same transform
+//! classifies every cell for the grid search ([`super::gridsearch`]). Its
+//! second pass runs row by row and keeps three rows, so memory is ~5 bytes
+//! per cell while it runs, and the cell classes keep 1.
 //!
 //! Known waste: free cells enclosed inside an obstacle's outline (shelves
 //! drawn as rectangles) can get nodes too; they are unreachable but harmless.

@@ -12,11 +12,12 @@
 //!
 //! Growth stops early (batches of [`PrmConfig::batch`]) only when
 //! `stop_when_connected` is set. If start and goal are still apart once the
-//! budget is used, the roadmap keeps growing, up to
-//! [`PrmConfig::max_samples`] (by default [`GROWTH_CAP`] × `samples`), with half
-//! of the new samples from the bridge test (Hsu et al. 2003: two blocked
-//! points a Gaussian step apart whose midpoint is free — such midpoints lie in
-//! narrow passages, where uniform samples rarely land).
+//! budget is used, the roadmap can keep growing, up to
+//! [`PrmConfig::max_samples`] (by default [`GROWTH_CAP`] × `samples`; the
+//! planner's first build sets it to `samples`, as its last resort is the grid
+//! search), with half of the new samples from the bridge test (Hsu et al.
+//! 2003: two blocked points a Gaussian step apart whose midpoint is free —
+//! such midpoints lie in narrow passages, where uniform samples rarely land).
 //!
 //! [`Prm`] is the resumable graph state, so a replan can continue growing a
 //! copy of the roadmap under extra keep-out zones.
