@@ -31,6 +31,19 @@ fn peak_rss() -> u64 {
 
 #[test]
 fn a_8000_square_map_plans_within_the_memory_budget() {
+    plan_large(500);
+}
+
+/// With 2 samples the roadmap cannot connect the map: the grid search (its
+/// cost and parent arrays over all 64 M cells) plans within the budget too.
+#[test]
+#[ignore = "a grid search over 64 M cells (tens of seconds); run alone for its peak"]
+fn a_8000_square_map_falls_back_to_the_grid_search_within_the_memory_budget() {
+    let p = plan_large(2);
+    assert!(p.grid_fallback);
+}
+
+fn plan_large(samples: usize) -> plan::Plan {
     let mut g = OccupancyGrid::filled(SIDE, SIDE, RES, [0.0, 0.0], 0);
     // A wall at x ∈ [200, 200.5] m from y = 0 to 400 m, with a 0.7 m doorway at y ∈ [380, 380.7].
     let (i0, i1) = (4000, 4010);
@@ -57,7 +70,9 @@ fn a_8000_square_map_plans_within_the_memory_budget() {
     let ls = LoadedScenario::from_text(dir.join("large.toml"), Source::Dir(dir), text)
         .expect("scenario parses");
     let world = World::with_grid(&ls, g).expect("world");
-    let s = &ls.scenario;
+    let mut s = ls.scenario.clone();
+    s.planner.samples = samples;
+    let s = &s;
     let fp = s.robot.radius + s.planner.clearance;
     let t0 = Instant::now();
     let prep = Arc::new(MapPrep::new(&world, fp).expect("preprocesses"));
@@ -93,4 +108,5 @@ fn a_8000_square_map_plans_within_the_memory_budget() {
             assert!(world.clearance(x, y, fp + 0.1) >= fp, "({x:.3}, {y:.3})");
         }
     }
+    p
 }

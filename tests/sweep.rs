@@ -126,17 +126,17 @@ fn merge_refuses_shards_of_different_scenarios_and_names_the_keys() {
 #[test]
 fn failed_runs_count_apart_and_fail_the_sweep() {
     let dir = tempfile::tempdir().unwrap();
-    // So few roadmap samples (2, grown to at most 16 when start and goal stay apart)
-    // that about half the runs find no path.
+    // Half the grid's points leave the start (1 m from the map edge) inside a
+    // 1.72 m footprint, so their runs find no path.
     let sc = scenario_file(
         dir.path(),
         "s.toml",
-        &[("samples = 500", "samples = 2")],
-        "",
+        &[],
+        "\n[sweep.grid]\n\"planner.clearance\" = [0.05, 1.5]\n",
     );
     let out = dir.path().join("out");
     let o = bin()
-        .args(["sweep", "--runs", "10", "--jobs", "2", "-o"])
+        .args(["sweep", "--runs", "5", "--jobs", "2", "-o"])
         .arg(&out)
         .arg(&sc)
         .output()

@@ -49,7 +49,6 @@ pub mod gridsearch;
 pub mod passages;
 pub mod prep;
 pub mod prm;
-pub mod regions;
 pub mod render;
 pub mod smooth;
 pub mod taut;
