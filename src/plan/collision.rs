@@ -22,6 +22,7 @@ use crate::world::{World, Zone, ZoneGeometry};
 use parry2d::math::{Pose, Vector};
 use parry2d::query;
 use parry2d::shape::{Ball, Capsule, Compound, ConvexPolygon, Cuboid, SharedShape};
+use std::sync::Arc;
 
 /// Margin added to the footprint radius to absorb `f32` rounding, m.
 pub const F32_MARGIN: f64 = 1e-3;
@@ -53,6 +54,42 @@ impl Circle {
     }
 }
 
+/// A lower bound of every cell centre's distance to the nearest blocked cell
+/// or the map edge, in quarter cells (saturating at 255), from the distance
+/// transform ([`super::passages::passages_and_mask`]). It lets
+/// [`Collider::segment_free`] accept a segment without parry2d when the
+/// clearance at its ends proves it free: the distance to a set is
+/// 1-Lipschitz, so along a segment of length L it stays above
+/// (c(a) + c(b) − L) / 2.
+#[derive(Debug, Clone)]
+pub struct ClearanceGrid {
+    pub w: usize,
+    pub h: usize,
+    /// Cell size, m.
+    pub res: f64,
+    /// World position of cell (0, 0)'s lower-left corner.
+    pub origin: [f64; 2],
+    pub quarters: Vec<u8>,
+}
+
+impl ClearanceGrid {
+    /// A lower bound of the clearance at `p`, m (0 outside the grid).
+    pub fn lower_bound(&self, p: [f64; 2]) -> f64 {
+        let fi = ((p[0] - self.origin[0]) / self.res).floor();
+        let fj = ((p[1] - self.origin[1]) / self.res).floor();
+        if !(fi >= 0.0 && fj >= 0.0 && fi < self.w as f64 && fj < self.h as f64) {
+            return 0.0;
+        }
+        let (i, j) = (fi as usize, fj as usize);
+        let c = [
+            self.origin[0] + (fi + 0.5) * self.res,
+            self.origin[1] + (fj + 0.5) * self.res,
+        ];
+        let at_centre = f64::from(self.quarters[j * self.w + i]) * 0.25 * self.res;
+        at_centre - (p[0] - c[0]).hypot(p[1] - c[1])
+    }
+}
+
 /// Collision checker for a disc footprint on one map.
 #[derive(Clone)]
 pub struct Collider {
@@ -67,6 +104,9 @@ pub struct Collider {
     origin: [f64; 2],
     /// Extra circular obstacles, checked in f64.
     keep_out: Vec<Circle>,
+    /// Clearance lower bounds of the map's obstacles (only when the compound
+    /// holds nothing else), for accepting segments without parry2d.
+    clearance: Option<Arc<ClearanceGrid>>,
 }
 
 impl Collider {
@@ -139,7 +179,16 @@ impl Collider {
             bounds,
             origin,
             keep_out: Vec::new(),
+            clearance: None,
         }
+    }
+
+    /// This checker with `grid` (the clearance of exactly the obstacles it
+    /// checks: the map without `[planner] avoid` zones) for fast acceptance.
+    pub fn with_clearance(&self, grid: Arc<ClearanceGrid>) -> Collider {
+        let mut c = self.clone();
+        c.clearance = Some(grid);
+        c
     }
 
     /// This checker for another footprint radius (same obstacles and zones).
@@ -226,6 +275,12 @@ impl Collider {
         let Some(c) = &self.compound else {
             return true;
         };
+        if let Some(g) = &self.clearance {
+            let l = (b[0] - a[0]).hypot(b[1] - a[1]);
+            if 0.5 * (g.lower_bound(a) + g.lower_bound(b) - l) > self.radius + F32_MARGIN {
+                return true;
+            }
+        }
         let cap = Capsule::new(self.local(a), self.local(b), self.radius as f32);
         !query::intersection_test(&Pose::IDENTITY, &cap, &Pose::IDENTITY, c)
             .map(|r| r.intersecting)

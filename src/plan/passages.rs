@@ -33,7 +33,7 @@
 //! Known waste: free cells enclosed inside an obstacle's outline (shelves
 //! drawn as rectangles) can get nodes too; they are unreachable but harmless.
 
-use super::collision::F32_MARGIN;
+use super::collision::{ClearanceGrid, F32_MARGIN};
 use super::gridsearch::{BLOCKED, CellMask, FREE, HALF_MOVE, MAYBE, SAFE};
 use crate::world::World;
 
@@ -195,7 +195,11 @@ pub fn passage_nodes(world: &World, footprint: f64, max: usize) -> Vec<[f64; 2]>
 /// [`passage_nodes`] with each node's [`FLANKS`] (nodes ahead and behind it
 /// along the passage) and, from the same distance transform, the footprint's
 /// cell classes ([`CellMask`]) for the grid search.
-pub fn passages_and_mask(world: &World, footprint: f64, max: usize) -> (Vec<[f64; 2]>, CellMask) {
+pub fn passages_and_mask(
+    world: &World,
+    footprint: f64,
+    max: usize,
+) -> (Vec<[f64; 2]>, CellMask, ClearanceGrid) {
     let g = &world.grid;
     let mut mask = CellMask {
         w: g.width,
@@ -204,8 +208,21 @@ pub fn passages_and_mask(world: &World, footprint: f64, max: usize) -> (Vec<[f64
         origin: g.origin,
         class: vec![BLOCKED; g.width * g.height],
     };
-    let nodes = scan(world, footprint, max, Some(&mut mask.class), true);
-    (nodes, mask)
+    let mut clear = ClearanceGrid {
+        w: g.width,
+        h: g.height,
+        res: g.resolution,
+        origin: g.origin,
+        quarters: vec![0; g.width * g.height],
+    };
+    let nodes = scan(
+        world,
+        footprint,
+        max,
+        Some((&mut mask.class, &mut clear.quarters)),
+        true,
+    );
+    (nodes, mask, clear)
 }
 
 /// Half the diagonal of a cell, in cells.
@@ -235,7 +252,7 @@ fn scan(
     world: &World,
     footprint: f64,
     max: usize,
-    mut class: Option<&mut Vec<u8>>,
+    mut class: Option<(&mut Vec<u8>, &mut Vec<u8>)>,
     flanks: bool,
 ) -> Vec<[f64; 2]> {
     let g = &world.grid;
@@ -282,11 +299,14 @@ fn scan(
         for x in 1..w - 1 {
             let dc = d2[y % 3][x];
             let sc = site[y % 3][x];
-            if let Some(cl) = class.as_deref_mut()
+            if let Some((cl, q)) = class.as_mut()
                 && !blocked[y * w + x]
                 && sc != NO_SITE
             {
-                cl[(y - 1) * gw + x - 1] = classify(dc, rel(sc, x, y), rc, eps);
+                let k = (y - 1) * gw + x - 1;
+                cl[k] = classify(dc, rel(sc, x, y), rc, eps);
+                // A lower bound of the centre's clearance, in quarter cells (floored).
+                q[k] = (4.0 * (dc.sqrt() - HALF_DIAG)).clamp(0.0, 255.0) as u8;
             }
             if max == 0 || blocked[y * w + x] || !(dc > lo * lo && dc <= hi * hi) {
                 continue;

@@ -5,7 +5,9 @@
 //! roadmap but the map: merging blocked cells into rectangles and building
 //! the parry2d compound ([`Collider`]), and the exact distance transform
 //! behind the narrow-passage nodes and the grid search's cell classes
-//! ([`super::passages`], [`super::gridsearch`]). None of it depends on the
+//! ([`super::passages`], [`super::gridsearch`]). The transform's clearance
+//! bounds also let the collider accept most roadmap edges in open space
+//! without a parry2d query ([`super::collision::ClearanceGrid`]). None of it depends on the
 //! seed, the start or the goal, so a sweep of many runs on one map, and every
 //! replan of a run, can reuse one [`MapPrep`] ([`super::Planner::with_prep`]).
 
@@ -14,6 +16,7 @@ use super::collision::Collider;
 use super::gridsearch::CellMask;
 use super::passages;
 use crate::world::World;
+use std::sync::Arc;
 
 /// Everything the planner derives from a map for one footprint radius.
 #[derive(Clone)]
@@ -36,8 +39,12 @@ impl MapPrep {
                  > 0, not {footprint}"
             )));
         }
-        let col = Collider::new(world, footprint);
-        let (mut passages, mask) = passages::passages_and_mask(world, footprint, usize::MAX);
+        let (mut passages, mask, clear) = passages::passages_and_mask(world, footprint, usize::MAX);
+        let mut col = Collider::new(world, footprint);
+        let mask_complete = world.avoid.is_empty();
+        if mask_complete {
+            col = col.with_clearance(Arc::new(clear));
+        }
         let res = world.grid.resolution;
         passages.retain_mut(|p| match nudge(&col, *p, res) {
             Some(q) => {
@@ -51,7 +58,7 @@ impl MapPrep {
             col,
             passages,
             mask,
-            mask_complete: world.avoid.is_empty(),
+            mask_complete,
         })
     }
 
