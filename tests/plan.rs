@@ -704,3 +704,32 @@ fn stop_when_connected_key_parses_and_a_bad_value_names_it() {
         "{e}"
     );
 }
+
+#[test]
+fn fast_clearance_acceptance_agrees_with_parry() {
+    // The preprocessed collider accepts segments from the distance transform's
+    // clearance bounds; on random segments it must agree with parry2d alone.
+    use rand::RngExt;
+    let (ls, w) = load("maps/office.toml");
+    let s = &ls.scenario;
+    let fp = s.robot.radius + s.planner.clearance;
+    let prep = plan::MapPrep::new(&w, fp).unwrap();
+    let plain = plan::Collider::new(&w, fp);
+    let b = w.grid.bounds();
+    let mut rng = slipwatch::rng::stream(5, "fast clearance");
+    let (mut free, mut n) = (0, 0);
+    while n < 3000 {
+        let p = [rng.random_range(b[0]..b[2]), rng.random_range(b[1]..b[3])];
+        if !plain.point_free(p) {
+            continue;
+        }
+        let len: f64 = rng.random_range(0.05..4.0);
+        let h: f64 = rng.random_range(0.0..std::f64::consts::TAU);
+        let q = [p[0] + len * h.cos(), p[1] + len * h.sin()];
+        let f = plain.segment_free(p, q);
+        assert_eq!(prep.collider().segment_free(p, q), f, "{p:?} → {q:?}");
+        free += usize::from(f);
+        n += 1;
+    }
+    assert!(free > 300 && free < 2900, "{free} of {n} free");
+}
