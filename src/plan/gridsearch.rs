@@ -230,19 +230,18 @@ pub fn search(
     };
     let mut closed = vec![false; n];
     let mut reached = None;
-    while let Some(Open { f, cell }) = open.pop() {
+    while let Some(Open { cell, .. }) = open.pop() {
         if closed[cell] {
             continue;
         }
         closed[cell] = true;
         let pc = mask.center(cell);
-        if let Some(c) = link_to_goal(cell) {
-            // f of a goal-linked cell is its exact total (the heuristic is the link).
-            let total = f64::from(g[cell]) + c;
-            if total <= f + 1e-9 {
-                reached = Some(cell);
-                break;
-            }
+        // f of a goal-linked cell is its exact total (its heuristic is the straight
+        // link), so the first one popped ends the search. (Comparing the total
+        // with f would miss it by the f32 rounding of the stored cost.)
+        if link_to_goal(cell).is_some() {
+            reached = Some(cell);
+            break;
         }
         let (i, j) = ((cell % mask.w) as isize, (cell / mask.w) as isize);
         for (d, &(di, dj, len)) in MOVES.iter().enumerate() {
