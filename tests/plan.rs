@@ -196,35 +196,127 @@ fn walled(gap: f64, samples: usize) -> (tempfile::TempDir, LoadedScenario, World
 }
 
 #[test]
-fn no_path_says_different_regions_after_growing_to_the_cap() {
+fn no_path_says_not_connected_without_growing() {
     let (_d, ls, w) = walled(0.0, 200);
     let e = plan::plan(&ls.scenario, &w).unwrap_err();
     let msg = e.to_string();
     println!("{msg}");
-    // Not connected at the budget: the roadmap grew to GROWTH_CAP × samples first.
-    let cap = 200 * plan::prm::GROWTH_CAP;
+    // The grid search proves it at the budget: no growth, no advice to raise samples.
     assert!(matches!(
         e,
         PlanError::NoPath {
             samples,
             same_region: Some(false),
             ..
-        } if samples == cap
+        } if samples < 200 + 50
     ));
     assert!(
-        msg.contains(&format!("{cap} samples")) && msg.contains("different free regions"),
+        msg.contains("not connected in the map inflated by the footprint")
+            && !msg.contains("raise"),
         "{msg}"
     );
 }
 
+/// 30 × 30 m (0.1 m cells), walls at y = 10 (x < 22) and y = 20 (x > 8):
+/// start (2, 5), goal (2, 25), 500 samples.
+fn serpentine() -> (tempfile::TempDir, LoadedScenario, World) {
+    let dir = tempfile::tempdir().unwrap();
+    let n = 300usize;
+    let mut px = vec![254u8; n * n];
+    for i in 0..n {
+        let x = i as f64 * 0.1;
+        for (y, on) in [(10.0, x < 22.0), (20.0, x > 8.0)] {
+            if on {
+                let j = (y / 0.1) as usize;
+                for jj in j..j + 3 {
+                    px[(n - 1 - jj) * n + i] = 0;
+                }
+            }
+        }
+    }
+    let mut pgm = format!("P5\n{n} {n}\n255\n").into_bytes();
+    pgm.extend(px);
+    std::fs::write(dir.path().join("s.pgm"), pgm).unwrap();
+    let text = "name = \"serpentine\"\n[map]\nimage = \"s.pgm\"\nresolution = 0.1\n[task]\nstart = [2.0, 5.0, 0.0]\ngoal = [2.0, 25.0]\n";
+    let file = dir.path().join("s.toml");
+    std::fs::write(&file, text).unwrap();
+    let ls = LoadedScenario::from_path(&file).unwrap();
+    let world = World::build(&ls).unwrap();
+    (dir, ls, world)
+}
+
+/// Passage nodes (with their flanks) that are free for the footprint: the roadmap's seeds.
+fn free_seeds(w: &World, s: &Scenario) -> usize {
+    let fp = s.robot.radius + s.planner.clearance;
+    let prep = plan::MapPrep::new(w, fp).unwrap();
+    prep.passages()
+        .iter()
+        .filter(|&&p| prep.collider().point_free(p))
+        .count()
+}
+
+#[test]
+fn too_few_samples_fall_back_to_the_grid_search() {
+    // 2 samples cannot connect an S of 10 m wide corridors (no narrow passage
+    // either); the grid search finds the path, near as short as with the full
+    // budget, and replans can use it.
+    let (_d, ls, w) = serpentine();
+    let mut s = ls.scenario.clone();
+    s.planner.samples = 2;
+    let p = plan::plan(&s, &w).expect("plans by the grid search");
+    assert!(p.grid_fallback);
+    assert_collision_free(&w, &s, &p);
+    assert_eq!(p.path.first(), Some(&[s.task.start[0], s.task.start[1]]));
+    assert_eq!(p.path.last(), Some(&s.task.goal));
+    let full = plan::plan(&ls.scenario, &w).expect("plans");
+    assert!(!full.grid_fallback);
+    println!("grid {:.3} m, roadmap {:.3} m", p.length, full.length);
+    assert!(
+        p.length <= full.length * 1.03,
+        "{} vs {}",
+        p.length,
+        full.length
+    );
+    // The fallback's vertices joined the roadmap: a replan from the route's middle
+    // needs no growth.
+    let planner = plan::Planner::new(&s, &w).unwrap();
+    let mid = p.raw_path[p.raw_path.len() / 2];
+    let r = planner.replan(mid, &[]).expect("replans");
+    assert_eq!(r.samples_tried, p.samples_tried);
+    assert_eq!(r.path.last(), Some(&s.task.goal));
+}
+
+#[test]
+fn a_shared_map_preprocessing_gives_the_same_plan() {
+    let (ls, w) = load("maps/office.toml");
+    let s = &ls.scenario;
+    let fp = s.robot.radius + s.planner.clearance;
+    let prep = std::sync::Arc::new(plan::MapPrep::new(&w, fp).unwrap());
+    for seed in 0..3 {
+        let mut s = s.clone();
+        s.seed = seed;
+        assert_eq!(plan::plan_with(&s, &w, &prep), plan::plan(&s, &w));
+    }
+    // A preprocessing for another footprint is refused with a clear error.
+    let mut fat = s.clone();
+    fat.planner.clearance += 0.1;
+    let e = plan::plan_with(&fat, &w, &prep).unwrap_err();
+    assert!(matches!(e, PlanError::BadParams(_)), "{e}");
+    assert!(e.to_string().contains("footprint"), "{e}");
+    assert!(plan::MapPrep::new(&w, f64::NAN).is_err());
+}
+
 #[test]
 fn narrow_gap_is_found_without_raising_samples() {
-    // Gap 0.7 m, footprint diameter 0.5 m: the passage node (one of the 3 samples)
+    // Gap 0.7 m, footprint diameter 0.5 m: the passage node (on top of the 3 samples)
     // sits in it, so the roadmap goes through without growing.
     let (_d, ls, w) = walled(0.7, 3);
     let p = plan::plan(&ls.scenario, &w).expect("plans through the gap");
     println!("{} samples, {} draws", p.samples_tried, p.draws);
-    assert_eq!(p.samples_tried, 3);
+    let seeds = free_seeds(&w, &ls.scenario);
+    assert!(seeds >= 1);
+    assert!(!p.grid_fallback);
+    assert_eq!(p.samples_tried, 3 + seeds);
     assert_collision_free(&w, &ls.scenario, &p);
     assert!(
         p.path
@@ -243,12 +335,16 @@ fn narrow_gap_is_found_without_raising_samples() {
     // With a large budget it goes through too, and the early stop is honoured when asked.
     let (_d, ls, w) = walled(0.7, 2000);
     let full = plan::plan(&ls.scenario, &w).expect("plans through the gap");
-    assert_eq!(full.samples_tried, 2000);
+    assert_eq!(full.samples_tried, 2000 + seeds);
     assert_collision_free(&w, &ls.scenario, &full);
     let mut s = ls.scenario.clone();
     s.planner.stop_when_connected = true;
     let early = plan::plan(&s, &w).expect("plans through the gap");
-    assert!(early.samples_tried < 2000, "{}", early.samples_tried);
+    assert!(
+        early.samples_tried < 2000 + seeds,
+        "{}",
+        early.samples_tried
+    );
     assert_collision_free(&w, &s, &early);
 }
 
@@ -287,15 +383,19 @@ fn passage_nodes_sit_in_the_gaps_only() {
     let (_d, _ls, w) = slit(500);
     let nodes = plan::passages::passage_nodes(&w, 0.27, 250);
     println!("{nodes:?}");
-    // A chain along the slit, on its centre line; none along a lone wall, in the
-    // room's corners or in the 3 m opening (too wide to be a narrow passage).
-    assert!(nodes.len() >= 5, "{nodes:?}");
+    // A chain along the slit, on its centre line, and a sparser one across the
+    // 3 m opening at the top (its nodes spaced by its width); none along a lone
+    // wall or in the room's corners.
+    let slit_nodes = nodes.iter().filter(|p| (p[1] - 5.975).abs() < 0.03).count();
+    assert!(slit_nodes >= 5, "{nodes:?}");
     assert!(
-        nodes
-            .iter()
-            .all(|p| (p[1] - 5.975).abs() < 0.03 && (p[0] - 12.0).abs() <= 1.5),
+        nodes.iter().all(
+            |p| ((p[1] - 5.975).abs() < 0.03 || (p[1] - 10.5).abs() < 0.05)
+                && (p[0] - 12.0).abs() <= 1.5
+        ),
         "{nodes:?}"
     );
+    assert!(nodes.len() - slit_nodes <= 3, "{nodes:?}");
 }
 
 #[test]
@@ -604,4 +704,33 @@ fn stop_when_connected_key_parses_and_a_bad_value_names_it() {
         e.contains("k.toml:8") && e.contains("stop_when_connected"),
         "{e}"
     );
+}
+
+#[test]
+fn fast_clearance_acceptance_agrees_with_parry() {
+    // The preprocessed collider accepts segments from the distance transform's
+    // clearance bounds; on random segments it must agree with parry2d alone.
+    use rand::RngExt;
+    let (ls, w) = load("maps/office.toml");
+    let s = &ls.scenario;
+    let fp = s.robot.radius + s.planner.clearance;
+    let prep = plan::MapPrep::new(&w, fp).unwrap();
+    let plain = plan::Collider::new(&w, fp);
+    let b = w.grid.bounds();
+    let mut rng = slipwatch::rng::stream(5, "fast clearance");
+    let (mut free, mut n) = (0, 0);
+    while n < 3000 {
+        let p = [rng.random_range(b[0]..b[2]), rng.random_range(b[1]..b[3])];
+        if !plain.point_free(p) {
+            continue;
+        }
+        let len: f64 = rng.random_range(0.05..4.0);
+        let h: f64 = rng.random_range(0.0..std::f64::consts::TAU);
+        let q = [p[0] + len * h.cos(), p[1] + len * h.sin()];
+        let f = plain.segment_free(p, q);
+        assert_eq!(prep.collider().segment_free(p, q), f, "{p:?} → {q:?}");
+        free += usize::from(f);
+        n += 1;
+    }
+    assert!(free > 300 && free < 2900, "{free} of {n} free");
 }

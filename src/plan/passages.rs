@@ -16,25 +16,40 @@
 //! ≥ [`GAP_ANGLE`]): the cell is on the medial axis between two obstacles,
 //! not near a single wall or in a concave corner (90°). The two obstacles
 //! give the gap's width and its centre, midway between them. Gaps whose half
-//! width exceeds the footprint by at most [`WIDE`] footprint radii are the
-//! narrow passages; narrowest first, one per [`SPACING`] footprint radii,
-//! their centres become roadmap nodes (a chain along a long corridor; in a
-//! short doorway the node at its waist). [`super::prm::build`] counts them
-//! inside the `samples` budget (at most half of it), and checks each with the
-//! collider like any sample. The transform's second pass runs row by row and
-//! keeps three rows, so memory is ~5 bytes per cell.
+//! width exceeds the footprint by at most [`WIDE`] footprint radii get nodes
+//! (the medial axis of corridors and doorways, as in MAPRM, Wilmarth, Amato &
+//! Stiller 1999); narrowest first, spaced by the gap's half width less the
+//! footprint (between [`SPACING`] and [`MAX_SPACING`] footprint radii), their
+//! centres become roadmap nodes (a chain along a long corridor; in a short
+//! doorway the node at its waist). Through a doorway barely wider than the
+//! footprint no slanted edge is free, so [`passages_and_mask`] adds
+//! [`FLANKS`]: nodes ahead and behind the waist along the passage, which
+//! see it straight. [`super::prm::build`] adds them to the `samples` budget,
+//! and checks each with the collider like any sample. The same transform
+//! classifies every cell for the grid search ([`super::gridsearch`]). Its
+//! second pass runs row by row and keeps three rows, so memory is ~5 bytes
+//! per cell while it runs, and the cell classes keep 1.
 //!
 //! Known waste: free cells enclosed inside an obstacle's outline (shelves
 //! drawn as rectangles) can get nodes too; they are unreachable but harmless.
 
+use super::collision::{ClearanceGrid, F32_MARGIN};
+use super::gridsearch::{BLOCKED, CellMask, FREE, HALF_MOVE, MAYBE, SAFE};
 use crate::world::World;
 
 /// Smallest angle between two nearest obstacles, seen from a gap cell, rad (135°).
 pub const GAP_ANGLE: f64 = 2.356;
 /// Gaps whose half width exceeds the footprint by at most this many footprint radii.
-pub const WIDE: f64 = 2.0;
+pub const WIDE: f64 = 8.0;
 /// Least distance between two passage nodes, in footprint radii.
 pub const SPACING: f64 = 2.0;
+/// Most distance between passage nodes asked for, in footprint radii: a gap's
+/// nodes are spaced by its half width less the footprint, between [`SPACING`]
+/// and this (wide gaps need fewer nodes along them).
+pub const MAX_SPACING: f64 = 6.0;
+/// Gaps whose half width exceeds the footprint by at most this many footprint
+/// radii get [`FLANKS`] (wider ones are entered at any angle).
+pub const FLANK_WIDE: f64 = 2.0;
 
 /// Cell coordinates of the nearest blocked cell; `NO_SITE` when there is none.
 type Site = [u32; 2];
@@ -174,9 +189,78 @@ fn distance_transform(blocked: &[bool], w: usize, h: usize) -> (Vec<f64>, Vec<Si
 /// Narrow-passage node candidates for a footprint of radius `footprint` m on
 /// `world`, narrowest first, at most `max` (deterministic; no random draws).
 pub fn passage_nodes(world: &World, footprint: f64, max: usize) -> Vec<[f64; 2]> {
+    scan(world, footprint, max, None, false)
+}
+
+/// [`passage_nodes`] with each node's [`FLANKS`] (nodes ahead and behind it
+/// along the passage) and, from the same distance transform, the footprint's
+/// cell classes ([`CellMask`]) for the grid search.
+pub fn passages_and_mask(
+    world: &World,
+    footprint: f64,
+    max: usize,
+) -> (Vec<[f64; 2]>, CellMask, ClearanceGrid) {
+    let g = &world.grid;
+    let mut mask = CellMask {
+        w: g.width,
+        h: g.height,
+        res: g.resolution,
+        origin: g.origin,
+        class: vec![BLOCKED; g.width * g.height],
+    };
+    let mut clear = ClearanceGrid {
+        w: g.width,
+        h: g.height,
+        res: g.resolution,
+        origin: g.origin,
+        quarters: vec![0; g.width * g.height],
+    };
+    let nodes = scan(
+        world,
+        footprint,
+        max,
+        Some((&mut mask.class, &mut clear.quarters)),
+        true,
+    );
+    (nodes, mask, clear)
+}
+
+/// Half the diagonal of a cell, in cells.
+const HALF_DIAG: f64 = std::f64::consts::FRAC_1_SQRT_2;
+
+/// Classify a free cell from its squared distance `d2` (cells²) to the nearest
+/// blocked cell centre at offset `rel` (cells), for a collider radius `rc` (cells).
+fn classify(d2: f64, rel: [f64; 2], rc: f64, eps: f64) -> u8 {
+    // The nearest blocked square is at least the centre distance less half a
+    // diagonal away, and at most the distance to the nearest centre's square.
+    let upper = (rel[0].abs() - 0.5)
+        .max(0.0)
+        .hypot((rel[1].abs() - 0.5).max(0.0));
+    let lower = d2.sqrt() - HALF_DIAG;
+    if upper <= rc {
+        BLOCKED
+    } else if lower > rc + HALF_MOVE + eps {
+        SAFE
+    } else if lower > rc + eps {
+        FREE
+    } else {
+        MAYBE
+    }
+}
+
+fn scan(
+    world: &World,
+    footprint: f64,
+    max: usize,
+    mut class: Option<(&mut Vec<u8>, &mut Vec<u8>)>,
+    flanks: bool,
+) -> Vec<[f64; 2]> {
     let g = &world.grid;
     let (gw, gh) = (g.width, g.height);
-    if max == 0 || gw == 0 || gh == 0 || !footprint.is_finite() || footprint <= 0.0 {
+    if gw == 0 || gh == 0 || !footprint.is_finite() || footprint <= 0.0 {
+        return Vec::new();
+    }
+    if max == 0 && class.is_none() {
         return Vec::new();
     }
     // Padded by one blocked cell on every side: the map edge is an obstacle.
@@ -194,12 +278,16 @@ pub fn passage_nodes(world: &World, footprint: f64, max: usize) -> Vec<[f64; 2]>
     let lo = footprint / res;
     let hi = footprint * (1.0 + WIDE) / res + 0.5;
     let cos2 = GAP_ANGLE.cos().powi(2);
+    // The collider's radius in cells, and a margin for its f32 arithmetic.
+    let rc = (footprint + F32_MARGIN) / res;
+    let eps = F32_MARGIN / res;
     // Rows y − 1, y, y + 1 of the transform, in slots (y mod 3).
     let mut d2 = vec![vec![f64::INFINITY; w]; 3];
     let mut site = vec![vec![NO_SITE; w]; 3];
     let mut pass = RowPass::new(w);
     // (squared gap width in cells², node position in padded cells).
-    let mut cand: Vec<(f64, [f64; 2])> = Vec::new();
+    // (squared gap width, node position, obstacle-to-obstacle vector), cells.
+    let mut cand: Vec<(f64, [f64; 2], [f64; 2])> = Vec::new();
     for yn in 0..h {
         pass.run(&col_site, yn, &mut d2[yn % 3], &mut site[yn % 3]);
         if yn < 2 {
@@ -210,10 +298,19 @@ pub fn passage_nodes(world: &World, footprint: f64, max: usize) -> Vec<[f64; 2]>
         let rel = |s: Site, x: usize, y: usize| [s[0] as f64 - x as f64, s[1] as f64 - y as f64];
         for x in 1..w - 1 {
             let dc = d2[y % 3][x];
-            if blocked[y * w + x] || !(dc > lo * lo && dc <= hi * hi) {
+            let sc = site[y % 3][x];
+            if let Some((cl, q)) = class.as_mut()
+                && !blocked[y * w + x]
+                && sc != NO_SITE
+            {
+                let k = (y - 1) * gw + x - 1;
+                cl[k] = classify(dc, rel(sc, x, y), rc, eps);
+                // A lower bound of the centre's clearance, in quarter cells (floored).
+                q[k] = (4.0 * (dc.sqrt() - HALF_DIAG)).clamp(0.0, 255.0) as u8;
+            }
+            if max == 0 || blocked[y * w + x] || !(dc > lo * lo && dc <= hi * hi) {
                 continue;
             }
-            let sc = site[y % 3][x];
             let a = rel(sc, x, y);
             let la2 = a[0] * a[0] + a[1] * a[1];
             // Angle ≥ GAP_ANGLE (obtuse): a·b < 0 and (a·b)² ≥ cos²·|a|²·|b|².
@@ -236,7 +333,11 @@ pub fn passage_nodes(world: &World, footprint: f64, max: usize) -> Vec<[f64; 2]>
                 let (s, o) = ([sc[0] as f64, sc[1] as f64], [o[0] as f64, o[1] as f64]);
                 let width2 = (s[0] - o[0]).powi(2) + (s[1] - o[1]).powi(2);
                 if width2 > 4.0 * lo * lo && width2 <= 4.0 * hi * hi {
-                    cand.push((width2, [0.5 * (s[0] + o[0]), 0.5 * (s[1] + o[1])]));
+                    cand.push((
+                        width2,
+                        [0.5 * (s[0] + o[0]), 0.5 * (s[1] + o[1])],
+                        [o[0] - s[0], o[1] - s[1]],
+                    ));
                 }
             }
         }
@@ -246,19 +347,33 @@ pub fn passage_nodes(world: &World, footprint: f64, max: usize) -> Vec<[f64; 2]>
             .then(a.1[1].total_cmp(&b.1[1]))
             .then(a.1[0].total_cmp(&b.1[0]))
     });
-    // Narrowest first, one per SPACING (a bucket grid of that size finds neighbours).
-    let spacing = SPACING * footprint / res;
-    let bucket = spacing.max(1.0);
+    // Narrowest first, spaced by the gap's width (a bucket grid of the largest
+    // spacing finds the neighbours).
+    let fp_cells = footprint / res;
+    let spacing_of = |width2: f64| {
+        (0.5 * width2.sqrt() - fp_cells).clamp(SPACING * fp_cells, MAX_SPACING * fp_cells)
+    };
+    let bucket = (MAX_SPACING * fp_cells).max(1.0);
     let (bw, bh) = (
         (w as f64 / bucket).ceil() as usize + 1,
         (h as f64 / bucket).ceil() as usize + 1,
     );
     let mut buckets: Vec<Vec<[f64; 2]>> = vec![Vec::new(); bw * bh];
     let mut out = Vec::new();
-    for &(_, p) in &cand {
+    let flank_width2 = (2.0 * (1.0 + FLANK_WIDE) * fp_cells).powi(2);
+    let to_world = |p: [f64; 2]| {
+        // Padded cell (x, y) is grid cell (x − 1, y − 1): its centre is at
+        // origin + (x − 1 + 0.5)·res.
+        [
+            g.origin[0] + (p[0] - 0.5) * res,
+            g.origin[1] + (p[1] - 0.5) * res,
+        ]
+    };
+    for &(width2, p, across) in &cand {
         if out.len() >= max {
             break;
         }
+        let spacing = spacing_of(width2);
         let (bx, by) = ((p[0] / bucket) as usize, (p[1] / bucket) as usize);
         let near = (bx.saturating_sub(1)..=(bx + 1).min(bw - 1)).any(|i| {
             (by.saturating_sub(1)..=(by + 1).min(bh - 1)).any(|j| {
@@ -271,15 +386,26 @@ pub fn passage_nodes(world: &World, footprint: f64, max: usize) -> Vec<[f64; 2]>
             continue;
         }
         buckets[by * bw + bx].push(p);
-        // Padded cell (x, y) is grid cell (x − 1, y − 1): its centre is at
-        // origin + (x − 1 + 0.5)·res.
-        out.push([
-            g.origin[0] + (p[0] - 0.5) * res,
-            g.origin[1] + (p[1] - 0.5) * res,
-        ]);
+        out.push(to_world(p));
+        // Flanks: along the passage (across the obstacle-to-obstacle line) on
+        // both sides, so that the waist node has neighbours it can see
+        // straight through a doorway too tight for any slanted edge.
+        let l = across[0].hypot(across[1]);
+        if flanks && l > 0.0 && width2 <= flank_width2 {
+            let along = [-across[1] / l, across[0] / l];
+            for d in FLANKS {
+                for sgn in [1.0, -1.0] {
+                    let k = sgn * d * footprint / res;
+                    out.push(to_world([p[0] + k * along[0], p[1] + k * along[1]]));
+                }
+            }
+        }
     }
     out
 }
+
+/// Distances of the flank nodes from a passage node, in footprint radii.
+pub const FLANKS: [f64; 2] = [1.5, 3.0];
 
 #[cfg(test)]
 mod tests {

@@ -1,8 +1,8 @@
 //! Probabilistic roadmap construction (PRM and PRM*).
 //!
-//! Start and goal are nodes 0 and 1. `samples` is the roadmap size: given
-//! seeds (narrow-passage nodes, [`super::passages`]; at most half the budget)
-//! come first, the rest are free samples drawn uniformly in the free box of the map (rejection: a
+//! Start and goal are nodes 0 and 1. Given seeds (narrow-passage nodes,
+//! [`super::passages`]) come first; then `samples` free samples drawn
+//! uniformly in the free box of the map (rejection: a
 //! sample whose footprint collides is discarded); each new node is connected
 //! to its k nearest nodes, found with a k-d tree (kiddo) or — the benchmark
 //! baseline — by brute force, when the swept footprint along the edge is free
@@ -12,11 +12,12 @@
 //!
 //! Growth stops early (batches of [`PrmConfig::batch`]) only when
 //! `stop_when_connected` is set. If start and goal are still apart once the
-//! budget is used, the roadmap keeps growing, up to
-//! [`PrmConfig::max_samples`] (by default [`GROWTH_CAP`] × `samples`), with half
-//! of the new samples from the bridge test (Hsu et al. 2003: two blocked
-//! points a Gaussian step apart whose midpoint is free — such midpoints lie in
-//! narrow passages, where uniform samples rarely land).
+//! budget is used, the roadmap can keep growing, up to
+//! [`PrmConfig::max_samples`] (by default [`GROWTH_CAP`] × `samples`; the
+//! planner's first build sets it to `samples`, as its last resort is the grid
+//! search), with half of the new samples from the bridge test (Hsu et al.
+//! 2003: two blocked points a Gaussian step apart whose midpoint is free —
+//! such midpoints lie in narrow passages, where uniform samples rarely land).
 //!
 //! [`Prm`] is the resumable graph state, so a replan can continue growing a
 //! copy of the roadmap under extra keep-out zones.
@@ -131,7 +132,14 @@ pub struct Prm {
     pub draws: usize,
     /// `nodes[first_new..]` still need connecting.
     first_new: usize,
+    /// `nodes[2..seed_end]` are passage seeds, linked to [`SEED_K_FACTOR`] × k neighbours.
+    seed_end: usize,
 }
+
+/// Passage seeds try this many times k nearest neighbours: a doorway node's
+/// nearest are mostly its own chain and flanks, and the rooms it joins need
+/// links too (the door-to-door routes across a room).
+pub const SEED_K_FACTOR: usize = 3;
 
 impl Prm {
     /// A roadmap from nodes and (already checked) edges.
@@ -142,6 +150,7 @@ impl Prm {
         }
         Prm {
             first_new: nodes.len(),
+            seed_end: 0,
             seen: edges.iter().copied().collect(),
             nodes,
             edges,
@@ -251,14 +260,23 @@ fn max_draws(cfg: &PrmConfig) -> usize {
         .max(10_000)
 }
 
-/// Most narrow-passage seeds [`build`] takes for a budget of `samples`: half of it.
+/// Most narrow-passage seeds the planner gives [`build`] for a budget of
+/// `samples`: [`SEEDS_PER_SAMPLE`] × `samples`, at least [`MIN_SEED_CAP`].
+/// They come on top of the uniform samples, so the roadmap grows with the
+/// map's passage count; the cap only bounds the build time on huge maps
+/// (where the grid search still guarantees a path).
 pub fn max_seeds(samples: usize) -> usize {
-    samples / 2
+    samples.saturating_mul(SEEDS_PER_SAMPLE).max(MIN_SEED_CAP)
 }
 
+/// Passage seeds per uniform sample, at most (see [`max_seeds`]).
+pub const SEEDS_PER_SAMPLE: usize = 4;
+/// Passage seeds allowed whatever the budget (see [`max_seeds`]).
+pub const MIN_SEED_CAP: usize = 500;
+
 /// Build a roadmap. `start` and `goal` must already be free. `seeds` (e.g.
-/// [`super::passages::passage_nodes`]) become nodes first where free, at most
-/// [`max_seeds`]`(cfg.samples)` of them, counted in the budget.
+/// [`super::passages::passage_nodes`]) become nodes first where free; the
+/// `cfg.samples` uniform samples come on top of them.
 pub fn build(
     col: &Collider,
     start: [f64; 2],
@@ -270,18 +288,20 @@ pub fn build(
     let mut prm = Prm::from_graph(vec![start, goal], Vec::new());
     // Try the direct connection first: open maps need no samples for connectivity.
     prm.link(col, 0, 1);
-    for &p in seeds.iter().take(max_seeds(cfg.samples)) {
+    for &p in seeds {
         if col.point_free(p) {
             prm.add_node(p);
         }
     }
+    let seeded = prm.nodes.len();
+    prm.seed_end = seeded;
     let max_draws = max_draws(cfg);
     // The budget: `samples` uniform samples (batches only matter for the early stop).
     loop {
         if cfg.stop_when_connected && prm.connected(0, 1) {
             break;
         }
-        let sampled = prm.nodes.len() - 2;
+        let sampled = prm.nodes.len() - seeded;
         if sampled >= cfg.samples || prm.draws >= max_draws {
             break;
         }
@@ -293,7 +313,7 @@ pub fn build(
         }
     }
     // Still apart: keep growing, into narrow passages too.
-    prm.grow_until_connected(col, (0, 1), 2, cfg, rng);
+    prm.grow_until_connected(col, (0, 1), seeded, cfg, rng);
     let connected = prm.connected(0, 1);
     Built {
         samples: prm.nodes.len() - 2,
@@ -311,6 +331,7 @@ fn connect(prm: &mut Prm, col: &Collider, first_new: usize, k: usize, search: Ne
         return;
     }
     let want = (k + 1).min(n); // the node itself comes back too
+    let want_seed = (SEED_K_FACTOR * k + 1).min(n);
     let tree = match search {
         NeighborSearch::KdTree => ImmutableKdTree::<f64, 2>::new_from_slice(&prm.nodes).ok(),
         NeighborSearch::BruteForce => None,
@@ -318,6 +339,11 @@ fn connect(prm: &mut Prm, col: &Collider, first_new: usize, k: usize, search: Ne
     let mut nbrs: Vec<(f64, usize)> = Vec::with_capacity(n);
     for q in first_new..n {
         nbrs.clear();
+        let want = if (2..prm.seed_end).contains(&q) {
+            want_seed
+        } else {
+            want
+        };
         let nodes = &prm.nodes;
         match &tree {
             Some(t) => {
