@@ -570,13 +570,11 @@ impl Checker<'_> {
                 if given {
                     self.fail(
                         &format!("detector.{key}"),
-                        format!(
-                            "depends on the detector kind, and `detector.kind` is not given: \
-                             write kind = \"cusum\" (the default; threshold is the CUSUM bound h), \
-                             \"nis\" (threshold is a χ² bound), \"threshold\" (the paper: \
-                             threshold in metres, e.g. 2.0) or \"external\" (your own detector: \
-                             command, frames, step_timeout)"
-                        ),
+                        "depends on the detector kind, and `detector.kind` is not given: \
+                         write kind = \"cusum\" (the default; threshold is the CUSUM bound h), \
+                         \"nis\" (threshold is a χ² bound), \"threshold\" (the paper: \
+                         threshold in metres, e.g. 2.0) or \"external\" (your own detector: \
+                         command, frames, step_timeout)",
                     );
                 }
             }
@@ -1233,10 +1231,11 @@ fn filled_defaults(
         let keys: Vec<(String, String)> = eff
             .iter()
             .filter(|(k, v)| {
-                !v.is_table()
-                    && !(table.is_empty() && k.as_str() == "fault")
-                    && !(table == "floor" && k.as_str() == "zone")
-                    && written.is_none_or(|w| !w.contains_key(k.as_str()))
+                let listed_apart = v.is_table()
+                    || (table.is_empty() && k.as_str() == "fault")
+                    || (table == "floor" && k.as_str() == "zone");
+                let given = written.is_some_and(|w| w.contains_key(k.as_str()));
+                !listed_apart && !given
             })
             .map(|(k, v)| (k.clone(), v.to_string()))
             .collect();
