@@ -171,7 +171,11 @@ fn new_then_use(work: &Path, name: &str, map: Option<&Path>) {
     );
     assert!(run.contains("detected step"), "{run}");
     let test = ok(&slipwatch(work, &["test", name]), "test");
-    assert!(test.contains("1 passed, 0 failed"), "{test}");
+    assert!(test.contains("1 passed, 0 failed, 1 skipped"), "{test}");
+    assert!(
+        test.contains("zones.toml: a slip-zone file (checked)"),
+        "{test}"
+    );
     // A second `new` of the same name leaves the first alone.
     let again = slipwatch(work, &args);
     assert_eq!(again.status.code(), Some(1));
@@ -191,6 +195,12 @@ fn new_writes_a_scenario_that_check_run_and_test_accept() {
         names,
         ["map.pgm", "map.yaml", "scenario.toml", "zones.toml"]
     );
+    // A broken zone file in a test folder fails the folder, as `check` refuses it.
+    let zones = work.path().join("first/zones.toml");
+    let text = std::fs::read_to_string(&zones).unwrap();
+    std::fs::write(&zones, text.replace("friction = 0.01", "friction = -1.0")).unwrap();
+    let o = slipwatch(work.path(), &["test", "first"]);
+    assert_eq!(o.status.code(), Some(1));
 }
 
 #[test]

@@ -111,6 +111,20 @@ pub fn run_case(file: &Path) -> CaseResult {
     let t0 = Instant::now();
     let mut name = file.display().to_string();
     let no_expect = has_expect(file) == Some(false);
+    // A scenario's zone file beside it is checked as `check` would, not run.
+    if validate::is_zone_file(file) {
+        let outcome = match validate::check_zone_file(file) {
+            Ok(_) => Outcome::Skipped("a slip-zone file (checked), not a scenario".into()),
+            Err(errors) => Outcome::Error(join(&errors)),
+        };
+        return CaseResult {
+            file: file.to_path_buf(),
+            name,
+            outcome,
+            seconds: t0.elapsed().as_secs_f64(),
+            detail: String::new(),
+        };
+    }
     let (outcome, detail) = match validate::load(file) {
         // Skipped only if `check` accepts it: a misspelt `[expects]` fails here.
         Ok(ls) if no_expect => match validate::validate(&ls) {

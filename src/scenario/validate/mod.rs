@@ -129,7 +129,7 @@ fn route_warning(ls: &LoadedScenario, world: &World) -> Option<ConfigError> {
 }
 
 /// A slip-zone file rather than a scenario: `[[zone]]` tables and no `name`.
-fn is_zone_file(path: &Path) -> bool {
+pub fn is_zone_file(path: &Path) -> bool {
     std::fs::read_to_string(path)
         .ok()
         .and_then(|t| t.parse::<toml::Table>().ok())
@@ -137,7 +137,7 @@ fn is_zone_file(path: &Path) -> bool {
 }
 
 /// `slipwatch check zones.toml`: a slip-zone file on its own (geometry, μ, windows).
-fn check_zone_file(path: &Path) -> Result<String, Vec<ConfigError>> {
+pub fn check_zone_file(path: &Path) -> Result<String, Vec<ConfigError>> {
     let zones = crate::world::load_zone_file(path).map_err(|e| vec![e])?;
     let mut errors = Vec::new();
     let mut out = format!(
