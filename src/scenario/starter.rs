@@ -101,7 +101,7 @@ fn write_into(
 ) -> Result<Created, String> {
     let mut files = Vec::new();
     let (map_ref, fixed) = match map {
-        Some(m) => (user_map_ref(m, parent)?, None),
+        Some(m) => (user_map_ref(m, &parent.join(name))?, None),
         None => {
             for (file, bytes) in room_map()? {
                 crate::io::write_atomic(&tmp.join(&file), &bytes)
@@ -172,14 +172,13 @@ fn load_text(dir: &Path, text: String) -> Result<LoadedScenario, String> {
     .map_err(|e| e.to_string())
 }
 
-/// The user's map as the scenario names it: relative to the new folder when both are
+/// The user's map as the scenario in `dir` names it: relative to `dir` when both are
 /// relative (so the folder can move with its map), else absolute.
-fn user_map_ref(map: &Path, parent: &Path) -> Result<PathBuf, String> {
+fn user_map_ref(map: &Path, dir: &Path) -> Result<PathBuf, String> {
     if !map.is_file() {
         return Err(format!("{}: no such map YAML", map.display()));
     }
-    let dir = parent.join("x");
-    Ok(relative(map, &dir)
+    Ok(relative(map, dir)
         .unwrap_or_else(|| std::fs::canonicalize(map).unwrap_or_else(|_| map.to_path_buf())))
 }
 
