@@ -117,14 +117,14 @@ fn rapier_matches_lagrangian_model_and_eq1() {
             for _ in 0..n {
                 st = dynm.step_rk4(&st, tau, h).0;
             }
-            let p = out.pose;
+            let p = out.truth.pose;
             max_pos = max_pos.max((p.x - st.q[0]).hypot(p.y - st.q[1]));
             max_th = max_th.max(wrap_angle(sim.heading_unwrapped() - st.q[2]).abs());
-            let (v_kin, w_kin) = dd.twist(out.wheel_speeds);
+            let (v_kin, w_kin) = dd.twist(out.truth.wheel_speeds);
             let th = sim.heading_unwrapped();
-            let v_body = out.velocity[0] * th.cos() + out.velocity[1] * th.sin();
+            let v_body = out.truth.velocity[0] * th.cos() + out.truth.velocity[1] * th.sin();
             max_v = max_v.max((v_body - v_kin).abs());
-            max_w = max_w.max((out.velocity[2] - w_kin).abs());
+            max_w = max_w.max((out.truth.velocity[2] - w_kin).abs());
         }
         let travelled = (st.q[0] - 10.0).hypot(st.q[1] - 20.0);
         let (ke_sim, ke_model) = (sim.kinetic_energy(), dynm.kinetic_energy(&st));
@@ -159,10 +159,10 @@ fn speed_loop_tracks_commands() {
     }
     let out = last.unwrap();
     for i in 0..2 {
-        assert!((out.wheel_speeds[i] - 10.0).abs() < 0.2, "{out:?}");
-        assert!((out.encoders[i] - 10.0).abs() < 0.3, "{out:?}");
+        assert!((out.truth.wheel_speeds[i] - 10.0).abs() < 0.2, "{out:?}");
+        assert!((out.sensed.encoders[i] - 10.0).abs() < 0.3, "{out:?}");
     }
-    let v = out.velocity[0].hypot(out.velocity[1]);
+    let v = out.truth.velocity[0].hypot(out.truth.velocity[1]);
     assert!((v - 0.5).abs() < 0.01, "{v}");
 }
 
@@ -184,7 +184,7 @@ fn slip_zone_is_real() {
         let mut on_ice_step = None;
         for k in 0..80 {
             let o = sim.step([6.0, 6.0]); // 0.3 m/s; reaches x = 12 at ~7 s
-            if o.on_slippery_floor && on_ice_step.is_none() {
+            if o.truth.on_slippery_floor && on_ice_step.is_none() {
                 on_ice_step = Some(k);
             }
         }
@@ -192,9 +192,9 @@ fn slip_zone_is_real() {
         let (mut enc_err, mut slip) = (0.0f64, 0.0f64);
         for _ in 0..10 {
             let o = sim.step([12.0, 12.0]);
-            let v = o.velocity[0].hypot(o.velocity[1]);
-            slip = slip.max(r * 0.5 * (o.wheel_speeds[0] + o.wheel_speeds[1]) - v);
-            enc_err = enc_err.max((o.encoders[0] - o.wheel_speeds[0]).abs());
+            let v = o.truth.velocity[0].hypot(o.truth.velocity[1]);
+            slip = slip.max(r * 0.5 * (o.truth.wheel_speeds[0] + o.truth.wheel_speeds[1]) - v);
+            enc_err = enc_err.max((o.sensed.encoders[0] - o.truth.wheel_speeds[0]).abs());
         }
         let last = sim.step([12.0, 12.0]);
         // (c): turn [4, 12] rad/s for 2 s: Eq. 1 says ω = 0.05/0.3·8 = 1.33 rad/s.
@@ -202,10 +202,10 @@ fn slip_zone_is_real() {
         let mut yaw_err = 0.0f64;
         for _ in 0..20 {
             let o = sim.step([4.0, 12.0]);
-            let th = o.pose.theta;
-            let v_lat = -o.velocity[0] * th.sin() + o.velocity[1] * th.cos();
+            let th = o.truth.pose.theta;
+            let v_lat = -o.truth.velocity[0] * th.sin() + o.truth.velocity[1] * th.cos();
             lat = lat.max(v_lat.abs());
-            yaw_err = yaw_err.max((o.velocity[2] - 4.0 / 3.0).abs());
+            yaw_err = yaw_err.max((o.truth.velocity[2] - 4.0 / 3.0).abs());
         }
         (on_ice_step, enc_err, slip, last, lat, yaw_err)
     };
@@ -214,11 +214,11 @@ fn slip_zone_is_real() {
         "ice: on slippery floor from step {ice_step:?}; encoder vs wheel {enc_err:.3} rad/s; \
          R·φ̇ − v up to {slip:.3} m/s; encoders {:?}; lateral slide up to {lat:.3} m/s; \
          yaw-rate error {yaw_err:.3} rad/s",
-        last.encoders
+        last.sensed.encoders
     );
     assert!(ice_step.is_some_and(|k| (60..75).contains(&k)));
     // (a) the wheels spin at the command and the encoders say so.
-    assert!(last.encoders.iter().all(|e| (e - 12.0).abs() < 0.5));
+    assert!(last.sensed.encoders.iter().all(|e| (e - 12.0).abs() < 0.5));
     assert!(enc_err < 0.5);
     // (b) the body lags far behind: μ g = 0.196 m/s² caps its acceleration.
     assert!(slip > 0.15, "{slip}");
@@ -251,17 +251,17 @@ fn slip_fault_signature() {
         40,
     );
     let (a, b) = (&nom[9], &f[9]);
-    let v = |o: &SimStep| o.velocity[0].hypot(o.velocity[1]);
+    let v = |o: &SimStep| o.truth.velocity[0].hypot(o.truth.velocity[1]);
     println!(
         "slip fault at 1 s: body {:.3} vs nominal {:.3} m/s; encoders {:?}",
         v(b),
         v(a),
-        b.encoders
+        b.sensed.encoders
     );
-    assert!(b.fault_active && !a.fault_active);
-    assert!((b.encoders[0] - 10.0).abs() < 0.5);
+    assert!(b.truth.fault_active && !a.truth.fault_active);
+    assert!((b.sensed.encoders[0] - 10.0).abs() < 0.5);
     assert!(v(b) < 0.25 && v(a) > 0.45);
-    assert!(!f[35].fault_active && nom.iter().all(|o| !o.fault_active));
+    assert!(!f[35].truth.fault_active && nom.iter().all(|o| !o.truth.fault_active));
     // After the window the tyres grip again and the body catches up with the wheels.
     assert!((v(&f[39]) - 0.5).abs() < 0.02, "{}", v(&f[39]));
 }
@@ -278,11 +278,11 @@ fn actuator_fault_signature() {
     let (a, b) = (&nom[34], &f[34]);
     println!(
         "actuator: enc {:?} vs {:?}; θ {:.3} vs {:.3}",
-        b.encoders, a.encoders, b.pose.theta, a.pose.theta
+        b.sensed.encoders, a.sensed.encoders, b.truth.pose.theta, a.truth.pose.theta
     );
-    assert!(b.encoders[0] < 6.0 && (b.encoders[1] - 8.0).abs() < 0.5);
-    assert!(b.pose.theta > 0.3 && a.pose.theta.abs() < 0.01);
-    assert!(f[30].torques[0] == 0.0);
+    assert!(b.sensed.encoders[0] < 6.0 && (b.sensed.encoders[1] - 8.0).abs() < 0.5);
+    assert!(b.truth.pose.theta > 0.3 && a.truth.pose.theta.abs() < 0.01);
+    assert!(f[30].truth.torques[0] == 0.0);
 }
 
 /// Encoder faults: gain 0.5 on the right from 1 s: the loop drives the sensed speed to the
@@ -299,11 +299,14 @@ fn encoder_fault_signatures() {
     let b = &f[29];
     println!(
         "encoder gain: enc {:?} true {:?} θ {:.3}",
-        b.encoders, b.wheel_speeds, b.pose.theta
+        b.sensed.encoders, b.truth.wheel_speeds, b.truth.pose.theta
     );
-    assert!((b.encoders[1] - 5.0).abs() < 0.3, "reads nominal");
-    assert!((b.wheel_speeds[1] - 10.0).abs() < 0.5, "really spins at 2×");
-    assert!(b.pose.theta > 0.5 && nom[29].pose.theta.abs() < 0.01);
+    assert!((b.sensed.encoders[1] - 5.0).abs() < 0.3, "reads nominal");
+    assert!(
+        (b.truth.wheel_speeds[1] - 10.0).abs() < 0.5,
+        "really spins at 2×"
+    );
+    assert!(b.truth.pose.theta > 0.5 && nom[29].truth.pose.theta.abs() < 0.01);
 
     let (_, f) = fault_run(
         "[[fault]]\nkind = \"encoder\"\nwheel = \"left\"\nstart = 0.05\nduration = 5.0\nstuck = true\n",
@@ -311,12 +314,12 @@ fn encoder_fault_signatures() {
         30,
     );
     // Stuck from the very first step: frozen at 0, the loop winds up to the speed limit.
-    assert!(f[20].encoders[0] == f[5].encoders[0]);
+    assert!(f[20].sensed.encoders[0] == f[5].sensed.encoders[0]);
     println!(
         "stuck: enc {:?} true {:?}",
-        f[20].encoders, f[20].wheel_speeds
+        f[20].sensed.encoders, f[20].truth.wheel_speeds
     );
-    assert!(f[20].wheel_speeds[0] > 11.0);
+    assert!(f[20].truth.wheel_speeds[0] > 11.0);
 
     let (nom, f) = fault_run(
         "[[fault]]\nkind = \"encoder\"\nwheel = \"both\"\nstart = 1.0\nduration = 5.0\nspeed_bias = 1.0\n",
@@ -324,8 +327,11 @@ fn encoder_fault_signatures() {
         30,
     );
     // Bias +1: the loop settles the true speed 1 rad/s below the command.
-    assert!((f[29].wheel_speeds[0] - 4.0).abs() < 0.2 && (f[29].encoders[0] - 5.0).abs() < 0.3);
-    assert!((nom[29].wheel_speeds[0] - 5.0).abs() < 0.2);
+    assert!(
+        (f[29].truth.wheel_speeds[0] - 4.0).abs() < 0.2
+            && (f[29].sensed.encoders[0] - 5.0).abs() < 0.3
+    );
+    assert!((nom[29].truth.wheel_speeds[0] - 5.0).abs() < 0.2);
 }
 
 /// Encoder readings are tick-quantised average speeds: multiples of 2π/(ticks·dt).
@@ -338,7 +344,7 @@ fn encoder_quantisation() {
     let q = std::f64::consts::TAU / 64.0 / 0.1;
     for _ in 0..20 {
         let o = sim.step([3.0, 7.0]);
-        for e in o.encoders {
+        for e in o.sensed.encoders {
             assert!(((e / q) - (e / q).round()).abs() < 1e-6, "{e}");
         }
     }
@@ -356,19 +362,19 @@ fn robot_stops_at_walls() {
     let mut last = None;
     for _ in 0..60 {
         let o = sim.step([12.0, 12.0]);
-        max_x = max_x.max(o.pose.x);
+        max_x = max_x.max(o.truth.pose.x);
         last = Some(o);
     }
     let o = last.unwrap();
     println!(
         "wall: max x {max_x:.4} (face 3.0 − r 0.22 = 2.78), contacts {}",
-        o.contacts
+        o.truth.contacts
     );
     assert!(max_x < 2.78 + 0.01, "{max_x}");
     assert!(max_x > 2.76);
-    assert!(o.in_contact);
-    assert_eq!(o.contacts, 1);
-    assert!(o.velocity[0].abs() < 0.02);
+    assert!(o.truth.in_contact);
+    assert_eq!(o.truth.contacts, 1);
+    assert!(o.truth.velocity[0].abs() < 0.02);
 }
 
 // ---------------------------------------------------------------- determinism (issue 3.8)
@@ -385,15 +391,15 @@ fn trace(seed: u64) -> (Vec<u64>, Vec<ResolvedFault>) {
     for k in 0..60 {
         let o = sim.step([6.0 + (k % 7) as f64, 8.0]);
         for v in [
-            o.pose.x,
-            o.pose.y,
-            o.pose.theta,
-            o.velocity[0],
-            o.velocity[2],
+            o.truth.pose.x,
+            o.truth.pose.y,
+            o.truth.pose.theta,
+            o.truth.velocity[0],
+            o.truth.velocity[2],
         ]
         .into_iter()
-        .chain(o.wheel_speeds)
-        .chain(o.encoders)
+        .chain(o.truth.wheel_speeds)
+        .chain(o.sensed.encoders)
         {
             bits.push(v.to_bits());
         }
@@ -445,14 +451,14 @@ fn incline_pulls_downhill() {
     let ice = run(0.02);
     println!(
         "incline 2 s: dry Δy {:.4} m, ice Δy {:.4} m",
-        dry.pose.y - 20.0,
-        ice.pose.y - 20.0
+        dry.truth.pose.y - 20.0,
+        ice.truth.pose.y - 20.0
     );
-    assert!((dry.pose.y - 20.0).abs() < 0.01);
+    assert!((dry.truth.pose.y - 20.0).abs() < 0.01);
     // a = g sin θ − μ g ≈ 0.78 m/s² sideways: ≈ 1.5 m in 2 s.
-    assert!(ice.pose.y - 20.0 > 1.0, "{:?}", ice.pose);
+    assert!(ice.truth.pose.y - 20.0 > 1.0, "{:?}", ice.truth.pose);
     // μ = 0.7 is below the nominal 0.8, so both count as slippery floor.
-    assert!(ice.on_slippery_floor && dry.on_slippery_floor);
+    assert!(ice.truth.on_slippery_floor && dry.truth.on_slippery_floor);
 }
 
 /// Encoder noise: with ideal ticks the reading error has σ ≈ `robot.encoder_noise`.
@@ -471,7 +477,7 @@ fn encoder_noise_has_the_configured_sigma() {
         if k > 0 {
             for i in 0..2 {
                 let true_avg = (ang[i] - prev[i]) / 0.1;
-                sq += (o.encoders[i] - true_avg).powi(2);
+                sq += (o.sensed.encoders[i] - true_avg).powi(2);
                 n += 1.0;
             }
         }
@@ -507,7 +513,7 @@ fn one_wheel_slip_fault_breaks_eq1() {
     let err = |tr: &[SimStep]| {
         tr[17..29]
             .iter()
-            .map(|o| (o.velocity[2] - dd.twist(o.encoders).1).abs())
+            .map(|o| (o.truth.velocity[2] - dd.twist(o.sensed.encoders).1).abs())
             .fold(0.0f64, f64::max)
     };
     println!(
@@ -537,7 +543,7 @@ fn nav2_warehouse_smoke() {
         o = Some(sim.step([8.0, 8.0]));
     }
     let o = o.unwrap();
-    assert!(o.pose.x > 0.6 && o.contacts == 0, "{o:?}");
+    assert!(o.truth.pose.x > 0.6 && o.truth.contacts == 0, "{o:?}");
 }
 
 /// `Sim` can move to another thread (sweeps run scenarios in parallel).
@@ -572,13 +578,13 @@ fn free_flight_matches_rapier_every_substep() {
             let c = if k % 20 < 10 { cmd } else { [cmd[1], cmd[0]] };
             let (oa, ob) = (a.step(c), b.step(c));
             dp = dp
-                .max(oa.pose.distance(&ob.pose))
-                .max(wrap_angle(oa.pose.theta - ob.pose.theta).abs());
+                .max(oa.truth.pose.distance(&ob.truth.pose))
+                .max(wrap_angle(oa.truth.pose.theta - ob.truth.pose.theta).abs());
             dv = dv
-                .max((oa.velocity[0] - ob.velocity[0]).abs())
-                .max((oa.velocity[1] - ob.velocity[1]).abs());
-            assert_eq!(oa.in_contact, ob.in_contact, "{name} step {k}");
-            assert_eq!(oa.contacts, ob.contacts, "{name} step {k}");
+                .max((oa.truth.velocity[0] - ob.truth.velocity[0]).abs())
+                .max((oa.truth.velocity[1] - ob.truth.velocity[1]).abs());
+            assert_eq!(oa.truth.in_contact, ob.truth.in_contact, "{name} step {k}");
+            assert_eq!(oa.truth.contacts, ob.truth.contacts, "{name} step {k}");
         }
         let total = 80 * a.substeps_per_step();
         println!(
@@ -596,7 +602,7 @@ fn free_flight_matches_rapier_every_substep() {
             );
         } else {
             assert!(a.rapier_substeps() > total / 4, "rapier ran near the wall");
-            assert!(a.step(cmd).contacts >= 1);
+            assert!(a.step(cmd).truth.contacts >= 1);
         }
     }
 }

@@ -498,10 +498,10 @@ impl FaultDetector for External {
         let fs = x.filter;
         let msg = ToDetector::Step(StepMsg {
             step: x.step,
-            t: x.t,
-            encoders: x.encoders,
+            t: x.sensed.t,
+            encoders: x.sensed.encoders,
             commands: x.commands,
-            effort: x.effort,
+            effort: x.sensed.effort,
             measurement: x.measurement.map(|z| MeasurementMsg {
                 pose: arr(z.pose),
                 cov: z.cov,

@@ -68,6 +68,7 @@
 
 use crate::diagnose::{DiagKind, Diagnosis, WheelSide};
 use crate::filter::{FilterStep, Observation};
+use crate::sim::Sensed;
 use serde::{Deserialize, Serialize};
 
 /// What a detector sees at one control step.
@@ -75,14 +76,11 @@ use serde::{Deserialize, Serialize};
 pub struct StepInput<'a> {
     /// Control step, 1-based.
     pub step: usize,
-    /// Time at the end of the step, s.
-    pub t: f64,
-    /// Encoder readings [left, right], rad/s.
-    pub encoders: [f64; 2],
+    /// The robot's own readings: time at the end of the step (s), encoders [left, right]
+    /// (rad/s) and motor effort [left, right] (torque command / max torque).
+    pub sensed: Sensed,
     /// The wheel speeds the robot commanded this step [left, right], rad/s.
     pub commands: [f64; 2],
-    /// Motor effort [left, right]: torque command / max torque.
-    pub effort: [f64; 2],
     /// The pose perception read from this step's frame, with its covariance; `None` when
     /// the frame was dropped or the robot not found.
     pub measurement: Option<&'a Observation>,

@@ -151,8 +151,13 @@ pub struct Diagnosis {
 }
 
 impl Diagnosis {
-    /// One line for view frames and text summaries.
+    /// One line for view frames and text summaries: "diagnosis: " and [`Self::describe`].
     pub fn caption(&self) -> String {
+        format!("diagnosis: {}", self.describe())
+    }
+
+    /// What failed, in words: kind, wheel, cause and confidence.
+    pub fn describe(&self) -> String {
         let wheel = self.wheel.map_or(String::new(), |w| {
             format!(
                 " ({} wheel{})",
@@ -161,7 +166,7 @@ impl Diagnosis {
             )
         });
         format!(
-            "diagnosis: {}{}, {}, p = {:.2}",
+            "{}{}, {}, p = {:.2}",
             self.kind.as_str(),
             wheel,
             match self.exogenous {

@@ -1,6 +1,6 @@
 //! `slipwatch run`: the step loop, its recorder, summary and plots.
 //!
-//! [`step_loop::simulate`] runs one scenario and returns the summary and the
+//! [`session::simulate`] runs one scenario and returns the summary and the
 //! per-step trace; [`run_command`] is the CLI around it (validate, simulate,
 //! write `out/<name>/`, print a one-screen result). A run owns its folder while
 //! it works (see [`crate::io`]): it takes the folder's lock, removes its own
@@ -9,16 +9,22 @@
 
 pub use crate::io;
 pub mod learn;
+mod outputs;
+pub mod plant;
 pub mod plots;
 pub mod record;
 pub mod replan;
+pub mod session;
 pub mod step_loop;
 pub mod summary;
 pub mod supervisor;
 pub mod timing;
 pub mod trace;
+mod viewer_log;
 
-pub use step_loop::{LoopOptions, RunData, simulate, simulate_with, write_outputs};
+pub use outputs::{pose_at, progress_bar, write_outputs};
+pub use session::{LoopOptions, RunData, Session, simulate, simulate_with};
+pub use step_loop::{DetectorStep, StepRecord};
 pub use summary::Summary;
 
 use crate::scenario::{FramesKind, LoadedScenario, validate};

@@ -26,6 +26,7 @@
 
 use super::summary::{Event, EventKind};
 use crate::control::Controller;
+use crate::diagnose::DiagKind;
 use crate::model::Pose;
 use crate::plan::Trajectory;
 use crate::scenario::{OnFault, Scenario};
@@ -63,13 +64,22 @@ pub use crate::plan::collision::Circle;
 /// What the diagnosis says about the fault, as far as the supervisor cares.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Verdict {
-    /// Caused by the environment (planning around a place helps).
-    pub exogenous: bool,
-    /// Human-readable, e.g. "slip (both wheels)".
+    /// What failed, by the diagnosis (the bank's or the detector's own).
+    pub kind: DiagKind,
+    /// Human-readable, e.g. "slip (both wheels), exogenous (floor/environment), p = 0.97".
     pub what: String,
     /// The diagnosis has gathered all the evidence it waits for; before that it is the
     /// best guess so far.
     pub settled: bool,
+}
+
+impl Verdict {
+    /// The supervisor's one rule about causes: only a settled diagnosis of a hardware
+    /// fault (actuator, encoder) is endogenous. An unsettled verdict, and `unknown`, are
+    /// treated as the floor: planning around the place is worth a try.
+    pub fn endogenous(&self) -> bool {
+        self.settled && matches!(self.kind, DiagKind::Actuator | DiagKind::Encoder)
+    }
 }
 
 /// A replanned route.
@@ -341,10 +351,7 @@ impl<P: RoutePlanner> Supervisor<P> {
         // is far less likely than more of the same patch (a prior by location).
         let zone = self.learned_zone();
         let at_known_slip = self.zones.iter().any(|z| adjoins(z, &zone));
-        let Some(v) = r
-            .verdict
-            .filter(|v| v.exogenous || !v.settled || at_known_slip)
-        else {
+        let Some(v) = r.verdict.filter(|v| !v.endogenous() || at_known_slip) else {
             let why = r
                 .verdict
                 .map_or("no diagnosis: stopping to be safe".to_string(), |v| {
@@ -357,7 +364,7 @@ impl<P: RoutePlanner> Supervisor<P> {
             self.mode = Mode::Stopped;
             return;
         };
-        if !v.exogenous && v.settled {
+        if v.endogenous() {
             d.events.push(event(
                 EventKind::Diagnosed,
                 format!(
@@ -590,7 +597,7 @@ mod tests {
         let s = scenario(OnFault::Replan);
         let mut sup = Supervisor::new(&s, &[[0.0, 0.0], [9.0, 0.0]], Straight(Vec::new()));
         let slip = Verdict {
-            exogenous: true,
+            kind: DiagKind::Slip,
             what: "slip (both wheels)".into(),
             settled: true,
         };
@@ -636,7 +643,7 @@ mod tests {
         let s = scenario(OnFault::Replan);
         let mut sup = Supervisor::new(&s, &[[0.0, 0.0], [9.0, 0.0]], Straight(Vec::new()));
         let motor = Verdict {
-            exogenous: false,
+            kind: DiagKind::Actuator,
             what: "actuator (left wheel)".into(),
             settled: true,
         };
@@ -669,7 +676,7 @@ mod tests {
         let footprint = s.robot.radius + s.planner.clearance;
         let mut sup = Supervisor::new(&s, &[[0.0, 0.0], [9.0, 0.0]], Straight(Vec::new()));
         let slip = Verdict {
-            exogenous: true,
+            kind: DiagKind::Slip,
             what: "slip".into(),
             settled: true,
         };
@@ -719,7 +726,7 @@ mod tests {
         let s = scenario(OnFault::Replan);
         let mut sup = Supervisor::new(&s, &[[0.0, 0.0], [9.0, 0.0]], Straight(Vec::new()));
         let slip = Verdict {
-            exogenous: true,
+            kind: DiagKind::Slip,
             what: "slip".into(),
             settled: true,
         };
@@ -745,12 +752,12 @@ mod tests {
     fn a_hardware_verdict_where_the_floor_slipped_before_is_taken_as_the_floor() {
         let s = scenario(OnFault::Replan);
         let slip = Verdict {
-            exogenous: true,
+            kind: DiagKind::Slip,
             what: "slip (both wheels)".into(),
             settled: true,
         };
         let encoder = Verdict {
-            exogenous: false,
+            kind: DiagKind::Actuator,
             what: "encoder (right wheel)".into(),
             settled: true,
         };

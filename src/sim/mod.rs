@@ -85,19 +85,31 @@ pub enum Drive {
     Torque([f64; 2]),
 }
 
-/// The result of one control step.
-#[derive(Debug, Clone)]
-pub struct SimStep {
-    /// Time at end of step, s.
+/// What a real robot has after one control step: its own sensors. The filter, the
+/// detectors, the diagnosis, the supervisor and every plug-in get this and nothing of
+/// [`Truth`] — by type, not by convention.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sensed {
+    /// Time at end of step, s (the robot's clock).
     pub t: f64,
+    /// Encoder readings for this step `[left, right]`, rad/s.
+    pub encoders: [f64; 2],
+    /// Motor effort `[left, right]`: the wheel loop's torque command (PI output after the
+    /// speed limit, before actuator faults) averaged over the step, / `max_torque`. What a
+    /// motor-current reading tells a real robot; the diagnosis uses it.
+    pub effort: [f64; 2],
+}
+
+/// Ground truth of one control step: for the recorder, the metrics and the camera's
+/// renderer (the world side) only.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Truth {
     /// True axle-centre pose at end of step.
     pub pose: Pose,
     /// World vx, vy (axle centre) and ω.
     pub velocity: [f64; 3],
     /// True wheel spin rates at end of step `[left, right]`, rad/s.
     pub wheel_speeds: [f64; 2],
-    /// Encoder readings for this step `[left, right]`, rad/s (what the robot sees).
-    pub encoders: [f64; 2],
     /// Any `[[fault]]` active during this step.
     pub fault_active: bool,
     /// A wheel contact point lay in an active zone with μ < floor.friction during the step.
@@ -108,13 +120,29 @@ pub struct SimStep {
     pub in_contact: bool,
     /// Motor torques of the last substep (after actuator faults) `[left, right]`, N m.
     pub torques: [f64; 2],
-    /// Motor effort `[left, right]`: the wheel loop's torque command (PI output after the
-    /// speed limit, before actuator faults) averaged over the step, / `max_torque`. What a
-    /// motor-current reading tells a real robot; the diagnosis uses it.
-    pub effort: [f64; 2],
-    /// Ground truth: the torque the motors really delivered (after actuator faults),
-    /// averaged over the step, / `max_torque`. Recorder and timing only.
+    /// The torque the motors really delivered (after actuator faults), averaged over the
+    /// step, / `max_torque`.
     pub effort_delivered: [f64; 2],
+}
+
+impl Truth {
+    /// The robot is off nominal this step: an injected fault or a slippery floor.
+    pub fn faulty(&self) -> bool {
+        self.fault_active || self.on_slippery_floor
+    }
+
+    /// Speed of the axle centre over the floor, m/s.
+    pub fn speed(&self) -> f64 {
+        self.velocity[0].hypot(self.velocity[1])
+    }
+}
+
+/// The result of one control step, split into what the robot has and what only the
+/// world knows.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SimStep {
+    pub sensed: Sensed,
+    pub truth: Truth,
 }
 
 /// The simulated robot in its world.
@@ -393,18 +421,22 @@ impl Sim {
         let scale = 1.0 / (self.n_sub as f64 * self.robot.max_torque.max(1e-9));
         let [cmd_sum, del_sum] = std::mem::take(&mut self.effort_acc);
         SimStep {
-            t: t1,
-            pose: self.pose(),
-            velocity: self.velocity(),
-            wheel_speeds: [self.wheels[0].speed, self.wheels[1].speed],
-            encoders,
-            fault_active,
-            on_slippery_floor: slippery,
-            contacts: self.phys.contacts(),
-            in_contact,
-            torques: [self.wheels[0].torque, self.wheels[1].torque],
-            effort: cmd_sum.map(|v| v * scale),
-            effort_delivered: del_sum.map(|v| v * scale),
+            sensed: Sensed {
+                t: t1,
+                encoders,
+                effort: cmd_sum.map(|v| v * scale),
+            },
+            truth: Truth {
+                pose: self.pose(),
+                velocity: self.velocity(),
+                wheel_speeds: [self.wheels[0].speed, self.wheels[1].speed],
+                fault_active,
+                on_slippery_floor: slippery,
+                contacts: self.phys.contacts(),
+                in_contact,
+                torques: [self.wheels[0].torque, self.wheels[1].torque],
+                effort_delivered: del_sum.map(|v| v * scale),
+            },
         }
     }
 

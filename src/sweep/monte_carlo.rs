@@ -543,7 +543,7 @@ pub fn sweep(
         .open(&runs_path)
         .map_err(io_err(&runs_path))?;
     let todo = &indices[done..];
-    let bar = crate::run::step_loop::progress_bar(o.progress, todo.len() as u64, "runs");
+    let bar = crate::run::progress_bar(o.progress, todo.len() as u64, "runs");
     let jobs = o
         .jobs
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))

@@ -1,0 +1,373 @@
+//! A run as a session: step it yourself, or let [`simulate`] run it to the end.
+//!
+//! [`Session::step`] advances the world and the robot's stages one control step and
+//! records it (trace row, frames, Foxglove log); [`Session::finish`] scores the run
+//! and returns what [`simulate`] returns. Between steps a caller may drive the wheels
+//! itself (a command per step) and declare a fault from outside
+//! ([`Session::declare_fault`]): the Python step API and Gymnasium environment are
+//! this, and a run stepped with no commands is bit-identical to [`simulate`].
+//!
+//! The run ends when the robot has come to rest at the goal, or a short tail after it
+//! stopped for good, or at `duration`. That end is the harness's judgment and reads
+//! ground truth (the true speed), as the recorder does; no stage of the robot does.
+
+use super::record::{FrameInput, FrameRecorder};
+use super::step_loop::{Stages, StepRecord};
+use super::summary::{Detection, ErrorStats, FaultRecord, Summary};
+use super::supervisor::Circle;
+use super::timing::{self, TruthStep};
+use super::trace::TraceRow;
+use super::viewer_log::ViewerLog;
+use crate::detect::FaultDetector;
+use crate::diagnose::Diagnosis;
+use crate::model::Pose;
+use crate::plan::{self, Plan};
+use crate::scenario::{FramesKind, Scenario};
+use crate::sim::{self, ResolvedFault};
+use crate::viewer;
+use crate::world::World;
+
+/// Steps simulated after the robot stops for good, so the stop shows in the trace.
+const HALT_TAIL_S: f64 = 2.0;
+/// A detection up to this long after the fault window still counts (later, the fault is missed).
+pub const GRACE_S: f64 = 2.0;
+/// At the goal, the run ends once the robot moves slower than this, m/s.
+const AT_REST_SPEED: f64 = 0.02;
+
+/// How to run.
+#[derive(Debug, Clone, Default)]
+pub struct LoopOptions {
+    /// Which frames to write, and where (`frames/` under this folder).
+    pub frames: Option<(FramesKind, std::path::PathBuf)>,
+    /// Show a progress bar (only when stderr is a terminal).
+    pub progress: bool,
+    /// Also write a Foxglove log (`run.mcap`) to this path.
+    pub mcap: Option<std::path::PathBuf>,
+}
+
+/// Everything a run produced.
+pub struct RunData {
+    pub summary: Summary,
+    pub rows: Vec<TraceRow>,
+    pub plan: Plan,
+    /// Every route replanned during the run, in order.
+    pub replanned: Vec<Vec<[f64; 2]>>,
+    /// The slip zones learned and planned around.
+    pub learned: Vec<Circle>,
+    pub faults: Vec<ResolvedFault>,
+    pub threshold: f64,
+    pub detector: String,
+    /// What the Foxglove log holds, when one was written.
+    pub mcap: Option<viewer::LogStats>,
+    /// The step the robot stopped for good (halt, endogenous fault, gave up), if it did.
+    pub stopped_at: Option<usize>,
+}
+
+/// One run, stepped.
+pub struct Session<'a> {
+    s: &'a Scenario,
+    stages: Stages<'a>,
+    plan: Plan,
+    faults: Vec<ResolvedFault>,
+    frames: Option<FrameRecorder>,
+    log: Option<ViewerLog<'a>>,
+    progress: Option<indicatif::ProgressBar>,
+    n_steps: usize,
+    tail: usize,
+    rows: Vec<TraceRow>,
+    truth: Vec<TruthStep>,
+    dropped: usize,
+    contacts: u64,
+    over: bool,
+}
+
+impl<'a> Session<'a> {
+    /// Start scenario `s` (already validated) on `world`, with the detector `[detector]`
+    /// names, or `detector` in its place.
+    pub fn new(
+        s: &'a Scenario,
+        world: &'a World,
+        opts: &LoopOptions,
+        detector: Option<Box<dyn FaultDetector + 'a>>,
+    ) -> Result<Self, String> {
+        let faults = sim::resolve_faults(s);
+        let planner = plan::Planner::new(s, world).map_err(|e| format!("planning failed: {e}"))?;
+        let plan = planner.plan();
+        let stages = Stages::new(s, world, &faults, planner, detector)?;
+        let frames = match &opts.frames {
+            Some((kind, dir)) => FrameRecorder::new(*kind, dir, s.output.every, &s.name)?,
+            None => None,
+        };
+        let log = match &opts.mcap {
+            Some(path) => Some(ViewerLog::create(path, s, world, &plan, &stages)?),
+            None => None,
+        };
+        let n_steps = (s.duration / s.dt).round() as usize;
+        Ok(Session {
+            s,
+            stages,
+            plan,
+            faults,
+            frames,
+            log,
+            progress: super::progress_bar(opts.progress, n_steps as u64, "steps"),
+            n_steps,
+            tail: (HALT_TAIL_S / s.dt).round() as usize,
+            rows: Vec::with_capacity(n_steps),
+            truth: Vec::with_capacity(n_steps),
+            dropped: 0,
+            contacts: 0,
+            over: n_steps == 0,
+        })
+    }
+
+    /// The run has ended (goal reached and at rest, stopped for good, or `duration`).
+    pub fn is_over(&self) -> bool {
+        self.over
+    }
+
+    /// Steps taken so far.
+    pub fn steps(&self) -> usize {
+        self.rows.len()
+    }
+
+    /// The first plan (the route the robot set out on).
+    pub fn plan(&self) -> &Plan {
+        &self.plan
+    }
+
+    /// Declare a fault from outside the detector, at the next step: as the detector's
+    /// alarm (latched, recorded and acted on by `on_fault` the same way), with
+    /// `diagnosis` in place of the bank's when given.
+    pub fn declare_fault(&mut self, diagnosis: Option<Diagnosis>) {
+        self.stages.declare_fault(diagnosis);
+    }
+
+    /// Take one control step and record it. `command` drives the wheels (rad/s) in place
+    /// of the controller for this step; `None` lets the planner and controller drive.
+    /// An error once the run is over.
+    pub fn step(&mut self, command: Option<[f64; 2]>) -> Result<StepRecord, String> {
+        if self.over {
+            return Err(format!("the run is over after {} steps", self.rows.len()));
+        }
+        let k = self.rows.len() + 1;
+        let out = self.stages.step(k, command)?;
+        self.record(&out)?;
+        let at_rest = self.stages.supervisor.goal_reached() && out.truth.speed() < AT_REST_SPEED;
+        let tail_done = self.stages.stopped_at.is_some_and(|h| k >= h + self.tail);
+        self.over = at_rest || tail_done || k >= self.n_steps;
+        Ok(out)
+    }
+
+    /// The recorder: frames, Foxglove log, trace row and the truth the metrics need.
+    fn record(&mut self, out: &StepRecord) -> Result<(), String> {
+        let (s, stages, k) = (self.s, &self.stages, out.step);
+        self.contacts = out.truth.contacts;
+        self.dropped += usize::from(out.frame.is_none());
+        if let Some(rec) = self.frames.as_mut() {
+            let particles = if rec.wants_view(k) {
+                stages.filter.particles()
+            } else {
+                Vec::new()
+            };
+            let path = stages.replanned.last().unwrap_or(&self.plan.path);
+            let caption = stages.caption(out);
+            rec.record(
+                stages.plant.camera(),
+                &FrameInput {
+                    step: k,
+                    t: k as f64 * s.dt,
+                    frame: out.frame.as_ref(),
+                    true_pose: out.truth.pose,
+                    measured: out.measurement.map(|m| m.pose),
+                    estimate: out.filter.estimate,
+                    particles: &particles,
+                    path,
+                    fault_declared: stages.detection.is_some(),
+                    fault_active: out.truth.faulty(),
+                    caption: &caption,
+                },
+            )?;
+        }
+        if let Some(log) = self.log.as_mut() {
+            log.step(out, stages)?;
+        }
+        self.rows.push(trace_row(s.dt, out));
+        self.truth.push(TruthStep {
+            pose: out.truth.pose,
+            encoders: out.sensed.encoders,
+            faulty: out.truth.faulty(),
+            alarm: stages.detection.is_some(),
+            effort_deficit: (0..2)
+                .map(|i| (out.sensed.effort[i] - out.truth.effort_delivered[i]).abs())
+                .fold(0.0, f64::max),
+        });
+        if let Some(p) = &self.progress {
+            p.inc(1);
+        }
+        Ok(())
+    }
+
+    /// End the run (wherever it stands) and score it.
+    pub fn finish(self) -> Result<RunData, String> {
+        let Session {
+            s,
+            mut stages,
+            plan,
+            faults,
+            frames,
+            log,
+            progress,
+            rows,
+            truth,
+            dropped,
+            contacts,
+            ..
+        } = self;
+        if let Some(p) = progress {
+            p.finish_and_clear();
+        }
+        stages.detector.finish(rows.len())?;
+        let frames_written = match frames {
+            Some(rec) => rec.finish()?,
+            None => 0,
+        };
+        let mcap = log.map(|l| l.finish()).transpose()?;
+        let start = Pose::new(s.task.start[0], s.task.start[1], s.task.start[2]);
+        let pixel = stages.plant.camera().model().meters_per_pixel();
+        let grace = (GRACE_S / s.dt).round() as usize;
+        let timing = timing::compute(&truth, start, stages.robot, s.dt, pixel, grace);
+        let summary = Summary {
+            scenario: s.name.clone(),
+            version: crate::VERSION.into(),
+            seed: s.seed,
+            dt: s.dt,
+            steps: rows.len(),
+            faults: faults
+                .iter()
+                .map(|f| FaultRecord {
+                    kind: f.kind.as_str().into(),
+                    wheel: f.wheel.as_str().into(),
+                    start_s: f.start,
+                    end_s: f.end,
+                })
+                .collect(),
+            fault_onset_step: timing.onset_step,
+            observable_step: timing.observable_step,
+            detection: stages.detection.map(|step| {
+                let diagnosis = stages
+                    .first_diagnosis
+                    .clone()
+                    .unwrap_or_else(|| stages.diagnosis());
+                detection_record(s, &timing, step, diagnosis)
+            }),
+            false_alarm: timing.false_alarm,
+            missed: timing.missed,
+            goal_reached: stages.supervisor.goal_reached(),
+            halted: stages.stopped_at.is_some(),
+            collisions: contacts,
+            error: nominal_error(&rows, timing.onset_step),
+            fault_end_step: timing.fault_end_step,
+            time_s: rows.last().map_or(0.0, |r| r.t),
+            path_length_m: plan.length,
+            filter_recoveries: stages.filter.recoveries(),
+            dropped_frames: dropped,
+            frames_written,
+            on_fault: s.detector.policy().as_str().into(),
+            replans: stages.supervisor.replans(),
+            events: stages.events.clone(),
+        };
+        Ok(RunData {
+            summary,
+            rows,
+            plan,
+            learned: stages.supervisor.zones().to_vec(),
+            replanned: stages.replanned,
+            faults,
+            threshold: stages.detector.threshold(),
+            detector: stages.detector.describe(),
+            mcap,
+            stopped_at: stages.stopped_at,
+        })
+    }
+}
+
+/// Run scenario `s` (already validated) on `world` with the detector it names.
+pub fn simulate(s: &Scenario, world: &World, opts: &LoopOptions) -> Result<RunData, String> {
+    run_to_end(Session::new(s, world, opts, None)?)
+}
+
+/// Run scenario `s` (already validated) on `world` with a detector of the caller's
+/// ([`crate::detect::FaultDetector`]) in place of the one `[detector]` names; the
+/// `[detector]` table still sets `on_fault`. Scored exactly as [`simulate`] scores the
+/// built-ins. [`crate::run::run_with`] loads and validates a scenario file first.
+pub fn simulate_with<'a>(
+    s: &'a Scenario,
+    world: &'a World,
+    opts: &LoopOptions,
+    detector: Box<dyn FaultDetector + 'a>,
+) -> Result<RunData, String> {
+    run_to_end(Session::new(s, world, opts, Some(detector))?)
+}
+
+fn run_to_end(mut session: Session) -> Result<RunData, String> {
+    while !session.is_over() {
+        session.step(None)?;
+    }
+    session.finish()
+}
+
+fn trace_row(dt: f64, out: &StepRecord) -> TraceRow {
+    let (k, st, fs) = (out.step, &out.truth, &out.filter);
+    TraceRow {
+        step: k,
+        t: k as f64 * dt,
+        true_pose: [st.pose.x, st.pose.y, st.pose.theta],
+        meas: out.measurement.map(|m| [m.pose.x, m.pose.y, m.pose.theta]),
+        est: [fs.estimate.x, fs.estimate.y, fs.estimate.theta],
+        error: fs.estimate.distance(&st.pose),
+        n_eff: fs.n_eff,
+        score: out.detector.score,
+        fault_active: st.faulty(),
+        fault_detected: out.detector.alarm,
+        enc: out.sensed.encoders,
+        cmd: out.command,
+        nis: fs.nis,
+        log_likelihood: fs.log_likelihood,
+        on_slippery_floor: st.on_slippery_floor,
+        in_contact: st.in_contact,
+        innovation: fs.innovation,
+    }
+}
+
+fn detection_record(
+    s: &Scenario,
+    timing: &timing::Timing,
+    step: usize,
+    diagnosis: Diagnosis,
+) -> Detection {
+    let latency = timing.onset_step.map(|o| step as i64 - o as i64);
+    Detection {
+        detector: s.detector.kind.as_str().to_string(),
+        step,
+        time_s: step as f64 * s.dt,
+        latency_steps: latency,
+        latency_s: latency.map(|l| l as f64 * s.dt),
+        latency_observable_steps: timing.observable_step.map(|o| step as i64 - o as i64),
+        diagnosis: Some(diagnosis),
+    }
+}
+
+/// Position error of the estimate before onset (the whole run without one).
+fn nominal_error(rows: &[TraceRow], onset: Option<usize>) -> ErrorStats {
+    let end = onset.map_or(rows.len(), |o| o - 1).min(rows.len());
+    let nominal = &rows[..end];
+    ErrorStats {
+        mean_nominal_m: if nominal.is_empty() {
+            0.0
+        } else {
+            nominal.iter().map(|r| r.error).sum::<f64>() / nominal.len() as f64
+        },
+        max_nominal_m: nominal.iter().map(|r| r.error).fold(0.0, f64::max),
+    }
+}
