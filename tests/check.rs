@@ -429,6 +429,46 @@ const BAD: &[(&str, &[&str])] = &[
         "does_not_exist.toml",
         &["does_not_exist.toml", "cannot read file"],
     ),
+    (
+        "grid_unknown_key.toml",
+        &[
+            "grid_unknown_key.toml:",
+            "key `sweep.grid.filter.particle`",
+            "unknown field `particle`",
+        ],
+    ),
+    (
+        "grid_nan.toml",
+        &[
+            "grid_nan.toml:",
+            "key `sweep.grid.camera.meters_per_pixel`",
+            "at grid point camera.meters_per_pixel = nan",
+        ],
+    ),
+    (
+        "grid_empty.toml",
+        &[
+            "grid_empty.toml:",
+            "key `sweep.grid.filter.particles`",
+            "at least one value",
+        ],
+    ),
+    (
+        "grid_many_points.toml",
+        &[
+            "grid_many_points.toml:",
+            "key `sweep.grid.",
+            "6000 points would hold 6000 copies",
+        ],
+    ),
+    (
+        "zones_three_values.toml",
+        &[
+            "zones_three_values.toml:",
+            "key `sweep.zones`",
+            "invalid length 3, expected an array of length 2",
+        ],
+    ),
 ];
 
 #[test]

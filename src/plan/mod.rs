@@ -237,6 +237,14 @@ pub fn plan_with(s: &Scenario, world: &World, prep: &Arc<MapPrep>) -> Result<Pla
     Planner::with_prep(s, world, Arc::clone(prep)).map(Planner::into_plan)
 }
 
+/// The map's preprocessing for scenario `s` on `world`, to share between runs that plan
+/// on the same map and footprint ([`Planner::with_prep`]); `None` when `s`'s planner
+/// settings or the map are unusable (planning then reports why).
+pub fn prep_for(s: &Scenario, world: &World) -> Option<Arc<MapPrep>> {
+    let footprint = check_params(s).ok()?;
+    MapPrep::new(world, footprint).ok().map(Arc::new)
+}
+
 /// Longest straight way out of a keep-out zone [`Planner::replan`] looks for, m.
 pub const ESCAPE_MAX: f64 = 5.0;
 /// Directions tried for the way out (besides straight away from each zone's centre).

@@ -29,6 +29,17 @@ pub struct MapPrep {
     mask_complete: bool,
 }
 
+impl std::fmt::Debug for MapPrep {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("MapPrep")
+            .field("footprint", &self.footprint)
+            .field("passages", &self.passages.len())
+            .field("mask", &(self.mask.w, self.mask.h))
+            .field("mask_complete", &self.mask_complete)
+            .finish_non_exhaustive()
+    }
+}
+
 impl MapPrep {
     /// Preprocess `world` for a footprint of radius `footprint` m
     /// (`robot.radius + planner.clearance`).

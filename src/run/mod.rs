@@ -161,6 +161,7 @@ pub fn run_command(scenario: Option<&Path>, o: &RunOverrides) -> u8 {
         frames: Some((s.output.frames, dir.clone())),
         progress: true,
         mcap: s.output.mcap.then(|| dir.join(crate::viewer::FILE_NAME)),
+        prep: None,
     };
     let data = match simulate(s, &world, &opts) {
         Ok(d) => d,

@@ -29,8 +29,6 @@ use crate::world::World;
 
 /// Steps simulated after the robot stops for good, so the stop shows in the trace.
 const HALT_TAIL_S: f64 = 2.0;
-/// A detection up to this long after the fault window still counts (later, the fault is missed).
-pub const GRACE_S: f64 = 2.0;
 /// At the goal, the run ends once the robot moves slower than this, m/s.
 const AT_REST_SPEED: f64 = 0.02;
 
@@ -43,6 +41,9 @@ pub struct LoopOptions {
     pub progress: bool,
     /// Also write a Foxglove log (`run.mcap`) to this path.
     pub mcap: Option<std::path::PathBuf>,
+    /// The map's planning preprocessing, when the caller shares one between runs on the
+    /// same map and footprint ([`plan::prep_for`]); built afresh otherwise.
+    pub prep: Option<std::sync::Arc<plan::MapPrep>>,
 }
 
 /// Everything a run produced.
@@ -63,15 +64,95 @@ pub struct RunData {
     pub stopped_at: Option<usize>,
 }
 
+/// One output of a run besides the trace (frames, the Foxglove log, a progress bar):
+/// fed every step, closed once at the end. A new output is a new implementation.
+pub(super) trait Recorder {
+    fn record(&mut self, out: &StepRecord, stages: &Stages) -> Result<(), String>;
+    /// Close the output; say what it wrote in `written`.
+    fn finish(self: Box<Self>, written: &mut Written) -> Result<(), String>;
+}
+
+/// What the recorders wrote, for the summary.
+#[derive(Debug, Default)]
+pub(super) struct Written {
+    pub frames: usize,
+    pub mcap: Option<viewer::LogStats>,
+}
+
+/// Camera and view frames (`frames/`).
+struct Frames {
+    rec: FrameRecorder,
+    /// The first route, drawn until a replan replaces it.
+    path: Vec<[f64; 2]>,
+}
+
+impl Recorder for Frames {
+    fn record(&mut self, out: &StepRecord, stages: &Stages) -> Result<(), String> {
+        let k = out.step;
+        let particles = if self.rec.wants_view(k) {
+            stages.filter.particles()
+        } else {
+            Vec::new()
+        };
+        let path = stages.replanned.last().unwrap_or(&self.path);
+        let caption = stages.caption(out);
+        self.rec.record(
+            stages.plant.camera(),
+            &FrameInput {
+                step: k,
+                t: k as f64 * stages.s.dt,
+                frame: out.frame.as_ref(),
+                true_pose: out.truth.pose,
+                measured: out.measurement.map(|m| m.pose),
+                estimate: out.filter.estimate,
+                particles: &particles,
+                path,
+                fault_declared: stages.detection.is_some(),
+                fault_active: out.truth.faulty(),
+                caption: &caption,
+            },
+        )
+    }
+
+    fn finish(self: Box<Self>, written: &mut Written) -> Result<(), String> {
+        written.frames = self.rec.finish()?;
+        Ok(())
+    }
+}
+
+impl Recorder for ViewerLog<'_> {
+    fn record(&mut self, out: &StepRecord, stages: &Stages) -> Result<(), String> {
+        self.step(out, stages)
+    }
+
+    fn finish(self: Box<Self>, written: &mut Written) -> Result<(), String> {
+        written.mcap = Some((*self).finish()?);
+        Ok(())
+    }
+}
+
+/// The terminal's progress bar (only when stderr is one).
+struct Progress(indicatif::ProgressBar);
+
+impl Recorder for Progress {
+    fn record(&mut self, _: &StepRecord, _: &Stages) -> Result<(), String> {
+        self.0.inc(1);
+        Ok(())
+    }
+
+    fn finish(self: Box<Self>, _: &mut Written) -> Result<(), String> {
+        self.0.finish_and_clear();
+        Ok(())
+    }
+}
+
 /// One run, stepped.
 pub struct Session<'a> {
     s: &'a Scenario,
     stages: Stages<'a>,
     plan: Plan,
     faults: Vec<ResolvedFault>,
-    frames: Option<FrameRecorder>,
-    log: Option<ViewerLog<'a>>,
-    progress: Option<indicatif::ProgressBar>,
+    recorders: Vec<Box<dyn Recorder + 'a>>,
     n_steps: usize,
     tail: usize,
     rows: Vec<TraceRow>,
@@ -91,26 +172,35 @@ impl<'a> Session<'a> {
         detector: Option<Box<dyn FaultDetector + 'a>>,
     ) -> Result<Self, String> {
         let faults = sim::resolve_faults(s);
-        let planner = plan::Planner::new(s, world).map_err(|e| format!("planning failed: {e}"))?;
+        let planner = match &opts.prep {
+            Some(prep) => plan::Planner::with_prep(s, world, prep.clone()),
+            None => plan::Planner::new(s, world),
+        }
+        .map_err(|e| format!("planning failed: {e}"))?;
         let plan = planner.plan();
         let stages = Stages::new(s, world, &faults, planner, detector)?;
-        let frames = match &opts.frames {
-            Some((kind, dir)) => FrameRecorder::new(*kind, dir, s.output.every, &s.name)?,
-            None => None,
-        };
-        let log = match &opts.mcap {
-            Some(path) => Some(ViewerLog::create(path, s, world, &plan, &stages)?),
-            None => None,
-        };
         let n_steps = (s.duration / s.dt).round() as usize;
+        let mut recorders: Vec<Box<dyn Recorder + 'a>> = Vec::new();
+        if let Some((kind, dir)) = &opts.frames
+            && let Some(rec) = FrameRecorder::new(*kind, dir, s.output.every, &s.name)?
+        {
+            recorders.push(Box::new(Frames {
+                rec,
+                path: plan.path.clone(),
+            }));
+        }
+        if let Some(path) = &opts.mcap {
+            recorders.push(Box::new(ViewerLog::create(path, s, world, &plan, &stages)?));
+        }
+        if let Some(bar) = super::progress_bar(opts.progress, n_steps as u64, "steps") {
+            recorders.push(Box::new(Progress(bar)));
+        }
         Ok(Session {
             s,
             stages,
             plan,
             faults,
-            frames,
-            log,
-            progress: super::progress_bar(opts.progress, n_steps as u64, "steps"),
+            recorders,
             n_steps,
             tail: (HALT_TAIL_S / s.dt).round() as usize,
             rows: Vec::with_capacity(n_steps),
@@ -159,51 +249,22 @@ impl<'a> Session<'a> {
         Ok(out)
     }
 
-    /// The recorder: frames, Foxglove log, trace row and the truth the metrics need.
+    /// The trace row and the truth the metrics need, then every other recorder.
     fn record(&mut self, out: &StepRecord) -> Result<(), String> {
-        let (s, stages, k) = (self.s, &self.stages, out.step);
         self.contacts = out.truth.contacts;
         self.dropped += usize::from(out.frame.is_none());
-        if let Some(rec) = self.frames.as_mut() {
-            let particles = if rec.wants_view(k) {
-                stages.filter.particles()
-            } else {
-                Vec::new()
-            };
-            let path = stages.replanned.last().unwrap_or(&self.plan.path);
-            let caption = stages.caption(out);
-            rec.record(
-                stages.plant.camera(),
-                &FrameInput {
-                    step: k,
-                    t: k as f64 * s.dt,
-                    frame: out.frame.as_ref(),
-                    true_pose: out.truth.pose,
-                    measured: out.measurement.map(|m| m.pose),
-                    estimate: out.filter.estimate,
-                    particles: &particles,
-                    path,
-                    fault_declared: stages.detection.is_some(),
-                    fault_active: out.truth.faulty(),
-                    caption: &caption,
-                },
-            )?;
-        }
-        if let Some(log) = self.log.as_mut() {
-            log.step(out, stages)?;
-        }
-        self.rows.push(trace_row(s.dt, out));
+        self.rows.push(trace_row(self.s.dt, out));
         self.truth.push(TruthStep {
             pose: out.truth.pose,
             encoders: out.sensed.encoders,
             faulty: out.truth.faulty(),
-            alarm: stages.detection.is_some(),
+            alarm: self.stages.detection.is_some(),
             effort_deficit: (0..2)
                 .map(|i| (out.sensed.effort[i] - out.truth.effort_delivered[i]).abs())
                 .fold(0.0, f64::max),
         });
-        if let Some(p) = &self.progress {
-            p.inc(1);
+        for r in &mut self.recorders {
+            r.record(out, &self.stages)?;
         }
         Ok(())
     }
@@ -215,27 +276,21 @@ impl<'a> Session<'a> {
             mut stages,
             plan,
             faults,
-            frames,
-            log,
-            progress,
+            recorders,
             rows,
             truth,
             dropped,
             contacts,
             ..
         } = self;
-        if let Some(p) = progress {
-            p.finish_and_clear();
+        let mut written = Written::default();
+        for r in recorders {
+            r.finish(&mut written)?;
         }
         stages.detector.finish(rows.len())?;
-        let frames_written = match frames {
-            Some(rec) => rec.finish()?,
-            None => 0,
-        };
-        let mcap = log.map(|l| l.finish()).transpose()?;
         let start = Pose::new(s.task.start[0], s.task.start[1], s.task.start[2]);
         let pixel = stages.plant.camera().model().meters_per_pixel();
-        let grace = (GRACE_S / s.dt).round() as usize;
+        let grace = (timing::GRACE_S / s.dt).round() as usize;
         let timing = timing::compute(&truth, start, stages.robot, s.dt, pixel, grace);
         let summary = Summary {
             scenario: s.name.clone(),
@@ -272,7 +327,7 @@ impl<'a> Session<'a> {
             path_length_m: plan.length,
             filter_recoveries: stages.filter.recoveries(),
             dropped_frames: dropped,
-            frames_written,
+            frames_written: written.frames,
             on_fault: s.detector.policy().as_str().into(),
             replans: stages.supervisor.replans(),
             events: stages.events.clone(),
@@ -286,7 +341,7 @@ impl<'a> Session<'a> {
             faults,
             threshold: stages.detector.threshold(),
             detector: stages.detector.describe(),
-            mcap,
+            mcap: written.mcap,
             stopped_at: stages.stopped_at,
         })
     }

@@ -36,6 +36,10 @@
 use super::trace::TraceRow;
 use crate::model::{DiffDrive, Pose};
 
+/// A detection up to this long after the fault window still counts (later, the fault is
+/// missed). The run's summary and the sweep's records both judge by it.
+pub const GRACE_S: f64 = 2.0;
+
 /// What the harness records of each step for timing (ground truth and encoders).
 #[derive(Debug, Clone, Copy)]
 pub struct TruthStep {

@@ -770,10 +770,13 @@ impl Default for SweepParams {
 #[serde(deny_unknown_fields, default)]
 pub struct ZoneDraw {
     /// How many zones, drawn uniformly from [low, high]. Default [1, 2].
+    #[serde(deserialize_with = "exact::array")]
     pub count: [usize; 2],
     /// Radius range, m. Default [0.5, 1.5].
+    #[serde(deserialize_with = "exact::array")]
     pub radius: [f64; 2],
     /// μ range inside. Default [0.012, 0.03].
+    #[serde(deserialize_with = "exact::array")]
     pub friction: [f64; 2],
     /// Centre the zones on the planned route (else anywhere free on the map). Default true.
     pub on_route: bool,
@@ -809,13 +812,15 @@ mod exact {
         }
     }
 
-    fn fixed<E: de::Error, const N: usize>(v: Vec<f64>) -> Result<[f64; N], E> {
+    fn fixed<E: de::Error, T, const N: usize>(v: Vec<T>) -> Result<[T; N], E> {
         let n = v.len();
         v.try_into().map_err(|_| E::invalid_length(n, &Len(N)))
     }
 
-    pub fn array<'de, D: Deserializer<'de>, const N: usize>(d: D) -> Result<[f64; N], D::Error> {
-        fixed(Vec::<f64>::deserialize(d)?)
+    pub fn array<'de, D: Deserializer<'de>, T: Deserialize<'de>, const N: usize>(
+        d: D,
+    ) -> Result<[T; N], D::Error> {
+        fixed(Vec::<T>::deserialize(d)?)
     }
 
     pub fn opt<'de, D: Deserializer<'de>, const N: usize>(

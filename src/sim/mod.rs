@@ -26,6 +26,17 @@
 //!
 //! Validated against the Lagrangian model Eq. 5–8 (`model::dynamics`) and the kinematic
 //! model Eq. 1 in `tests/sim.rs`.
+//!
+//! A step returns a [`SimStep`]: its [`Sensed`] half is what the robot's own stages
+//! get (time, encoders, motor effort) and its [`Truth`] half goes to the recorder and the
+//! metrics only. A robot-side stage written against `Sensed` cannot reach the truth:
+//!
+//! ```compile_fail
+//! use slipwatch::sim::Sensed;
+//! fn cheat(x: &Sensed) -> f64 {
+//!     x.pose.x // no such field: the true pose is in `Truth`
+//! }
+//! ```
 
 pub mod encoder;
 pub mod faults;

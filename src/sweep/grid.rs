@@ -7,6 +7,7 @@
 //! works and a bad value is refused with the schema's or the validator's message,
 //! naming the grid key and the point.
 
+use crate::scenario::validate::{CELL_BYTES, MAX_MEMORY, bytes};
 use crate::scenario::{ConfigError, LoadedScenario, validate};
 use crate::world::World;
 
@@ -67,6 +68,20 @@ pub fn points(ls: &LoadedScenario, world: &World) -> Result<Vec<GridPoint>, Vec<
         ));
     }
     let n = n.unwrap_or(0);
+    // Every point keeps its own world: a big map times many points must fit.
+    let cells = (world.grid.width * world.grid.height) as f64;
+    let held = n as f64 * cells * CELL_BYTES;
+    if errors.is_empty() && held > MAX_MEMORY {
+        errors.push(bad(
+            grid.keys().next().map_or("", String::as_str),
+            format!(
+                "the grid's {n} points would hold {n} copies of the {} map (about {}), over the limit of {}: use fewer points, or sweeps over parts of the grid",
+                bytes(cells * CELL_BYTES),
+                bytes(held),
+                bytes(MAX_MEMORY)
+            ),
+        ));
+    }
     if !errors.is_empty() {
         return Err(errors);
     }

@@ -25,6 +25,7 @@
 
 use super::grid::{self, GridPoint};
 use super::stats::{self, RunRecord, SweepMeta};
+use crate::plan::MapPrep;
 use crate::rng;
 use crate::run::{LoopOptions, io, simulate};
 use crate::scenario::validate::{Budget, MAX_MEMORY, bytes};
@@ -36,6 +37,7 @@ use rand::RngExt;
 use std::collections::BTreeMap;
 use std::io::Write;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 /// Files a sweep (or merge) writes into its folder: what it claims there.
@@ -157,6 +159,9 @@ pub fn draw_fault(s: &Scenario, seed: u64) -> Option<FaultSpec> {
     Some(f)
 }
 
+/// A grid point's map preprocessing, made once by whichever of its runs comes first.
+type Prep = std::sync::OnceLock<Option<Arc<MapPrep>>>;
+
 /// The scenario of run `index`.
 pub fn run_scenario(base: &Scenario, index: u64) -> Scenario {
     let mut s = base.clone();
@@ -167,11 +172,19 @@ pub fn run_scenario(base: &Scenario, index: u64) -> Scenario {
 
 /// Simulate run `index` and reduce it to a record.
 pub fn one_run(base: &Scenario, world: &World, index: u64) -> RunRecord {
-    record_run(base, world, index, index)
+    record_run(base, world, None, index, index)
 }
 
-/// Run `r` of a point's scenario `base`, recorded as sweep run `index`.
-fn record_run(base: &Scenario, world: &World, index: u64, r: u64) -> RunRecord {
+/// Run `r` of a point's scenario `base`, recorded as sweep run `index`; `prep` is the
+/// point's map preprocessing, shared by its runs (it depends on the map and the
+/// footprint only, never on a run's draws).
+fn record_run(
+    base: &Scenario,
+    world: &World,
+    prep: Option<&Arc<MapPrep>>,
+    index: u64,
+    r: u64,
+) -> RunRecord {
     let s = run_scenario(base, r);
     let fault = s.faults.first();
     let mut rec = RunRecord::new(index, s.seed, fault);
@@ -180,9 +193,12 @@ fn record_run(base: &Scenario, world: &World, index: u64, r: u64) -> RunRecord {
         None => world,
         Some(d) => {
             // Zones on the route the robot will plan, unknown to its planner.
-            let path = crate::plan::plan(&s, world)
-                .map(|p| p.path)
-                .unwrap_or_default();
+            let path = match prep {
+                Some(prep) => crate::plan::plan_with(&s, world, prep),
+                None => crate::plan::plan(&s, world),
+            }
+            .map(|p| p.path)
+            .unwrap_or_default();
             let zones = match super::zones::draw(&s, world, d, &path, s.seed) {
                 Ok(z) => z,
                 Err(e) => {
@@ -195,17 +211,25 @@ fn record_run(base: &Scenario, world: &World, index: u64, r: u64) -> RunRecord {
             &drawn
         }
     };
-    match simulate(&s, world, &LoopOptions::default()) {
+    let opts = LoopOptions {
+        prep: prep.cloned(),
+        ..LoopOptions::default()
+    };
+    match simulate(&s, world, &opts) {
         Ok(data) => rec.fill(&data, s.dt),
         Err(e) => rec.error = Some(e),
     }
     rec
 }
 
-/// Sweep run `index` over grid `points` with `per` runs per point.
-fn grid_run(points: &[GridPoint], per: u64, index: u64) -> RunRecord {
-    let p = &points[(index / per) as usize];
-    let mut rec = record_run(&p.scenario.scenario, &p.world, index, index % per);
+/// Sweep run `index` over grid `points` with `per` runs per point; `preps` holds each
+/// point's map preprocessing, made by its first run.
+fn grid_run(points: &[GridPoint], preps: &[Prep], per: u64, index: u64) -> RunRecord {
+    let i = (index / per) as usize;
+    let p = &points[i];
+    let s = &p.scenario.scenario;
+    let prep = preps[i].get_or_init(|| crate::plan::prep_for(s, &p.world));
+    let mut rec = record_run(s, &p.world, prep.as_ref(), index, index % per);
     rec.grid = p.labels();
     rec
 }
@@ -553,6 +577,7 @@ pub fn sweep(
         .num_threads(jobs)
         .build()
         .map_err(|e| e.to_string())?;
+    let preps: Vec<Prep> = points.iter().map(|_| Prep::new()).collect();
     let next = AtomicUsize::new(0);
     let stop = AtomicBool::new(false);
     let mut written = 0usize;
@@ -560,12 +585,13 @@ pub fn sweep(
     std::thread::scope(|sc| {
         let (tx, rx) = std::sync::mpsc::channel::<(usize, RunRecord)>();
         for _ in 0..jobs.min(todo.len()) {
-            let (tx, next, stop, pool, points) = (tx.clone(), &next, &stop, &pool, &points);
+            let (tx, next, stop, pool, points, preps) =
+                (tx.clone(), &next, &stop, &pool, &points, &preps);
             sc.spawn(move || {
                 while !stop.load(Ordering::SeqCst) && !io::interrupted() {
                     let k = next.fetch_add(1, Ordering::SeqCst);
                     let Some(&g) = todo.get(k) else { break };
-                    let rec = pool.install(|| grid_run(points, per, g));
+                    let rec = pool.install(|| grid_run(points, preps, per, g));
                     if tx.send((k, rec)).is_err() {
                         break;
                     }

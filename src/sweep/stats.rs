@@ -14,9 +14,6 @@ use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::Path;
 
-/// A detection this long after the fault window still counts (later, the fault is missed), s.
-const GRACE_S: f64 = 2.0;
-
 /// One run of a sweep, reduced to what the statistics need.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RunRecord {
@@ -210,7 +207,7 @@ impl RunRecord {
             .map(|r| r.score)
             .fold(0.0, f64::max);
         self.max_score_fault = s.fault_onset_step.map(|k| {
-            let end = s.fault_end_step.unwrap_or(k) + (GRACE_S / dt).round() as usize;
+            let end = s.fault_end_step.unwrap_or(k) + (timing::GRACE_S / dt).round() as usize;
             d.rows
                 .iter()
                 .filter(|r| r.step >= k && r.step <= end)

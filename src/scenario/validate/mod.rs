@@ -20,7 +20,7 @@ mod map_file;
 mod polygon;
 mod report;
 
-pub use budget::{Budget, MAX_MEMORY, bytes, num};
+pub use budget::{Budget, CELL_BYTES, MAX_MEMORY, bytes, num};
 pub use report::{FaultSummary, MapSummary, PointSummary, Report, ZoneSummary};
 
 use crate::scenario::{
@@ -80,11 +80,14 @@ pub fn check_command(paths: &[PathBuf]) -> u8 {
             )]),
             map_file::Kind::Toml if is_zone_file(path) => check_zone_file(path),
             map_file::Kind::Toml => load(path).and_then(|ls| {
-                validate(&ls).map(|(world, mut report)| {
-                    report.warnings.extend(route_warning(&ls, &world));
-                    print_warnings(&report.warnings);
-                    report.to_string()
-                })
+                let (world, mut report) = validate(&ls)?;
+                // Every grid point is a scenario of its own: validate each, as `sweep` will.
+                if !ls.scenario.sweep.grid.is_empty() {
+                    crate::sweep::grid::points(&ls, &world)?;
+                }
+                report.warnings.extend(route_warning(&ls, &world));
+                print_warnings(&report.warnings);
+                Ok(report.to_string())
             }),
         };
         match result {
