@@ -225,6 +225,14 @@ const BAD: &[(&str, &[&str])] = &[
         &["map_inline_no_resolution.toml", "key `map.resolution`"],
     ),
     (
+        "far_origin.yaml",
+        &[
+            "far_origin.yaml:4:",
+            "key `origin`",
+            "farther than 10000000 m",
+        ],
+    ),
+    (
         "yaml_negative_resolution.toml",
         &["neg_res.yaml:3:", "key `resolution`"],
     ),

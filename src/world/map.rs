@@ -35,6 +35,10 @@ pub const MAX_IMAGE_ALLOC: u64 = 512 << 20;
 /// Largest image file accepted on disk, bytes.
 pub const MAX_IMAGE_FILE: u64 = 256 << 20;
 
+/// Largest map origin coordinate, m: beyond it poses in the step loop lose the
+/// millimetres the detector works with (seen as false alarms at 10⁸ m; fine at 10⁷,
+/// which still holds UTM coordinates).
+pub const MAX_ORIGIN: f64 = 1e7;
 /// Largest origin yaw treated as 0 (with a warning), rad. Tools that save maps leave
 /// float noise of 1e-6…1e-8 rad; a deliberate rotation is a degree (0.017 rad) or more.
 /// At 1e-3 rad the far corner of a 50 m map moves 5 cm, one cell of a 0.05 m map.
@@ -343,6 +347,18 @@ fn check_params(p: &mut MapParams, file: &Path) -> Result<Option<ConfigError>, C
     }
     if p.origin.iter().any(|v| !v.is_finite()) {
         return bad("origin", "must be finite numbers".into());
+    }
+    if p.origin[..2].iter().any(|v| v.abs() > MAX_ORIGIN) {
+        return bad(
+            "origin",
+            format!(
+                "[{}, {}] is farther than {} m from 0: the simulation loses precision there; \
+                 shift the map's origin (its coordinates are local to the map)",
+                num(p.origin[0]),
+                num(p.origin[1]),
+                num(MAX_ORIGIN)
+            ),
+        );
     }
     let yaw = p.origin[2];
     if yaw.abs() >= MAX_IGNORED_YAW {
