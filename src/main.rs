@@ -47,6 +47,8 @@ enum SchemaFile {
 enum Log {
     /// `run.mcap` for Foxglove.
     Mcap,
+    /// `run.mcap` in ROS 2's form (profile `ros2`, CDR): for `ros2 bag play` and rviz2.
+    Ros2,
 }
 
 #[derive(Subcommand)]
@@ -63,7 +65,8 @@ enum Command {
         /// Which frames to write (default: the scenario's output.frames).
         #[arg(long, value_enum)]
         frames: Option<Frames>,
-        /// Also write a viewer log: `mcap` = run.mcap for Foxglove (as `[output] mcap = true`).
+        /// Also write a viewer log: `mcap` = run.mcap for Foxglove (as `[output] mcap = true`),
+        /// `ros2` = run.mcap in ROS 2's form (as `mcap_profile = "ros2"` too).
         #[arg(long, value_enum)]
         log: Vec<Log>,
     },
@@ -194,7 +197,8 @@ fn main() -> ExitCode {
                 out,
                 seed,
                 frames: frames.map(Into::into),
-                mcap: log.contains(&Log::Mcap),
+                mcap: !log.is_empty(),
+                ros2: log.contains(&Log::Ros2),
             },
         ),
         Command::Schema { file } => {

@@ -569,3 +569,67 @@ fn default_run_log_is_small_and_png_stays_on_request() {
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("key `output.mcap_jpeg_quality`"));
 }
+
+/// `slipwatch_msgs/msg/Detector` as CDR carries it (header first).
+#[derive(serde::Deserialize)]
+struct Ros2Detector {
+    _stamp_sec: i32,
+    _stamp_nanosec: u32,
+    _frame_id: String,
+    step: u64,
+    score: f64,
+    _threshold: f64,
+    _nis: f64,
+    _n_eff: f64,
+    alarm: bool,
+}
+
+#[test]
+fn ros2_form_has_the_ros2_profile_cdr_standard_types_and_the_trace_in_it() {
+    let (mut s, w) = fault_scenario();
+    s.output.mcap_profile = slipwatch::scenario::McapProfile::Ros2;
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("run.mcap");
+    let data = run_logged(&s, &w, &path);
+    let bytes = std::fs::read(&path).unwrap();
+    let mut types = BTreeMap::new();
+    let mut detector = Vec::new();
+    for m in mcap::MessageStream::new(&bytes).unwrap() {
+        let m = m.unwrap();
+        let schema = m
+            .channel
+            .schema
+            .as_ref()
+            .expect("every channel has a schema");
+        assert_eq!(
+            (
+                schema.encoding.as_str(),
+                m.channel.message_encoding.as_str()
+            ),
+            ("ros2msg", "cdr")
+        );
+        types.insert(m.channel.topic.clone(), schema.name.clone());
+        if m.channel.topic == "/detector" {
+            let d: Ros2Detector = cdr::deserialize(&m.data).expect("a Detector decodes");
+            detector.push(d);
+        }
+    }
+    assert_eq!(types["/robot/true_pose"], "geometry_msgs/msg/PoseStamped");
+    assert_eq!(types["/map"], "nav_msgs/msg/OccupancyGrid");
+    assert_eq!(types["/tf"], "tf2_msgs/msg/TFMessage");
+    assert_eq!(
+        types["/camera/image/compressed"],
+        "sensor_msgs/msg/CompressedImage"
+    );
+    assert_eq!(types["/events"], "rcl_interfaces/msg/Log");
+    assert_eq!(detector.len(), data.rows.len());
+    for (d, r) in detector.iter().zip(&data.rows) {
+        assert_eq!(
+            (d.step as usize, d.score, d.alarm),
+            (r.step, r.score, r.fault_detected)
+        );
+    }
+    // The header says which profile: rosbag2 reads MCAP only as `ros2`.
+    let profile_at = bytes.windows(4).position(|w| w == b"ros2");
+    assert!(profile_at.is_some_and(|i| i < 64), "profile in the header");
+}

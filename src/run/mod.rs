@@ -82,6 +82,8 @@ pub struct RunOverrides {
     pub frames: Option<FramesKind>,
     /// `--log mcap`: also write `run.mcap`.
     pub mcap: bool,
+    /// `--log ros2`: `run.mcap` in ROS 2's form.
+    pub ros2: bool,
 }
 
 /// Load `scenario` (or the embedded default), printing errors; `None` on failure.
@@ -131,6 +133,9 @@ pub fn run_command(scenario: Option<&Path>, o: &RunOverrides) -> u8 {
         ls.scenario.output.frames = f;
     }
     ls.scenario.output.mcap |= o.mcap;
+    if o.ros2 {
+        ls.scenario.output.mcap_profile = crate::scenario::McapProfile::Ros2;
+    }
     let world = match validate::validate(&ls) {
         Ok((world, report)) => {
             validate::print_warnings(&report.warnings);

@@ -11,7 +11,7 @@ use std::path::Path;
 
 /// The Foxglove log of a run, written step by step.
 pub(super) struct ViewerLog<'w> {
-    log: viewer::McapLog,
+    log: viewer::AnyLog,
     world: &'w World,
     events_logged: usize,
     paths_logged: usize,
@@ -40,7 +40,12 @@ impl<'w> ViewerLog<'w> {
             },
         };
         Ok(ViewerLog {
-            log: viewer::McapLog::create(path, &scene).map_err(|e| e.to_string())?,
+            log: viewer::AnyLog::create(
+                path,
+                &scene,
+                s.output.mcap_profile == crate::scenario::McapProfile::Ros2,
+            )
+            .map_err(|e| e.to_string())?,
             world,
             events_logged: 0,
             paths_logged: 0,

@@ -691,6 +691,19 @@ pub struct OutputParams {
     pub mcap_image: McapImage,
     /// JPEG quality of `run.mcap` frames, 1–100. Default 80.
     pub mcap_jpeg_quality: u8,
+    /// The form of `run.mcap`: foxglove (Foxglove's schemas, JSON) | ros2 (profile `ros2`,
+    /// `ros2msg` schemas, CDR messages of standard ROS 2 types; as `run --log ros2`).
+    /// Default foxglove.
+    pub mcap_profile: McapProfile,
+}
+
+/// `output.mcap_profile`: the form of `run.mcap`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, Default, JsonSchema)]
+#[serde(rename_all = "lowercase")]
+pub enum McapProfile {
+    #[default]
+    Foxglove,
+    Ros2,
 }
 
 /// `output.mcap_image`: the encoding of camera frames in `run.mcap`.
@@ -709,6 +722,7 @@ impl Default for OutputParams {
             mcap: false,
             mcap_image: McapImage::Jpeg,
             mcap_jpeg_quality: 80,
+            mcap_profile: McapProfile::Foxglove,
         }
     }
 }

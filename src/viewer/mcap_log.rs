@@ -83,15 +83,15 @@ pub enum FrameCodec {
 }
 
 impl FrameCodec {
-    /// `foxglove.CompressedImage.format`.
-    fn format(self) -> &'static str {
+    /// `foxglove.CompressedImage.format` (and `sensor_msgs/CompressedImage.format`).
+    pub(crate) fn format(self) -> &'static str {
         match self {
             FrameCodec::Png => "png",
             FrameCodec::Jpeg { .. } => "jpeg",
         }
     }
 
-    fn encode(self, img: &RgbImage, out: &mut Vec<u8>) -> image::ImageResult<()> {
+    pub(crate) fn encode(self, img: &RgbImage, out: &mut Vec<u8>) -> image::ImageResult<()> {
         match self {
             FrameCodec::Png => encode_png(img, out),
             FrameCodec::Jpeg { quality } => {

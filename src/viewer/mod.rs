@@ -1,4 +1,6 @@
-//! Viewer logs: `run.mcap` for Foxglove (`run --log mcap`, `[output] mcap = true`).
+//! Viewer logs: `run.mcap` for Foxglove (`run --log mcap`, `[output] mcap = true`), or in
+//! ROS 2's form for `ros2 bag`, rviz2 and ROS 2 nodes (`run --log ros2`,
+//! `[output] mcap_profile = "ros2"`: [`ros2`]).
 //!
 //! A run is written as an MCAP file with Foxglove's message schemas, JSON-encoded
 //! (schema encoding `jsonschema`, message encoding `json`: what Foxglove and the
@@ -27,12 +29,74 @@
 
 pub mod mcap_log;
 pub mod msg;
+pub mod ros2;
 pub mod scene;
 pub mod schemas;
+
+pub use ros2::Ros2Log;
 
 pub use mcap_log::{
     Event, FrameCodec, Level, LogError, LogStats, McapLog, Scene, StepView, TOPICS,
 };
+
+/// A run's viewer log in either form: Foxglove's schemas (JSON) or ROS 2's (CDR).
+pub enum AnyLog {
+    Foxglove(Box<McapLog>),
+    Ros2(Box<Ros2Log>),
+}
+
+impl AnyLog {
+    /// Open the log at `path` in the form `ros2` says.
+    pub fn create(path: &std::path::Path, scene: &Scene, ros2: bool) -> Result<AnyLog, LogError> {
+        Ok(if ros2 {
+            AnyLog::Ros2(Box::new(Ros2Log::create(path, scene)?))
+        } else {
+            AnyLog::Foxglove(Box::new(McapLog::create(path, scene)?))
+        })
+    }
+
+    pub fn logs_frame(&self, step: usize) -> bool {
+        match self {
+            AnyLog::Foxglove(l) => l.logs_frame(step),
+            AnyLog::Ros2(l) => l.logs_frame(step),
+        }
+    }
+
+    pub fn step(&mut self, v: &StepView) -> Result<(), LogError> {
+        match self {
+            AnyLog::Foxglove(l) => l.step(v),
+            AnyLog::Ros2(l) => l.step(v),
+        }
+    }
+
+    pub fn event(&mut self, e: &Event) -> Result<(), LogError> {
+        match self {
+            AnyLog::Foxglove(l) => l.event(e),
+            AnyLog::Ros2(l) => l.event(e),
+        }
+    }
+
+    pub fn path(&mut self, t: f64, path: &[[f64; 2]]) -> Result<(), LogError> {
+        match self {
+            AnyLog::Foxglove(l) => l.path(t, path),
+            AnyLog::Ros2(l) => l.path(t, path),
+        }
+    }
+
+    pub fn zones(&mut self, t: f64, world: &crate::world::World) -> Result<(), LogError> {
+        match self {
+            AnyLog::Foxglove(l) => l.zones(t, world),
+            AnyLog::Ros2(l) => l.zones(t, world),
+        }
+    }
+
+    pub fn finish(self) -> Result<LogStats, LogError> {
+        match self {
+            AnyLog::Foxglove(l) => l.finish(),
+            AnyLog::Ros2(l) => l.finish(),
+        }
+    }
+}
 
 /// The file name of the log in a run's output folder.
 pub const FILE_NAME: &str = "run.mcap";
