@@ -301,6 +301,18 @@ const SCORED: [&str; 7] = [
 /// as the built-in `cusum`, run by run.
 #[test]
 fn the_external_cusum_example_scores_exactly_like_the_builtin_cusum() {
+    cusum_equivalence(20);
+}
+
+/// The same over 200 draws (docs/PLUGINS.md reports it):
+/// `cargo test --release --test external_detector -- --ignored`.
+#[test]
+#[ignore]
+fn the_external_cusum_example_scores_exactly_like_the_builtin_cusum_over_200_draws() {
+    cusum_equivalence(200);
+}
+
+fn cusum_equivalence(runs: usize) {
     if !python() {
         return;
     }
@@ -317,7 +329,7 @@ fn the_external_cusum_example_scores_exactly_like_the_builtin_cusum() {
             "sweep",
             path.to_str().unwrap(),
             "--runs",
-            "20",
+            &runs.to_string(),
             "-o",
             out.to_str().unwrap(),
         ]);
@@ -329,7 +341,8 @@ fn the_external_cusum_example_scores_exactly_like_the_builtin_cusum() {
         "external",
         &format!("kind = \"external\"\ncommand = [\"python3\", {cusum:?}]"),
     );
-    assert_eq!(builtin.len(), 20);
+    assert_eq!(builtin.len(), runs);
+    assert_eq!(external.len(), runs);
     for (b, e) in builtin.iter().zip(&external) {
         assert_eq!(e["status"], "ok", "{e:?}");
         for c in SCORED {
@@ -350,6 +363,17 @@ fn the_external_cusum_example_scores_exactly_like_the_builtin_cusum() {
     assert!(
         builtin.iter().any(|r| r["replans"] != "0"),
         "no replan in {builtin:?}"
+    );
+    let count = |f: &dyn Fn(&std::collections::BTreeMap<String, String>) -> bool| {
+        builtin.iter().filter(|r| f(r)).count()
+    };
+    println!(
+        "{runs} draws bit-identical: {} slips, {} weak motors, {} encoder faults detected; {} runs replanned; {} false alarms",
+        detected("slip"),
+        detected("actuator"),
+        detected("encoder"),
+        count(&|r| r["replans"] != "0"),
+        count(&|r| r["false_alarm"] == "true"),
     );
 }
 

@@ -2,7 +2,7 @@
 //!
 //! Everything here may read ground truth — the renderer draws the robot where it
 //! really is — and nothing on the robot's side may. A step hands the robot its
-//! [`Sensed`] readings and the rendered frame; the [`Truth`] beside them goes to the
+//! [`Sensed`](crate::sim::Sensed) readings and the rendered frame; the [`Truth`](crate::sim::Truth) beside them goes to the
 //! recorder and the metrics only.
 
 use crate::camera::Camera;

@@ -25,7 +25,8 @@ use std::path::PathBuf;
 pub struct ZoneOrigin {
     pub file: PathBuf,
     pub key: String,
-    pub text: String,
+    /// The file's text, shared by all its zones (for error locations).
+    pub text: std::sync::Arc<str>,
 }
 
 /// Static world of a scenario.
@@ -34,10 +35,6 @@ pub struct World {
     pub grid: OccupancyGrid,
     pub unknown: UnknownAs,
     pub friction: FrictionField,
-    /// Parallel to `friction.zones`.
-    pub zone_origins: Vec<ZoneOrigin>,
-    /// Parallel to `friction.zones`: the specs as written.
-    pub zone_specs: Vec<ZoneSpec>,
     /// Zones the planner must keep out of (`planner.avoid`); not part of the floor.
     pub avoid: Vec<Zone>,
 }
@@ -57,11 +54,12 @@ impl World {
     pub fn with_grid(ls: &LoadedScenario, grid: OccupancyGrid) -> Result<World, ConfigError> {
         let s = &ls.scenario;
         let mut specs: Vec<(ZoneSpec, ZoneOrigin, Source)> = Vec::new();
+        let scenario_text: std::sync::Arc<str> = ls.text.as_str().into();
         for (k, z) in s.floor.zone.iter().enumerate() {
             let origin = ZoneOrigin {
                 file: ls.file.clone(),
                 key: format!("floor.zone[{k}]"),
-                text: ls.text.clone(),
+                text: scenario_text.clone(),
             };
             specs.push((z.clone(), origin, ls.source.clone()));
         }
@@ -69,13 +67,8 @@ impl World {
             specs.extend(read_zone_file(ls, rel, &format!("floor.zones[{k}]"))?);
         }
         let mut zones = Vec::with_capacity(specs.len());
-        let mut zone_origins = Vec::new();
-        let mut zone_specs = Vec::new();
         for (spec, origin, src) in specs {
-            let zone = build_zone(&spec, &origin, &src).map_err(|e| e.located(&origin.text))?;
-            zones.push(zone);
-            zone_origins.push(origin);
-            zone_specs.push(spec);
+            zones.push(build_zone(&spec, &origin, &src).map_err(|e| e.located(&origin.text))?);
         }
         let friction = FrictionField::new(s.floor.friction, zones, grid.bounds());
         let mut avoid = Vec::new();
@@ -97,8 +90,6 @@ impl World {
             grid,
             unknown: s.map.unknown,
             friction,
-            zone_origins,
-            zone_specs,
             avoid,
         })
     }
@@ -142,6 +133,7 @@ fn read_zone_file(
         e
     })?;
     let zf: ZoneFile = parse_toml(&shown, &text)?;
+    let text: std::sync::Arc<str> = text.into();
     let src = ls.source.join(rel);
     Ok(zf
         .zone
@@ -171,6 +163,7 @@ pub fn load_zone_file(
     let rel = std::path::Path::new(path.file_name().unwrap_or_default());
     let text = src.read_text(rel)?;
     let zf: ZoneFile = parse_toml(path, &text)?;
+    let text: std::sync::Arc<str> = text.into();
     zf.zone
         .into_iter()
         .enumerate()

@@ -258,7 +258,9 @@ struct ZoneEntry {
     spec: ZoneSpec,
     file: PathBuf,
     key: String,
-    text: String,
+    /// The file's text, shared by all its zones (a copy per zone was gigabytes for a
+    /// file of thousands of small zones).
+    text: std::sync::Arc<str>,
     src: Source,
     /// World bounding box, once its geometry checked out.
     bbox: Option<[f64; 4]>,
@@ -726,12 +728,13 @@ impl Checker<'_> {
     fn collect_zones(&mut self) -> Vec<ZoneEntry> {
         let ls = self.ls;
         let mut out = Vec::new();
+        let scenario_text: std::sync::Arc<str> = ls.text.as_str().into();
         for (k, z) in ls.scenario.floor.zone.iter().enumerate() {
             out.push(ZoneEntry {
                 spec: z.clone(),
                 file: ls.file.clone(),
                 key: format!("floor.zone[{k}]"),
-                text: ls.text.clone(),
+                text: scenario_text.clone(),
                 src: ls.source.clone(),
                 bbox: None,
                 slack: 0.0,
@@ -760,6 +763,7 @@ impl Checker<'_> {
                 }
             };
             let src = ls.source.join(rel);
+            let text: std::sync::Arc<str> = text.into();
             for (i, z) in zf.zone.into_iter().enumerate() {
                 out.push(ZoneEntry {
                     spec: z,
