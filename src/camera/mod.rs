@@ -16,6 +16,8 @@
 //!   covariance: colour segmentation, connected components, intensity-weighted
 //!   sub-pixel centroids of the two markers. It never sees the true pose: its
 //!   inputs are a frame, the [`CameraModel`] and an optional predicted pose.
+//! * [`clock`] — the camera in time: its own frame rate, losses in bursts, latency and
+//!   jitter; each frame reaches the robot tagged with the step it was taken.
 //! * [`frames`] — a [`FrameWriter`] that encodes PNGs on worker threads and
 //!   writes them atomically.
 //! * [`view`] — an annotator for people (true/measured/estimated pose, path,
@@ -32,11 +34,13 @@
 //! at the marker spacing and sit on a body-coloured disc. Tested: no pose is
 //! ever produced from robot-free frames up to `noise = 0.2`.
 
+pub mod clock;
 pub mod frames;
 pub mod perceive;
 pub mod render;
 pub mod view;
 
+pub use clock::{CameraClock, TimedFrame};
 pub use frames::FrameWriter;
 pub use perceive::{Measurement, perceive};
 pub use render::Camera;

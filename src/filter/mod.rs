@@ -161,3 +161,28 @@ pub struct FilterStep {
     /// no-lateral-slip constraint (Eq. 2).
     pub lateral_innovation: Option<f64>,
 }
+
+impl FilterStep {
+    /// The record of a filter that has not stepped yet (at `estimate`, `cov`, `n`
+    /// particles): what the robot knows while its stages wait out the camera's lag.
+    pub fn before_first(estimate: Pose, cov: Mat3, n: usize) -> FilterStep {
+        FilterStep {
+            step: 0,
+            estimate,
+            cov,
+            n_eff: n as f64,
+            resampled: false,
+            recovered: false,
+            relocked: false,
+            predicted: estimate,
+            predicted_cov: cov,
+            innovation: None,
+            innovation_cov: None,
+            nis: None,
+            log_likelihood: None,
+            u: [0.0; 2],
+            wheel_innovation: None,
+            lateral_innovation: None,
+        }
+    }
+}

@@ -8,6 +8,7 @@
 //! `INCOMPLETE` and removes the marker when every output is whole.
 
 pub use crate::io;
+mod lag;
 pub mod learn;
 mod outputs;
 pub mod plant;

@@ -76,7 +76,6 @@ pub struct Session<'a> {
     tail: usize,
     rows: Vec<TraceRow>,
     truth: Vec<TruthStep>,
-    dropped: usize,
     contacts: u64,
     over: bool,
 }
@@ -115,7 +114,6 @@ impl<'a> Session<'a> {
             tail: (HALT_TAIL_S / s.dt).round() as usize,
             rows: Vec::with_capacity(n_steps),
             truth: Vec::with_capacity(n_steps),
-            dropped: 0,
             contacts: 0,
             over: n_steps == 0,
         })
@@ -163,7 +161,6 @@ impl<'a> Session<'a> {
     fn record(&mut self, out: &StepRecord) -> Result<(), String> {
         let (s, stages, k) = (self.s, &self.stages, out.step);
         self.contacts = out.truth.contacts;
-        self.dropped += usize::from(out.frame.is_none());
         if let Some(rec) = self.frames.as_mut() {
             let particles = if rec.wants_view(k) {
                 stages.filter.particles()
@@ -180,7 +177,7 @@ impl<'a> Session<'a> {
                     frame: out.frame.as_ref(),
                     true_pose: out.truth.pose,
                     measured: out.measurement.map(|m| m.pose),
-                    estimate: out.filter.estimate,
+                    estimate: out.estimate,
                     particles: &particles,
                     path,
                     fault_declared: stages.detection.is_some(),
@@ -220,7 +217,6 @@ impl<'a> Session<'a> {
             progress,
             rows,
             truth,
-            dropped,
             contacts,
             ..
         } = self;
@@ -271,7 +267,7 @@ impl<'a> Session<'a> {
             time_s: rows.last().map_or(0.0, |r| r.t),
             path_length_m: plan.length,
             filter_recoveries: stages.filter.recoveries(),
-            dropped_frames: dropped,
+            dropped_frames: stages.plant.frames_lost(),
             frames_written,
             on_fault: s.detector.policy().as_str().into(),
             replans: stages.supervisor.replans(),
@@ -324,8 +320,8 @@ fn trace_row(dt: f64, out: &StepRecord) -> TraceRow {
         t: k as f64 * dt,
         true_pose: [st.pose.x, st.pose.y, st.pose.theta],
         meas: out.measurement.map(|m| [m.pose.x, m.pose.y, m.pose.theta]),
-        est: [fs.estimate.x, fs.estimate.y, fs.estimate.theta],
-        error: fs.estimate.distance(&st.pose),
+        est: [out.estimate.x, out.estimate.y, out.estimate.theta],
+        error: out.estimate.distance(&st.pose),
         n_eff: fs.n_eff,
         score: out.detector.score,
         fault_active: st.faulty(),
@@ -347,13 +343,15 @@ fn detection_record(
     diagnosis: Diagnosis,
 ) -> Detection {
     let latency = timing.onset_step.map(|o| step as i64 - o as i64);
+    let latency_observable = timing.observable_step.map(|o| step as i64 - o as i64);
     Detection {
         detector: s.detector.kind.as_str().to_string(),
         step,
         time_s: step as f64 * s.dt,
         latency_steps: latency,
         latency_s: latency.map(|l| l as f64 * s.dt),
-        latency_observable_steps: timing.observable_step.map(|o| step as i64 - o as i64),
+        latency_observable_steps: latency_observable,
+        latency_observable_s: latency_observable.map(|l| l as f64 * s.dt),
         diagnosis: Some(diagnosis),
     }
 }

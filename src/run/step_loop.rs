@@ -1,6 +1,9 @@
 //! The stages of one control step (docs/ARCHITECTURE.md): control → physics → encoders →
 //! camera → perception → particle filter → detector → supervisor.
 //!
+//! The robot's stages (perception to detector) run on each step's readings once the
+//! camera's delay has passed ([`FixedLag`]): with the default camera at once.
+//!
 //! Data flows one way: each stage gets the previous stage's outputs and
 //! returns its own; `Stages::step` reads as the list of them. The world side (physics
 //! and the camera's renderer, [`Plant`]) returns a [`SimStep`]: the robot's stages get
@@ -9,6 +12,7 @@
 //! drive on) is the [`Supervisor`]'s state machine; what it asks of the other stages
 //! comes back as one [`Directive`], applied in one place.
 
+use super::lag::{FixedLag, Pending};
 use super::plant::Plant;
 use super::replan::WorldPlanner;
 use super::summary::{Event, EventKind};
@@ -39,12 +43,20 @@ pub struct StepRecord {
     pub sensed: Sensed,
     /// What really happened (recorder and metrics only).
     pub truth: Truth,
-    /// The camera frame; `None` when it was dropped.
+    /// The camera frame the robot's stages used this step (taken at step `processed`);
+    /// `None` when it was lost or the camera took none.
     pub frame: Option<image::RgbImage>,
     /// The pose perception read from the frame, with its covariance.
     pub measurement: Option<Measurement>,
-    /// The particle filter's step.
+    /// The control step whose readings the robot's stages processed this step: this one
+    /// with the default camera, `step − L` behind a camera lag of L steps, `None` while
+    /// the first L steps wait.
+    pub processed: Option<usize>,
+    /// The particle filter's latest step (of step `processed`).
     pub filter: FilterStep,
+    /// The robot's belief about its pose now: the filter's estimate carried through the
+    /// steps still waiting on the camera (the filter's own estimate without a lag).
+    pub estimate: Pose,
     /// The detector's answer, with the loop's latch.
     pub detector: DetectorStep,
 }
@@ -89,6 +101,19 @@ pub(super) struct Stages<'a> {
     /// A fault declared from outside the detector (see [`Stages::declare_fault`]), applied
     /// at the next step.
     declared: Option<Option<Diagnosis>>,
+    /// Steps waiting out the camera's delay.
+    pub(super) lag: FixedLag,
+    /// The filter's latest step and the detector's latest score.
+    last: (FilterStep, f64),
+}
+
+/// What the robot's stages made of one step's readings.
+struct Processed {
+    step: usize,
+    frame: Option<image::RgbImage>,
+    measurement: Option<Measurement>,
+    filter: FilterStep,
+    detector: DetectorStep,
 }
 
 impl<'a> Stages<'a> {
@@ -110,17 +135,17 @@ impl<'a> Stages<'a> {
             }
             None => Box::new(Detector::new(&s.detector)),
         };
+        let filter =
+            ParticleFilter::new(&s.filter, robot, s.dt, start, rng::derive(s.seed, "filter"));
+        let last = (
+            FilterStep::before_first(start, filter.covariance(), filter.len()),
+            0.0,
+        );
         Ok(Stages {
             s,
             robot,
             plant,
-            filter: ParticleFilter::new(
-                &s.filter,
-                robot,
-                s.dt,
-                start,
-                rng::derive(s.seed, "filter"),
-            ),
+            filter,
             filters_made: 1,
             detector,
             alarmed: false,
@@ -144,6 +169,8 @@ impl<'a> Stages<'a> {
             replanned: Vec::new(),
             last_reseed: None,
             declared: None,
+            lag: FixedLag::new(camera::CameraClock::max_delay_steps(&s.camera, s.dt)),
+            last,
         })
     }
 
@@ -160,15 +187,76 @@ impl<'a> Stages<'a> {
         let cmd = command.unwrap_or(planned);
         let world = self.plant.step(cmd);
         let SimStep { sensed, truth } = world.sim;
-        let measurement = self.perceive(world.frame.as_ref());
+        self.lag.push(Pending {
+            step: k,
+            command: cmd,
+            sensed,
+            hint: self.estimate,
+            frame: None,
+        });
+        for f in world.frames {
+            self.lag.attach(f);
+        }
+        let processed = match self.lag.pop_ready(k) {
+            Some(p) => Some(self.robot_step(p)?),
+            None => None,
+        };
+        let (fs, score) = &self.last;
+        let ds = processed.as_ref().map_or(
+            DetectorStep {
+                score: *score,
+                alarm: self.alarmed,
+                first_alarm: false,
+            },
+            |p| p.detector,
+        );
+        let input = self.s.filter.input;
+        let now = |pose| {
+            self.lag
+                .predict(&self.robot, pose, self.s.dt, |p| pick(input, p))
+        };
+        self.estimate = now(fs.estimate);
+        let measured = processed
+            .as_ref()
+            .and_then(|p| p.measurement)
+            .map(|m| now(m.pose));
+        let directive = self.supervise(k, sensed.t, self.estimate, &ds, measured);
+        let fresh = processed.as_ref().map(|p| &p.filter);
+        self.apply(k, sensed.t, fresh, directive)?;
+        let (frame, measurement, step) = match processed {
+            Some(p) => (p.frame, p.measurement, Some(p.step)),
+            None => (None, None, None),
+        };
+        Ok(StepRecord {
+            step: k,
+            command: cmd,
+            sensed,
+            truth,
+            frame,
+            measurement,
+            processed: step,
+            filter: self.last.0.clone(),
+            estimate: self.estimate,
+            detector: ds,
+        })
+    }
+
+    /// The robot's stages on one step's readings (perception → filter → diagnosis →
+    /// detector), in time order behind the camera's lag.
+    fn robot_step(&mut self, p: Pending) -> Result<Processed, String> {
+        let Pending {
+            step: k,
+            command: cmd,
+            sensed,
+            hint,
+            frame,
+        } = p;
+        let measurement = self.perceive(frame.as_ref(), hint);
         let z = measurement.map(|m| Observation {
             pose: m.pose,
             cov: Some(m.cov),
         });
-        let u = match self.s.filter.input {
-            FilterInput::Encoders => sensed.encoders,
-            FilterInput::Commands => cmd,
-        };
+        let u = pick_input(self.s.filter.input, sensed.encoders, cmd);
         let fs = self.filter.step(u, z.as_ref());
         let dg = self.diagnoser.observe(&DiagInput {
             camera: z.as_ref(),
@@ -184,7 +272,7 @@ impl<'a> Stages<'a> {
             measurement: z.as_ref(),
             filter: &fs,
             loop_nis: dg.loop_nis,
-            frame: world.frame.as_ref().filter(|_| wants_frame),
+            frame: frame.as_ref().filter(|_| wants_frame),
         })?;
         if let Some(diagnosis) = self.declared.take() {
             answer.alarm = true;
@@ -209,15 +297,10 @@ impl<'a> Stages<'a> {
             // The model is known to be wrong now: lean on the camera from the next step.
             self.filter.set_fault_declared(true);
         }
-        self.estimate = fs.estimate;
-        let directive = self.supervise(k, sensed.t, &fs, &ds, measurement.map(|m| m.pose));
-        self.apply(k, sensed.t, &fs, directive)?;
-        Ok(StepRecord {
+        self.last = (fs.clone(), ds.score);
+        Ok(Processed {
             step: k,
-            command: cmd,
-            sensed,
-            truth,
-            frame: world.frame,
+            frame,
             measurement,
             filter: fs,
             detector: ds,
@@ -239,8 +322,8 @@ impl<'a> Stages<'a> {
 
     /// Perception: the pose read from the frame's pixels (the robot knows its camera's
     /// calibration, and where it believes it is to start the search).
-    fn perceive(&self, frame: Option<&image::RgbImage>) -> Option<Measurement> {
-        frame.and_then(|f| camera::perceive(f, self.plant.camera().model(), Some(self.estimate)))
+    fn perceive(&self, frame: Option<&image::RgbImage>, hint: Pose) -> Option<Measurement> {
+        frame.and_then(|f| camera::perceive(f, self.plant.camera().model(), Some(hint)))
     }
 
     /// What the robot concludes about a fault, as the supervisor needs it: the
@@ -262,7 +345,7 @@ impl<'a> Stages<'a> {
         &mut self,
         k: usize,
         t: f64,
-        fs: &FilterStep,
+        estimate: Pose,
         ds: &DetectorStep,
         measured: Option<Pose>,
     ) -> Directive {
@@ -281,7 +364,7 @@ impl<'a> Stages<'a> {
             t,
             first_alarm: ds.first_alarm,
             score: ds.score,
-            estimate: fs.estimate,
+            estimate,
             measured,
             verdict: verdict.as_ref(),
         })
@@ -289,9 +372,16 @@ impl<'a> Stages<'a> {
 
     /// Carry out the supervisor's directive on the filter, the detector and the record:
     /// the one place a step's cross-stage effects happen.
-    fn apply(&mut self, k: usize, t: f64, fs: &FilterStep, d: Directive) -> Result<(), String> {
+    fn apply(
+        &mut self,
+        k: usize,
+        t: f64,
+        fresh: Option<&FilterStep>,
+        d: Directive,
+    ) -> Result<(), String> {
+        let reseeded = fresh.is_some_and(|fs| fs.recovered || fs.relocked);
         // One event per stretch of consecutive re-seeds (tracking re-seeds every step).
-        if (fs.recovered || fs.relocked) && self.last_reseed != Some(k - 1) {
+        if reseeded && self.last_reseed != Some(k - 1) {
             let detail = if self.filter.fault_declared() {
                 "particle cloud re-seeded around the camera pose (tracking the camera after the declared fault)"
             } else {
@@ -304,7 +394,7 @@ impl<'a> Stages<'a> {
                 detail: detail.into(),
             });
         }
-        if fs.recovered || fs.relocked {
+        if reseeded {
             self.last_reseed = Some(k);
         }
         self.events.extend(d.events);
@@ -318,6 +408,8 @@ impl<'a> Stages<'a> {
             );
             self.filters_made += 1;
             self.estimate = pose;
+            // The new filter starts now: readings still waiting predate it.
+            self.lag.clear();
         }
         if d.rearm_detector {
             self.detector.rearm(REARM_WARMUP_STEPS)?;
@@ -370,4 +462,16 @@ impl<'a> Stages<'a> {
         }
         lines
     }
+}
+
+/// What drives Eq. 1: the encoders or the commands (`filter.input`).
+fn pick_input(input: FilterInput, encoders: [f64; 2], commands: [f64; 2]) -> [f64; 2] {
+    match input {
+        FilterInput::Encoders => encoders,
+        FilterInput::Commands => commands,
+    }
+}
+
+fn pick(input: FilterInput, p: &Pending) -> [f64; 2] {
+    pick_input(input, p.sensed.encoders, p.command)
 }

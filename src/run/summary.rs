@@ -20,6 +20,9 @@ pub struct Detection {
     pub latency_s: Option<f64>,
     /// `step − observable_step`.
     pub latency_observable_steps: Option<i64>,
+    /// `latency_observable_steps · dt`, s.
+    #[serde(default)]
+    pub latency_observable_s: Option<f64>,
     /// The hypothesis bank's diagnosis (`crate::diagnose`), settled after the alarm.
     #[serde(default)]
     pub diagnosis: Option<crate::diagnose::Diagnosis>,

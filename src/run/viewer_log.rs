@@ -62,7 +62,7 @@ impl<'w> ViewerLog<'w> {
                 t,
                 true_pose: out.truth.pose,
                 measured: out.measurement.map(|m| m.pose),
-                estimate: out.filter.estimate,
+                estimate: out.estimate,
                 particles: &particles,
                 frame: out.frame.as_ref(),
                 score: out.detector.score,

@@ -468,6 +468,19 @@ pub struct CameraParams {
     pub window: Option<[f64; 4]>,
     /// Optional Gaussian blur σ in pixels. Default 0 (none).
     pub blur: f64,
+    /// Frame rate, Hz, independent of `dt` (at most 1/dt: one frame a control step).
+    /// Default: 1/dt, a frame every step.
+    pub rate: Option<f64>,
+    /// Delay from exposure to delivery (transport and detector pipeline), s. Default 0.
+    pub latency: f64,
+    /// Jitter on top of `latency`, s: each frame's delay is drawn uniformly from
+    /// [latency, latency + latency_jitter] (so frames may arrive out of order). Default 0.
+    pub latency_jitter: f64,
+    /// Probability that a burst of lost frames starts at a frame (Gilbert–Elliott
+    /// model, beside the independent `drop_rate`). Default 0.
+    pub burst_rate: f64,
+    /// Mean length of a burst of lost frames, frames (geometric). Default 5.
+    pub burst_length: f64,
 }
 impl Default for CameraParams {
     fn default() -> Self {
@@ -478,6 +491,11 @@ impl Default for CameraParams {
             show_zones: true,
             window: None,
             blur: 0.0,
+            rate: None,
+            latency: 0.0,
+            latency_jitter: 0.0,
+            burst_rate: 0.0,
+            burst_length: 5.0,
         }
     }
 }

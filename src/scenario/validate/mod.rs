@@ -459,6 +459,32 @@ impl Checker<'_> {
             );
         }
         self.non_negative("camera.blur", c.blur, " pixels");
+        if let Some(rate) = c.rate
+            && !(rate.is_finite() && rate > 0.0 && rate * s.dt <= 1.0 + 1e-9)
+        {
+            self.fail(
+                "camera.rate",
+                format!(
+                    "must be in (0, 1/dt] Hz (at most one frame a control step: 1/dt = {} Hz), got {}",
+                    num(1.0 / s.dt),
+                    num(rate)
+                ),
+            );
+        }
+        self.non_negative("camera.latency", c.latency, " s");
+        self.non_negative("camera.latency_jitter", c.latency_jitter, " s");
+        if !(c.burst_rate.is_finite() && (0.0..=1.0).contains(&c.burst_rate)) {
+            self.fail(
+                "camera.burst_rate",
+                format!("must be a probability in [0, 1], got {}", num(c.burst_rate)),
+            );
+        }
+        if !(c.burst_length.is_finite() && c.burst_length >= 1.0) {
+            self.fail(
+                "camera.burst_length",
+                format!("must be ≥ 1 frame, got {}", num(c.burst_length)),
+            );
+        }
         if let Some(w) = c.window
             && !(finite_all(&w) && w[0] < w[2] && w[1] < w[3])
         {
