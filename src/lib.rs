@@ -39,6 +39,7 @@ pub mod filter;
 pub mod io;
 pub mod model;
 pub mod plan;
+pub mod replay;
 pub mod rng;
 pub mod run;
 pub mod scenario;

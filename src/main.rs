@@ -47,6 +47,8 @@ enum SchemaFile {
 enum Log {
     /// `run.mcap` for Foxglove.
     Mcap,
+    /// `sensors.csv`: the robot's sensor streams, a log `slipwatch replay` reads.
+    Sensors,
 }
 
 #[derive(Subcommand)]
@@ -66,6 +68,20 @@ enum Command {
         /// Also write a viewer log: `mcap` = run.mcap for Foxglove (as `[output] mcap = true`).
         #[arg(long, value_enum)]
         log: Vec<Log>,
+    },
+    /// Run the filter, detector and diagnosis on a recorded robot's log (sensors.csv,
+    /// docs/FORMATS.md) with the robot, filter and detector of a scenario file.
+    Replay {
+        log: PathBuf,
+        /// The scenario: robot parameters, dt, camera lag, filter, detector, map.
+        #[arg(long)]
+        scenario: PathBuf,
+        /// Output folder (default out/<name>-replay/).
+        #[arg(short, long)]
+        out: Option<PathBuf>,
+        /// Also write a viewer log: `mcap` = run.mcap for Foxglove.
+        #[arg(long = "log", value_enum)]
+        logs: Vec<Log>,
     },
     /// Validate scenario files and print a summary of each.
     Check {
@@ -195,7 +211,19 @@ fn main() -> ExitCode {
                 seed,
                 frames: frames.map(Into::into),
                 mcap: log.contains(&Log::Mcap),
+                sensors: log.contains(&Log::Sensors),
             },
+        ),
+        Command::Replay {
+            log,
+            scenario,
+            out,
+            logs,
+        } => slipwatch::replay::replay_command(
+            &log,
+            &scenario,
+            out.as_deref(),
+            logs.contains(&Log::Mcap),
         ),
         Command::Schema { file } => {
             use slipwatch::scenario::schema::{SchemaFor, json_schema};

@@ -20,7 +20,8 @@
 //!
 //! With the default camera (no latency) L = 0 and every step goes straight through.
 
-use crate::camera::TimedFrame;
+use super::plant::TimedPose;
+use crate::camera::{Measurement, TimedFrame};
 use crate::model::{DiffDrive, Pose};
 use crate::sim::Sensed;
 use std::collections::VecDeque;
@@ -34,6 +35,8 @@ pub(super) struct Pending {
     pub hint: Pose,
     /// The frame taken at this step, once it has arrived.
     pub frame: Option<image::RgbImage>,
+    /// The camera pose taken at this step, once it has arrived already measured (a log's).
+    pub measured: Option<Measurement>,
 }
 
 /// Steps waiting out the camera's delay.
@@ -60,6 +63,13 @@ impl FixedLag {
             Some(p) => p.frame = Some(f.image),
             // Only across a re-seed, which drops the buffer: the lag bounds every delay.
             None => {}
+        }
+    }
+
+    /// File an arrived, already measured camera pose with the step that took it.
+    pub fn attach_pose(&mut self, z: TimedPose) {
+        if let Some(p) = self.pending.iter_mut().find(|p| p.step == z.taken_step) {
+            p.measured = Some(z.measurement);
         }
     }
 

@@ -41,6 +41,7 @@ pub const RUN_OUTPUTS: &[&str] = &[
     "roadmap.png",
     "learned_zones.toml",
     "run.mcap",
+    "sensors.csv",
 ];
 
 /// What a run claims in its folder: [`RUN_OUTPUTS`], the marker, and its frames.
@@ -83,6 +84,8 @@ pub struct RunOverrides {
     pub frames: Option<FramesKind>,
     /// `--log mcap`: also write `run.mcap`.
     pub mcap: bool,
+    /// `--log sensors`: also write `sensors.csv` (the robot's streams, to replay).
+    pub sensors: bool,
 }
 
 /// Load `scenario` (or the embedded default), printing errors; `None` on failure.
@@ -162,6 +165,7 @@ pub fn run_command(scenario: Option<&Path>, o: &RunOverrides) -> u8 {
         frames: Some((s.output.frames, dir.clone())),
         progress: true,
         mcap: s.output.mcap.then(|| dir.join(crate::viewer::FILE_NAME)),
+        sensors: o.sensors,
     };
     let data = match simulate(s, &world, &opts) {
         Ok(d) => d,
@@ -170,7 +174,20 @@ pub fn run_command(scenario: Option<&Path>, o: &RunOverrides) -> u8 {
             return 1;
         }
     };
-    if let Err(e) = write_outputs(&dir, &world, s, &data).and_then(|()| io::mark_complete(&dir)) {
+    report(&dir, &world, s, &data, owned, wall)
+}
+
+/// Write a run's (or a replay's) outputs into `dir`, release the folder and print the
+/// result: the exit code.
+pub fn report(
+    dir: &Path,
+    world: &crate::world::World,
+    s: &crate::scenario::Scenario,
+    data: &RunData,
+    owned: io::OutputDir,
+    wall: Instant,
+) -> u8 {
+    if let Err(e) = write_outputs(dir, world, s, data).and_then(|()| io::mark_complete(dir)) {
         eprintln!("error: writing outputs to {}: {e}", dir.display());
         return 1;
     }

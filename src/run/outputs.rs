@@ -40,6 +40,10 @@ pub fn write_outputs(
     let json = serde_json::to_string_pretty(&data.summary).map_err(std::io::Error::other)?;
     io::write_atomic(&dir.join("summary.json"), (json + "\n").as_bytes())?;
     io::write_atomic(&dir.join("trace.csv"), trace::to_csv(&data.rows).as_bytes())?;
+    if !data.sensors.is_empty() {
+        let csv = crate::replay::csv_log::to_csv(&data.sensors).map_err(std::io::Error::other)?;
+        io::write_atomic(&dir.join("sensors.csv"), &csv)?;
+    }
     let t: Vec<f64> = data.rows.iter().map(|r| r.t).collect();
     let err: Vec<f64> = data.rows.iter().map(|r| r.error).collect();
     let gap: Vec<Option<f64>> = data

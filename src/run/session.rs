@@ -11,6 +11,7 @@
 //! stopped for good, or at `duration`. That end is the harness's judgment and reads
 //! ground truth (the true speed), as the recorder does; no stage of the robot does.
 
+use super::plant::{Plant, Recorded};
 use super::record::{FrameInput, FrameRecorder};
 use super::step_loop::{Stages, StepRecord};
 use super::summary::{Detection, ErrorStats, FaultRecord, Summary};
@@ -43,6 +44,8 @@ pub struct LoopOptions {
     pub progress: bool,
     /// Also write a Foxglove log (`run.mcap`) to this path.
     pub mcap: Option<std::path::PathBuf>,
+    /// Keep the robot's sensor streams ([`RunData::sensors`], `sensors.csv`).
+    pub sensors: bool,
 }
 
 /// Everything a run produced.
@@ -61,6 +64,9 @@ pub struct RunData {
     pub mcap: Option<viewer::LogStats>,
     /// The step the robot stopped for good (halt, endogenous fault, gave up), if it did.
     pub stopped_at: Option<usize>,
+    /// The robot's sensor streams a step at a time, as a log to replay (when
+    /// [`LoopOptions::sensors`] asked for them; else empty).
+    pub sensors: Vec<Recorded>,
 }
 
 /// One run, stepped.
@@ -76,6 +82,7 @@ pub struct Session<'a> {
     tail: usize,
     rows: Vec<TraceRow>,
     truth: Vec<TruthStep>,
+    sensors: Option<Vec<Recorded>>,
     contacts: u64,
     over: bool,
 }
@@ -90,9 +97,23 @@ impl<'a> Session<'a> {
         detector: Option<Box<dyn FaultDetector + 'a>>,
     ) -> Result<Self, String> {
         let faults = sim::resolve_faults(s);
+        let plant = Plant::new(s, world, &faults)?;
+        Self::with_plant(s, world, opts, detector, plant, faults)
+    }
+
+    /// Start scenario `s` on a plant of the caller's (e.g. a recorded robot,
+    /// [`Plant::recorded`]) whose injected faults are `faults`.
+    pub fn with_plant(
+        s: &'a Scenario,
+        world: &'a World,
+        opts: &LoopOptions,
+        detector: Option<Box<dyn FaultDetector + 'a>>,
+        plant: Plant,
+        faults: Vec<ResolvedFault>,
+    ) -> Result<Self, String> {
         let planner = plan::Planner::new(s, world).map_err(|e| format!("planning failed: {e}"))?;
         let plan = planner.plan();
-        let stages = Stages::new(s, world, &faults, planner, detector)?;
+        let stages = Stages::new(s, world, plant, planner, detector)?;
         let frames = match &opts.frames {
             Some((kind, dir)) => FrameRecorder::new(*kind, dir, s.output.every, &s.name)?,
             None => None,
@@ -114,6 +135,7 @@ impl<'a> Session<'a> {
             tail: (HALT_TAIL_S / s.dt).round() as usize,
             rows: Vec::with_capacity(n_steps),
             truth: Vec::with_capacity(n_steps),
+            sensors: opts.sensors.then(Vec::new),
             contacts: 0,
             over: n_steps == 0,
         })
@@ -190,6 +212,18 @@ impl<'a> Session<'a> {
             log.step(out, stages)?;
         }
         self.rows.push(trace_row(s.dt, out));
+        if let Some(log) = self.sensors.as_mut() {
+            log.push(Recorded {
+                sensed: out.sensed,
+                command: out.command,
+                camera: None,
+                fault: out.truth.faulty(),
+            });
+            // The camera pose the stages used, filed with the step that took it.
+            if let (Some(j), Some(m)) = (out.processed, out.measurement) {
+                log[j - 1].camera = Some(m);
+            }
+        }
         self.truth.push(TruthStep {
             pose: out.truth.pose,
             encoders: out.sensed.encoders,
@@ -217,6 +251,7 @@ impl<'a> Session<'a> {
             progress,
             rows,
             truth,
+            sensors,
             contacts,
             ..
         } = self;
@@ -284,6 +319,7 @@ impl<'a> Session<'a> {
             detector: stages.detector.describe(),
             mcap,
             stopped_at: stages.stopped_at,
+            sensors: sensors.unwrap_or_default(),
         })
     }
 }

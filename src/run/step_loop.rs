@@ -25,7 +25,7 @@ use crate::model::{DiffDrive, Pose};
 use crate::plan;
 use crate::rng;
 use crate::scenario::{FilterInput, Scenario};
-use crate::sim::{ResolvedFault, Sensed, SimStep, Truth};
+use crate::sim::{Sensed, SimStep, Truth};
 use crate::world::World;
 
 /// Warm-up of a detector re-armed after a replan, steps (the re-seeded filter
@@ -120,14 +120,13 @@ impl<'a> Stages<'a> {
     pub(super) fn new(
         s: &'a Scenario,
         world: &'a World,
-        faults: &[ResolvedFault],
+        plant: Plant,
         planner: plan::Planner,
         detector: Option<Box<dyn FaultDetector + 'a>>,
     ) -> Result<Self, String> {
         let path = planner.plan().path;
         let robot = DiffDrive::new(s.robot.wheel_radius, s.robot.half_axle);
         let start = Pose::new(s.task.start[0], s.task.start[1], s.task.start[2]);
-        let plant = Plant::new(s, world, faults)?;
         let detector: Box<dyn FaultDetector + 'a> = match detector {
             Some(d) => d,
             None if s.detector.kind == DetectorKind::External => {
@@ -193,9 +192,13 @@ impl<'a> Stages<'a> {
             sensed,
             hint: self.estimate,
             frame: None,
+            measured: None,
         });
         for f in world.frames {
             self.lag.attach(f);
+        }
+        for z in world.poses {
+            self.lag.attach_pose(z);
         }
         let processed = match self.lag.pop_ready(k) {
             Some(p) => Some(self.robot_step(p)?),
@@ -250,8 +253,9 @@ impl<'a> Stages<'a> {
             sensed,
             hint,
             frame,
+            measured,
         } = p;
-        let measurement = self.perceive(frame.as_ref(), hint);
+        let measurement = measured.or_else(|| self.perceive(frame.as_ref(), hint));
         let z = measurement.map(|m| Observation {
             pose: m.pose,
             cov: Some(m.cov),
