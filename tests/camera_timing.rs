@@ -48,15 +48,26 @@ fn the_default_camera_is_the_explicit_every_step_camera() {
 fn latency_delays_detection_by_at_most_the_latency_and_a_frame() {
     let base = run_with(CameraParams::default(), None);
     let b = latency_s(&base);
-    for (rate, latency, jitter) in [(10.0, 0.1, 0.0), (10.0, 0.3, 0.0), (5.0, 0.1, 0.0), (10.0, 0.1, 0.2)] {
+    for (rate, latency, jitter) in [
+        (10.0, 0.1, 0.0),
+        (10.0, 0.3, 0.0),
+        (5.0, 0.1, 0.0),
+        (10.0, 0.1, 0.2),
+    ] {
         let s = run_with(camera(Some(rate), latency, jitter), None);
         let l = latency_s(&s);
-        println!("rate {rate} Hz, latency {latency} s, jitter {jitter} s: {l:.2} s (ideal camera {b:.2} s)");
+        println!(
+            "rate {rate} Hz, latency {latency} s, jitter {jitter} s: {l:.2} s (ideal camera {b:.2} s)"
+        );
         assert!(!s.false_alarm && !s.missed, "{}", s.text());
         // The fixed lag is ⌈(latency + jitter) / dt⌉ steps; a slower camera sees the slip
         // up to one frame later.
         let bound = b + latency + jitter + 1.0 / rate + 1e-9;
-        assert!(l >= b + latency - 1e-9 && l <= bound, "latency {l} s outside [{}, {bound}]", b + latency);
+        assert!(
+            l >= b + latency - 1e-9 && l <= bound,
+            "latency {l} s outside [{}, {bound}]",
+            b + latency
+        );
     }
 }
 
@@ -83,7 +94,11 @@ fn ten_seeds_at_ten_hz_and_a_tenth_of_a_second_detect_every_observable_slip() {
         let s = run_with(camera(Some(10.0), 0.1, 0.0), Some(r));
         assert!(!s.false_alarm, "run {r}: false alarm\n{}", s.text());
         if s.observable_step.is_some() {
-            assert!(s.detection.is_some(), "run {r}: observable slip missed\n{}", s.text());
+            assert!(
+                s.detection.is_some(),
+                "run {r}: observable slip missed\n{}",
+                s.text()
+            );
         }
     }
 }
@@ -95,7 +110,8 @@ fn a_camera_faster_than_the_control_loop_is_rejected_by_key() {
     let errs = validate::validate(&ls).unwrap_err();
     let text: Vec<String> = errs.iter().map(|e| e.to_string()).collect();
     assert!(
-        text.iter().any(|t| t.contains("camera.rate") && t.contains("1/dt")),
+        text.iter()
+            .any(|t| t.contains("camera.rate") && t.contains("1/dt")),
         "{text:?}"
     );
     ls.scenario.camera.rate = None;
@@ -106,6 +122,12 @@ fn a_camera_faster_than_the_control_loop_is_rejected_by_key() {
         .iter()
         .map(|e| e.to_string())
         .collect();
-    assert!(text.iter().any(|t| t.contains("camera.latency")), "{text:?}");
-    assert!(text.iter().any(|t| t.contains("camera.burst_length")), "{text:?}");
+    assert!(
+        text.iter().any(|t| t.contains("camera.latency")),
+        "{text:?}"
+    );
+    assert!(
+        text.iter().any(|t| t.contains("camera.burst_length")),
+        "{text:?}"
+    );
 }

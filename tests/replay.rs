@@ -24,7 +24,10 @@ fn run(s: &Scenario, w: &World) -> RunData {
 
 fn assert_same_detection(run: &RunData, back: &RunData) {
     let (a, b) = (&run.summary, &back.summary);
-    let (da, db) = (a.detection.as_ref().expect("run detects"), b.detection.as_ref().expect("replay detects"));
+    let (da, db) = (
+        a.detection.as_ref().expect("run detects"),
+        b.detection.as_ref().expect("replay detects"),
+    );
     assert_eq!(da.step, db.step);
     assert_eq!(
         serde_json::to_string(&da.diagnosis).unwrap(),
@@ -35,7 +38,12 @@ fn assert_same_detection(run: &RunData, back: &RunData) {
     // The robot's stages saw the same streams: the same estimates, bit for bit.
     assert_eq!(run.rows.len(), back.rows.len());
     for (x, y) in run.rows.iter().zip(&back.rows) {
-        assert_eq!((x.est, x.score, x.meas), (y.est, y.score, y.meas), "step {}", x.step);
+        assert_eq!(
+            (x.est, x.score, x.meas),
+            (y.est, y.score, y.meas),
+            "step {}",
+            x.step
+        );
     }
 }
 
@@ -83,7 +91,11 @@ fn the_cli_replays_a_log_the_cli_wrote() {
         .arg(&back)
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let json = |d: &Path| -> serde_json::Value {
         serde_json::from_str(&std::fs::read_to_string(d.join("summary.json")).unwrap()).unwrap()
     };
@@ -103,23 +115,40 @@ fn parse_err(text: &str) -> String {
 fn bad_logs_name_the_file_the_line_and_the_column() {
     let head = "t,enc_left,enc_right,cmd_left,cmd_right";
     let e = parse_err("t,enc_left,cmd_left,cmd_right\n0.1,0,0,0\n");
-    assert!(e.contains("robot.csv: line 1") && e.contains("missing column `enc_right`"), "{e}");
+    assert!(
+        e.contains("robot.csv: line 1") && e.contains("missing column `enc_right`"),
+        "{e}"
+    );
     let e = parse_err(&format!("{head}\n0.1,0,0,0,0\n0.2,0,0,0,0\n0.15,0,0,0,0\n"));
-    assert!(e.contains("robot.csv: line 4, column `t`") && e.contains("backwards"), "{e}");
+    assert!(
+        e.contains("robot.csv: line 4, column `t`") && e.contains("backwards"),
+        "{e}"
+    );
     let e = parse_err(&format!("{head}\n0.1,0,NaN,0,0\n"));
-    assert!(e.contains("robot.csv: line 2, column `enc_right`") && e.contains("finite"), "{e}");
+    assert!(
+        e.contains("robot.csv: line 2, column `enc_right`") && e.contains("finite"),
+        "{e}"
+    );
     let e = parse_err(&format!("{head}\n0.1,0,x,0,0\n"));
-    assert!(e.contains("line 2, column `enc_right`") && e.contains("not a number"), "{e}");
+    assert!(
+        e.contains("line 2, column `enc_right`") && e.contains("not a number"),
+        "{e}"
+    );
     let e = parse_err(&format!("{head},cam_x,cam_y\n0.1,0,0,0,0,1,1\n"));
     assert!(e.contains("missing column `cam_theta`"), "{e}");
     let cam = "cam_x,cam_y,cam_theta,cam_cov_xx,cam_cov_xy,cam_cov_xtheta,cam_cov_yy,cam_cov_ytheta,cam_cov_thetatheta";
-    let e = parse_err(&format!("{head},{cam}\n0.1,0,0,0,0,1,1,0,1e-6,0,0,1e-6,0,\n"));
+    let e = parse_err(&format!(
+        "{head},{cam}\n0.1,0,0,0,0,1,1,0,1e-6,0,0,1e-6,0,\n"
+    ));
     assert!(e.contains("line 2, column `cam_cov_thetatheta`"), "{e}");
     let e = parse_err(&format!("{head},fault\n0.1,0,0,0,0,maybe\n"));
     assert!(e.contains("line 2, column `fault`"), "{e}");
     let ok = csv_log::parse(
         Path::new("robot.csv"),
-        format!("{head},{cam},fault\n0.1,0,0,0,0,,,,,,,,,,1\n0.2,1,1,1,1,1,1,0,1e-6,0,0,1e-6,0,1e-5,0\n").as_bytes(),
+        format!(
+            "{head},{cam},fault\n0.1,0,0,0,0,,,,,,,,,,1\n0.2,1,1,1,1,1,1,0,1e-6,0,0,1e-6,0,1e-5,0\n"
+        )
+        .as_bytes(),
     )
     .unwrap();
     assert!(ok[0].camera.is_none() && ok[0].fault && ok[1].camera.is_some() && !ok[1].fault);

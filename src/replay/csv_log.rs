@@ -92,7 +92,9 @@ pub fn read(path: &Path) -> Result<Vec<Recorded>, String> {
 /// Parse a log's bytes (`path` names it in errors).
 pub fn parse(path: &Path, bytes: &[u8]) -> Result<Vec<Recorded>, String> {
     let file = path.display();
-    let mut rd = csv::ReaderBuilder::new().trim(csv::Trim::All).from_reader(bytes);
+    let mut rd = csv::ReaderBuilder::new()
+        .trim(csv::Trim::All)
+        .from_reader(bytes);
     let header = rd
         .headers()
         .map_err(|e| format!("{file}: line 1: {e}"))?
@@ -141,9 +143,8 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<Vec<Recorded>, String> {
             }
         };
         let need = |k: usize| -> Result<f64, String> {
-            field(req[k], REQUIRED[k])?.ok_or_else(|| {
-                format!("{file}: line {line}, column `{}`: empty", REQUIRED[k])
-            })
+            field(req[k], REQUIRED[k])?
+                .ok_or_else(|| format!("{file}: line {line}, column `{}`: empty", REQUIRED[k]))
         };
         let t = need(0)?;
         if let Some(prev) = out.last()
@@ -219,7 +220,12 @@ fn camera_pose(
         }
         _ => {
             let k = (0..9)
-                .find(|&k| field(cols[k].unwrap_or(0), CAMERA[k]).ok().flatten().is_none())
+                .find(|&k| {
+                    field(cols[k].unwrap_or(0), CAMERA[k])
+                        .ok()
+                        .flatten()
+                        .is_none()
+                })
                 .unwrap_or(0);
             Err(format!(
                 "{at}, column `{}`: empty while other camera columns of the row are set",
