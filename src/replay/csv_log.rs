@@ -114,10 +114,10 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<Vec<Recorded>, String> {
         }));
     }
     let cam: Vec<Option<usize>> = CAMERA.iter().map(|n| col(n)).collect();
-    if cam.iter().any(Option::is_some) {
-        if let Some(i) = cam.iter().position(Option::is_none) {
-            return Err(missing(CAMERA[i]));
-        }
+    if cam.iter().any(Option::is_some)
+        && let Some(i) = cam.iter().position(Option::is_none)
+    {
+        return Err(missing(CAMERA[i]));
     }
     let fault = col("fault");
     let mut out: Vec<Recorded> = Vec::new();
@@ -180,7 +180,7 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<Vec<Recorded>, String> {
                 effort,
             },
             command: [need(3)?, need(4)?],
-            camera: camera.map(|(pose, cov)| Measurement { pose, cov }),
+            camera,
             fault,
         });
     }
@@ -197,7 +197,7 @@ fn camera_pose(
     cols: &[Option<usize>],
     field: &Field,
     at: &str,
-) -> Result<Option<(Pose, [[f64; 3]; 3])>, String> {
+) -> Result<Option<Measurement>, String> {
     if cols.iter().any(Option::is_none) {
         return Ok(None);
     }
@@ -213,10 +213,10 @@ fn camera_pose(
         0 => Ok(None),
         9 => {
             let [x, y, th, xx, xy, xt, yy, yt, tt] = v;
-            Ok(Some((
-                Pose::new(x, y, th),
-                [[xx, xy, xt], [xy, yy, yt], [xt, yt, tt]],
-            )))
+            Ok(Some(Measurement {
+                pose: Pose::new(x, y, th),
+                cov: [[xx, xy, xt], [xy, yy, yt], [xt, yt, tt]],
+            }))
         }
         _ => {
             let k = (0..9)

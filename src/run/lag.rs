@@ -59,10 +59,10 @@ impl FixedLag {
 
     /// File an arrived frame with the step that took it.
     pub fn attach(&mut self, f: TimedFrame) {
-        match self.pending.iter_mut().find(|p| p.step == f.taken_step) {
-            Some(p) => p.frame = Some(f.image),
-            // Only across a re-seed, which drops the buffer: the lag bounds every delay.
-            None => {}
+        // A frame finds no step only across a re-seed, which drops the buffer: the lag
+        // bounds every delay.
+        if let Some(p) = self.pending.iter_mut().find(|p| p.step == f.taken_step) {
+            p.frame = Some(f.image);
         }
     }
 
