@@ -2,7 +2,7 @@
 //! camera → perception → particle filter → detector → supervisor.
 //!
 //! The robot's stages (perception to detector) run on each step's readings once the
-//! camera's delay has passed ([`FixedLag`]): with the default camera at once.
+//! camera's delay has passed (the fixed lag of `run/lag.rs`): with the default camera at once.
 //!
 //! Data flows one way: each stage gets the previous stage's outputs and
 //! returns its own; `Stages::step` reads as the list of them. The world side (physics
