@@ -82,6 +82,15 @@ enum Command {
         /// Also write a viewer log: `mcap` = run.mcap for Foxglove.
         #[arg(long = "log", value_enum)]
         logs: Vec<Log>,
+        /// MCAP logs: the sensor_msgs/JointState topic of the wheel encoders.
+        #[arg(long, default_value = "/joint_states")]
+        wheel_topic: String,
+        /// MCAP logs: the sensor_msgs/JointState topic of the wheel commands.
+        #[arg(long, default_value = "/wheel_commands")]
+        command_topic: String,
+        /// MCAP logs: the geometry_msgs/PoseWithCovarianceStamped (or PoseStamped) camera topic.
+        #[arg(long, default_value = "/camera/pose")]
+        camera_topic: String,
     },
     /// Validate scenario files and print a summary of each.
     Check {
@@ -219,10 +228,18 @@ fn main() -> ExitCode {
             scenario,
             out,
             logs,
+            wheel_topic,
+            command_topic,
+            camera_topic,
         } => slipwatch::replay::replay_command(
             &log,
             &scenario,
             out.as_deref(),
+            &slipwatch::replay::Topics {
+                wheels: wheel_topic,
+                commands: command_topic,
+                camera: camera_topic,
+            },
             logs.contains(&Log::Mcap),
         ),
         Command::Schema { file } => {

@@ -152,6 +152,63 @@ fn bad_logs_name_the_file_the_line_and_the_column() {
     )
     .unwrap();
     assert!(ok[0].camera.is_none() && ok[0].fault && ok[1].camera.is_some() && !ok[1].fault);
-    let missing = slipwatch::replay::read_log(Path::new("/nonexistent/robot.csv")).unwrap_err();
+    let missing = slipwatch::replay::read_log(
+        Path::new("/nonexistent/robot.csv"),
+        &slipwatch::replay::Topics::default(),
+        0.1,
+    )
+    .unwrap_err();
     assert!(missing.contains("/nonexistent/robot.csv"), "{missing}");
+}
+
+#[test]
+fn a_runs_own_streams_as_a_ros2_mcap_replay_to_the_same_detection_and_diagnosis() {
+    use slipwatch::replay::{Topics, mcap_log};
+    let (s, w) = setup(CameraParams::default());
+    let a = run(&s, &w);
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("robot.mcap");
+    let topics = Topics::default();
+    std::fs::write(&path, mcap_log::to_mcap(&a.sensors, &topics).unwrap()).unwrap();
+    let log = mcap_log::read(&path, &topics, s.dt).unwrap();
+    assert_eq!(log.len(), a.sensors.len());
+    // CDR carries f64 exactly; the heading goes through a quaternion (last-bit rounding).
+    for (x, y) in a.sensors.iter().zip(&log) {
+        assert_eq!(
+            (x.sensed.encoders, x.sensed.effort, x.command),
+            (y.sensed.encoders, y.sensed.effort, y.command)
+        );
+        assert_eq!(x.camera.is_some(), y.camera.is_some());
+        if let (Some(p), Some(q)) = (x.camera, y.camera) {
+            assert_eq!((p.pose.x, p.pose.y, p.cov), (q.pose.x, q.pose.y, q.cov));
+            assert!((p.pose.theta - q.pose.theta).abs() < 1e-12);
+        }
+    }
+    let b = replay(&s, &w, log, &LoopOptions::default()).unwrap();
+    let (da, db) = (a.summary.detection.unwrap(), b.summary.detection.unwrap());
+    assert_eq!(da.step, db.step);
+    let (ga, gb) = (da.diagnosis.unwrap(), db.diagnosis.unwrap());
+    assert_eq!((ga.kind, ga.describe()), (gb.kind, gb.describe()));
+    let wrong = Topics {
+        camera: "/overhead/pose".into(),
+        ..Topics::default()
+    };
+    let e = mcap_log::read(&path, &wrong, s.dt).unwrap_err();
+    assert!(
+        e.contains("robot.mcap")
+            && e.contains("`/overhead/pose` not found")
+            && e.contains("/joint_states"),
+        "{e}"
+    );
+    let swapped = Topics {
+        wheels: "/camera/pose".into(),
+        camera: "/joint_states".into(),
+        ..Topics::default()
+    };
+    let e = mcap_log::read(&path, &swapped, s.dt).unwrap_err();
+    assert!(
+        e.contains("message 1 on `/joint_states`")
+            && e.contains("schema `sensor_msgs/msg/JointState`, expected `geometry_msgs/"),
+        "{e}"
+    );
 }

@@ -16,6 +16,9 @@
 //! (latency, false alarm, missed); without one, every alarm counts as a false alarm.
 
 pub mod csv_log;
+pub mod mcap_log;
+
+pub use mcap_log::Topics;
 
 use crate::run::plant::{Plant, Recorded};
 use crate::run::{LoopOptions, RunData, Session};
@@ -45,12 +48,14 @@ pub fn replay(
     session.finish()
 }
 
-/// Read a log by its extension (`.csv`).
-pub fn read_log(path: &std::path::Path) -> Result<Vec<Recorded>, String> {
+/// Read a log by its extension: `.csv` ([`csv_log`]) or `.mcap` of ROS 2 messages on
+/// `topics` ([`mcap_log`]; `dt` files camera poses with wheel steps).
+pub fn read_log(path: &std::path::Path, topics: &Topics, dt: f64) -> Result<Vec<Recorded>, String> {
     match path.extension().and_then(|e| e.to_str()) {
         Some("csv") => csv_log::read(path),
+        Some("mcap") => mcap_log::read(path, topics, dt),
         _ => Err(format!(
-            "{}: unknown log format (expected a .csv log, docs/FORMATS.md)",
+            "{}: unknown log format (expected .csv or .mcap, docs/FORMATS.md)",
             path.display()
         )),
     }
@@ -61,6 +66,7 @@ pub fn replay_command(
     log: &std::path::Path,
     scenario: &std::path::Path,
     out: Option<&std::path::Path>,
+    topics: &Topics,
     mcap: bool,
 ) -> u8 {
     use crate::run::{io, load_or_report, own_run_folder, report};
@@ -81,7 +87,7 @@ pub fn replay_command(
             return 1;
         }
     };
-    let steps = match read_log(log) {
+    let steps = match read_log(log, topics, ls.scenario.dt) {
         Ok(steps) => steps,
         Err(e) => {
             eprintln!("error: {e}");
