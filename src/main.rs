@@ -49,6 +49,8 @@ enum Log {
     Mcap,
     /// `run.mcap` in ROS 2's form (profile `ros2`, CDR): for `ros2 bag play` and rviz2.
     Ros2,
+    /// `sensors.csv`: the robot's sensor streams, a log `slipwatch replay` reads.
+    Sensors,
 }
 
 #[derive(Subcommand)]
@@ -69,6 +71,29 @@ enum Command {
         /// `ros2` = run.mcap in ROS 2's form (as `mcap_profile = "ros2"` too).
         #[arg(long, value_enum)]
         log: Vec<Log>,
+    },
+    /// Run the filter, detector and diagnosis on a recorded robot's log (sensors.csv,
+    /// docs/FORMATS.md) with the robot, filter and detector of a scenario file.
+    Replay {
+        log: PathBuf,
+        /// The scenario: robot parameters, dt, camera lag, filter, detector, map.
+        #[arg(long)]
+        scenario: PathBuf,
+        /// Output folder (default out/<name>-replay/).
+        #[arg(short, long)]
+        out: Option<PathBuf>,
+        /// Also write a viewer log: `mcap` = run.mcap for Foxglove.
+        #[arg(long = "log", value_enum)]
+        logs: Vec<Log>,
+        /// MCAP logs: the sensor_msgs/JointState topic of the wheel encoders.
+        #[arg(long, default_value = "/joint_states")]
+        wheel_topic: String,
+        /// MCAP logs: the sensor_msgs/JointState topic of the wheel commands.
+        #[arg(long, default_value = "/wheel_commands")]
+        command_topic: String,
+        /// MCAP logs: the geometry_msgs/PoseWithCovarianceStamped (or PoseStamped) camera topic.
+        #[arg(long, default_value = "/camera/pose")]
+        camera_topic: String,
     },
     /// Validate scenario files and print a summary of each.
     Check {
@@ -197,9 +222,29 @@ fn main() -> ExitCode {
                 out,
                 seed,
                 frames: frames.map(Into::into),
-                mcap: !log.is_empty(),
+                mcap: log.contains(&Log::Mcap) || log.contains(&Log::Ros2),
                 ros2: log.contains(&Log::Ros2),
+                sensors: log.contains(&Log::Sensors),
             },
+        ),
+        Command::Replay {
+            log,
+            scenario,
+            out,
+            logs,
+            wheel_topic,
+            command_topic,
+            camera_topic,
+        } => slipwatch::replay::replay_command(
+            &log,
+            &scenario,
+            out.as_deref(),
+            &slipwatch::replay::Topics {
+                wheels: wheel_topic,
+                commands: command_topic,
+                camera: camera_topic,
+            },
+            logs.contains(&Log::Mcap),
         ),
         Command::Schema { file } => {
             use slipwatch::scenario::schema::{SchemaFor, json_schema};

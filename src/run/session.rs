@@ -11,6 +11,7 @@
 //! stopped for good, or at `duration`. That end is the harness's judgment and reads
 //! ground truth (the true speed), as the recorder does; no stage of the robot does.
 
+use super::plant::{Plant, Recorded};
 use super::record::{FrameInput, FrameRecorder};
 use super::step_loop::{Stages, StepRecord};
 use super::summary::{Detection, ErrorStats, FaultRecord, Summary};
@@ -44,6 +45,8 @@ pub struct LoopOptions {
     /// The map's planning preprocessing, when the caller shares one between runs on the
     /// same map and footprint ([`plan::prep_for`]); built afresh otherwise.
     pub prep: Option<std::sync::Arc<plan::MapPrep>>,
+    /// Keep the robot's sensor streams ([`RunData::sensors`], `sensors.csv`).
+    pub sensors: bool,
 }
 
 /// Everything a run produced.
@@ -62,6 +65,9 @@ pub struct RunData {
     pub mcap: Option<viewer::LogStats>,
     /// The step the robot stopped for good (halt, endogenous fault, gave up), if it did.
     pub stopped_at: Option<usize>,
+    /// The robot's sensor streams a step at a time, as a log to replay (when
+    /// [`LoopOptions::sensors`] asked for them; else empty).
+    pub sensors: Vec<Recorded>,
 }
 
 /// One output of a run besides the trace (frames, the Foxglove log, a progress bar):
@@ -104,7 +110,7 @@ impl Recorder for Frames {
                 frame: out.frame.as_ref(),
                 true_pose: out.truth.pose,
                 measured: out.measurement.map(|m| m.pose),
-                estimate: out.filter.estimate,
+                estimate: out.estimate,
                 particles: &particles,
                 path,
                 fault_declared: stages.detection.is_some(),
@@ -157,7 +163,7 @@ pub struct Session<'a> {
     tail: usize,
     rows: Vec<TraceRow>,
     truth: Vec<TruthStep>,
-    dropped: usize,
+    sensors: Option<Vec<Recorded>>,
     contacts: u64,
     over: bool,
 }
@@ -172,13 +178,27 @@ impl<'a> Session<'a> {
         detector: Option<Box<dyn FaultDetector + 'a>>,
     ) -> Result<Self, String> {
         let faults = sim::resolve_faults(s);
+        let plant = Plant::new(s, world, &faults)?;
+        Self::with_plant(s, world, opts, detector, plant, faults)
+    }
+
+    /// Start scenario `s` on a plant of the caller's (e.g. a recorded robot,
+    /// [`Plant::recorded`]) whose injected faults are `faults`.
+    pub fn with_plant(
+        s: &'a Scenario,
+        world: &'a World,
+        opts: &LoopOptions,
+        detector: Option<Box<dyn FaultDetector + 'a>>,
+        plant: Plant,
+        faults: Vec<ResolvedFault>,
+    ) -> Result<Self, String> {
         let planner = match &opts.prep {
             Some(prep) => plan::Planner::with_prep(s, world, prep.clone()),
             None => plan::Planner::new(s, world),
         }
         .map_err(|e| format!("planning failed: {e}"))?;
         let plan = planner.plan();
-        let stages = Stages::new(s, world, &faults, planner, detector)?;
+        let stages = Stages::new(s, world, plant, planner, detector)?;
         let n_steps = (s.duration / s.dt).round() as usize;
         let mut recorders: Vec<Box<dyn Recorder + 'a>> = Vec::new();
         if let Some((kind, dir)) = &opts.frames
@@ -205,7 +225,7 @@ impl<'a> Session<'a> {
             tail: (HALT_TAIL_S / s.dt).round() as usize,
             rows: Vec::with_capacity(n_steps),
             truth: Vec::with_capacity(n_steps),
-            dropped: 0,
+            sensors: opts.sensors.then(Vec::new),
             contacts: 0,
             over: n_steps == 0,
         })
@@ -252,8 +272,19 @@ impl<'a> Session<'a> {
     /// The trace row and the truth the metrics need, then every other recorder.
     fn record(&mut self, out: &StepRecord) -> Result<(), String> {
         self.contacts = out.truth.contacts;
-        self.dropped += usize::from(out.frame.is_none());
         self.rows.push(trace_row(self.s.dt, out));
+        if let Some(log) = self.sensors.as_mut() {
+            log.push(Recorded {
+                sensed: out.sensed,
+                command: out.command,
+                camera: None,
+                fault: out.truth.faulty(),
+            });
+            // The camera pose the stages used, filed with the step that took it.
+            if let (Some(j), Some(m)) = (out.processed, out.measurement) {
+                log[j - 1].camera = Some(m);
+            }
+        }
         self.truth.push(TruthStep {
             pose: out.truth.pose,
             encoders: out.sensed.encoders,
@@ -279,7 +310,7 @@ impl<'a> Session<'a> {
             recorders,
             rows,
             truth,
-            dropped,
+            sensors,
             contacts,
             ..
         } = self;
@@ -326,7 +357,7 @@ impl<'a> Session<'a> {
             time_s: rows.last().map_or(0.0, |r| r.t),
             path_length_m: plan.length,
             filter_recoveries: stages.filter.recoveries(),
-            dropped_frames: dropped,
+            dropped_frames: stages.plant.frames_lost(),
             frames_written: written.frames,
             on_fault: s.detector.policy().as_str().into(),
             replans: stages.supervisor.replans(),
@@ -343,6 +374,7 @@ impl<'a> Session<'a> {
             detector: stages.detector.describe(),
             mcap: written.mcap,
             stopped_at: stages.stopped_at,
+            sensors: sensors.unwrap_or_default(),
         })
     }
 }
@@ -379,8 +411,8 @@ fn trace_row(dt: f64, out: &StepRecord) -> TraceRow {
         t: k as f64 * dt,
         true_pose: [st.pose.x, st.pose.y, st.pose.theta],
         meas: out.measurement.map(|m| [m.pose.x, m.pose.y, m.pose.theta]),
-        est: [fs.estimate.x, fs.estimate.y, fs.estimate.theta],
-        error: fs.estimate.distance(&st.pose),
+        est: [out.estimate.x, out.estimate.y, out.estimate.theta],
+        error: out.estimate.distance(&st.pose),
         n_eff: fs.n_eff,
         score: out.detector.score,
         fault_active: st.faulty(),
@@ -402,13 +434,15 @@ fn detection_record(
     diagnosis: Diagnosis,
 ) -> Detection {
     let latency = timing.onset_step.map(|o| step as i64 - o as i64);
+    let latency_observable = timing.observable_step.map(|o| step as i64 - o as i64);
     Detection {
         detector: s.detector.kind.as_str().to_string(),
         step,
         time_s: step as f64 * s.dt,
         latency_steps: latency,
         latency_s: latency.map(|l| l as f64 * s.dt),
-        latency_observable_steps: timing.observable_step.map(|o| step as i64 - o as i64),
+        latency_observable_steps: latency_observable,
+        latency_observable_s: latency_observable.map(|l| l as f64 * s.dt),
         diagnosis: Some(diagnosis),
     }
 }
