@@ -144,6 +144,51 @@ pub struct StepMsg {
     pub frame: Option<FrameMsg>,
 }
 
+impl StepMsg {
+    /// The `step` message of `x`, with `frame` when the detector asked for frames.
+    pub fn new(x: &StepInput, frame: Option<FrameMsg>) -> Self {
+        let fs = x.filter;
+        StepMsg {
+            step: x.step,
+            t: x.sensed.t,
+            encoders: x.sensed.encoders,
+            commands: x.commands,
+            effort: x.sensed.effort,
+            measurement: x.measurement.map(|z| MeasurementMsg {
+                pose: arr(z.pose),
+                cov: z.cov,
+            }),
+            filter: FilterMsg {
+                estimate: arr(fs.estimate),
+                predicted: arr(fs.predicted),
+                reseeded: fs.recovered || fs.relocked,
+                nis: finite(x.used_measurement().map(|(_, nis)| nis)),
+                n_eff: fs.n_eff,
+            },
+            loop_nis: finite(x.loop_nis),
+            frame,
+        }
+    }
+}
+
+impl<'a> Hello<'a> {
+    /// The `hello` message of scenario `s` seen by `camera`.
+    pub fn new(s: &'a Scenario, camera: &CameraModel) -> Self {
+        let p = &s.detector;
+        Hello {
+            protocol: PROTOCOL,
+            scenario: &s.name,
+            seed: s.seed,
+            dt: s.dt,
+            warmup_steps: p.warmup_steps.unwrap_or(super::DEFAULT_WARMUP_STEPS),
+            threshold: p.threshold,
+            frames: p.frames,
+            robot: &s.robot,
+            camera: CameraInfo::new(camera),
+        }
+    }
+}
+
 /// What the harness writes.
 #[derive(Debug, Clone, Serialize)]
 #[serde(tag = "type", rename_all = "lowercase")]
@@ -299,17 +344,7 @@ impl External {
             startup: Duration::ZERO,
             finished: false,
         };
-        let hello = ToDetector::Hello(Hello {
-            protocol: PROTOCOL,
-            scenario: &s.name,
-            seed: s.seed,
-            dt: s.dt,
-            warmup_steps: p.warmup_steps.unwrap_or(super::DEFAULT_WARMUP_STEPS),
-            threshold: p.threshold,
-            frames: p.frames,
-            robot: &s.robot,
-            camera: CameraInfo::new(camera),
-        });
+        let hello = ToDetector::Hello(Hello::new(s, camera));
         let startup = Duration::from_secs_f64(step_timeout.max(STARTUP_TIMEOUT));
         match ext.exchange(&hello, "hello", startup)? {
             FromDetector::Ready { name, protocol } => {
@@ -495,27 +530,7 @@ impl FaultDetector for External {
     }
 
     fn step(&mut self, x: &StepInput) -> Result<Output, String> {
-        let fs = x.filter;
-        let msg = ToDetector::Step(StepMsg {
-            step: x.step,
-            t: x.sensed.t,
-            encoders: x.sensed.encoders,
-            commands: x.commands,
-            effort: x.sensed.effort,
-            measurement: x.measurement.map(|z| MeasurementMsg {
-                pose: arr(z.pose),
-                cov: z.cov,
-            }),
-            filter: FilterMsg {
-                estimate: arr(fs.estimate),
-                predicted: arr(fs.predicted),
-                reseeded: fs.recovered || fs.relocked,
-                nis: finite(x.used_measurement().map(|(_, nis)| nis)),
-                n_eff: fs.n_eff,
-            },
-            loop_nis: finite(x.loop_nis),
-            frame: self.frame(x.frame),
-        });
+        let msg = ToDetector::Step(StepMsg::new(x, self.frame(x.frame)));
         let at = format!("step {}", x.step);
         match self.exchange(&msg, &at, self.timeout)? {
             FromDetector::Result {

@@ -84,7 +84,7 @@ pub fn points(ls: &LoadedScenario, world: &World) -> Result<Vec<GridPoint>, Vec<
             rest /= list.len();
         }
         values.reverse();
-        match apply(ls, &base, &values) {
+        match apply(ls, &base, &values, GRID) {
             Ok((scenario, world)) => out.push(GridPoint {
                 values,
                 scenario,
@@ -100,6 +100,41 @@ pub fn points(ls: &LoadedScenario, world: &World) -> Result<Vec<GridPoint>, Vec<
     }
 }
 
+/// `ls` with the dotted keys of `values` set as a grid point sets them, deserialised and
+/// validated afresh; its own `[sweep.grid]` stays. The Python bindings' `overrides`: errors
+/// name the key as `overrides.<key>`.
+pub fn with_values(
+    ls: &LoadedScenario,
+    values: &[(String, toml::Value)],
+) -> Result<(LoadedScenario, World), Vec<ConfigError>> {
+    let base: toml::Table = ls
+        .text
+        .parse()
+        .map_err(|e: toml::de::Error| vec![ConfigError::new(&ls.file, None, e.to_string())])?;
+    apply(ls, &base, values, OVERRIDES)
+}
+
+/// Where a point's values come from, as its errors name them.
+struct Via {
+    /// Prefix of the key an error names.
+    prefix: &'static str,
+    /// What the values are, in "at {what} k = v".
+    what: &'static str,
+    /// Keep the scenario's own `[sweep.grid]` (overrides of a sweep's base).
+    keep_grid: bool,
+}
+
+const GRID: Via = Via {
+    prefix: "sweep.grid",
+    what: "grid point",
+    keep_grid: false,
+};
+const OVERRIDES: Via = Via {
+    prefix: "overrides",
+    what: "overrides",
+    keep_grid: true,
+};
+
 fn describe(values: &[(String, toml::Value)]) -> String {
     values
         .iter()
@@ -113,25 +148,28 @@ fn apply(
     ls: &LoadedScenario,
     base: &toml::Table,
     values: &[(String, toml::Value)],
+    via: Via,
 ) -> Result<(LoadedScenario, World), Vec<ConfigError>> {
     let at = describe(values);
     let mut doc = base.clone();
-    if let Some(toml::Value::Table(sw)) = doc.get_mut("sweep") {
+    if let Some(toml::Value::Table(sw)) = doc.get_mut("sweep")
+        && !via.keep_grid
+    {
         sw.remove("grid");
     }
+    let prefix = via.prefix;
     for (key, v) in values {
-        set(&mut doc, key, v.clone())
-            .map_err(|m| vec![ls.error(&format!("sweep.grid.{key}"), m)])?;
+        set(&mut doc, key, v.clone()).map_err(|m| vec![ls.error(&format!("{prefix}.{key}"), m)])?;
     }
     let wrap = |key: &str, e: &ConfigError| {
         ls.error(
-            &format!("sweep.grid.{key}"),
-            format!("at grid point {at}: {}", e.message),
+            &format!("{prefix}.{key}"),
+            format!("at {} {at}: {}", via.what, e.message),
         )
     };
     let first_key = values.first().map_or("", |(k, _)| k.as_str());
     let text = toml::to_string(&doc)
-        .map_err(|e| vec![ls.error(&format!("sweep.grid.{first_key}"), e.to_string())])?;
+        .map_err(|e| vec![ls.error(&format!("{prefix}.{first_key}"), e.to_string())])?;
     let point =
         LoadedScenario::from_text(ls.file.clone(), ls.source.clone(), text).map_err(|e| {
             // Name the grid key the error is about when the parser says which.

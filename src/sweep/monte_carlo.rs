@@ -167,35 +167,66 @@ pub fn run_scenario(base: &Scenario, index: u64) -> Scenario {
 
 /// Simulate run `index` and reduce it to a record.
 pub fn one_run(base: &Scenario, world: &World, index: u64) -> RunRecord {
-    record_run(base, world, index, index)
+    record_run(base, world, index, index, None)
+}
+
+/// Run `index` as [`one_run`] runs it (the same seed, fault and zones), with `detector` in
+/// place of the one `[detector]` names: a user's detector scored over a sweep's draws.
+pub fn one_run_with(
+    base: &Scenario,
+    world: &World,
+    index: u64,
+    detector: Box<dyn crate::detect::FaultDetector + '_>,
+) -> RunRecord {
+    record_run(base, world, index, index, Some(detector))
+}
+
+/// The world run scenario `s` drives in: `world` with the slip zones `[sweep] zones`
+/// draws on the route the robot will plan (unknown to its planner), or `None` without
+/// them; and whether a route around the drawn zones exists.
+pub fn run_world(s: &Scenario, world: &World) -> Result<Option<(World, bool)>, String> {
+    let Some(d) = &s.sweep.zones else {
+        return Ok(None);
+    };
+    let path = crate::plan::plan(s, world)
+        .map(|p| p.path)
+        .unwrap_or_default();
+    let zones = super::zones::draw(s, world, d, &path, s.seed)?;
+    let around = super::zones::route_around(s, world, &zones);
+    Ok(Some((super::zones::with_zones(world, &zones), around)))
 }
 
 /// Run `r` of a point's scenario `base`, recorded as sweep run `index`.
-fn record_run(base: &Scenario, world: &World, index: u64, r: u64) -> RunRecord {
+fn record_run<'a>(
+    base: &Scenario,
+    world: &World,
+    index: u64,
+    r: u64,
+    detector: Option<Box<dyn crate::detect::FaultDetector + 'a>>,
+) -> RunRecord {
     let s = run_scenario(base, r);
     let fault = s.faults.first();
     let mut rec = RunRecord::new(index, s.seed, fault);
-    let drawn;
-    let world = match &s.sweep.zones {
-        None => world,
-        Some(d) => {
-            // Zones on the route the robot will plan, unknown to its planner.
-            let path = crate::plan::plan(&s, world)
-                .map(|p| p.path)
-                .unwrap_or_default();
-            let zones = match super::zones::draw(&s, world, d, &path, s.seed) {
-                Ok(z) => z,
-                Err(e) => {
-                    rec.error = Some(e);
-                    return rec;
-                }
-            };
-            rec.route_around = Some(super::zones::route_around(&s, world, &zones));
-            drawn = super::zones::with_zones(world, &zones);
-            &drawn
+    let drawn = match run_world(&s, world) {
+        Ok(d) => d,
+        Err(e) => {
+            rec.error = Some(e);
+            return rec;
         }
     };
-    match simulate(&s, world, &LoopOptions::default()) {
+    let world = match &drawn {
+        None => world,
+        Some((w, around)) => {
+            rec.route_around = Some(*around);
+            w
+        }
+    };
+    let opts = LoopOptions::default();
+    let data = match detector {
+        None => simulate(&s, world, &opts),
+        Some(d) => crate::run::simulate_with(&s, world, &opts, d),
+    };
+    match data {
         Ok(data) => rec.fill(&data, s.dt),
         Err(e) => rec.error = Some(e),
     }
@@ -205,7 +236,7 @@ fn record_run(base: &Scenario, world: &World, index: u64, r: u64) -> RunRecord {
 /// Sweep run `index` over grid `points` with `per` runs per point.
 fn grid_run(points: &[GridPoint], per: u64, index: u64) -> RunRecord {
     let p = &points[(index / per) as usize];
-    let mut rec = record_run(&p.scenario.scenario, &p.world, index, index % per);
+    let mut rec = record_run(&p.scenario.scenario, &p.world, index, index % per, None);
     rec.grid = p.labels();
     rec
 }

@@ -1,0 +1,583 @@
+//! `slipwatch._native`: the in-process Python bindings of slipwatch (PyO3, stable ABI).
+//!
+//! The Python package `slipwatch` (`python/slipwatch/`) wraps these functions: it turns
+//! the JSON and CSV texts they return into dicts and pandas DataFrames, so the objects a
+//! Python user gets are parsed from the very bytes the CLI writes (`summary.json`,
+//! `trace.csv`, `runs.csv`). Errors raise `ScenarioError` (loading, validation and
+//! overrides: the CLI's `file:line: key: message` lines) or `RunError` (a run that failed).
+//!
+//! - [`check`], [`run`], [`sweep`]: the CLI's `check`, `run` and `sweep`.
+//! - [`Session`]: one run stepped from Python (`slipwatch.Sim`, the Gymnasium environment).
+//! - [`evaluate_run`]: one sweep run with a Python detector object in place of the
+//!   built-in one; its messages are the external-detector protocol's.
+
+use pyo3::create_exception;
+use pyo3::exceptions::PyException;
+use pyo3::prelude::*;
+use pyo3::types::{PyBytes, PyDict, PyTuple};
+use slipwatch::detect::external::{Hello, StepMsg};
+use slipwatch::detect::{FaultDetector, Output, StepInput, UserDiagnosis};
+use slipwatch::run::{LoopOptions, Session as RunSession, StepRecord, trace};
+use slipwatch::scenario::{ConfigError, FramesKind, LoadedScenario, Scenario, validate};
+use slipwatch::sweep::{Shard, SweepOptions, grid, monte_carlo};
+use slipwatch::world::World;
+use std::path::PathBuf;
+
+create_exception!(
+    _native,
+    SlipwatchError,
+    PyException,
+    "Base of slipwatch's errors."
+);
+create_exception!(
+    _native,
+    ScenarioError,
+    SlipwatchError,
+    "A scenario that does not load or validate (the CLI's file:line: key: message)."
+);
+create_exception!(
+    _native,
+    RunError,
+    SlipwatchError,
+    "A run or sweep that could not complete."
+);
+
+fn config_errors(errors: &[ConfigError]) -> PyErr {
+    let text = errors
+        .iter()
+        .map(ToString::to_string)
+        .collect::<Vec<_>>()
+        .join("\n");
+    ScenarioError::new_err(text)
+}
+
+/// A loaded and validated scenario with its world and warnings.
+struct Loaded {
+    ls: LoadedScenario,
+    world: World,
+    warnings: Vec<String>,
+}
+
+/// Load `path` (`None`: the embedded default), set the dotted `overrides` (a JSON object,
+/// as `[sweep.grid]` sets its keys) and `seed`, and validate.
+fn load(path: Option<PathBuf>, seed: Option<u64>, overrides: Option<&str>) -> PyResult<Loaded> {
+    let ls = match &path {
+        Some(p) => validate::load(p).map_err(|e| config_errors(&e))?,
+        None => LoadedScenario::embedded_default(),
+    };
+    let values = parse_overrides(&ls, overrides)?;
+    let (mut ls, world, warnings) = if values.is_empty() {
+        let (world, report) = validate::validate(&ls).map_err(|e| config_errors(&e))?;
+        (ls, world, report.warnings)
+    } else {
+        let (ls, world) = grid::with_values(&ls, &values).map_err(|e| config_errors(&e))?;
+        (ls, world, Vec::new())
+    };
+    if let Some(seed) = seed {
+        ls.scenario.seed = seed;
+    }
+    Ok(Loaded {
+        ls,
+        world,
+        warnings: warnings.iter().map(ToString::to_string).collect(),
+    })
+}
+
+fn parse_overrides(
+    ls: &LoadedScenario,
+    json: Option<&str>,
+) -> PyResult<Vec<(String, toml::Value)>> {
+    let Some(json) = json else {
+        return Ok(Vec::new());
+    };
+    let map: serde_json::Map<String, serde_json::Value> = serde_json::from_str(json)
+        .map_err(|e| ScenarioError::new_err(format!("overrides: {e}")))?;
+    map.into_iter()
+        .map(|(k, v)| {
+            toml::Value::try_from(&v)
+                .map(|t| (k.clone(), t))
+                .map_err(|e| config_errors(&[ls.error(&format!("overrides.{k}"), e.to_string())]))
+        })
+        .collect()
+}
+
+/// `slipwatch check`: load and validate; the warnings.
+#[pyfunction]
+#[pyo3(signature = (path=None, overrides=None))]
+fn check(path: Option<PathBuf>, overrides: Option<&str>) -> PyResult<Vec<String>> {
+    Ok(load(path, None, overrides)?.warnings)
+}
+
+/// `slipwatch run` without writing files: (summary JSON, trace CSV, detector line).
+#[pyfunction]
+#[pyo3(signature = (path=None, seed=None, overrides=None))]
+fn run(
+    py: Python<'_>,
+    path: Option<PathBuf>,
+    seed: Option<u64>,
+    overrides: Option<&str>,
+) -> PyResult<(String, String, String)> {
+    let l = load(path, seed, overrides)?;
+    let mut s = l.ls.scenario;
+    s.output.frames = FramesKind::None;
+    let data = py
+        .detach(|| slipwatch::run::simulate(&s, &l.world, &LoopOptions::default()))
+        .map_err(RunError::new_err)?;
+    Ok((
+        summary_json(&data.summary)?,
+        trace::to_csv(&data.rows),
+        data.detector,
+    ))
+}
+
+fn summary_json(s: &slipwatch::run::Summary) -> PyResult<String> {
+    serde_json::to_string(s).map_err(|e| RunError::new_err(e.to_string()))
+}
+
+/// `slipwatch sweep -o out`: the sweep summary as JSON (`runs.csv` is in `out`).
+#[pyfunction]
+#[pyo3(signature = (path, runs, out, jobs=None, shard=None, overrides=None))]
+fn sweep(
+    py: Python<'_>,
+    path: Option<PathBuf>,
+    runs: usize,
+    out: PathBuf,
+    jobs: Option<usize>,
+    shard: Option<&str>,
+    overrides: Option<&str>,
+) -> PyResult<String> {
+    let l = load(path, None, overrides)?;
+    let shard: Option<Shard> = shard
+        .map(str::parse)
+        .transpose()
+        .map_err(ScenarioError::new_err)?;
+    let o = SweepOptions {
+        runs,
+        jobs,
+        shard,
+        out: Some(out),
+        progress: false,
+        resume: false,
+    };
+    let summary = py
+        .detach(|| monte_carlo::sweep(&l.ls, &l.world, &o))
+        .map_err(RunError::new_err)?;
+    serde_json::to_string(&summary).map_err(|e| RunError::new_err(e.to_string()))
+}
+
+/// The header of `runs.csv` for scenario `path` (with `overrides`).
+#[pyfunction]
+#[pyo3(signature = (path=None, overrides=None))]
+fn runs_header(path: Option<PathBuf>, overrides: Option<&str>) -> PyResult<String> {
+    let l = load(path, None, overrides)?;
+    let keys = grid::keys(&l.ls);
+    Ok(String::from_utf8_lossy(&slipwatch::sweep::stats::csv_line(
+        &slipwatch::sweep::stats::csv_header(&keys),
+    ))
+    .into_owned())
+}
+
+/// Sweep run `index` of `path` with the Python `detector` object: its `runs.csv` row.
+#[pyfunction]
+#[pyo3(signature = (path, index, detector, overrides=None))]
+fn evaluate_run(
+    py: Python<'_>,
+    path: Option<PathBuf>,
+    index: u64,
+    detector: Py<PyAny>,
+    overrides: Option<&str>,
+) -> PyResult<String> {
+    let l = load(path, None, overrides)?;
+    let base = &l.ls.scenario;
+    let run = monte_carlo::run_scenario(base, index);
+    let camera =
+        slipwatch::camera::Camera::model_for(&run, &l.world).map_err(|e| config_errors(&[e]))?;
+    let hello = serde_json::to_value(Hello::new(&run, &camera))
+        .map_err(|e| RunError::new_err(e.to_string()))?;
+    let det = PyDetector::new(py, detector, hello)?;
+    let failure = det.failure.clone();
+    let rec = monte_carlo::one_run_with(base, &l.world, index, Box::new(det));
+    // A Python exception inside the detector: raise it as itself, not as a row.
+    if let Some(e) = failure.lock().ok().and_then(|mut f| f.take()) {
+        return Err(e);
+    }
+    Ok(String::from_utf8_lossy(&slipwatch::sweep::stats::csv_line(&rec.csv_fields())).into_owned())
+}
+
+/// A Python object as a [`FaultDetector`]: `reset(hello)`, `step(request)` answering
+/// `{"score", "alarm", "diagnosis"?}`, and `rearm(msg)` (or `reset` again) after a replan.
+/// The messages are the external-detector protocol's, as Python dicts.
+struct PyDetector {
+    obj: Py<PyAny>,
+    hello: serde_json::Value,
+    loads: Py<PyAny>,
+    dumps: Py<PyAny>,
+    name: String,
+    /// The Python exception that ended the run, raised to the caller afterwards.
+    failure: std::sync::Arc<std::sync::Mutex<Option<PyErr>>>,
+}
+
+impl PyDetector {
+    fn new(py: Python<'_>, obj: Py<PyAny>, hello: serde_json::Value) -> PyResult<Self> {
+        let json = py.import("json")?;
+        let name = obj
+            .bind(py)
+            .get_type()
+            .qualname()
+            .map(|n| n.to_string())
+            .unwrap_or_else(|_| "python detector".into());
+        let d = PyDetector {
+            obj,
+            hello,
+            loads: json.getattr("loads")?.unbind(),
+            dumps: json.getattr("dumps")?.unbind(),
+            name,
+            failure: Default::default(),
+        };
+        d.call("reset", &d.hello)?;
+        Ok(d)
+    }
+
+    /// `obj.method(msg)` with `msg` as a Python dict; the answer as JSON.
+    fn call(&self, method: &str, msg: &serde_json::Value) -> PyResult<serde_json::Value> {
+        Python::attach(|py| {
+            let text = serde_json::to_string(msg).map_err(|e| RunError::new_err(e.to_string()))?;
+            let arg = self.loads.bind(py).call1((text,))?;
+            let out = self.obj.bind(py).call_method1(method, (arg,))?;
+            let back: String = self.dumps.bind(py).call1((out,))?.extract()?;
+            serde_json::from_str(&back).map_err(|e| RunError::new_err(e.to_string()))
+        })
+    }
+
+    fn fail(&self, at: &str, e: PyErr) -> String {
+        let msg = format!("python detector {}: {at}: {e}", self.name);
+        if let Ok(mut f) = self.failure.lock() {
+            f.get_or_insert(e);
+        }
+        msg
+    }
+}
+
+/// What a Python detector's `step` answers.
+#[derive(serde::Deserialize)]
+struct StepReply {
+    score: f64,
+    alarm: bool,
+    #[serde(default)]
+    diagnosis: Option<UserDiagnosis>,
+}
+
+impl FaultDetector for PyDetector {
+    fn describe(&self) -> String {
+        format!("python: {}", self.name)
+    }
+
+    fn step(&mut self, x: &StepInput) -> Result<Output, String> {
+        let at = format!("step {}", x.step);
+        let mut msg = serde_json::to_value(StepMsg::new(x, None)).map_err(|e| e.to_string())?;
+        msg["type"] = "step".into();
+        let out = self.call("step", &msg).map_err(|e| self.fail(&at, e))?;
+        let r: StepReply = serde_json::from_value(out).map_err(|e| {
+            self.fail(
+                &at,
+                RunError::new_err(format!(
+                    "step must return {{score, alarm, diagnosis?}}: {e}"
+                )),
+            )
+        })?;
+        if let Some(d) = r.diagnosis
+            && !(0.0..=1.0).contains(&d.confidence)
+        {
+            let e = RunError::new_err(format!(
+                "diagnosis.confidence must be in [0, 1], got {}",
+                d.confidence
+            ));
+            return Err(self.fail(&at, e));
+        }
+        Ok(Output {
+            score: r.score,
+            alarm: r.alarm,
+            diagnosis: r.diagnosis,
+        })
+    }
+
+    fn rearm(&mut self, warmup_steps: usize) -> Result<(), String> {
+        let has_rearm = Python::attach(|py| self.obj.bind(py).hasattr("rearm").unwrap_or(false));
+        let r = if has_rearm {
+            let msg = serde_json::json!({"type": "rearm", "warmup_steps": warmup_steps});
+            self.call("rearm", &msg)
+        } else {
+            let mut hello = self.hello.clone();
+            hello["warmup_steps"] = warmup_steps.into();
+            self.call("reset", &hello)
+        };
+        r.map(drop).map_err(|e| self.fail("rearm", e))
+    }
+}
+
+/// What a [`Session`] owns: the scenario and world its run borrows.
+struct Owned {
+    s: Scenario,
+    world: World,
+}
+
+/// `None` once the run is finished (its session consumed by `finish`).
+type Stepping<'a> = Option<RunSession<'a>>;
+
+self_cell::self_cell!(
+    struct Cell {
+        owner: Owned,
+        #[not_covariant]
+        dependent: Stepping,
+    }
+);
+
+/// One run, stepped from Python (`slipwatch.Sim`).
+#[pyclass(unsendable, module = "slipwatch._native")]
+struct Session {
+    cell: Cell,
+    frames: bool,
+    dt: f64,
+    max_wheel_speed: f64,
+    goal: [f64; 2],
+    goal_tolerance: f64,
+    start: [f64; 3],
+    duration: f64,
+    /// Camera frame (width, height), px.
+    camera: (u32, u32),
+}
+
+#[pymethods]
+impl Session {
+    /// Start `path` (`None`: the embedded default) with `seed` and `overrides`. With
+    /// `index`, the run is sweep run `index`: its seed, fault and slip zones drawn as the
+    /// sweep draws them. `frames`: return each step's camera frame.
+    #[new]
+    #[pyo3(signature = (path=None, seed=None, overrides=None, frames=false, index=None))]
+    fn new(
+        path: Option<PathBuf>,
+        seed: Option<u64>,
+        overrides: Option<&str>,
+        frames: bool,
+        index: Option<u64>,
+    ) -> PyResult<Self> {
+        let l = load(path, seed, overrides)?;
+        let (s, world) = match index {
+            None => (l.ls.scenario, l.world),
+            Some(i) => {
+                let s = monte_carlo::run_scenario(&l.ls.scenario, i);
+                match monte_carlo::run_world(&s, &l.world).map_err(RunError::new_err)? {
+                    Some((w, _)) => (s, w),
+                    None => (s, l.world),
+                }
+            }
+        };
+        let mut s = s;
+        s.output.frames = FramesKind::None;
+        let (dt, duration) = (s.dt, s.duration);
+        let max_wheel_speed = s.robot.max_wheel_speed;
+        let (goal, start, goal_tolerance) = (s.task.goal, s.task.start, s.task.goal_tolerance);
+        let m =
+            slipwatch::camera::Camera::model_for(&s, &world).map_err(|e| config_errors(&[e]))?;
+        let camera = (m.width, m.height);
+        let cell = Cell::try_new(Owned { s, world }, |o| {
+            RunSession::new(&o.s, &o.world, &LoopOptions::default(), None).map(Some)
+        })
+        .map_err(RunError::new_err)?;
+        Ok(Session {
+            cell,
+            frames,
+            dt,
+            max_wheel_speed,
+            goal,
+            goal_tolerance,
+            start,
+            duration,
+            camera,
+        })
+    }
+
+    /// One control step: (obs, info). `command`: wheel speeds [left, right] rad/s, or
+    /// `None` for the built-in planner and controller.
+    #[pyo3(signature = (command=None))]
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        command: Option<[f64; 2]>,
+    ) -> PyResult<(Bound<'py, PyDict>, Bound<'py, PyDict>)> {
+        let r = self
+            .cell
+            .with_dependent_mut(|_, s| s.as_mut().map(|s| s.step(command)))
+            .ok_or_else(finished)?
+            .map_err(RunError::new_err)?;
+        Ok((self.obs(py, &r)?, info(py, &r)?))
+    }
+
+    /// The run has ended (goal reached and at rest, stopped for good, or `duration`).
+    fn is_over(&self) -> bool {
+        self.cell
+            .with_dependent(|_, s| s.as_ref().is_none_or(|s| s.is_over()))
+    }
+
+    /// Steps taken so far.
+    fn steps(&self) -> usize {
+        self.cell
+            .with_dependent(|_, s| s.as_ref().map_or(0, |s| s.steps()))
+    }
+
+    /// Hand a fault declared in Python to the supervisor (acted on at the next step);
+    /// `diagnosis` as JSON (`{"kind", "wheel"?, "confidence"}`) in place of the bank's.
+    #[pyo3(signature = (diagnosis=None))]
+    fn declare_fault(&mut self, diagnosis: Option<&str>) -> PyResult<()> {
+        let d = diagnosis
+            .map(serde_json::from_str::<UserDiagnosis>)
+            .transpose()
+            .map_err(|e| pyo3::exceptions::PyValueError::new_err(format!("diagnosis: {e}")))?;
+        if let Some(d) = d
+            && !(0.0..=1.0).contains(&d.confidence)
+        {
+            return Err(pyo3::exceptions::PyValueError::new_err(format!(
+                "diagnosis.confidence must be in [0, 1], got {}",
+                d.confidence
+            )));
+        }
+        self.cell
+            .with_dependent_mut(|_, s| {
+                s.as_mut()
+                    .map(|s| s.declare_fault(d.map(UserDiagnosis::to_diagnosis)))
+            })
+            .ok_or_else(finished)
+    }
+
+    /// End the run and score it: (summary JSON, trace CSV). The session is spent.
+    fn finish(&mut self) -> PyResult<(String, String)> {
+        let data = self
+            .cell
+            .with_dependent_mut(|_, s| s.take().map(RunSession::finish))
+            .ok_or_else(finished)?
+            .map_err(RunError::new_err)?;
+        Ok((summary_json(&data.summary)?, trace::to_csv(&data.rows)))
+    }
+
+    /// The run's constants: dt, duration, max_wheel_speed, start [x, y, θ], goal [x, y],
+    /// goal_tolerance, camera (width, height).
+    fn task<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        d.set_item("dt", self.dt)?;
+        d.set_item("duration", self.duration)?;
+        d.set_item("max_wheel_speed", self.max_wheel_speed)?;
+        d.set_item("start", self.start)?;
+        d.set_item("goal", self.goal)?;
+        d.set_item("goal_tolerance", self.goal_tolerance)?;
+        d.set_item("camera", self.camera)?;
+        Ok(d)
+    }
+
+    /// The planned route (the first plan) as [[x, y], …].
+    fn route(&self) -> PyResult<Vec<[f64; 2]>> {
+        self.cell
+            .with_dependent(|_, s| s.as_ref().map(|s| s.plan().path.clone()))
+            .ok_or_else(finished)
+    }
+}
+
+/// The benchmark's baseline: run `path` to its end stepped from Rust, the same session and
+/// steps `Session.step` takes; (steps, seconds spent in the steps).
+#[pyfunction]
+#[pyo3(signature = (path=None, seed=None, overrides=None))]
+fn rust_steps(
+    py: Python<'_>,
+    path: Option<PathBuf>,
+    seed: Option<u64>,
+    overrides: Option<&str>,
+) -> PyResult<(usize, f64)> {
+    let l = load(path, seed, overrides)?;
+    let mut s = l.ls.scenario;
+    s.output.frames = FramesKind::None;
+    py.detach(|| {
+        let mut session = RunSession::new(&s, &l.world, &LoopOptions::default(), None)?;
+        let t0 = std::time::Instant::now();
+        while !session.is_over() {
+            std::hint::black_box(session.step(None)?);
+        }
+        Ok::<_, String>((session.steps(), t0.elapsed().as_secs_f64()))
+    })
+    .map_err(RunError::new_err)
+}
+
+fn finished() -> PyErr {
+    RunError::new_err("the run is finished (result() was called)")
+}
+
+impl Session {
+    fn obs<'py>(&self, py: Python<'py>, r: &StepRecord) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        d.set_item("step", r.step)?;
+        d.set_item("t", r.sensed.t)?;
+        d.set_item("encoders", r.sensed.encoders)?;
+        d.set_item("commands", r.command)?;
+        d.set_item("effort", r.sensed.effort)?;
+        match &r.measurement {
+            Some(m) => {
+                let z = PyDict::new(py);
+                z.set_item("pose", [m.pose.x, m.pose.y, m.pose.theta])?;
+                z.set_item("cov", m.cov)?;
+                d.set_item("measurement", z)?;
+            }
+            None => d.set_item("measurement", py.None())?,
+        }
+        let f = &r.filter;
+        let fd = PyDict::new(py);
+        fd.set_item("estimate", [f.estimate.x, f.estimate.y, f.estimate.theta])?;
+        fd.set_item("nis", f.nis)?;
+        fd.set_item("n_eff", f.n_eff)?;
+        d.set_item("filter", fd)?;
+        let dd = PyDict::new(py);
+        dd.set_item("score", r.detector.score)?;
+        dd.set_item("alarm", r.detector.alarm)?;
+        d.set_item("detector", dd)?;
+        if self.frames {
+            match &r.frame {
+                Some(img) => {
+                    let bytes = PyBytes::new(py, img.as_raw());
+                    let shape = PyTuple::new(py, [img.height() as usize, img.width() as usize, 3])?;
+                    d.set_item("frame", (bytes, shape))?;
+                }
+                None => d.set_item("frame", py.None())?,
+            }
+        }
+        Ok(d)
+    }
+}
+
+fn info<'py>(py: Python<'py>, r: &StepRecord) -> PyResult<Bound<'py, PyDict>> {
+    let t = &r.truth;
+    let d = PyDict::new(py);
+    d.set_item("pose", [t.pose.x, t.pose.y, t.pose.theta])?;
+    d.set_item("velocity", t.velocity)?;
+    d.set_item("wheel_speeds", t.wheel_speeds)?;
+    d.set_item("fault_active", t.fault_active)?;
+    d.set_item("on_slippery_floor", t.on_slippery_floor)?;
+    d.set_item("contacts", t.contacts)?;
+    d.set_item("in_contact", t.in_contact)?;
+    d.set_item("torques", t.torques)?;
+    d.set_item("effort_delivered", t.effort_delivered)?;
+    Ok(d)
+}
+
+#[pymodule]
+#[pyo3(name = "_native")]
+fn native(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("SlipwatchError", m.py().get_type::<SlipwatchError>())?;
+    m.add("ScenarioError", m.py().get_type::<ScenarioError>())?;
+    m.add("RunError", m.py().get_type::<RunError>())?;
+    m.add("VERSION", slipwatch::VERSION)?;
+    m.add_function(wrap_pyfunction!(check, m)?)?;
+    m.add_function(wrap_pyfunction!(run, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep, m)?)?;
+    m.add_function(wrap_pyfunction!(runs_header, m)?)?;
+    m.add_function(wrap_pyfunction!(evaluate_run, m)?)?;
+    m.add_function(wrap_pyfunction!(rust_steps, m)?)?;
+    m.add_class::<Session>()?;
+    Ok(())
+}
