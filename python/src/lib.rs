@@ -192,8 +192,9 @@ fn evaluate_run(
     let run = monte_carlo::run_scenario(base, index);
     let camera =
         slipwatch::camera::Camera::model_for(&run, &l.world).map_err(|e| config_errors(&[e]))?;
-    let hello = serde_json::to_value(Hello::new(&run, &camera))
+    let mut hello = serde_json::to_value(Hello::new(&run, &camera))
         .map_err(|e| RunError::new_err(e.to_string()))?;
+    hello["type"] = "hello".into();
     let det = PyDetector::new(py, detector, hello)?;
     let failure = det.failure.clone();
     let rec = monte_carlo::one_run_with(base, &l.world, index, Box::new(det));
@@ -234,8 +235,22 @@ impl PyDetector {
             name,
             failure: Default::default(),
         };
-        d.call("reset", &d.hello)?;
+        d.call(d.start_method(py), &d.hello)?;
         Ok(d)
+    }
+
+    /// `hello` when the object has it (the name the external-detector examples use), else
+    /// `reset`.
+    fn start_method(&self, py: Python<'_>) -> &'static str {
+        if self.has(py, "hello") {
+            "hello"
+        } else {
+            "reset"
+        }
+    }
+
+    fn has(&self, py: Python<'_>, method: &str) -> bool {
+        self.obj.bind(py).hasattr(method).unwrap_or(false)
     }
 
     /// `obj.method(msg)` with `msg` as a Python dict; the answer as JSON.
@@ -302,16 +317,27 @@ impl FaultDetector for PyDetector {
     }
 
     fn rearm(&mut self, warmup_steps: usize) -> Result<(), String> {
-        let has_rearm = Python::attach(|py| self.obj.bind(py).hasattr("rearm").unwrap_or(false));
+        let (has_rearm, start) =
+            Python::attach(|py| (self.has(py, "rearm"), self.start_method(py)));
         let r = if has_rearm {
             let msg = serde_json::json!({"type": "rearm", "warmup_steps": warmup_steps});
             self.call("rearm", &msg)
         } else {
             let mut hello = self.hello.clone();
             hello["warmup_steps"] = warmup_steps.into();
-            self.call("reset", &hello)
+            self.call(start, &hello)
         };
         r.map(drop).map_err(|e| self.fail("rearm", e))
+    }
+
+    fn finish(&mut self, steps: usize) -> Result<(), String> {
+        if !Python::attach(|py| self.has(py, "bye")) {
+            return Ok(());
+        }
+        let msg = serde_json::json!({"type": "bye", "steps": steps});
+        self.call("bye", &msg)
+            .map(drop)
+            .map_err(|e| self.fail("bye", e))
     }
 }
 

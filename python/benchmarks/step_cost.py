@@ -1,0 +1,116 @@
+"""What a step costs from Python: the Python step API and the Gymnasium environment
+against the same session stepped from Rust, and `run()` against the CLI.
+
+    python python/benchmarks/step_cost.py [--scenario FILE] [--repeat N] [--cli PATH]
+
+Each figure is the median of `--repeat` whole runs (the default scenario to its end):
+
+- rust: `Session::step` in a Rust loop (`_native.rust_steps`), the baseline;
+- Sim.step, and Sim.step with frames (each step's camera frame as a numpy array);
+- SlipNav-v0 steps/s with the camera-pose observation and with the frame observation
+  (each `env.step` is a control step: physics, the frame rendered and perception from
+  its pixels, the filter, the detector);
+- run() against `slipwatch run --frames none` (the CLI also writes its plots).
+"""
+
+import argparse
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+import slipwatch
+from slipwatch import _native
+
+
+def sim_steps(path, frames):
+    sim = slipwatch.Sim(path, frames=frames)
+    sim.reset()
+    n, t = 0, 0.0
+    while not sim.over:
+        t0 = time.perf_counter()
+        sim.step()
+        t += time.perf_counter() - t0
+        n += 1
+    return n, t
+
+
+def env_steps(path, observation, steps):
+    import gymnasium as gym
+
+    import slipwatch.gym  # noqa: F401
+
+    env = gym.make("slipwatch/SlipNav-v0", scenario=path, observation=observation, overrides={})
+    env.reset(seed=0)
+    a = np.array([2.0, 2.0], dtype=np.float32)
+    n, t = 0, 0.0
+    while n < steps:
+        t0 = time.perf_counter()
+        _, _, term, trunc, _ = env.step(a)
+        t += time.perf_counter() - t0
+        n += 1
+        if term or trunc:
+            env.reset(seed=n)
+    return n, t
+
+
+def median_rate(f, repeat):
+    rates = []
+    for _ in range(repeat):
+        n, t = f()
+        rates.append(n / t)
+    return statistics.median(rates)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--scenario", default=None, help="scenario file (default: the embedded default)")
+    ap.add_argument("--repeat", type=int, default=7)
+    ap.add_argument("--cli", default=None, help="the slipwatch binary (default: target/release/slipwatch)")
+    o = ap.parse_args()
+    p = o.scenario
+    rust = median_rate(lambda: _native.rust_steps(p), o.repeat)
+    py = median_rate(lambda: sim_steps(p, False), o.repeat)
+    pyf = median_rate(lambda: sim_steps(p, True), o.repeat)
+    rows = [
+        ("rust Session::step", rust, 0.0),
+        ("Sim.step (camera pose)", py, rust / py - 1),
+        ("Sim.step + frame", pyf, rust / pyf - 1),
+    ]
+    steps = 600
+    for kind in ("state", "frame"):
+        r = median_rate(lambda: env_steps(p, kind, steps), max(3, o.repeat // 2))
+        rows.append((f"SlipNav-v0 {kind}", r, rust / r - 1))
+    print(f"{'what':<26}{'steps/s':>10}{'vs rust':>10}")
+    for name, rate, extra in rows:
+        print(f"{name:<26}{rate:>10.0f}{extra * 100:>9.1f}%")
+
+    root = Path(__file__).resolve().parents[2]
+    cli = o.cli or os.path.join(os.environ.get("CARGO_TARGET_DIR", root / "target"), "release", "slipwatch")
+    if Path(cli).exists():
+        def cli_run():
+            with tempfile.TemporaryDirectory() as d:
+                t0 = time.perf_counter()
+                args = [cli, "run", *([p] if p else []), "-o", os.path.join(d, "r"), "--frames", "none"]
+                subprocess.run(args, check=True, capture_output=True)
+                return 1, time.perf_counter() - t0
+
+        def py_run():
+            t0 = time.perf_counter()
+            slipwatch.run(p)
+            return 1, time.perf_counter() - t0
+
+        c = 1 / median_rate(cli_run, o.repeat)
+        r = 1 / median_rate(py_run, o.repeat)
+        print(f"run(): {r:.3f} s; CLI run --frames none: {c:.3f} s ({(r / c - 1) * 100:+.1f} %)")
+    else:
+        print(f"no CLI at {cli}: run() not compared", file=sys.stderr)
+
+
+if __name__ == "__main__":
+    main()
