@@ -9,8 +9,9 @@ effort it takes given its encoders and commands, from fault-free runs only. Its 
 speak the external-detector protocol, which is what `slipwatch.evaluate` hands a Python
 detector, so the very same classes run in process here.
 
-1. Record: the recorder detector (never alarms) over `--train` fault-free runs (sweep
-   indices 1000…, with every fault and floor zone removed by overrides).
+1. Record: the recorder detector (never alarms) over `--train` fault-free runs of the
+   clean route (tests/scenarios/clean.toml, every drawn fault turned off by an override),
+   as docs/PLUGINS.md trains it.
 2. Fit: the example's own `fit` (residual spreads, CUSUM drift and alarm level).
 3. Score: the fitted detector through `evaluate()` and the built-in CUSUM through
    `sweep()`, over sweep runs 0 … `--runs`−1 of the embedded default scenario: the same
@@ -28,17 +29,20 @@ import pandas as pd
 
 import slipwatch
 
-DETECTORS = Path(__file__).resolve().parents[2] / "examples" / "detectors"
+ROOT = Path(__file__).resolve().parents[2]
+DETECTORS = ROOT / "examples" / "detectors"
+CLEAN = ROOT / "tests" / "scenarios" / "clean.toml"
 sys.path.insert(0, str(DETECTORS))
 import model_free  # noqa: E402  (examples/detectors/model_free.py)
 
-#: Fault-free training runs: no injected fault, no slippery floor.
-FAULT_FREE = {"sweep.fault_free_fraction": 1.0, "floor.zone": []}
+#: Fault-free training runs: no drawn fault (the clean route has no slippery floor).
+FAULT_FREE = {"sweep.fault_free_fraction": 1.0}
 
 
 def table(runs: pd.DataFrame) -> dict:
     """Detection figures of one detector's runs.csv rows."""
-    faulty = runs[runs["fault"] != "none"]
+    # A fault is an injected one or a slippery floor met on the way (onset set either way).
+    faulty = runs[runs["onset"].notna()]
     detected = faulty["detection"].notna() & ~faulty["false_alarm"].astype(bool) & ~faulty["missed"].astype(bool)
     return {
         "runs": len(runs),
@@ -54,21 +58,21 @@ def table(runs: pd.DataFrame) -> dict:
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--runs", type=int, default=20)
-    ap.add_argument("--train", type=int, default=10)
+    ap.add_argument("--train", type=int, default=30)
     ap.add_argument("--plot", default=None, help="write the latency plot here (needs matplotlib)")
     o = ap.parse_args()
 
     with tempfile.TemporaryDirectory(prefix="slipwatch-model-free-") as tmp:
         rows = os.path.join(tmp, "rows")
         os.makedirs(rows)
-        train = range(1000, 1000 + o.train)
-        slipwatch.evaluate(None, functools.partial(model_free.Recorder, rows), train, overrides=FAULT_FREE)
+        recorder = functools.partial(model_free.Recorder, rows)
+        slipwatch.evaluate(CLEAN, recorder, o.train, overrides=FAULT_FREE)
         model = os.path.join(tmp, "model.json")
         model_free.fit(rows, model)
         learned = slipwatch.evaluate(None, functools.partial(model_free.ModelFree, model), o.runs)
 
     cusum = slipwatch.sweep(None, runs=o.runs).runs
-    summary = pd.DataFrame({"model-free": table(learned), "cusum (built-in)": table(cusum)}).T
+    summary = pd.DataFrame([table(learned), table(cusum)], index=["model-free", "cusum (built-in)"])
     print(summary.to_string())
     both = pd.DataFrame(
         {
