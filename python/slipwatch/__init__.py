@@ -25,7 +25,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Mapping, Optional, Sequence, Union
 
-import numpy as np
 import pandas as pd
 
 from . import _native
@@ -129,14 +128,6 @@ def sweep(
         return SweepResult(pd.read_csv(os.path.join(dest, "runs.csv")), json.loads(summary))
 
 
-def _frame(obs: dict) -> dict:
-    f = obs.get("frame")
-    if f is not None:
-        data, shape = f
-        obs["frame"] = np.frombuffer(data, dtype=np.uint8).reshape(shape)
-    return obs
-
-
 class Sim:
     """One run stepped from Python.
 
@@ -144,8 +135,8 @@ class Sim:
     ([left, right] rad/s), ``effort`` (motor effort), ``measurement`` (the camera pose
     ``{"pose": [x, y, θ], "cov": 3×3}`` perception read from the frame's pixels, or
     ``None`` when the frame dropped), the robot's own ``filter`` (estimate, NIS, N_eff)
-    and ``detector`` (score, alarm), and with ``frames=True`` the ``frame`` as a read-only
-    ``uint8`` H×W×3 array. ``info`` is ground truth (pose, velocity, wheel speeds, fault
+    and ``detector`` (score, alarm), and with ``frames=True`` the ``frame`` as a ``uint8``
+    H×W×3 array (the frame's own buffer, no copy). ``info`` is ground truth (pose, velocity, wheel speeds, fault
     and floor state, contacts, torques): for evaluation, never for the policy.
 
     ``index`` makes the run sweep run ``index`` (its seed, fault and slip zones drawn as
@@ -202,7 +193,7 @@ class Sim:
         if command is not None:
             command = (float(command[0]), float(command[1]))
         obs, info = self._session.step(command)
-        return (_frame(obs) if self.frames else obs), info
+        return obs, info
 
     @property
     def over(self) -> bool:

@@ -11,10 +11,11 @@
 //! - [`evaluate_run`]: one sweep run with a Python detector object in place of the
 //!   built-in one; its messages are the external-detector protocol's.
 
+use numpy::PyArrayMethods;
 use pyo3::create_exception;
 use pyo3::exceptions::PyException;
 use pyo3::prelude::*;
-use pyo3::types::{PyBytes, PyDict, PyTuple};
+use pyo3::types::PyDict;
 use slipwatch::detect::external::{Hello, StepMsg};
 use slipwatch::detect::{FaultDetector, Output, StepInput, UserDiagnosis};
 use slipwatch::run::{LoopOptions, Session as RunSession, StepRecord, trace};
@@ -431,12 +432,25 @@ impl Session {
         py: Python<'py>,
         command: Option<[f64; 2]>,
     ) -> PyResult<(Bound<'py, PyDict>, Bound<'py, PyDict>)> {
-        let r = self
+        let mut r = self
             .cell
             .with_dependent_mut(|_, s| s.as_mut().map(|s| s.step(command)))
             .ok_or_else(finished)?
             .map_err(RunError::new_err)?;
-        Ok((self.obs(py, &r)?, info(py, &r)?))
+        let frame = r.frame.take();
+        let obs = self.obs(py, &r)?;
+        if self.frames {
+            match frame {
+                // The frame's own buffer becomes the array's: no copy.
+                Some(img) => {
+                    let shape = [img.height() as usize, img.width() as usize, 3];
+                    let a = numpy::PyArray1::from_vec(py, img.into_raw()).reshape(shape)?;
+                    obs.set_item("frame", a)?;
+                }
+                None => obs.set_item("frame", py.None())?,
+            }
+        }
+        Ok((obs, info(py, &r)?))
     }
 
     /// The run has ended (goal reached and at rest, stopped for good, or `duration`).
@@ -562,16 +576,6 @@ impl Session {
         dd.set_item("score", r.detector.score)?;
         dd.set_item("alarm", r.detector.alarm)?;
         d.set_item("detector", dd)?;
-        if self.frames {
-            match &r.frame {
-                Some(img) => {
-                    let bytes = PyBytes::new(py, img.as_raw());
-                    let shape = PyTuple::new(py, [img.height() as usize, img.width() as usize, 3])?;
-                    d.set_item("frame", (bytes, shape))?;
-                }
-                None => d.set_item("frame", py.None())?,
-            }
-        }
         Ok(d)
     }
 }
