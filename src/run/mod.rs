@@ -12,6 +12,7 @@ pub mod learn;
 pub mod plots;
 pub mod record;
 pub mod replan;
+pub mod slipmap;
 pub mod step_loop;
 pub mod summary;
 pub mod supervisor;
@@ -33,6 +34,8 @@ pub const RUN_OUTPUTS: &[&str] = &[
     "trajectory.png",
     "roadmap.png",
     "learned_zones.toml",
+    "slip_map.yaml",
+    "slip_map.pgm",
     "run.mcap",
 ];
 

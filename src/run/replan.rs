@@ -1,7 +1,10 @@
 //! Replanning around learned slip zones, from where the robot stands.
 //!
 //! The supervisor hands over the robot's own pose (its camera's) and the keep-out
-//! circles it has learned. If it stands inside one, the route first leaves it
+//! circles its slip map gives (one per risky cell, [`super::slipmap::SlipMap::keep_out`]):
+//! the cells it must keep out of, and softer ones it keeps out of where a route
+//! exists that way (else the route is planned around the hard ones only).
+//! If it stands inside a hard one, the route first leaves it
 //! ([`Route::exit`], driven slowly) by the quickest collision-free straight way
 //! out (length plus the in-place turn to face it; straight back towards where the
 //! floor last gripped is one of the ways tried);
@@ -35,6 +38,7 @@ impl RoutePlanner for WorldPlanner<'_> {
         &mut self,
         from: Pose,
         avoid: &[Circle],
+        soft: &[Circle],
         back: Option<[f64; 2]>,
     ) -> Result<Route, String> {
         let footprint = self.scenario.robot.radius + self.scenario.planner.clearance;
@@ -50,24 +54,41 @@ impl RoutePlanner for WorldPlanner<'_> {
         let Ok(exit) = way_out(&walls, from, &grown, back) else {
             // Hemmed in by walls with the full clearance: the planner's own way out
             // (the bare robot disc, further afield) leads the route instead.
-            let plan = self
-                .planner
-                .replan([from.x, from.y], avoid)
-                .map_err(|e| e.to_string())?;
+            let plan = self.plan_from([from.x, from.y], avoid, soft)?;
             return Ok(Route {
                 exit: None,
                 path: plan.path,
             });
         };
         let start = exit.as_ref().map_or([from.x, from.y], |e| e[e.len() - 1]);
-        let plan = self
-            .planner
-            .replan(start, avoid)
-            .map_err(|e| e.to_string())?;
+        let plan = self.plan_from(start, avoid, soft)?;
         Ok(Route {
             exit,
             path: plan.path,
         })
+    }
+}
+
+impl WorldPlanner<'_> {
+    /// The roadmap's route from `start` around `avoid` and `soft` together, else
+    /// around `avoid` alone (a soft cost: the softer cells are given up only when
+    /// they leave no way).
+    fn plan_from(
+        &self,
+        start: [f64; 2],
+        avoid: &[Circle],
+        soft: &[Circle],
+    ) -> Result<plan::Plan, String> {
+        if soft.len() > avoid.len() {
+            let mut both = avoid.to_vec();
+            both.extend(soft.iter().filter(|c| !avoid.contains(c)));
+            if let Ok(p) = self.planner.replan(start, &both) {
+                return Ok(p);
+            }
+        }
+        self.planner
+            .replan(start, avoid)
+            .map_err(|e| e.to_string())
     }
 }
 

@@ -10,6 +10,7 @@
 
 use super::record::{FrameInput, FrameRecorder};
 use super::replan::WorldPlanner;
+use super::slipmap::SlipMap;
 use super::summary::{Detection, ErrorStats, Event, EventKind, FaultRecord, Summary};
 use super::supervisor::{Circle, StepReport, Supervisor, Verdict};
 use super::timing::{self, TruthStep};
@@ -53,8 +54,10 @@ pub struct RunData {
     pub plan: Plan,
     /// Every route replanned during the run, in order.
     pub replanned: Vec<Vec<[f64; 2]>>,
-    /// The slip zones learned and planned around.
+    /// The slip zones learned and planned around (the last replan's view of the map).
     pub learned: Vec<Circle>,
+    /// What the robot learned about the floor (started from `[planner] slip_map`).
+    pub slip_map: SlipMap,
     pub faults: Vec<ResolvedFault>,
     pub threshold: f64,
     pub detector: String,
@@ -160,7 +163,8 @@ impl<'a> Stages<'a> {
                     world,
                     planner,
                 },
-            ),
+            )
+            .with_slip_map(SlipMap::for_run(s, world)),
             estimate: start,
             detection: None,
             stopped_at: None,
@@ -322,8 +326,11 @@ impl<'a> Stages<'a> {
             );
             self.filters_made += 1;
             self.estimate = pose;
+            // Still on the slipping floor until re-armed: keep tracking the camera.
+            self.filter.set_fault_declared(!d.rearm_detector);
         }
         if d.rearm_detector {
+            self.filter.set_fault_declared(false);
             self.detector.rearm(REARM_WARMUP_STEPS)?;
             self.alarmed = false;
             self.user_diagnosis = None;
@@ -529,6 +536,7 @@ fn run_loop<'a>(
         rows,
         plan,
         learned: stages.supervisor.zones().to_vec(),
+        slip_map: stages.supervisor.slip_map().clone(),
         replanned: stages.replanned,
         faults,
         threshold: stages.detector.threshold(),
@@ -802,5 +810,6 @@ pub fn write_outputs(
         let text = super::learn::zone_file(&s.name, &world.avoid, &[z]);
         io::write_atomic(&dir.join("learned_zones.toml"), text.as_bytes())?;
     }
-    Ok(())
+    data.slip_map.write(dir, world.grid.bounds())
+
 }

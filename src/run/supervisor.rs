@@ -12,7 +12,7 @@
 //! replan:    Driving ─detected─► Braking ─still─► Diagnosing ─exogenous─► (replan) ─► Leaving ─► Driving
 //!                                                     └─endogenous─► Stopped
 //!            (replan) ─no route, or more than MAX_REPLANS zones─► GaveUp
-//!            Leaving ─not out after LEAVE_TIMEOUT_S─► GaveUp
+//!            Leaving ─no headway for LEAVE_TIMEOUT_S─► GaveUp
 //! ```
 //!
 //! *Leaving* drives, slowly, the straight way out of the learned zone when the
@@ -20,10 +20,14 @@
 //! within what the floor can take); the detector is re-armed once it is out.
 //!
 //! Everything here is what the robot itself knows: its estimate, its camera's
-//! poses, the detector's score and the diagnosis. The slip region it plans
-//! around is where its own measurements put it while the detector's evidence
-//! built up and while it slid to a stop.
+//! poses, its own commands, the detector's score and the diagnosis. What it plans
+//! around is its [`SlipMap`]: every step driven normally adds grip evidence under
+//! the wheels; a fault diagnosed as the floor adds slip evidence where the
+//! detector's evidence built up and where the robot slid to a stop. The replan
+//! keeps the footprint out of the cells the map finds risky ([`HARD_RISK`]), and
+//! out of those near them too ([`SOFT_RISK`]) when a route exists that way.
 
+use super::slipmap::{HARD_RISK, SOFT_RISK, SlipMap};
 use super::summary::{Event, EventKind};
 use crate::control::Controller;
 use crate::model::Pose;
@@ -42,7 +46,8 @@ const BRAKE_TIMEOUT_S: f64 = 4.0;
 const DIAGNOSE_TIMEOUT_S: f64 = 3.0;
 /// Steps of evidence looked back at before a detection, at most.
 const LOOKBACK: usize = 20;
-/// Margin around the evidence stretch, m.
+/// A hardware verdict whose evidence lies this close to a slippery cell is taken as
+/// more of the same floor, m.
 const MARGIN: f64 = 0.4;
 /// Speed and acceleration limits while leaving a slip zone (m/s, m/s²): gentle
 /// enough for μ ≈ 0.01 (0.1 m/s²) to supply.
@@ -54,8 +59,11 @@ const GOAL_GAP: f64 = 0.02;
 /// takes over, m (the route starts there: `task.goal_tolerance` would hand over short
 /// of it, still on the slick floor and behind the new route's first pivot).
 const HANDOVER_TOL: f64 = 0.02;
-/// Leaving a zone gives up after this long, s.
+/// Leaving a zone gives up after this long without [`HEADWAY_M`] of headway, s. On
+/// ice the robot creeps (μ ≈ 0.01 gives hardly more than the caster's drag), so it is
+/// progress, not the time taken, that tells a slow way out from a stranded robot.
 const LEAVE_TIMEOUT_S: f64 = 30.0;
+const HEADWAY_M: f64 = 0.05;
 
 /// A circular keep-out zone for the planner (the footprint may not overlap it).
 pub use crate::plan::collision::Circle;
@@ -83,12 +91,15 @@ pub struct Route {
 
 /// Plans a new route to the goal from where the robot stands, around keep-out zones.
 pub trait RoutePlanner {
-    /// A route from `from` to the goal avoiding `avoid`. `back` is where the robot
-    /// last drove on floor that gripped: the preferred way out of a zone.
+    /// A route from `from` to the goal avoiding `avoid` (the robot first leaves
+    /// them if it stands in one) and `soft` too where a route exists that way.
+    /// `back` is where the robot last drove on floor that gripped: the preferred way
+    /// out of a zone.
     fn replan(
         &mut self,
         from: Pose,
         avoid: &[Circle],
+        soft: &[Circle],
         back: Option<[f64; 2]>,
     ) -> Result<Route, String>;
 }
@@ -106,7 +117,7 @@ pub enum Mode {
     Diagnosing {
         since: usize,
     },
-    /// Driving slowly out of the learned zone.
+    /// Driving slowly out of the learned zone; `since` is the step it last made headway.
     Leaving {
         since: usize,
     },
@@ -176,14 +187,40 @@ pub struct Supervisor<P: RoutePlanner> {
     next: Option<Controller>,
     planner: P,
     dt: f64,
-    /// Positions (camera pose where there is one, else the estimate) and detector
-    /// scores of recent steps, newest last: the evidence a zone is learned from.
-    history: Vec<([f64; 2], f64)>,
+    /// Recent steps, newest last: the evidence slip is learned from.
+    history: Vec<Seen>,
     /// Where the current evidence stretch starts in `history`.
     evidence_from: Option<usize>,
     last_measured: Option<Pose>,
+    /// The keep-out view of the map the last replan planned around.
     zones: Vec<Circle>,
     replans: usize,
+    map: SlipMap,
+    /// Grip evidence not yet added to the map (wheel contact points, demand), oldest
+    /// first: it waits [`LOOKBACK`] steps, and an alarm drops it (those steps may be
+    /// the start of the evidence, the floor already failing while the statistic rose
+    /// and fell).
+    pending_grip: std::collections::VecDeque<([[f64; 2]; 2], f64)>,
+    /// Wheel-speed commands of the last two steps, newest last.
+    cmds: [[f64; 2]; 2],
+    half_axle: f64,
+    wheel_radius: f64,
+    /// Where the robot last made headway while leaving.
+    headway: [f64; 2],
+}
+
+/// One step as the map learns from it.
+#[derive(Debug, Clone, Copy)]
+struct Seen {
+    /// The estimated position (the camera's where it found the robot).
+    at: [f64; 2],
+    /// The wheels' contact points, from the estimated pose.
+    wheels: [[f64; 2]; 2],
+    score: f64,
+    /// The detector's statistic rose this step.
+    rose: bool,
+    /// Braking and still moving: sliding.
+    sliding: bool,
 }
 
 impl<P: RoutePlanner> Supervisor<P> {
@@ -202,7 +239,24 @@ impl<P: RoutePlanner> Supervisor<P> {
             last_measured: None,
             zones: Vec::new(),
             replans: 0,
+            map: SlipMap::new([0.0, 0.0], super::slipmap::RESOLUTION, s.task.max_accel),
+            pending_grip: std::collections::VecDeque::new(),
+            cmds: [[0.0; 2]; 2],
+            half_axle: s.robot.half_axle,
+            wheel_radius: s.robot.wheel_radius,
+            headway: [0.0; 2],
         }
+    }
+
+    /// Start from `map` (a saved one, or an empty one over the world).
+    pub fn with_slip_map(mut self, map: SlipMap) -> Self {
+        self.map = map;
+        self
+    }
+
+    /// What the robot has learned about the floor so far.
+    pub fn slip_map(&self) -> &SlipMap {
+        &self.map
     }
 
     pub fn mode(&self) -> Mode {
@@ -224,16 +278,63 @@ impl<P: RoutePlanner> Supervisor<P> {
 
     /// Wheel-speed commands for the step starting at `t`.
     pub fn command(&mut self, t: f64, estimate: Pose) -> [f64; 2] {
-        match self.mode {
+        let u = match self.mode {
             Mode::Driving | Mode::Leaving { .. } => self.controller.update(t, estimate),
             _ => [0.0, 0.0],
+        };
+        self.cmds = [self.cmds[1], u];
+        u
+    }
+
+    /// The body acceleration the last command asked of the floor, m/s²: the change of
+    /// forward speed and the centripetal part of turning.
+    fn demand(&self) -> f64 {
+        let (r, b) = (self.wheel_radius, self.half_axle);
+        let v = |u: [f64; 2]| r * (u[0] + u[1]) / 2.0;
+        let [a, u] = self.cmds;
+        let w = r * (u[1] - u[0]) / (2.0 * b);
+        ((v(u) - v(a)) / self.dt).hypot(v(u) * w)
+    }
+
+    /// Record step `r` for the map; a step driven normally is grip evidence at once.
+    fn observe(&mut self, r: &StepReport) {
+        let e = r.estimate;
+        let side = [-e.theta.sin() * self.half_axle, e.theta.cos() * self.half_axle];
+        let wheels = [
+            [e.x + side[0], e.y + side[1]],
+            [e.x - side[0], e.y - side[1]],
+        ];
+        let prev = self.history.last().map_or(0.0, |h| h.score);
+        let rose = r.score > prev;
+        let moved = match (r.measured, self.last_measured) {
+            (Some(a), Some(b)) => a.distance(&b) >= STILL_M,
+            _ => true,
+        };
+        let pos = r.measured.unwrap_or(e);
+        self.history.push(Seen {
+            at: [pos.x, pos.y],
+            wheels,
+            score: r.score,
+            rose,
+            sliding: matches!(self.mode, Mode::Braking { .. }) && moved,
+        });
+        if r.first_alarm {
+            self.pending_grip.clear();
+        } else if self.mode == Mode::Driving && r.score <= 0.0 {
+            self.pending_grip.push_back((wheels, self.demand()));
+        }
+        while self.pending_grip.len() > LOOKBACK {
+            if let Some((wheels, demand)) = self.pending_grip.pop_front() {
+                for w in wheels {
+                    self.map.grip(w, demand);
+                }
+            }
         }
     }
 
     /// Take in a finished step; move between modes.
     pub fn update(&mut self, r: &StepReport) -> Directive {
-        let pos = r.measured.unwrap_or(r.estimate);
-        self.history.push(([pos.x, pos.y], r.score));
+        self.observe(r);
         let mut d = Directive::default();
         let event = |kind, detail: String| Event {
             step: r.step,
@@ -297,12 +398,17 @@ impl<P: RoutePlanner> Supervisor<P> {
                         EventKind::Resumed,
                         "out of the slip zone: driving the new route".into(),
                     ));
+                } else if self.history.last().is_some_and(|h| {
+                    (h.at[0] - self.headway[0]).hypot(h.at[1] - self.headway[1]) >= HEADWAY_M
+                }) {
+                    self.headway = self.history.last().map_or(self.headway, |h| h.at);
+                    self.mode = Mode::Leaving { since: r.step };
                 } else if (r.step - since) as f64 * self.dt >= LEAVE_TIMEOUT_S {
                     self.mode = Mode::GaveUp;
                     d.events.push(event(
                         EventKind::GaveUp,
                         format!(
-                            "stranded: still not out of the slip zone after {LEAVE_TIMEOUT_S} s"
+                            "stranded: no headway out of the slip zone for {LEAVE_TIMEOUT_S} s"
                         ),
                     ));
                 }
@@ -339,8 +445,10 @@ impl<P: RoutePlanner> Supervisor<P> {
         // found slippery: the bank scores one alarm with no memory of place, but a
         // motor or encoder that happens to fail exactly where the floor slipped before
         // is far less likely than more of the same patch (a prior by location).
-        let zone = self.learned_zone();
-        let at_known_slip = self.zones.iter().any(|z| adjoins(z, &zone));
+        let from_step = self.evidence_from.unwrap_or(0).min(self.history.len());
+        let at_known_slip = self.history[from_step..]
+            .iter()
+            .any(|h| self.map.near_slip(h.at, MARGIN));
         let Some(v) = r
             .verdict
             .filter(|v| v.exogenous || !v.settled || at_known_slip)
@@ -377,23 +485,23 @@ impl<P: RoutePlanner> Supervisor<P> {
             self.mode = Mode::GaveUp;
             return;
         }
-        let zone = self.add_zone(zone);
-        self.spare_the_goal();
+        let (cells, mu) = self.learn_slip();
+        let hard = self.spare_the_goal(self.map.keep_out(HARD_RISK));
+        let soft = self.spare_the_goal(self.map.keep_out(SOFT_RISK));
+        self.zones = hard.clone();
         let from = r.measured.unwrap_or(r.estimate);
         let back = self
             .evidence_from
             .and_then(|i| i.checked_sub(1))
             .and_then(|i| self.history.get(i))
-            .map(|h| h.0);
-        match self.planner.replan(from, &self.zones, back) {
+            .map(|h| h.at);
+        match self.planner.replan(from, &hard, &soft, back) {
             Ok(route) => {
                 self.replans += 1;
                 let mut detail = format!(
-                    "{}: around a zone at ({:.2}, {:.2}) m, radius {:.2} m; new route {:.1} m",
+                    "{}: {cells} cells learned slippery (μ ≤ {mu:.3}), {} kept out; new route {:.1} m",
                     v.what,
-                    zone.center[0],
-                    zone.center[1],
-                    zone.radius,
+                    hard.len(),
                     crate::plan::path_length(&route.path)
                 );
                 let mut s = self.scenario.clone();
@@ -420,6 +528,7 @@ impl<P: RoutePlanner> Supervisor<P> {
                         self.controller = Controller::new(&slow, Trajectory::new(exit, &slow));
                         self.next = Some(drive);
                         self.mode = Mode::Leaving { since: r.step };
+                        self.headway = [from.x, from.y];
                         whole.splice(0..0, exit.iter().copied());
                     }
                     None => {
@@ -447,36 +556,44 @@ impl<P: RoutePlanner> Supervisor<P> {
         }
     }
 
-    /// Learn `zone`. A slip next to (or in) a zone learned before is more of the same
-    /// patch: the two merge into the circle that encloses both, so a patch larger than
-    /// one slide is covered after a few.
-    fn add_zone(&mut self, zone: Circle) -> Circle {
-        let mut merged = zone;
-        self.zones.retain(|z| {
-            if !adjoins(z, &merged) {
-                return true;
-            }
-            merged = enclosing(merged, *z);
-            false
-        });
-        self.zones.push(merged);
-        merged
+    /// Commit the slip evidence of the fault just diagnosed as the floor: the steps
+    /// whose statistic rose from the start of the evidence on, and the slide. The μ bound
+    /// is the largest acceleration of the estimate over the stretch, over g. Returns the
+    /// cells now slippery and the bound.
+    fn learn_slip(&mut self) -> (usize, f64) {
+        let from = self.evidence_from.unwrap_or(0).min(self.history.len());
+        let seen = &self.history[from.saturating_sub(2)..];
+        let dt2 = self.dt * self.dt;
+        let accel = seen
+            .windows(3)
+            .map(|w| {
+                let ax = (w[2].at[0] - 2.0 * w[1].at[0] + w[0].at[0]) / dt2;
+                let ay = (w[2].at[1] - 2.0 * w[1].at[1] + w[0].at[1]) / dt2;
+                ax.hypot(ay)
+            })
+            .fold(0.0, f64::max);
+        let mu = (accel / crate::sim::G).max(0.005);
+        let slipped: Vec<[f64; 2]> = self.history[from..]
+            .iter()
+            .filter(|h| h.rose || h.sliding)
+            .flat_map(|h| h.wheels)
+            .collect();
+        for w in slipped {
+            self.map.slip(w, mu);
+        }
+        (self.map.slippery_cells().len(), mu)
     }
 
-    /// A learned zone is the evidence widened by [`MARGIN`]. Where the widening alone
-    /// puts the goal out of reach (the planner keeps the footprint out of every zone),
-    /// the zone gives up as much of it as the goal needs: a slip just before the goal
-    /// then does not strand a robot that has a way round it. The evidence itself is
-    /// never given up.
-    fn spare_the_goal(&mut self) {
+    /// The keep-out cells less those the goal's footprint needs: a slip just before the
+    /// goal then does not strand a robot that has a way round it (the planner refuses a
+    /// goal inside a zone).
+    fn spare_the_goal(&self, zones: Vec<Circle>) -> Vec<Circle> {
         let g = self.scenario.task.goal;
         let footprint = self.scenario.robot.radius + self.scenario.planner.clearance;
-        for z in &mut self.zones {
-            let fit = (g[0] - z.center[0]).hypot(g[1] - z.center[1]) - footprint - GOAL_GAP;
-            if fit < z.radius && fit >= z.radius - MARGIN && fit > 0.0 {
-                z.radius = fit;
-            }
-        }
+        zones
+            .into_iter()
+            .filter(|z| !z.hits_point(g, footprint + GOAL_GAP))
+            .collect()
     }
 
     /// Index in `history` where the evidence for the alarm of the newest step began:
@@ -484,62 +601,12 @@ impl<P: RoutePlanner> Supervisor<P> {
     fn evidence_start(&self) -> usize {
         let end = self.history.len();
         let mut start = end.saturating_sub(1);
-        while start > 0 && end - start < LOOKBACK && self.history[start - 1].1 > 0.0 {
+        while start > 0 && end - start < LOOKBACK && self.history[start - 1].score > 0.0 {
             start -= 1;
         }
         start
     }
 
-    /// A circle over every position from the start of the evidence to now (the slide
-    /// included), widened by a margin. (The planner keeps its footprint out of it.)
-    fn learned_zone(&self) -> Circle {
-        let from = self.evidence_from.unwrap_or(0).min(self.history.len());
-        let pts: Vec<[f64; 2]> = self.history[from..].iter().map(|h| h.0).collect();
-        let (lo, hi) = pts.iter().fold(
-            ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]),
-            |(lo, hi), p| {
-                (
-                    [lo[0].min(p[0]), lo[1].min(p[1])],
-                    [hi[0].max(p[0]), hi[1].max(p[1])],
-                )
-            },
-        );
-        let center = [(lo[0] + hi[0]) / 2.0, (lo[1] + hi[1]) / 2.0];
-        let spread = pts
-            .iter()
-            .map(|p| (p[0] - center[0]).hypot(p[1] - center[1]))
-            .fold(0.0, f64::max);
-        Circle {
-            center,
-            radius: spread + MARGIN,
-        }
-    }
-}
-
-/// The smallest circle enclosing circles `a` and `b`.
-/// Two learned circles overlap or lie within [`MARGIN`] of each other: one patch.
-fn adjoins(a: &Circle, b: &Circle) -> bool {
-    (a.center[0] - b.center[0]).hypot(a.center[1] - b.center[1]) <= a.radius + b.radius + MARGIN
-}
-
-fn enclosing(a: Circle, b: Circle) -> Circle {
-    let d = (b.center[0] - a.center[0]).hypot(b.center[1] - a.center[1]);
-    if d + b.radius <= a.radius {
-        return a;
-    }
-    if d + a.radius <= b.radius {
-        return b;
-    }
-    let radius = (d + a.radius + b.radius) / 2.0;
-    // From a's centre towards b's, to where the enclosing circle's centre lies.
-    let t = (radius - a.radius) / d;
-    Circle {
-        center: [
-            a.center[0] + (b.center[0] - a.center[0]) * t,
-            a.center[1] + (b.center[1] - a.center[1]) * t,
-        ],
-        radius,
-    }
 }
 
 #[cfg(test)]
@@ -553,6 +620,7 @@ mod tests {
             &mut self,
             from: Pose,
             avoid: &[Circle],
+            _soft: &[Circle],
             _back: Option<[f64; 2]>,
         ) -> Result<Route, String> {
             self.0.push(avoid.to_vec());
@@ -595,12 +663,12 @@ mod tests {
             settled: true,
         };
         let mut k = 0;
-        for _ in 0..10 {
+        for _ in 0..30 {
             k += 1;
-            sup.update(&report(k, false, k as f64 * 0.05, None));
+            sup.update(&report(k, false, k as f64 * 0.02, None));
         }
         k += 1;
-        let d = sup.update(&report(k, true, 0.55, Some(&slip)));
+        let d = sup.update(&report(k, true, 0.65, Some(&slip)));
         assert_eq!(d.events[0].kind, EventKind::Detected);
         assert!(matches!(sup.mode(), Mode::Braking { .. }));
         assert_eq!(sup.command(1.0, Pose::new(0.6, 0.0, 0.0)), [0.0, 0.0]);
@@ -624,11 +692,13 @@ mod tests {
             ]
         );
         assert!(d.rearm_detector && d.reseed_filter.is_some() && d.new_path.is_some());
-        // The zone covers the alarm step and the whole slide.
-        let z = sup.zones()[0];
-        for x in [0.55, 0.85] {
-            assert!((x - z.center[0]).abs() < z.radius, "{z:?}");
+        // The map learned the alarm step and the slide slippery, and keeps out around them.
+        for x in [0.65, 0.8] {
+            assert!(sup.slip_map().posterior([x, 0.15]) > 0.5, "{x}");
+            assert!(sup.zones().iter().any(|z| z.hits_point([x, 0.0], 0.0)));
         }
+        // Where it drove normally long enough before the evidence, it gripped.
+        assert!(sup.slip_map().posterior([0.05, 0.15]) < super::super::slipmap::P0);
     }
 
     #[test]
@@ -690,28 +760,11 @@ mod tests {
             sup.update(&report(k, false, 8.45, Some(&slip)));
         }
         assert_eq!(sup.mode(), Mode::Driving);
-        let z = sup.zones()[0];
-        let to_goal = (9.0 - z.center[0]).hypot(z.center[1]);
-        assert!(z.radius + footprint < to_goal, "{z:?} covers the goal");
-        // It still covers all the evidence, with some margin.
-        for x in [8.35, 8.45] {
-            assert!((x - z.center[0]).abs() + 0.1 < z.radius, "{z:?}");
+        for z in sup.zones() {
+            assert!(!z.hits_point([9.0, 0.0], footprint), "{z:?} covers the goal");
         }
-    }
-
-    #[test]
-    fn enclosing_circle_covers_both() {
-        let a = Circle {
-            center: [0.0, 0.0],
-            radius: 1.0,
-        };
-        let b = Circle {
-            center: [3.0, 0.0],
-            radius: 0.5,
-        };
-        let e = enclosing(a, b);
-        assert!((e.radius - 2.25).abs() < 1e-12 && (e.center[0] - 1.25).abs() < 1e-12);
-        assert_eq!(enclosing(e, a), e);
+        // The evidence itself is still kept out.
+        assert!(sup.zones().iter().any(|z| z.hits_point([8.4, 0.0], 0.0)));
     }
 
     #[test]
@@ -758,11 +811,9 @@ mod tests {
         let mut k = 0;
         alarm_at(&mut sup, &mut k, 1.0, &slip);
         assert_eq!((sup.mode(), sup.replans()), (Mode::Driving, 1));
-        // At the learned patch's edge: more of the same floor, so it replans again.
-        let edge = 1.0 + sup.zones()[0].radius + 0.1;
-        alarm_at(&mut sup, &mut k, edge, &encoder);
+        // Next to the learned patch: more of the same floor, so it replans again.
+        alarm_at(&mut sup, &mut k, 1.3, &encoder);
         assert_eq!((sup.mode(), sup.replans()), (Mode::Driving, 2));
-        assert_eq!(sup.zones().len(), 1, "one patch, grown: {:?}", sup.zones());
         // Far from anything slippery the same verdict stops the robot.
         alarm_at(&mut sup, &mut k, 6.0, &encoder);
         assert_eq!(sup.mode(), Mode::Stopped);

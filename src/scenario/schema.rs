@@ -214,6 +214,10 @@ pub struct PlannerParams {
     /// obstacles: what an earlier run learned (`learned_zones.toml`), or known hazards.
     /// They change the route, not the floor. Masks are not accepted. Default none.
     pub avoid: Vec<PathBuf>,
+    /// A slip map saved by an earlier run (`slip_map.yaml`, relative to the scenario) to
+    /// start from: the robot plans around what it says from the first step, and goes on
+    /// learning. Default none (an empty map).
+    pub slip_map: Option<PathBuf>,
     /// Stop growing the roadmap as soon as start and goal are connected (batches of
     /// a tenth of `samples`): faster, but a sparse roadmap gives longer paths.
     /// Default false: the full `samples` budget.
@@ -227,6 +231,7 @@ impl Default for PlannerParams {
             neighbors: 10,
             clearance: 0.05,
             avoid: Vec::new(),
+            slip_map: None,
             stop_when_connected: false,
         }
     }

@@ -40,6 +40,9 @@ pub struct World {
     pub zone_specs: Vec<ZoneSpec>,
     /// Zones the planner must keep out of (`planner.avoid`); not part of the floor.
     pub avoid: Vec<Zone>,
+    /// The saved slip map a run starts from (`planner.slip_map`), as map_server reads
+    /// it in `raw` mode (values 0…100: P(slippery) in percent).
+    pub slip_map: Option<OccupancyGrid>,
 }
 
 impl World {
@@ -93,6 +96,28 @@ impl World {
                 avoid.push(build_zone(&spec, &origin, &src).map_err(|e| e.located(&origin.text))?);
             }
         }
+        let slip_map = match &s.planner.slip_map {
+            Some(rel) => {
+                let listed = |mut e: ConfigError| {
+                    e.message = format!(
+                        "{} (listed in {} key planner.slip_map)",
+                        e.message,
+                        ls.file.display()
+                    );
+                    e
+                };
+                let p = map::read_yaml(&ls.source, rel).map_err(listed)?;
+                if p.mode != crate::scenario::MapMode::Raw {
+                    return Err(listed(ConfigError::new(
+                        &ls.source.display(rel),
+                        Some("mode"),
+                        "a slip map is read in mode: raw (as slipwatch writes slip_map.yaml)",
+                    )));
+                }
+                Some(map::load_grid(&ls.source, &p)?)
+            }
+            None => None,
+        };
         Ok(World {
             grid,
             unknown: s.map.unknown,
@@ -100,6 +125,7 @@ impl World {
             zone_origins,
             zone_specs,
             avoid,
+            slip_map,
         })
     }
 
