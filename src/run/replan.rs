@@ -1,10 +1,10 @@
 //! Replanning around learned slip zones, from where the robot stands.
 //!
 //! The supervisor hands over the robot's own pose (its camera's) and the keep-out
-//! circles its slip map gives (one per risky cell, [`super::slipmap::SlipMap::keep_out`]):
-//! the cells it must keep out of, and softer ones it keeps out of where a route
-//! exists that way (else the route is planned around the hard ones only).
-//! If it stands inside a hard one, the route first leaves it
+//! circles its slip map gives (one per risky cell, [`super::slipmap::SlipMap::keep_out`])
+//! in nested tiers, strictest first: near-risky, risky, slippery. The route goes
+//! around the first tier that leaves a way; it always keeps out of the last, the
+//! cells learned slippery. If the robot stands inside a risky cell, the route first leaves them
 //! ([`Route::exit`], driven slowly) by the quickest collision-free straight way
 //! out (length plus the in-place turn to face it; straight back towards where the
 //! floor last gripped is one of the ways tried);
@@ -37,10 +37,16 @@ impl RoutePlanner for WorldPlanner<'_> {
     fn replan(
         &mut self,
         from: Pose,
-        avoid: &[Circle],
-        soft: &[Circle],
+        tiers: &[Vec<Circle>],
         back: Option<[f64; 2]>,
     ) -> Result<Route, String> {
+        // The slow way out leaves the risky cells (the next-to-last tier): stopping at
+        // the edge of what was learned slippery leaves the robot on the same ice.
+        let avoid: &[Circle] = tiers
+            .len()
+            .checked_sub(2)
+            .or(tiers.len().checked_sub(1))
+            .map_or(&[], |k| tiers[k].as_slice());
         let footprint = self.scenario.robot.radius + self.scenario.planner.clearance;
         let walls = Collider::new(self.world, footprint);
         // The planner keeps the footprint out of a zone: so must the way out.
@@ -54,14 +60,14 @@ impl RoutePlanner for WorldPlanner<'_> {
         let Ok(exit) = way_out(&walls, from, &grown, back) else {
             // Hemmed in by walls with the full clearance: the planner's own way out
             // (the bare robot disc, further afield) leads the route instead.
-            let plan = self.plan_from([from.x, from.y], avoid, soft)?;
+            let plan = self.plan_from([from.x, from.y], tiers)?;
             return Ok(Route {
                 exit: None,
                 path: plan.path,
             });
         };
         let start = exit.as_ref().map_or([from.x, from.y], |e| e[e.len() - 1]);
-        let plan = self.plan_from(start, avoid, soft)?;
+        let plan = self.plan_from(start, tiers)?;
         Ok(Route {
             exit,
             path: plan.path,
@@ -70,25 +76,43 @@ impl RoutePlanner for WorldPlanner<'_> {
 }
 
 impl WorldPlanner<'_> {
-    /// The roadmap's route from `start` around `avoid` and `soft` together, else
-    /// around `avoid` alone (a soft cost: the softer cells are given up only when
-    /// they leave no way).
-    fn plan_from(
-        &self,
-        start: [f64; 2],
-        avoid: &[Circle],
-        soft: &[Circle],
-    ) -> Result<plan::Plan, String> {
-        if soft.len() > avoid.len() {
-            let mut both = avoid.to_vec();
-            both.extend(soft.iter().filter(|c| !avoid.contains(c)));
-            if let Ok(p) = self.planner.replan(start, &both) {
-                return Ok(p);
+    /// The first route of a run that starts from a saved slip map: from `task.start`
+    /// around what the map finds risky (as a replan would), or `None` when the map
+    /// keeps nothing out or no route goes round (the plain plan is driven then).
+    pub fn first_route(&self, map: &super::slipmap::SlipMap) -> Option<Vec<[f64; 2]>> {
+        use super::slipmap::{HARD_RISK, SOFT_RISK};
+        let s = self.scenario;
+        let footprint = s.robot.radius + s.planner.clearance;
+        let spare = |v: Vec<Circle>| -> Vec<Circle> {
+            v.into_iter()
+                .filter(|z| !z.hits_point(s.task.goal, footprint))
+                .collect()
+        };
+        let hard = spare(map.keep_out(HARD_RISK));
+        if hard.is_empty() {
+            return None;
+        }
+        let soft = spare(map.keep_out(SOFT_RISK));
+        let start = [s.task.start[0], s.task.start[1]];
+        let tiers = [soft, hard, spare(map.slippery_keep_out())];
+        self.plan_from(start, &tiers).ok().map(|p| p.path)
+    }
+
+    /// The roadmap's route from `start` around the first of `tiers` (nested keep-out
+    /// sets, strictest first) that leaves a way: a lexicographic cost, the riskier
+    /// cells given up last.
+    fn plan_from(&self, start: [f64; 2], tiers: &[Vec<Circle>]) -> Result<plan::Plan, String> {
+        let mut last = Err("no keep-out tiers".to_string());
+        for (k, t) in tiers.iter().enumerate() {
+            if k > 0 && t.len() == tiers[k - 1].len() {
+                continue;
+            }
+            last = self.planner.replan(start, t).map_err(|e| e.to_string());
+            if last.is_ok() {
+                break;
             }
         }
-        self.planner
-            .replan(start, avoid)
-            .map_err(|e| e.to_string())
+        last
     }
 }
 

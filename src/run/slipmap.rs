@@ -289,6 +289,15 @@ impl SlipMap {
             .collect()
     }
 
+    /// The cells learned slippery as keep-out circles (the least a route avoids).
+    pub fn slippery_keep_out(&self) -> Vec<Circle> {
+        let radius = self.res * std::f64::consts::FRAC_1_SQRT_2;
+        self.slippery_cells()
+            .into_iter()
+            .map(|center| Circle { center, radius })
+            .collect()
+    }
+
     /// Whether `p` lies within `margin` of a slippery cell.
     pub fn near_slip(&self, p: [f64; 2], margin: f64) -> bool {
         let half = self.res / 2.0;

@@ -125,7 +125,16 @@ impl<'a> Stages<'a> {
         planner: plan::Planner,
         detector: Option<Box<dyn FaultDetector + 'a>>,
     ) -> Result<Self, String> {
-        let path = planner.plan().path;
+        let map = SlipMap::for_run(s, world);
+        let around = WorldPlanner {
+            scenario: s,
+            world,
+            planner,
+        };
+        // A saved slip map routes the run from its first step.
+        let first = around.first_route(&map);
+        let planner = around.planner;
+        let path = first.clone().unwrap_or_else(|| planner.plan().path);
         let robot = DiffDrive::new(s.robot.wheel_radius, s.robot.half_axle);
         let start = Pose::new(s.task.start[0], s.task.start[1], s.task.start[2]);
         let cam = Camera::try_new(s, world).map_err(|e| e.to_string())?;
@@ -164,13 +173,13 @@ impl<'a> Stages<'a> {
                     planner,
                 },
             )
-            .with_slip_map(SlipMap::for_run(s, world)),
+            .with_slip_map(map),
             estimate: start,
             detection: None,
             stopped_at: None,
             events: Vec::new(),
             goal_logged: false,
-            replanned: Vec::new(),
+            replanned: first.into_iter().collect(),
             last_reseed: None,
         })
     }

@@ -91,15 +91,14 @@ pub struct Route {
 
 /// Plans a new route to the goal from where the robot stands, around keep-out zones.
 pub trait RoutePlanner {
-    /// A route from `from` to the goal avoiding `avoid` (the robot first leaves
-    /// them if it stands in one) and `soft` too where a route exists that way.
-    /// `back` is where the robot last drove on floor that gripped: the preferred way
-    /// out of a zone.
+    /// A route from `from` to the goal around the first of `tiers` (nested keep-out
+    /// sets, strictest first) that leaves a way; it always avoids the last (the robot
+    /// first leaves it if it stands in it). `back` is where the robot last drove on
+    /// floor that gripped: the preferred way out of a zone.
     fn replan(
         &mut self,
         from: Pose,
-        avoid: &[Circle],
-        soft: &[Circle],
+        tiers: &[Vec<Circle>],
         back: Option<[f64; 2]>,
     ) -> Result<Route, String>;
 }
@@ -487,7 +486,11 @@ impl<P: RoutePlanner> Supervisor<P> {
         }
         let (cells, mu) = self.learn_slip();
         let hard = self.spare_the_goal(self.map.keep_out(HARD_RISK));
-        let soft = self.spare_the_goal(self.map.keep_out(SOFT_RISK));
+        let tiers = [
+            self.spare_the_goal(self.map.keep_out(SOFT_RISK)),
+            hard.clone(),
+            self.spare_the_goal(self.map.slippery_keep_out()),
+        ];
         self.zones = hard.clone();
         let from = r.measured.unwrap_or(r.estimate);
         let back = self
@@ -495,7 +498,7 @@ impl<P: RoutePlanner> Supervisor<P> {
             .and_then(|i| i.checked_sub(1))
             .and_then(|i| self.history.get(i))
             .map(|h| h.at);
-        match self.planner.replan(from, &hard, &soft, back) {
+        match self.planner.replan(from, &tiers, back) {
             Ok(route) => {
                 self.replans += 1;
                 let mut detail = format!(
@@ -619,11 +622,10 @@ mod tests {
         fn replan(
             &mut self,
             from: Pose,
-            avoid: &[Circle],
-            _soft: &[Circle],
+            tiers: &[Vec<Circle>],
             _back: Option<[f64; 2]>,
         ) -> Result<Route, String> {
-            self.0.push(avoid.to_vec());
+            self.0.push(tiers[0].clone());
             Ok(Route {
                 exit: None,
                 path: vec![[from.x, from.y], [9.0, 0.0]],
