@@ -223,8 +223,7 @@ impl SlipMap {
 
     /// P(slippery) of the cell at `p` from its own evidence (the base rate as prior).
     pub fn posterior(&self, p: [f64; 2]) -> f64 {
-        self.cell(p)
-            .map_or(P0, |c| sigmoid(logit(P0) + c.evidence))
+        self.cell(p).map_or(P0, |c| sigmoid(logit(P0) + c.evidence))
     }
 
     /// Whether the cell has been learned slippery.
@@ -331,7 +330,11 @@ impl SlipMap {
 
     /// The map over `bounds` (`[min_x, min_y, max_x, max_y]`, usually the world's) as
     /// `(yaml, pgm)` file contents; the yaml names the image `image_name`.
-    pub fn to_files(&self, bounds: [f64; 4], image_name: &str) -> Result<(String, Vec<u8>), String> {
+    pub fn to_files(
+        &self,
+        bounds: [f64; 4],
+        image_name: &str,
+    ) -> Result<(String, Vec<u8>), String> {
         let k0 = self.key([bounds[0], bounds[1]]);
         let k1 = self.key([bounds[2] - 1e-9, bounds[3] - 1e-9]);
         let w = (k1.0 - k0.0 + 1).max(1) as u32;
@@ -412,7 +415,11 @@ mod tests {
         assert_eq!(m.slippery_cells().len(), 1);
         // A neighbour 0.4 m away is risky, one 2 m away is not.
         let risky: Vec<[f64; 2]> = m.keep_out(HARD_RISK).iter().map(|c| c.center).collect();
-        let has = |p: [f64; 2]| risky.iter().any(|c| (c[0] - p[0]).hypot(c[1] - p[1]) < 0.11);
+        let has = |p: [f64; 2]| {
+            risky
+                .iter()
+                .any(|c| (c[0] - p[0]).hypot(c[1] - p[1]) < 0.11)
+        };
         assert!(has([1.5, 1.1]) && !has([3.1, 1.1]), "{risky:?}");
         // Driving on the neighbour, accelerating a little, takes its risk down.
         for _ in 0..4 {

@@ -820,5 +820,4 @@ pub fn write_outputs(
         io::write_atomic(&dir.join("learned_zones.toml"), text.as_bytes())?;
     }
     data.slip_map.write(dir, world.grid.bounds())
-
 }

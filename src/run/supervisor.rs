@@ -298,7 +298,10 @@ impl<P: RoutePlanner> Supervisor<P> {
     /// Record step `r` for the map; a step driven normally is grip evidence at once.
     fn observe(&mut self, r: &StepReport) {
         let e = r.estimate;
-        let side = [-e.theta.sin() * self.half_axle, e.theta.cos() * self.half_axle];
+        let side = [
+            -e.theta.sin() * self.half_axle,
+            e.theta.cos() * self.half_axle,
+        ];
         let wheels = [
             [e.x + side[0], e.y + side[1]],
             [e.x - side[0], e.y - side[1]],
@@ -484,7 +487,13 @@ impl<P: RoutePlanner> Supervisor<P> {
             self.mode = Mode::GaveUp;
             return;
         }
-        let (cells, mu) = self.learn_slip();
+        // Only a floor verdict (or more of a patch found before) is evidence about the
+        // floor: an unsettled hardware guess still replans, but the map learns nothing.
+        let (cells, mu) = if v.exogenous || at_known_slip {
+            self.learn_slip()
+        } else {
+            (self.map.slippery_cells().len(), self.map.min_mu_bound())
+        };
         let hard = self.spare_the_goal(self.map.keep_out(HARD_RISK));
         let tiers = [
             self.spare_the_goal(self.map.keep_out(SOFT_RISK)),
@@ -501,8 +510,13 @@ impl<P: RoutePlanner> Supervisor<P> {
         match self.planner.replan(from, &tiers, back) {
             Ok(route) => {
                 self.replans += 1;
+                let learned = if cells == 0 {
+                    "nothing learned slippery".to_string()
+                } else {
+                    format!("{cells} cells learned slippery (μ ≤ {mu:.3})")
+                };
                 let mut detail = format!(
-                    "{}: {cells} cells learned slippery (μ ≤ {mu:.3}), {} kept out; new route {:.1} m",
+                    "{}: {learned}, {} kept out; new route {:.1} m",
                     v.what,
                     hard.len(),
                     crate::plan::path_length(&route.path)
@@ -609,7 +623,6 @@ impl<P: RoutePlanner> Supervisor<P> {
         }
         start
     }
-
 }
 
 #[cfg(test)]
@@ -763,7 +776,10 @@ mod tests {
         }
         assert_eq!(sup.mode(), Mode::Driving);
         for z in sup.zones() {
-            assert!(!z.hits_point([9.0, 0.0], footprint), "{z:?} covers the goal");
+            assert!(
+                !z.hits_point([9.0, 0.0], footprint),
+                "{z:?} covers the goal"
+            );
         }
         // The evidence itself is still kept out.
         assert!(sup.zones().iter().any(|z| z.hits_point([8.4, 0.0], 0.0)));

@@ -109,7 +109,7 @@ impl World {
                 let p = map::read_yaml(&ls.source, rel).map_err(listed)?;
                 if p.mode != crate::scenario::MapMode::Raw {
                     return Err(listed(ConfigError::new(
-                        &ls.source.display(rel),
+                        ls.source.display(rel),
                         Some("mode"),
                         "a slip map is read in mode: raw (as slipwatch writes slip_map.yaml)",
                     )));
