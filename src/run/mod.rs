@@ -16,6 +16,7 @@ pub mod plots;
 pub mod record;
 pub mod replan;
 pub mod session;
+pub mod slipmap;
 pub mod step_loop;
 pub mod summary;
 pub mod supervisor;
@@ -40,6 +41,8 @@ pub const RUN_OUTPUTS: &[&str] = &[
     "trajectory.png",
     "roadmap.png",
     "learned_zones.toml",
+    "slip_map.yaml",
+    "slip_map.pgm",
     "run.mcap",
     "sensors.csv",
 ];

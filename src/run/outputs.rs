@@ -113,5 +113,5 @@ pub fn write_outputs(
         let text = super::learn::zone_file(&s.name, &world.avoid, &[z]);
         io::write_atomic(&dir.join("learned_zones.toml"), text.as_bytes())?;
     }
-    Ok(())
+    data.slip_map.write(dir, world.grid.bounds())
 }

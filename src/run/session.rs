@@ -56,8 +56,10 @@ pub struct RunData {
     pub plan: Plan,
     /// Every route replanned during the run, in order.
     pub replanned: Vec<Vec<[f64; 2]>>,
-    /// The slip zones learned and planned around.
+    /// The slip zones learned and planned around (the last replan's view of the map).
     pub learned: Vec<Circle>,
+    /// What the robot learned about the floor (started from `[planner] slip_map`).
+    pub slip_map: super::slipmap::SlipMap,
     pub faults: Vec<ResolvedFault>,
     pub threshold: f64,
     pub detector: String,
@@ -368,6 +370,7 @@ impl<'a> Session<'a> {
             rows,
             plan,
             learned: stages.supervisor.zones().to_vec(),
+            slip_map: stages.supervisor.slip_map().clone(),
             replanned: stages.replanned,
             faults,
             threshold: stages.detector.threshold(),

@@ -15,6 +15,7 @@
 use super::lag::{FixedLag, Pending};
 use super::plant::Plant;
 use super::replan::WorldPlanner;
+use super::slipmap::SlipMap;
 use super::summary::{Event, EventKind};
 use super::supervisor::{Directive, StepReport, Supervisor, Verdict};
 use crate::camera::{self, Measurement};
@@ -124,7 +125,16 @@ impl<'a> Stages<'a> {
         planner: plan::Planner,
         detector: Option<Box<dyn FaultDetector + 'a>>,
     ) -> Result<Self, String> {
-        let path = planner.plan().path;
+        let map = SlipMap::for_run(s, world);
+        let around = WorldPlanner {
+            scenario: s,
+            world,
+            planner,
+        };
+        // A saved slip map routes the run from its first step.
+        let first = around.first_route(&map);
+        let planner = around.planner;
+        let path = first.clone().unwrap_or_else(|| planner.plan().path);
         let robot = DiffDrive::new(s.robot.wheel_radius, s.robot.half_axle);
         let start = Pose::new(s.task.start[0], s.task.start[1], s.task.start[2]);
         let detector: Box<dyn FaultDetector + 'a> = match detector {
@@ -159,13 +169,14 @@ impl<'a> Stages<'a> {
                     world,
                     planner,
                 },
-            ),
+            )
+            .with_slip_map(map),
             estimate: start,
             detection: None,
             stopped_at: None,
             events: Vec::new(),
             goal_logged: false,
-            replanned: Vec::new(),
+            replanned: first.into_iter().collect(),
             last_reseed: None,
             declared: None,
             lag: FixedLag::new(camera::CameraClock::max_delay_steps(&s.camera, s.dt)),
@@ -412,10 +423,13 @@ impl<'a> Stages<'a> {
             );
             self.filters_made += 1;
             self.estimate = pose;
+            // Still on the slipping floor until re-armed: keep tracking the camera.
+            self.filter.set_fault_declared(!d.rearm_detector);
             // The new filter starts now: readings still waiting predate it.
             self.lag.clear();
         }
         if d.rearm_detector {
+            self.filter.set_fault_declared(false);
             self.detector.rearm(REARM_WARMUP_STEPS)?;
             self.alarmed = false;
             self.user_diagnosis = None;
