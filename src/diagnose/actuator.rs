@@ -4,21 +4,16 @@
 //! the loop's torque command is 1/g times what the measured accelerations need — effort high,
 //! saturating, while the wheel lags its command.
 
-use super::nominal::{grip_kin, grip_loop_residual};
-use super::score::tight;
+use super::nominal::grip_loop;
 use super::signals::{Channels, Physics};
+use super::track::TrackStep;
 
 /// Torque gains of a weak motor considered.
 pub const GRID: &[f64] = &[0.0, 0.05, 0.1, 0.15, 0.2, 0.25, 0.3, 0.4, 0.5, 0.6];
 
-/// Step log-likelihood with torque gain `g` on wheel `i`.
-pub fn loglik(c: &Channels, ph: &Physics, i: usize, g: f64) -> f64 {
-    let kin = c.kin.map_or(0.0, |k| grip_kin(c, k.enc));
+/// Step log-likelihood with torque gain `g` on wheel `i`; `kin` is the nominal pose track's.
+pub fn loglik(c: &Channels, ph: &Physics, i: usize, g: f64, kin: &TrackStep) -> f64 {
     let mut gain = [1.0; 2];
     gain[i] = g;
-    let lp = match (grip_loop_residual(c, ph, [1.0; 2], gain), c.wheel_loop) {
-        (Some(r), Some(l)) => tight(r[0], l.sigma) + tight(r[1], l.sigma),
-        _ => 0.0,
-    };
-    kin + lp
+    kin.ll + grip_loop(c, ph, [1.0; 2], gain)
 }

@@ -8,16 +8,18 @@
 
 use super::score::{DIFFUSE_TORQUE, diffuse};
 use super::signals::{Channels, Physics};
+use super::track::TrackStep;
 
-pub fn loglik(c: &Channels, ph: &Physics) -> f64 {
-    let kin = c.kin.map_or(0.0, |k| {
-        diffuse(k.body[0] - k.enc[0], ph.diffuse_kin)
-            + diffuse(k.body[1] - k.enc[1], ph.diffuse_kin)
-            + diffuse(k.lat, ph.diffuse_kin)
-    });
+/// The acceleration a push may give the body, m/s² (the process noise of its pose track's
+/// free states): 120 N on an 8 kg robot is 15 m/s².
+pub const ACCEL: f64 = 20.0;
+
+/// Step log-likelihood; `kin` is the step of the track whose wheel contacts and lateral
+/// speed are all free.
+pub fn loglik(c: &Channels, ph: &Physics, kin: &TrackStep) -> f64 {
     let lp = c.wheel_loop.map_or(0.0, |lp| {
         let s = DIFFUSE_TORQUE * ph.max_torque;
         diffuse(lp.tau[0], s) + diffuse(lp.tau[1], s)
     });
-    kin + lp
+    kin.ll + lp
 }

@@ -61,11 +61,13 @@ pub mod nominal;
 pub mod score;
 pub mod signals;
 pub mod slip;
+pub mod track;
 
 use crate::filter::Observation;
 use crate::scenario::Scenario;
 use serde::{Deserialize, Serialize};
 use signals::{Channels, Extractor, Physics};
+use track::{Model, Track, TrackStep};
 use std::collections::BTreeMap;
 
 /// Prior probability ρ that a fault starts at any given step.
@@ -228,13 +230,34 @@ impl Member {
             Member::Encoder(_) => encoder::GRID,
         }
     }
-    fn loglik(self, c: &Channels, ph: &Physics, p: f64) -> f64 {
+    fn loglik(self, c: &Channels, ph: &Physics, p: f64, kin: &TrackStep) -> f64 {
         match self {
-            Member::Nominal => nominal::loglik(c, ph),
-            Member::Slip(w) => slip::loglik(c, ph, w, p),
-            Member::Actuator(i) => actuator::loglik(c, ph, i, p),
-            Member::Encoder(i) => encoder::loglik(c, ph, i, p),
-            Member::External => external::loglik(c, ph),
+            Member::Nominal => nominal::loglik(c, ph, kin),
+            Member::Slip(w) => slip::loglik(c, ph, w, p, kin),
+            Member::Actuator(i) => actuator::loglik(c, ph, i, p, kin),
+            Member::Encoder(i) => encoder::loglik(c, ph, i, p, kin),
+            Member::External => external::loglik(c, ph, kin),
+        }
+    }
+    /// The kinematic model its pose track follows at grid point `p` ([`track`]).
+    fn model(self, ph: &Physics, p: f64) -> Model {
+        match self {
+            Member::Nominal | Member::Actuator(_) => Model::NOMINAL,
+            Member::Encoder(i) => {
+                let mut gain = [1.0; 2];
+                gain[i] = p;
+                Model { gain, ..Model::NOMINAL }
+            }
+            Member::Slip(w) => Model {
+                gain: [1.0; 2],
+                free: [w[0], w[1], w[0] && w[1]],
+                accel: ph.max_sliding_accel(p),
+            },
+            Member::External => Model {
+                gain: [1.0; 2],
+                free: [true; 3],
+                accel: external::ACCEL,
+            },
         }
     }
     fn prior(self) -> f64 {
@@ -290,6 +313,10 @@ pub const STILL_CONFIRM: usize = 5;
 #[derive(Debug, Clone)]
 pub struct Diagnoser {
     extractor: Extractor,
+    /// Pose tracks ([`track`]); the first is nominal's, shared by the models it fits.
+    tracks: Vec<Track>,
+    /// The track of each member at each grid point.
+    track_of: Vec<Vec<usize>>,
     /// Log Bayes factor against nominal per member per grid point (nominal: 0), of the
     /// fault still active.
     ll: Vec<Vec<f64>>,
@@ -314,8 +341,27 @@ impl Diagnoser {
                 })
                 .collect()
         };
+        let ph = Physics::new(s);
+        let mut tracks = vec![Track::new(Model::NOMINAL)];
+        let track_of = MEMBERS
+            .iter()
+            .map(|m| {
+                m.grid()
+                    .iter()
+                    .map(|&p| match m.model(&ph, p) {
+                        Model::NOMINAL => 0,
+                        model => {
+                            tracks.push(Track::new(model));
+                            tracks.len() - 1
+                        }
+                    })
+                    .collect()
+            })
+            .collect();
         Self {
-            extractor: Extractor::new(Physics::new(s)),
+            extractor: Extractor::new(ph),
+            tracks,
+            track_of,
             ll: fresh(0.0),
             ended: fresh(f64::NEG_INFINITY),
             since_alarm: None,
@@ -331,7 +377,11 @@ impl Diagnoser {
         let out = DiagStep {
             loop_nis: nominal::loop_nis(&c, &ph),
         };
-        if self.settled() || self.stopped || at_rest(&c, x) {
+        if self.settled() || self.stopped {
+            return out;
+        }
+        let kin = self.step_tracks(x);
+        if at_rest(&c, x) {
             return out;
         }
         if self.since_alarm.is_some() && self.standstill(x) {
@@ -340,18 +390,19 @@ impl Diagnoser {
             // STILL_CONFIRM such steps the halt is over.
             return out;
         }
-        let nominal = nominal::loglik(&c, &ph);
+        let nominal = nominal::loglik(&c, &ph, &kin[0]);
         let alarmed = self.since_alarm.is_some();
         let ln_rho = libm::log(ONSET_PRIOR);
         let (ln_end, ln_stay) = (libm::log(FAULT_END), libm::log(1.0 - FAULT_END));
-        for ((m, ll), ended) in MEMBERS
+        for (((m, ll), ended), tracks) in MEMBERS
             .iter()
             .zip(&mut self.ll)
             .zip(&mut self.ended)
+            .zip(&self.track_of)
             .skip(1)
         {
-            for ((v, e), &p) in ll.iter_mut().zip(ended.iter_mut()).zip(m.grid()) {
-                let lr = m.loglik(&c, &ph, p) - nominal;
+            for (((v, e), &p), &k) in ll.iter_mut().zip(ended.iter_mut()).zip(m.grid()).zip(tracks) {
+                let lr = m.loglik(&c, &ph, p, &kin[k]) - nominal;
                 if alarmed {
                     // No new onsets (a fault starting now cannot be what raised the alarm);
                     // the active fault may end, and the evidence it left is kept.
@@ -366,6 +417,29 @@ impl Diagnoser {
             *n += 1;
         }
         out
+    }
+
+    /// Mix each fault's track with nominal's as likely as the fault starting now is against
+    /// its having been active (before the alarm: [`track`], interacting multiple models),
+    /// then step every track on this step's camera pose and encoders.
+    fn step_tracks(&mut self, x: &DiagInput) -> Vec<TrackStep> {
+        let ph = *self.extractor.physics();
+        if self.since_alarm.is_none() {
+            let ln_rho = libm::log(ONSET_PRIOR);
+            let (nominal, faults) = self.tracks.split_at_mut(1);
+            for (ll, tracks) in self.ll.iter().zip(&self.track_of).skip(1) {
+                for (&a, &k) in ll.iter().zip(tracks) {
+                    if k > 0 {
+                        let w_new = 1.0 / (1.0 + libm::exp(a - ln_rho));
+                        faults[k - 1].mix(&nominal[0], &ph, w_new);
+                    }
+                }
+            }
+        }
+        self.tracks
+            .iter_mut()
+            .map(|t| t.step(x.camera, x.encoders, &ph))
+            .collect()
     }
 
     /// After the alarm, with the wheels held still: whether the step is to be skipped as

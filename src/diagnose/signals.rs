@@ -131,6 +131,17 @@ impl Physics {
         }
     }
 
+    /// The step, s.
+    pub fn dt(&self) -> f64 {
+        self.dt
+    }
+
+    /// Variance of one encoder reading under grip, (rad/s)²: tick quantisation (uniform,
+    /// one tick per step) and the encoder's noise.
+    pub fn wheel_noise_var(&self) -> f64 {
+        self.quant * self.quant / 6.0 + self.enc_noise * self.enc_noise
+    }
+
     /// Rolling-resistance torque on a wheel spinning at `w` (as the simulation's wheel).
     fn rolling(&self, w: f64) -> f64 {
         -ROLLING * self.normal * self.r * libm::tanh(w / 0.5)
@@ -215,7 +226,7 @@ impl Extractor {
     /// The channels of one step; `z` is this step's camera pose (if any).
     pub fn push(&mut self, z: Option<&Observation>, enc: [f64; 2], effort: [f64; 2]) -> Channels {
         let p = self.phys;
-        let enc_var = p.quant * p.quant / 6.0 + p.enc_noise * p.enc_noise;
+        let enc_var = p.wheel_noise_var();
         let z =
             z.filter(|z| z.pose.x.is_finite() && z.pose.y.is_finite() && z.pose.theta.is_finite());
         let kin = match (self.prev_z, z) {

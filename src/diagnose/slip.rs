@@ -11,36 +11,30 @@
 
 use super::score::{DIFFUSE_TORQUE, diffuse, tight};
 use super::signals::{Channels, Physics};
+use super::track::TrackStep;
 
 /// Floor friction under a slipping wheel considered.
 pub const GRID: &[f64] = &[0.0, 0.01, 0.02, 0.03, 0.05, 0.1, 0.2];
 
-/// Which wheels slip: `[left, right]`.
-pub fn loglik(c: &Channels, ph: &Physics, slipping: [bool; 2], mu: f64) -> f64 {
+/// Which wheels slip: `[left, right]`; `kin` is the step of the pose track whose slipping
+/// wheels' contacts are free (and the axle's lateral speed, for both).
+pub fn loglik(c: &Channels, ph: &Physics, slipping: [bool; 2], mu: f64, kin: &TrackStep) -> f64 {
     let both = slipping[0] && slipping[1];
-    let mut ll = 0.0;
-    if let Some(k) = c.kin {
-        for (i, &free) in slipping.iter().enumerate() {
-            let r = k.body[i] - k.enc[i];
-            ll += if free {
-                diffuse(r, ph.diffuse_kin)
-            } else {
-                tight(r, k.sigma[i])
-            };
-        }
-        ll += if both {
-            diffuse(k.lat, ph.diffuse_kin)
-        } else {
-            tight(k.lat, k.sigma_lat)
-        };
-        if both {
-            ll += accel_bound(k.accel, ph.max_sliding_accel(mu));
-        }
+    let mut ll = kin.ll;
+    if both && let Some(k) = c.kin {
+        ll += accel_bound(k.accel, ph.max_sliding_accel(mu));
     }
     if let Some(lp) = c.wheel_loop {
         for (i, &free) in slipping.iter().enumerate() {
             ll += if free {
-                free_wheel_torque(c, ph, i, mu)
+                // The slip speed R (encoder − ground) from the track's contact offset δ.
+                let (d, sd) = kin.delta[i];
+                let slip = if sd > 0.0 {
+                    (-ph.r * d, ph.r * sd)
+                } else {
+                    (0.0, ph.r * ph.diffuse_kin)
+                };
+                free_wheel_torque(c, ph, i, mu, slip)
             } else {
                 diffuse(lp.tau[i], DIFFUSE_TORQUE * ph.max_torque)
             };
@@ -71,15 +65,14 @@ const GH_W: [f64; 5] = [
 /// knows s only to R·σ of the kinematic channel, which on a coarse camera (a few cm/s) is far
 /// wider than s₀ = 5 cm/s: the force's *sign* is then unknown, and taking it from the noisy
 /// mean (as a point estimate would) scores a braking wheel on a low-μ floor against a force
-/// of the wrong sign half the time. So the likelihood is marginalised over s ~ N(ŝ, (Rσ)²)
-/// by Gauss–Hermite quadrature (without a camera pose, over the diffuse kinematic width).
-fn free_wheel_torque(c: &Channels, ph: &Physics, i: usize, mu: f64) -> f64 {
+/// of the wrong sign half the time. So the likelihood is marginalised over s ~ N(ŝ, σ_s²)
+/// by Gauss–Hermite quadrature; `slip` = (ŝ, σ_s), m/s, from the pose track's posterior
+/// (before its first pose, the diffuse kinematic width).
+fn free_wheel_torque(c: &Channels, ph: &Physics, i: usize, mu: f64, slip: (f64, f64)) -> f64 {
     let Some(lp) = c.wheel_loop else {
         return 0.0;
     };
-    let (mean, sd) = c.kin.map_or((0.0, ph.r * ph.diffuse_kin), |k| {
-        (ph.r * (k.enc[i] - k.body[i]), ph.r * k.sigma[i])
-    });
+    let (mean, sd) = slip;
     let term = |x: f64, w: f64| {
         let need = ph.free_torque(lp.w[i], lp.acc[i], mu, mean + sd * x);
         libm::log(w) + tight(lp.tau[i] - need, lp.sigma)
@@ -110,38 +103,7 @@ fn accel_bound(accel: Option<([f64; 2], f64)>, a_max: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::diagnose::nominal;
-    use crate::diagnose::signals::Kin;
     use crate::scenario::LoadedScenario;
-
-    /// Log Bayes factor slip_left : nominal of one kinematic step on a robot whose speeds
-    /// (range, readings, σ) are all `scale` times the default's.
-    fn free_wheel_evidence(scale: f64) -> f64 {
-        let mut s = LoadedScenario::embedded_default().scenario;
-        s.robot.max_wheel_speed *= scale;
-        let ph = Physics::new(&s);
-        let c = Channels {
-            kin: Some(Kin {
-                enc: [9.0 * scale; 2],
-                body: [0.0, 9.0 * scale],
-                sigma: [0.4 * scale; 2],
-                lat: 0.0,
-                sigma_lat: 0.3 * scale,
-                accel: None,
-            }),
-            wheel_loop: None,
-        };
-        loglik(&c, &ph, [true, false], 0.0) - nominal::loglik(&c, &ph)
-    }
-
-    #[test]
-    fn free_wheel_evidence_does_not_depend_on_the_speed_range() {
-        // The diffuse width follows max wheel speed, so a twice-as-fast robot's slide is the
-        // same evidence (a fixed 6 rad/s width made it 2.7 nats weaker per step at 24 rad/s).
-        let (slow, fast) = (free_wheel_evidence(1.0), free_wheel_evidence(2.0));
-        assert!(slow > 3.0, "{slow}");
-        assert!((slow - fast).abs() < 1e-9, "{slow} {fast}");
-    }
 
     #[test]
     fn a_coarse_camera_leaves_the_tyre_force_sign_open() {
@@ -151,15 +113,8 @@ mod tests {
         let ph = Physics::new(&s);
         let mu = 0.05;
         let tau = ph.free_torque(2.0, -20.0, mu, -0.2);
-        let channels = |sigma: f64| Channels {
-            kin: Some(Kin {
-                enc: [2.0; 2],
-                body: [0.0; 2],
-                sigma: [sigma; 2],
-                lat: 0.0,
-                sigma_lat: 0.3,
-                accel: None,
-            }),
+        let c = Channels {
+            kin: None,
             wheel_loop: Some(crate::diagnose::signals::Loop {
                 w: [2.0; 2],
                 acc: [-20.0; 2],
@@ -167,7 +122,8 @@ mod tests {
                 sigma: 0.015,
             }),
         };
-        let ll = |sigma: f64| free_wheel_torque(&channels(sigma), &ph, 0, mu);
+        // The track's slip speed: encoder 2 rad/s over a body at rest, +10 cm/s, σ in rad/s.
+        let ll = |sigma: f64| free_wheel_torque(&c, &ph, 0, mu, (0.1, ph.r * sigma));
         // Mean slip +10 cm/s. At σ = 0.3 rad/s (1.5 cm/s) its sign is sure, and wrong: the
         // force misfits by 12 σ (down to the outlier floor). At σ = 3 rad/s (15 cm/s) a
         // quarter of its mass is on the right side.
