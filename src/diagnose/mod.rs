@@ -67,8 +67,8 @@ use crate::filter::Observation;
 use crate::scenario::Scenario;
 use serde::{Deserialize, Serialize};
 use signals::{Channels, Extractor, Physics};
-use track::{Model, Track, TrackStep};
 use std::collections::BTreeMap;
+use track::{Model, Track, TrackStep};
 
 /// Prior probability ρ that a fault starts at any given step.
 pub const ONSET_PRIOR: f64 = 1e-3;
@@ -87,6 +87,11 @@ pub const DECISIVE: f64 = 0.9;
 pub const MIN_CONFIDENCE: f64 = 0.5;
 /// Prior of the catch-all *external* hypothesis relative to each structured fault.
 const EXTERNAL_PRIOR: f64 = 0.25;
+/// Prior of both motors weak at once (a common cause: the supply, the driver board) relative
+/// to one: as rare as a push. It competes with a push along the wheels, which loads both
+/// motors alike; when only persistence tells them apart and the evidence does not, the
+/// posterior splits and the verdict is `unknown`.
+const BOTH_MOTORS_PRIOR: f64 = 0.25;
 
 /// What failed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -203,9 +208,12 @@ pub struct DiagStep {
 enum Member {
     Nominal,
     Slip([bool; 2]),
+    /// A weak motor on wheel 0, 1, or (2) both at the same gain.
     Actuator(usize),
     Encoder(usize),
-    External,
+    /// A push or a collision: the body moved (`false`), or held by the wheels (`true`,
+    /// along the wheels: only the motors feel it).
+    External(bool),
 }
 
 impl Member {
@@ -216,54 +224,69 @@ impl Member {
             Member::Slip([false, true]) => "slip_right",
             Member::Slip(_) => "slip_both",
             Member::Actuator(0) => "actuator_left",
-            Member::Actuator(_) => "actuator_right",
+            Member::Actuator(1) => "actuator_right",
+            Member::Actuator(_) => "actuator_both",
             Member::Encoder(0) => "encoder_left",
             Member::Encoder(_) => "encoder_right",
-            Member::External => "external",
+            Member::External(false) => "external",
+            Member::External(true) => "external_wheels",
         }
     }
     fn grid(self) -> &'static [f64] {
         match self {
-            Member::Nominal | Member::External => &[1.0],
+            Member::Nominal | Member::External(_) => &[1.0],
             Member::Slip(_) => slip::GRID,
             Member::Actuator(_) => actuator::GRID,
             Member::Encoder(_) => encoder::GRID,
         }
     }
-    fn loglik(self, c: &Channels, ph: &Physics, p: f64, kin: &TrackStep) -> f64 {
+    /// `load`: the push-load track's predictive density of this step ([`external::Load`]).
+    fn loglik(self, c: &Channels, ph: &Physics, p: f64, kin: &TrackStep, load: f64) -> f64 {
         match self {
             Member::Nominal => nominal::loglik(c, ph, kin),
             Member::Slip(w) => slip::loglik(c, ph, w, p, kin),
             Member::Actuator(i) => actuator::loglik(c, ph, i, p, kin),
             Member::Encoder(i) => encoder::loglik(c, ph, i, p, kin),
-            Member::External => external::loglik(c, ph, kin),
+            Member::External(false) => external::loglik(c, ph, kin),
+            Member::External(true) => external::loglik_along_the_wheels(c, ph, kin, load),
         }
     }
     /// The kinematic model its pose track follows at grid point `p` ([`track`]).
     fn model(self, ph: &Physics, p: f64) -> Model {
         match self {
-            Member::Nominal | Member::Actuator(_) => Model::NOMINAL,
+            Member::Nominal | Member::Actuator(_) | Member::External(true) => Model::NOMINAL,
             Member::Encoder(i) => {
                 let mut gain = [1.0; 2];
                 gain[i] = p;
-                Model { gain, ..Model::NOMINAL }
+                Model {
+                    gain,
+                    ..Model::NOMINAL
+                }
             }
             Member::Slip(w) => Model {
                 gain: [1.0; 2],
                 free: [w[0], w[1], w[0] && w[1]],
                 accel: ph.max_sliding_accel(p),
             },
-            Member::External => Model {
+            Member::External(false) => Model {
                 gain: [1.0; 2],
                 free: [true; 3],
-                accel: external::ACCEL,
+                accel: ph.diffuse_kin * ph.r / ph.dt(),
             },
         }
     }
     fn prior(self) -> f64 {
         match self {
-            Member::External => EXTERNAL_PRIOR,
+            Member::External(_) => 0.5 * EXTERNAL_PRIOR,
+            Member::Actuator(2) => BOTH_MOTORS_PRIOR,
             _ => 1.0,
+        }
+    }
+    /// Probability per step after the alarm that the fault has ended.
+    fn end_prob(self) -> f64 {
+        match self {
+            Member::External(_) => external::END,
+            _ => FAULT_END,
         }
     }
     fn verdict(self) -> (DiagKind, Option<WheelSide>) {
@@ -278,23 +301,26 @@ impl Member {
             Member::Nominal => (DiagKind::Unknown, None),
             Member::Slip([true, true]) => (DiagKind::Slip, Some(WheelSide::Both)),
             Member::Slip([l, _]) => (DiagKind::Slip, Some(side(if l { 0 } else { 1 }))),
+            Member::Actuator(2) => (DiagKind::Actuator, Some(WheelSide::Both)),
             Member::Actuator(i) => (DiagKind::Actuator, Some(side(i))),
             Member::Encoder(i) => (DiagKind::Encoder, Some(side(i))),
-            Member::External => (DiagKind::External, None),
+            Member::External(_) => (DiagKind::External, None),
         }
     }
 }
 
-const MEMBERS: [Member; 9] = [
+const MEMBERS: [Member; 11] = [
     Member::Nominal,
     Member::Slip([true, false]),
     Member::Slip([false, true]),
     Member::Slip([true, true]),
     Member::Actuator(0),
     Member::Actuator(1),
+    Member::Actuator(2),
     Member::Encoder(0),
     Member::Encoder(1),
-    Member::External,
+    Member::External(false),
+    Member::External(true),
 ];
 
 /// Where the wheels were first held still after the alarm, and the steps since then that
@@ -317,6 +343,8 @@ pub struct Diagnoser {
     tracks: Vec<Track>,
     /// The track of each member at each grid point.
     track_of: Vec<Vec<usize>>,
+    /// The load of a push along the wheels.
+    load: external::Load,
     /// Log Bayes factor against nominal per member per grid point (nominal: 0), of the
     /// fault still active.
     ll: Vec<Vec<f64>>,
@@ -362,6 +390,7 @@ impl Diagnoser {
             extractor: Extractor::new(ph),
             tracks,
             track_of,
+            load: external::Load::new(&ph),
             ll: fresh(0.0),
             ended: fresh(f64::NEG_INFINITY),
             since_alarm: None,
@@ -391,9 +420,9 @@ impl Diagnoser {
             return out;
         }
         let nominal = nominal::loglik(&c, &ph, &kin[0]);
+        let load = self.load.step(&c, &ph);
         let alarmed = self.since_alarm.is_some();
         let ln_rho = libm::log(ONSET_PRIOR);
-        let (ln_end, ln_stay) = (libm::log(FAULT_END), libm::log(1.0 - FAULT_END));
         for (((m, ll), ended), tracks) in MEMBERS
             .iter()
             .zip(&mut self.ll)
@@ -401,8 +430,14 @@ impl Diagnoser {
             .zip(&self.track_of)
             .skip(1)
         {
-            for (((v, e), &p), &k) in ll.iter_mut().zip(ended.iter_mut()).zip(m.grid()).zip(tracks) {
-                let lr = m.loglik(&c, &ph, p, &kin[k]) - nominal;
+            let (ln_end, ln_stay) = (libm::log(m.end_prob()), libm::log(1.0 - m.end_prob()));
+            for (((v, e), &p), &k) in ll
+                .iter_mut()
+                .zip(ended.iter_mut())
+                .zip(m.grid())
+                .zip(tracks)
+            {
+                let lr = m.loglik(&c, &ph, p, &kin[k], load) - nominal;
                 if alarmed {
                     // No new onsets (a fault starting now cannot be what raised the alarm);
                     // the active fault may end, and the evidence it left is kept.
@@ -427,11 +462,14 @@ impl Diagnoser {
         if self.since_alarm.is_none() {
             let ln_rho = libm::log(ONSET_PRIOR);
             let (nominal, faults) = self.tracks.split_at_mut(1);
-            for (ll, tracks) in self.ll.iter().zip(&self.track_of).skip(1) {
+            let w_new = |a: f64| 1.0 / (1.0 + libm::exp(a - ln_rho));
+            for ((m, ll), tracks) in MEMBERS.iter().zip(&self.ll).zip(&self.track_of).skip(1) {
                 for (&a, &k) in ll.iter().zip(tracks) {
                     if k > 0 {
-                        let w_new = 1.0 / (1.0 + libm::exp(a - ln_rho));
-                        faults[k - 1].mix(&nominal[0], &ph, w_new);
+                        faults[k - 1].mix(&nominal[0], &ph, w_new(a));
+                    }
+                    if *m == Member::External(true) {
+                        self.load.mix(&ph, w_new(a));
                     }
                 }
             }
@@ -558,10 +596,9 @@ impl Diagnoser {
             .iter()
             .zip(&post[1..])
             .map(|(m, (_, p))| (*m, *p))
-            .fold(
-                (Member::External, -1.0),
-                |a, b| if b.1 > a.1 { b } else { a },
-            );
+            .fold((Member::External(false), -1.0), |a, b| {
+                if b.1 > a.1 { b } else { a }
+            });
         let fault_mass = 1.0 - p_nominal;
         let confidence = if fault_mass > 1e-12 {
             (p / fault_mass).min(1.0)

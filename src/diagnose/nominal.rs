@@ -10,7 +10,10 @@ use super::track::TrackStep;
 
 /// The grip models' wheel-loop log-likelihood: both torque residuals tight.
 pub fn grip_loop(c: &Channels, ph: &Physics, enc_gain: [f64; 2], torque_gain: [f64; 2]) -> f64 {
-    match (grip_loop_residual(c, ph, enc_gain, torque_gain), c.wheel_loop) {
+    match (
+        grip_loop_residual(c, ph, enc_gain, torque_gain),
+        c.wheel_loop,
+    ) {
         (Some(r), Some(l)) => tight(r[0], l.sigma) + tight(r[1], l.sigma),
         _ => 0.0,
     }

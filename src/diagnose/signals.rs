@@ -94,6 +94,8 @@ pub struct Physics {
     pub inertia: f64,
     pub iw: f64,
     pub max_torque: f64,
+    /// Centre of mass ahead of the axle, m.
+    pub com_offset: f64,
     /// Normal force per wheel, N.
     pub normal: f64,
     /// Width of a diffuse kinematic channel, rad/s ([`DIFFUSE_KIN`](super::score::DIFFUSE_KIN)
@@ -117,6 +119,7 @@ impl Physics {
             inertia: rb.inertia,
             iw: rb.wheel_inertia,
             max_torque: rb.max_torque.max(1e-9),
+            com_offset: rb.com_offset,
             normal: rb.mass * G / 2.0,
             diffuse_kin: super::score::DIFFUSE_KIN * rb.max_wheel_speed.max(1e-3),
             caster_force: CASTER * rb.mass * G,

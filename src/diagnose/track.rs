@@ -218,7 +218,9 @@ impl Track {
     }
 
     fn meas_cov(z: &Observation) -> M3 {
-        let c = z.cov.unwrap_or([[1e-6, 0.0, 0.0], [0.0, 1e-6, 0.0], [0.0, 0.0, 1e-6]]);
+        let c = z
+            .cov
+            .unwrap_or([[1e-6, 0.0, 0.0], [0.0, 1e-6, 0.0], [0.0, 0.0, 1e-6]]);
         let k = CAMERA_INFLATE * CAMERA_INFLATE;
         let mut r = M3::from_fn(|i, j| c[i][j] * k);
         for i in 0..3 {
@@ -244,7 +246,11 @@ impl Track {
         let de = [0, 1].map(|i| d_enc[i] / mdl.gain[i]);
         for i in 0..2 {
             if mdl.free[i] {
-                let other = if mdl.free[1 - i] { 0.0 } else { kappa * de[1 - i] };
+                let other = if mdl.free[1 - i] {
+                    0.0
+                } else {
+                    kappa * de[1 - i]
+                };
                 self.s[3 + i] += other - de[i];
             }
         }

@@ -1,6 +1,7 @@
 //! Scenario regression tests (`slipwatch test`), Monte-Carlo sweeps (`slipwatch sweep`)
 //! and their parameter grids (`[sweep.grid]`).
 
+pub mod calibration;
 pub mod expect;
 pub mod grid;
 pub mod grid_plot;

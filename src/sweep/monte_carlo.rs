@@ -48,6 +48,7 @@ const SWEEP_OUTPUTS: &[&str] = &[
     "grid.csv",
     "grid.png",
     "confusion.png",
+    "calibration.png",
     io::INCOMPLETE,
 ];
 

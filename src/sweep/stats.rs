@@ -28,6 +28,8 @@ pub struct RunRecord {
     /// The diagnosis bank's verdict (`detection.diagnosis`); empty when undetected.
     pub diagnosis_kind: String,
     pub diagnosis_wheel: String,
+    /// The verdict's `confidence` (its posterior given a fault); empty when undetected.
+    pub diagnosis_confidence: Option<f64>,
     /// What the alarm answered, from ground truth: `fault` (the injected `[[fault]]` had
     /// started), `floor` (no injected fault had acted yet, so a slippery floor zone made the
     /// onset), empty without a detected onset. A fast robot can reach a spill before its
@@ -81,6 +83,7 @@ pub const CSV_COLUMNS: &[&str] = &[
     "wheel",
     "diagnosis_kind",
     "diagnosis_wheel",
+    "diagnosis_confidence",
     "alarm_cause",
     "fault_start",
     "fault_duration",
@@ -142,6 +145,7 @@ impl RunRecord {
             wheel: fault.map_or(String::new(), |f| f.wheel.as_str().into()),
             diagnosis_kind: String::new(),
             diagnosis_wheel: String::new(),
+            diagnosis_confidence: None,
             alarm_cause: String::new(),
             fault_start: fault.and_then(|f| time(f.start)),
             fault_duration: fault.and_then(|f| time(f.duration)),
@@ -191,6 +195,7 @@ impl RunRecord {
         if let Some(g) = s.detection.as_ref().and_then(|x| x.diagnosis.as_ref()) {
             self.diagnosis_kind = g.kind.as_str().into();
             self.diagnosis_wheel = g.wheel.map_or(String::new(), |w| w.as_str().into());
+            self.diagnosis_confidence = Some(g.confidence);
         }
         self.goal_reached = s.goal_reached;
         self.collisions = s.collisions;
@@ -260,6 +265,7 @@ impl RunRecord {
             self.wheel.clone(),
             self.diagnosis_kind.clone(),
             self.diagnosis_wheel.clone(),
+            o(&self.diagnosis_confidence),
             self.alarm_cause.clone(),
             o(&self.fault_start),
             o(&self.fault_duration),
@@ -342,6 +348,7 @@ pub fn parse_csv(text: &str) -> Result<(Vec<String>, Vec<RunRecord>), String> {
             wheel: f("wheel").to_string(),
             diagnosis_kind: f("diagnosis_kind").to_string(),
             diagnosis_wheel: f("diagnosis_wheel").to_string(),
+            diagnosis_confidence: opt(f("diagnosis_confidence"), n, "diagnosis_confidence")?,
             alarm_cause: f("alarm_cause").to_string(),
             fault_start: opt(f("fault_start"), n, "fault_start")?,
             fault_duration: opt(f("fault_duration"), n, "fault_duration")?,
@@ -590,6 +597,9 @@ pub struct SweepSummary {
     /// Diagnosis accuracy over detected faults, per injected kind and over all.
     #[serde(default)]
     pub diagnosis: BTreeMap<String, DiagnosisStats>,
+    /// Reliability of the diagnosis `confidence` ([`super::calibration`]).
+    #[serde(default)]
+    pub calibration: super::calibration::Calibration,
     /// One entry per `[sweep.grid]` point (empty without a grid).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub grid: Vec<GridPointStats>,
@@ -749,6 +759,7 @@ impl SweepSummary {
                 pct(d.exogenous_rate)
             );
         }
+        s += &self.calibration.text();
         if self.failed > 0 {
             s += &format!(
                 "  {} runs FAILED to complete and are not counted above (status and error columns of runs.csv)\n",
@@ -842,6 +853,13 @@ impl Accumulator {
                 .iter()
                 .map(|(k, v)| (k.clone(), GroupStats::of(v)))
                 .collect(),
+            calibration: super::calibration::Calibration::of(ok.iter().filter_map(|r| {
+                let (kind, wheel) = injected(r)?;
+                let p = r.diagnosis_confidence?;
+                let right =
+                    r.diagnosis_kind == kind && wheel.is_none_or(|w| r.diagnosis_wheel == w);
+                (r.detected() && r.diagnosis_kind != "unknown").then_some((p, right))
+            })),
             confusion,
             diagnosis,
             grid,
@@ -913,6 +931,7 @@ pub fn write_reports(dir: &Path, s: &SweepSummary, acc: &Accumulator) -> std::io
     latency_png(&dir.join("latency.png"), &acc.latencies(), &s.meta)?;
     roc_png(&dir.join("roc.png"), &acc.roc(), &s.meta)?;
     confusion_png(&dir.join("confusion.png"), &s.confusion, &s.meta)?;
+    super::calibration::calibration_png(&dir.join("calibration.png"), &s.calibration, &s.meta)?;
     if !s.grid.is_empty() {
         io::write_atomic(&dir.join("grid.csv"), &grid_csv(s))?;
         super::grid_plot::grid_png(&dir.join("grid.png"), s, acc.records())?;
@@ -1035,7 +1054,7 @@ fn confusion_png(
     )
 }
 
-fn err<E: std::fmt::Debug>(e: E) -> std::io::Error {
+pub(super) fn err<E: std::fmt::Debug>(e: E) -> std::io::Error {
     std::io::Error::other(format!("plot: {e:?}"))
 }
 
