@@ -182,12 +182,12 @@ mod tests {
 
     #[test]
     fn bins_brier_and_the_confident_share() {
-        let c = Calibration::of([(0.95, true), (0.95, false), (1.0, true), (0.55, false)]);
+        let c = Calibration::of([(0.95, true), (0.95, false), (1.0, true), (0.52, false)]);
         assert_eq!(
             (c.verdicts, c.right, c.confident, c.confident_right),
             (4, 2, 3, 2)
         );
-        let brier = (0.05f64.powi(2) + 0.95f64.powi(2) + 0.0 + 0.55f64.powi(2)) / 4.0;
+        let brier = (0.05f64.powi(2) + 0.95f64.powi(2) + 0.0 + 0.52f64.powi(2)) / 4.0;
         assert!((c.brier.unwrap() - brier).abs() < 1e-12);
         assert_eq!(c.bins[9].verdicts, 3);
         assert_eq!(c.bins[0].verdicts, 1);

@@ -1159,6 +1159,7 @@ mod tests {
             wheel: "both".into(),
             diagnosis_kind: latency.map_or(String::new(), |_| "slip".into()),
             diagnosis_wheel: latency.map_or(String::new(), |_| "both".into()),
+            diagnosis_confidence: latency.map(|_| 0.97),
             alarm_cause: latency.map_or(String::new(), |_| "fault".into()),
             fault_start: Some(12.5),
             fault_duration: Some(2.0),
