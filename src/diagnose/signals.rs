@@ -181,6 +181,19 @@ impl Physics {
         (2.0 * mu * self.normal + self.caster_force) / self.m
     }
 
+    /// Torque the gripping wheel needs when the other one slides on friction `mu`, and its
+    /// σ from what is not known (N m): only the gripping tyre's force F drives the body, so
+    /// its contact accelerates at F (1/m + L²/I)/R (m v̇ = F, I ω̇ = L F; Eq. 5–8), and the
+    /// encoder-measured acceleration gives F. The sliding tyre's ±μN and the caster's drag
+    /// are left to the σ (each also pushes this contact, through the same inertias).
+    pub fn grip_torque_beside_free(&self, w: f64, acc: f64, mu: f64) -> (f64, f64) {
+        let (a, b) = (1.0 / self.m, self.l * self.l / self.inertia);
+        let f = self.r * acc / (a + b);
+        let need = self.iw * acc + self.r * f - self.rolling(w);
+        let unknown = (mu * self.normal * (a - b).abs() / (a + b)).hypot(self.caster_force);
+        (need, self.r * unknown)
+    }
+
     /// Torque a free wheel (floor friction `mu` under it, the tyre sliding forward by
     /// `slip` m/s) needs.
     pub fn free_torque(&self, w: f64, acc: f64, mu: f64, slip: f64) -> f64 {

@@ -2,14 +2,16 @@
 //! its grip (friction μ unknown, grid [`GRID`]). A slipping wheel spins almost freely: its
 //! encoder follows the command with little effort — the loop's torque is what the wheel's own
 //! inertia, rolling resistance and the remaining μN need ([`Physics::free_torque`]) — while
-//! the body no longer follows it (its kinematic channel is diffuse). With one wheel slipping
-//! the other still grips: the body's speed at that wheel equals its encoder and the axle's
-//! lateral speed stays zero (the gripping tyre holds every point of the axle line), but its
-//! load is unknown (its torque channel is diffuse). With both slipping nothing holds the body:
-//! kinematic and lateral channels are diffuse, both torque channels are free wheels, and
-//! the body's acceleration is bounded by what friction μ can give it (`accel_bound`).
+//! the body no longer follows it: the pose track ([`super::track`]) has the sliding contact's
+//! ground speed as a free state, which only friction and the other wheel move. With one wheel
+//! slipping the other still grips: the body's speed at that wheel equals its encoder, the
+//! axle's lateral speed stays zero (the gripping tyre holds every point of the axle line), and
+//! that wheel's torque is what driving the body alone needs
+//! ([`Physics::grip_torque_beside_free`]). With both slipping nothing holds the body: the
+//! contacts and the lateral speed are free, both torque channels are free wheels, and the
+//! body's acceleration is bounded by what friction μ can give it (`accel_bound`).
 
-use super::score::{DIFFUSE_TORQUE, diffuse, tight};
+use super::score::tight;
 use super::signals::{Channels, Physics};
 use super::track::TrackStep;
 
@@ -36,7 +38,8 @@ pub fn loglik(c: &Channels, ph: &Physics, slipping: [bool; 2], mu: f64, kin: &Tr
                 };
                 free_wheel_torque(c, ph, i, mu, slip)
             } else {
-                diffuse(lp.tau[i], DIFFUSE_TORQUE * ph.max_torque)
+                let (need, sd) = ph.grip_torque_beside_free(lp.w[i], lp.acc[i], mu);
+                tight(lp.tau[i] - need, lp.sigma.hypot(sd))
             };
         }
     }
