@@ -62,7 +62,7 @@ fn check(kind: FaultKind, wheel: WheelSel, exogenous: bool) {
             .map(|v| v.as_f64().unwrap())
             .sum();
         assert!(
-            (sum - 1.0).abs() < 1e-9 && p.as_object().unwrap().len() == 9,
+            (sum - 1.0).abs() < 1e-9 && p.as_object().unwrap().len() == 11,
             "{p}"
         );
         let best = p
@@ -311,4 +311,187 @@ force = 10.0
         .unwrap();
     assert_eq!(force.line, Some(13));
     assert!(force.to_string().contains("≥ 0 N"), "{force}");
+}
+
+/// `maps/diagnose.toml` with its map and zone paths absolute and `edits` (key line prefix →
+/// replacement line) applied, written into `dir` as `name.toml`.
+fn variant(dir: &Path, name: &str, edits: &[(&str, String)]) -> PathBuf {
+    let maps = root().join("maps");
+    let mut text = std::fs::read_to_string(maps.join("diagnose.toml"))
+        .unwrap()
+        .replace(
+            "yaml = \"shelves.yaml\"",
+            &format!(
+                "yaml = {:?}",
+                maps.join("shelves.yaml").display().to_string()
+            ),
+        )
+        .replace(
+            "zones = [\"spill.toml\"]",
+            &format!(
+                "zones = [{:?}]",
+                maps.join("spill.toml").display().to_string()
+            ),
+        );
+    for (key, line) in edits {
+        text = text
+            .lines()
+            .map(|l| {
+                if l.starts_with(key) {
+                    line.clone()
+                } else {
+                    l.to_string()
+                }
+            })
+            .collect::<Vec<_>>()
+            .join("\n");
+        assert!(text.contains(line.as_str()), "{key} not in diagnose.toml");
+    }
+    let path = dir.join(format!("{name}.toml"));
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+/// Sweep `scenario` for `runs` runs into `out`; the parsed `summary.json` and `runs.csv` rows.
+fn sweep(
+    scenario: &Path,
+    runs: usize,
+    out: &Path,
+) -> (serde_json::Value, Vec<csv::StringRecord>, csv::StringRecord) {
+    let st = Command::new(env!("CARGO_BIN_EXE_slipwatch"))
+        .arg("sweep")
+        .arg(scenario)
+        .args(["--runs", &runs.to_string(), "--jobs", "2", "-o"])
+        .arg(out)
+        .output()
+        .unwrap();
+    assert!(
+        st.status.success(),
+        "{}",
+        String::from_utf8_lossy(&st.stderr)
+    );
+    let summary =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let mut r = csv::Reader::from_path(out.join("runs.csv")).unwrap();
+    let header = r.headers().unwrap().clone();
+    (summary, r.records().map(Result::unwrap).collect(), header)
+}
+
+/// Every sweep writes the reliability diagram beside the confusion matrix, and the Brier
+/// score of the verdicts it holds.
+#[test]
+fn a_sweep_writes_the_reliability_diagram_and_brier_score() {
+    let dir = tempfile::tempdir().unwrap();
+    let s = variant(
+        dir.path(),
+        "short",
+        &[
+            ("duration", "duration = 14.0".into()),
+            ("onset", "onset = [5.0, 8.0]".into()),
+        ],
+    );
+    let (summary, rows, _) = sweep(&s, 6, &dir.path().join("out"));
+    assert!(dir.path().join("out/calibration.png").is_file());
+    assert!(dir.path().join("out/confusion.png").is_file());
+    let c = &summary["calibration"];
+    let verdicts = c["verdicts"].as_u64().unwrap();
+    assert!(verdicts > 0 && verdicts <= rows.len() as u64, "{c}");
+    let brier = c["brier"].as_f64().unwrap();
+    assert!((0.0..=1.0).contains(&brier), "{c}");
+    let binned: u64 = c["bins"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|b| b["verdicts"].as_u64().unwrap())
+        .sum();
+    assert_eq!(binned, verdicts);
+}
+
+/// The window study (docs/results/diagnose_window.md): the spill's partial slip on variants
+/// the test writes itself — a coarse camera, a faster robot on it, a heavier robot — is
+/// called slip in ≥ 90 % of the spill alarms that became observable and ≥ 75 % of all of
+/// them; injected faults keep their kind and wheel, and the confidence stays calibrated.
+/// `cargo test --release --test diagnose -- --ignored window_study` (minutes).
+#[test]
+#[ignore]
+fn window_study_on_generated_variants() {
+    let dir = tempfile::tempdir().unwrap();
+    let coarse = ("meters_per_pixel", "meters_per_pixel = 0.05".to_string());
+    let variants = [
+        ("coarse", vec![coarse.clone()], 0.98),
+        (
+            "coarse-fast",
+            vec![
+                coarse.clone(),
+                ("cruise_speed", "cruise_speed = 0.9".into()),
+                ("max_wheel_speed", "max_wheel_speed = 24.0".into()),
+            ],
+            // Faults that start as the robot reaches the spill mix with it (see the results).
+            0.9,
+        ),
+        (
+            "coarse-heavy",
+            vec![coarse, ("mass", "mass = 12.0".into())],
+            0.98,
+        ),
+    ];
+    for (name, edits, injected_min) in variants {
+        let s = variant(dir.path(), name, &edits);
+        let (summary, rows, h) = sweep(&s, 300, &dir.path().join(name));
+        let col =
+            |r: &csv::StringRecord, k: &str| r[h.iter().position(|c| c == k).unwrap()].to_string();
+        let detected: Vec<_> = rows
+            .iter()
+            .filter(|r| {
+                !col(r, "detection").is_empty()
+                    && col(r, "false_alarm") == "0"
+                    && col(r, "missed") == "0"
+            })
+            .collect();
+        let floor: Vec<_> = detected
+            .iter()
+            .filter(|r| col(r, "fault") == "none" || col(r, "alarm_cause") == "floor")
+            .collect();
+        let observable: Vec<_> = floor
+            .iter()
+            .filter(|r| !col(r, "observable").is_empty())
+            .collect();
+        let slip = |v: &[&&csv::StringRecord]| {
+            v.iter()
+                .filter(|r| col(r, "diagnosis_kind") == "slip")
+                .count() as f64
+                / v.len().max(1) as f64
+        };
+        let injected: Vec<_> = detected
+            .iter()
+            .filter(|r| col(r, "fault") != "none" && col(r, "alarm_cause") == "fault")
+            .collect();
+        let right = injected
+            .iter()
+            .filter(|r| {
+                col(r, "diagnosis_kind") == col(r, "fault")
+                    && col(r, "diagnosis_wheel") == col(r, "wheel")
+            })
+            .count() as f64
+            / injected.len().max(1) as f64;
+        let obs: Vec<&&csv::StringRecord> = observable.iter().map(|r| **r).collect();
+        let all: Vec<&&csv::StringRecord> = floor.to_vec();
+        println!(
+            "{name}: floor {} (slip {:.3}), observable {} (slip {:.3}), injected {} (right {right:.3}), brier {}",
+            all.len(),
+            slip(&all),
+            obs.len(),
+            slip(&obs),
+            injected.len(),
+            summary["calibration"]["brier"]
+        );
+        assert!(!obs.is_empty() && slip(&obs) >= 0.9, "{name}");
+        assert!(slip(&all) >= 0.75, "{name}");
+        assert!(right >= injected_min, "{name}: {right}");
+        assert_eq!(
+            summary["all"]["false_alarms"].as_u64().unwrap_or(0),
+            0,
+            "{name}"
+        );
+    }
 }
