@@ -4,21 +4,23 @@
 //! torque command; motor current on a real robot). Goes past the paper, where diagnosis is
 //! out of scope. Never uses ground truth, and does not depend on `filter.input`.
 //!
-//! **Method: a Bayesian bank of hypotheses** scored by the predictive likelihood of the same
-//! per-step residual channels ([`signals`]): the camera-vs-encoder kinematic residual at each
-//! wheel, the axle's lateral speed, and the wheel-loop torque residual (effort vs what the
-//! encoder-measured motion needs under Newton–Euler, Eq. 5–8 in wheel coordinates). Each
-//! hypothesis predicts each channel either *tightly* (with the calibrated sensor σ) or leaves
-//! it *diffuse* ([`score`]):
+//! **Method: a Bayesian bank of hypotheses** scored by the predictive likelihood of the
+//! camera poses and of per-step residual channels ([`signals`]). The camera is scored through
+//! a pose track per kinematic model ([`track`]: an extended Kalman filter whose free wheel
+//! contacts are states, so a slow departure accumulates over the frames); the axle's
+//! acceleration bounds a both-wheel slide; and the wheel-loop torque residual (effort vs what
+//! the encoder-measured motion needs under Newton–Euler, Eq. 5–8 in wheel coordinates) is
+//! predicted *tightly* (with the calibrated σ) or left *diffuse* ([`score`]):
 //!
-//! | hypothesis | kinematic (body at wheel vs encoder) | lateral | torque (effort vs load) | file |
-//! |---|---|---|---|---|
-//! | nominal | = encoder | 0 | grip load | [`nominal`] |
-//! | slip_{left,right} | free at the slipping wheel | 0 | free wheel (μ grid) / unknown | [`slip`] |
-//! | slip_both | free, acceleration ≤ friction's | free | free wheels (μ grid) | [`slip`] |
-//! | actuator_{left,right} | = encoder | 0 | g·effort = grip load (g grid) | [`actuator`] |
-//! | encoder_{left,right} | = encoder / g | 0 | grip load at encoder / g (g grid) | [`encoder`] |
-//! | external | free | free | unknown | [`external`] |
+//! | hypothesis | pose track (body vs encoders) | torque (effort vs load) | file |
+//! |---|---|---|---|
+//! | nominal | as the encoders say | grip load | [`nominal`] |
+//! | slip_{left,right} | that contact free (κ-coupled to the other wheel) | free wheel (μ grid) / the load of driving the body alone | [`slip`] |
+//! | slip_both | both contacts and v⊥ free, acceleration ≤ friction's | free wheels (μ grid) | [`slip`] |
+//! | actuator_{left,right,both} | as the encoders say | g·effort = grip load (g grid) | [`actuator`] |
+//! | encoder_{left,right} | that wheel at encoder / g | grip load at encoder / g (g grid) | [`encoder`] |
+//! | external | everything free (a push moved the body) | unknown | [`external`] |
+//! | external_wheels | as the encoders say (the wheels held the push) | an equal, steady extra load on both | [`external`] |
 //!
 //! **Onset.** A fault switches on at an unknown step τ (prior probability [`ONSET_PRIOR`] per
 //! step); before it the robot is nominal. Each fault hypothesis h (and grid point) is scored
@@ -35,7 +37,7 @@
 //! nests nominal best). And the fault may end: with probability [`FAULT_END`] per step the
 //! robot is back to nominal, and the evidence gathered while the fault acted is kept
 //! (`a_t = a_{t−1} + ln(1−q) + ℓ_h − ℓ_nom`, `e_t = logaddexp(e_{t−1}, a_{t−1} + ln q)`,
-//! Bayes factor e^a + e^e) — a push is over in a few tenths of a second, a slide ends when
+//! Bayes factor e^a + e^e; a push ends faster, [`external::END`]) — a push is over in a few tenths of a second, a slide ends when
 //! the halt has stopped the robot, and a fault window may close while it stands.
 //!
 //! **Settling** (the stopping rule): evidence is gathered for [`SETTLE_STEPS`] informative

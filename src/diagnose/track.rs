@@ -23,7 +23,7 @@
 //! **Onset** (interacting multiple models): a fault's track is mixed, before each step, with
 //! the nominal track in the proportion of "already active" to "starting now" — the bank's
 //! own change-point weights — so a fault's free states start from the nominal pose with the
-//! diffuse spread [`Track::onset`] gives them (de Freitas 2002: a bank of filters with
+//! diffuse spread of the diffuse kinematic width (de Freitas 2002: a bank of filters with
 //! the fault's free quantities as states).
 //!
 //! [`CAMERA_INFLATE`]: super::signals::CAMERA_INFLATE
@@ -129,7 +129,7 @@ impl Track {
     }
 
     /// IMM mixing before a step: with weight `w_new` the fault starts now (from `nominal`'s
-    /// pose, [`Track::onset`]), else it was already active (this track as it is).
+    /// pose and a diffuse spread of its free states), else it was already active (this track as it is).
     pub fn mix(&mut self, nominal: &Track, ph: &Physics, w_new: f64) {
         if !nominal.started || w_new <= 0.0 {
             return;
@@ -290,8 +290,8 @@ impl Track {
             f[(1, 5)] = dt * cs;
         }
         let mut q = M6::zeros();
-        for i in 0..2 {
-            let su = ph.wheel_noise_var() + (GRIP_REL * u[i]).powi(2) + GRIP_FLOOR * GRIP_FLOOR;
+        for (i, ui) in u.iter().enumerate() {
+            let su = ph.wheel_noise_var() + (GRIP_REL * ui).powi(2) + GRIP_FLOOR * GRIP_FLOOR;
             let gi = g.column(i);
             q += gi * gi.transpose() * su;
         }
