@@ -4,21 +4,23 @@
 //! torque command; motor current on a real robot). Goes past the paper, where diagnosis is
 //! out of scope. Never uses ground truth, and does not depend on `filter.input`.
 //!
-//! **Method: a Bayesian bank of hypotheses** scored by the predictive likelihood of the same
-//! per-step residual channels ([`signals`]): the camera-vs-encoder kinematic residual at each
-//! wheel, the axle's lateral speed, and the wheel-loop torque residual (effort vs what the
-//! encoder-measured motion needs under Newton–Euler, Eq. 5–8 in wheel coordinates). Each
-//! hypothesis predicts each channel either *tightly* (with the calibrated sensor σ) or leaves
-//! it *diffuse* ([`score`]):
+//! **Method: a Bayesian bank of hypotheses** scored by the predictive likelihood of the
+//! camera poses and of per-step residual channels ([`signals`]). The camera is scored through
+//! a pose track per kinematic model ([`track`]: an extended Kalman filter whose free wheel
+//! contacts are states, so a slow departure accumulates over the frames); the axle's
+//! acceleration bounds a both-wheel slide; and the wheel-loop torque residual (effort vs what
+//! the encoder-measured motion needs under Newton–Euler, Eq. 5–8 in wheel coordinates) is
+//! predicted *tightly* (with the calibrated σ) or left *diffuse* ([`score`]):
 //!
-//! | hypothesis | kinematic (body at wheel vs encoder) | lateral | torque (effort vs load) | file |
-//! |---|---|---|---|---|
-//! | nominal | = encoder | 0 | grip load | [`nominal`] |
-//! | slip_{left,right} | free at the slipping wheel | 0 | free wheel (μ grid) / unknown | [`slip`] |
-//! | slip_both | free, acceleration ≤ friction's | free | free wheels (μ grid) | [`slip`] |
-//! | actuator_{left,right} | = encoder | 0 | g·effort = grip load (g grid) | [`actuator`] |
-//! | encoder_{left,right} | = encoder / g | 0 | grip load at encoder / g (g grid) | [`encoder`] |
-//! | external | free | free | unknown | [`external`] |
+//! | hypothesis | pose track (body vs encoders) | torque (effort vs load) | file |
+//! |---|---|---|---|
+//! | nominal | as the encoders say | grip load | [`nominal`] |
+//! | slip_{left,right} | that contact free (κ-coupled to the other wheel) | free wheel (μ grid) / the load of driving the body alone | [`slip`] |
+//! | slip_both | both contacts and v⊥ free, acceleration ≤ friction's | free wheels (μ grid) | [`slip`] |
+//! | actuator_{left,right,both} | as the encoders say | g·effort = grip load (g grid) | [`actuator`] |
+//! | encoder_{left,right} | that wheel at encoder / g | grip load at encoder / g (g grid) | [`encoder`] |
+//! | external | everything free (a push moved the body) | unknown | [`external`] |
+//! | external_wheels | as the encoders say (the wheels held the push) | an equal, steady extra load on both | [`external`] |
 //!
 //! **Onset.** A fault switches on at an unknown step τ (prior probability [`ONSET_PRIOR`] per
 //! step); before it the robot is nominal. Each fault hypothesis h (and grid point) is scored
@@ -35,7 +37,7 @@
 //! nests nominal best). And the fault may end: with probability [`FAULT_END`] per step the
 //! robot is back to nominal, and the evidence gathered while the fault acted is kept
 //! (`a_t = a_{t−1} + ln(1−q) + ℓ_h − ℓ_nom`, `e_t = logaddexp(e_{t−1}, a_{t−1} + ln q)`,
-//! Bayes factor e^a + e^e) — a push is over in a few tenths of a second, a slide ends when
+//! Bayes factor e^a + e^e; a push ends faster, [`external::END`]) — a push is over in a few tenths of a second, a slide ends when
 //! the halt has stopped the robot, and a fault window may close while it stands.
 //!
 //! **Settling** (the stopping rule): evidence is gathered for [`SETTLE_STEPS`] informative
@@ -61,12 +63,14 @@ pub mod nominal;
 pub mod score;
 pub mod signals;
 pub mod slip;
+pub mod track;
 
 use crate::filter::Observation;
 use crate::scenario::Scenario;
 use serde::{Deserialize, Serialize};
 use signals::{Channels, Extractor, Physics};
 use std::collections::BTreeMap;
+use track::{Model, Track, TrackStep};
 
 /// Prior probability ρ that a fault starts at any given step.
 pub const ONSET_PRIOR: f64 = 1e-3;
@@ -85,6 +89,11 @@ pub const DECISIVE: f64 = 0.9;
 pub const MIN_CONFIDENCE: f64 = 0.5;
 /// Prior of the catch-all *external* hypothesis relative to each structured fault.
 const EXTERNAL_PRIOR: f64 = 0.25;
+/// Prior of both motors weak at once (a common cause: the supply, the driver board) relative
+/// to one: as rare as a push. It competes with a push along the wheels, which loads both
+/// motors alike; when only persistence tells them apart and the evidence does not, the
+/// posterior splits and the verdict is `unknown`.
+const BOTH_MOTORS_PRIOR: f64 = 0.25;
 
 /// What failed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -206,9 +215,12 @@ pub struct DiagStep {
 enum Member {
     Nominal,
     Slip([bool; 2]),
+    /// A weak motor on wheel 0, 1, or (2) both at the same gain.
     Actuator(usize),
     Encoder(usize),
-    External,
+    /// A push or a collision: the body moved (`false`), or held by the wheels (`true`,
+    /// along the wheels: only the motors feel it).
+    External(bool),
 }
 
 impl Member {
@@ -219,33 +231,69 @@ impl Member {
             Member::Slip([false, true]) => "slip_right",
             Member::Slip(_) => "slip_both",
             Member::Actuator(0) => "actuator_left",
-            Member::Actuator(_) => "actuator_right",
+            Member::Actuator(1) => "actuator_right",
+            Member::Actuator(_) => "actuator_both",
             Member::Encoder(0) => "encoder_left",
             Member::Encoder(_) => "encoder_right",
-            Member::External => "external",
+            Member::External(false) => "external",
+            Member::External(true) => "external_wheels",
         }
     }
     fn grid(self) -> &'static [f64] {
         match self {
-            Member::Nominal | Member::External => &[1.0],
+            Member::Nominal | Member::External(_) => &[1.0],
             Member::Slip(_) => slip::GRID,
             Member::Actuator(_) => actuator::GRID,
             Member::Encoder(_) => encoder::GRID,
         }
     }
-    fn loglik(self, c: &Channels, ph: &Physics, p: f64) -> f64 {
+    /// `load`: the push-load track's predictive density of this step ([`external::Load`]).
+    fn loglik(self, c: &Channels, ph: &Physics, p: f64, kin: &TrackStep, load: f64) -> f64 {
         match self {
-            Member::Nominal => nominal::loglik(c, ph),
-            Member::Slip(w) => slip::loglik(c, ph, w, p),
-            Member::Actuator(i) => actuator::loglik(c, ph, i, p),
-            Member::Encoder(i) => encoder::loglik(c, ph, i, p),
-            Member::External => external::loglik(c, ph),
+            Member::Nominal => nominal::loglik(c, ph, kin),
+            Member::Slip(w) => slip::loglik(c, ph, w, p, kin),
+            Member::Actuator(i) => actuator::loglik(c, ph, i, p, kin),
+            Member::Encoder(i) => encoder::loglik(c, ph, i, p, kin),
+            Member::External(false) => external::loglik(c, ph, kin),
+            Member::External(true) => external::loglik_along_the_wheels(c, ph, kin, load),
+        }
+    }
+    /// The kinematic model its pose track follows at grid point `p` ([`track`]).
+    fn model(self, ph: &Physics, p: f64) -> Model {
+        match self {
+            Member::Nominal | Member::Actuator(_) | Member::External(true) => Model::NOMINAL,
+            Member::Encoder(i) => {
+                let mut gain = [1.0; 2];
+                gain[i] = p;
+                Model {
+                    gain,
+                    ..Model::NOMINAL
+                }
+            }
+            Member::Slip(w) => Model {
+                gain: [1.0; 2],
+                free: [w[0], w[1], w[0] && w[1]],
+                accel: ph.max_sliding_accel(p),
+            },
+            Member::External(false) => Model {
+                gain: [1.0; 2],
+                free: [true; 3],
+                accel: ph.diffuse_kin * ph.r / ph.dt(),
+            },
         }
     }
     fn prior(self) -> f64 {
         match self {
-            Member::External => EXTERNAL_PRIOR,
+            Member::External(_) => 0.5 * EXTERNAL_PRIOR,
+            Member::Actuator(2) => BOTH_MOTORS_PRIOR,
             _ => 1.0,
+        }
+    }
+    /// Probability per step after the alarm that the fault has ended.
+    fn end_prob(self) -> f64 {
+        match self {
+            Member::External(_) => external::END,
+            _ => FAULT_END,
         }
     }
     fn verdict(self) -> (DiagKind, Option<WheelSide>) {
@@ -260,23 +308,26 @@ impl Member {
             Member::Nominal => (DiagKind::Unknown, None),
             Member::Slip([true, true]) => (DiagKind::Slip, Some(WheelSide::Both)),
             Member::Slip([l, _]) => (DiagKind::Slip, Some(side(if l { 0 } else { 1 }))),
+            Member::Actuator(2) => (DiagKind::Actuator, Some(WheelSide::Both)),
             Member::Actuator(i) => (DiagKind::Actuator, Some(side(i))),
             Member::Encoder(i) => (DiagKind::Encoder, Some(side(i))),
-            Member::External => (DiagKind::External, None),
+            Member::External(_) => (DiagKind::External, None),
         }
     }
 }
 
-const MEMBERS: [Member; 9] = [
+const MEMBERS: [Member; 11] = [
     Member::Nominal,
     Member::Slip([true, false]),
     Member::Slip([false, true]),
     Member::Slip([true, true]),
     Member::Actuator(0),
     Member::Actuator(1),
+    Member::Actuator(2),
     Member::Encoder(0),
     Member::Encoder(1),
-    Member::External,
+    Member::External(false),
+    Member::External(true),
 ];
 
 /// Where the wheels were first held still after the alarm, and the steps since then that
@@ -295,6 +346,12 @@ pub const STILL_CONFIRM: usize = 5;
 #[derive(Debug, Clone)]
 pub struct Diagnoser {
     extractor: Extractor,
+    /// Pose tracks ([`track`]); the first is nominal's, shared by the models it fits.
+    tracks: Vec<Track>,
+    /// The track of each member at each grid point.
+    track_of: Vec<Vec<usize>>,
+    /// The load of a push along the wheels.
+    load: external::Load,
     /// Log Bayes factor against nominal per member per grid point (nominal: 0), of the
     /// fault still active.
     ll: Vec<Vec<f64>>,
@@ -319,8 +376,28 @@ impl Diagnoser {
                 })
                 .collect()
         };
+        let ph = Physics::new(s);
+        let mut tracks = vec![Track::new(Model::NOMINAL)];
+        let track_of = MEMBERS
+            .iter()
+            .map(|m| {
+                m.grid()
+                    .iter()
+                    .map(|&p| match m.model(&ph, p) {
+                        Model::NOMINAL => 0,
+                        model => {
+                            tracks.push(Track::new(model));
+                            tracks.len() - 1
+                        }
+                    })
+                    .collect()
+            })
+            .collect();
         Self {
-            extractor: Extractor::new(Physics::new(s)),
+            extractor: Extractor::new(ph),
+            tracks,
+            track_of,
+            load: external::Load::new(&ph),
             ll: fresh(0.0),
             ended: fresh(f64::NEG_INFINITY),
             since_alarm: None,
@@ -336,7 +413,11 @@ impl Diagnoser {
         let out = DiagStep {
             loop_nis: nominal::loop_nis(&c, &ph),
         };
-        if self.settled() || self.stopped || at_rest(&c, x) {
+        if self.settled() || self.stopped {
+            return out;
+        }
+        let kin = self.step_tracks(x);
+        if at_rest(&c, x) {
             return out;
         }
         if self.since_alarm.is_some() && self.standstill(x) {
@@ -345,18 +426,25 @@ impl Diagnoser {
             // STILL_CONFIRM such steps the halt is over.
             return out;
         }
-        let nominal = nominal::loglik(&c, &ph);
+        let nominal = nominal::loglik(&c, &ph, &kin[0]);
+        let load = self.load.step(&c, &ph);
         let alarmed = self.since_alarm.is_some();
         let ln_rho = libm::log(ONSET_PRIOR);
-        let (ln_end, ln_stay) = (libm::log(FAULT_END), libm::log(1.0 - FAULT_END));
-        for ((m, ll), ended) in MEMBERS
+        for (((m, ll), ended), tracks) in MEMBERS
             .iter()
             .zip(&mut self.ll)
             .zip(&mut self.ended)
+            .zip(&self.track_of)
             .skip(1)
         {
-            for ((v, e), &p) in ll.iter_mut().zip(ended.iter_mut()).zip(m.grid()) {
-                let lr = m.loglik(&c, &ph, p) - nominal;
+            let (ln_end, ln_stay) = (libm::log(m.end_prob()), libm::log(1.0 - m.end_prob()));
+            for (((v, e), &p), &k) in ll
+                .iter_mut()
+                .zip(ended.iter_mut())
+                .zip(m.grid())
+                .zip(tracks)
+            {
+                let lr = m.loglik(&c, &ph, p, &kin[k], load) - nominal;
                 if alarmed {
                     // No new onsets (a fault starting now cannot be what raised the alarm);
                     // the active fault may end, and the evidence it left is kept.
@@ -371,6 +459,32 @@ impl Diagnoser {
             *n += 1;
         }
         out
+    }
+
+    /// Mix each fault's track with nominal's as likely as the fault starting now is against
+    /// its having been active (before the alarm: [`track`], interacting multiple models),
+    /// then step every track on this step's camera pose and encoders.
+    fn step_tracks(&mut self, x: &DiagInput) -> Vec<TrackStep> {
+        let ph = *self.extractor.physics();
+        if self.since_alarm.is_none() {
+            let ln_rho = libm::log(ONSET_PRIOR);
+            let (nominal, faults) = self.tracks.split_at_mut(1);
+            let w_new = |a: f64| 1.0 / (1.0 + libm::exp(a - ln_rho));
+            for ((m, ll), tracks) in MEMBERS.iter().zip(&self.ll).zip(&self.track_of).skip(1) {
+                for (&a, &k) in ll.iter().zip(tracks) {
+                    if k > 0 {
+                        faults[k - 1].mix(&nominal[0], &ph, w_new(a));
+                    }
+                    if *m == Member::External(true) {
+                        self.load.mix(&ph, w_new(a));
+                    }
+                }
+            }
+        }
+        self.tracks
+            .iter_mut()
+            .map(|t| t.step(x.camera, x.encoders, &ph))
+            .collect()
     }
 
     /// After the alarm, with the wheels held still: whether the step is to be skipped as
@@ -489,10 +603,9 @@ impl Diagnoser {
             .iter()
             .zip(&post[1..])
             .map(|(m, (_, p))| (*m, *p))
-            .fold(
-                (Member::External, -1.0),
-                |a, b| if b.1 > a.1 { b } else { a },
-            );
+            .fold((Member::External(false), -1.0), |a, b| {
+                if b.1 > a.1 { b } else { a }
+            });
         let fault_mass = 1.0 - p_nominal;
         let confidence = if fault_mass > 1e-12 {
             (p / fault_mass).min(1.0)

@@ -94,6 +94,8 @@ pub struct Physics {
     pub inertia: f64,
     pub iw: f64,
     pub max_torque: f64,
+    /// Centre of mass ahead of the axle, m.
+    pub com_offset: f64,
     /// Normal force per wheel, N.
     pub normal: f64,
     /// Width of a diffuse kinematic channel, rad/s ([`DIFFUSE_KIN`](super::score::DIFFUSE_KIN)
@@ -117,6 +119,7 @@ impl Physics {
             inertia: rb.inertia,
             iw: rb.wheel_inertia,
             max_torque: rb.max_torque.max(1e-9),
+            com_offset: rb.com_offset,
             normal: rb.mass * G / 2.0,
             diffuse_kin: super::score::DIFFUSE_KIN * rb.max_wheel_speed.max(1e-3),
             caster_force: CASTER * rb.mass * G,
@@ -129,6 +132,17 @@ impl Physics {
             },
             enc_noise: rb.encoder_noise.max(0.0),
         }
+    }
+
+    /// The step, s.
+    pub fn dt(&self) -> f64 {
+        self.dt
+    }
+
+    /// Variance of one encoder reading under grip, (rad/s)²: tick quantisation (uniform,
+    /// one tick per step) and the encoder's noise.
+    pub fn wheel_noise_var(&self) -> f64 {
+        self.quant * self.quant / 6.0 + self.enc_noise * self.enc_noise
     }
 
     /// Rolling-resistance torque on a wheel spinning at `w` (as the simulation's wheel).
@@ -165,6 +179,19 @@ impl Physics {
     /// the mass (the axle centre taken as the centre of mass).
     pub fn max_sliding_accel(&self, mu: f64) -> f64 {
         (2.0 * mu * self.normal + self.caster_force) / self.m
+    }
+
+    /// Torque the gripping wheel needs when the other one slides on friction `mu`, and its
+    /// σ from what is not known (N m): only the gripping tyre's force F drives the body, so
+    /// its contact accelerates at F (1/m + L²/I)/R (m v̇ = F, I ω̇ = L F; Eq. 5–8), and the
+    /// encoder-measured acceleration gives F. The sliding tyre's ±μN and the caster's drag
+    /// are left to the σ (each also pushes this contact, through the same inertias).
+    pub fn grip_torque_beside_free(&self, w: f64, acc: f64, mu: f64) -> (f64, f64) {
+        let (a, b) = (1.0 / self.m, self.l * self.l / self.inertia);
+        let f = self.r * acc / (a + b);
+        let need = self.iw * acc + self.r * f - self.rolling(w);
+        let unknown = (mu * self.normal * (a - b).abs() / (a + b)).hypot(self.caster_force);
+        (need, self.r * unknown)
     }
 
     /// Torque a free wheel (floor friction `mu` under it, the tyre sliding forward by
@@ -215,7 +242,7 @@ impl Extractor {
     /// The channels of one step; `z` is this step's camera pose (if any).
     pub fn push(&mut self, z: Option<&Observation>, enc: [f64; 2], effort: [f64; 2]) -> Channels {
         let p = self.phys;
-        let enc_var = p.quant * p.quant / 6.0 + p.enc_noise * p.enc_noise;
+        let enc_var = p.wheel_noise_var();
         let z =
             z.filter(|z| z.pose.x.is_finite() && z.pose.y.is_finite() && z.pose.theta.is_finite());
         let kin = match (self.prev_z, z) {
