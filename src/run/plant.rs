@@ -3,9 +3,9 @@
 //!
 //! Everything here may read ground truth — the renderer draws the robot where it
 //! really is — and nothing on the robot's side may. A step hands the robot its
-//! [`Sensed`](crate::sim::Sensed) readings and the frames that reached it during the
+//! [`Sensed`] readings and the frames that reached it during the
 //! step, each tagged with the step it was taken ([`TimedFrame`]); the
-//! [`Truth`](crate::sim::Truth) beside them goes to the recorder and the metrics only.
+//! [`Truth`] beside them goes to the recorder and the metrics only.
 //!
 //! A plant may also be a recorded robot ([`Plant::recorded`], `slipwatch replay`): its
 //! steps come from a log, with camera poses already measured and only what the log
