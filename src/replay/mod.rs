@@ -70,22 +70,12 @@ pub fn replay_command(
     mcap: bool,
 ) -> u8 {
     use crate::run::{io, load_or_report, own_run_folder, report};
-    use crate::scenario::validate;
     let Some(mut ls) = load_or_report(Some(scenario)) else {
         return 1;
     };
     ls.scenario.output.mcap |= mcap;
-    let world = match validate::validate(&ls) {
-        Ok((world, report)) => {
-            validate::print_warnings(&report.warnings);
-            world
-        }
-        Err(errors) => {
-            for e in errors {
-                eprintln!("error: {e}");
-            }
-            return 1;
-        }
+    let Some(world) = crate::run::validate_or_report(&ls) else {
+        return 1;
     };
     let steps = match read_log(log, topics, ls.scenario.dt) {
         Ok(steps) => steps,

@@ -110,6 +110,22 @@ pub fn load_or_report(scenario: Option<&Path>) -> Option<LoadedScenario> {
     }
 }
 
+/// Validate `ls`, printing its warnings, or its errors; its world, `None` on failure.
+pub fn validate_or_report(ls: &LoadedScenario) -> Option<crate::world::World> {
+    match validate::validate(ls) {
+        Ok((world, report)) => {
+            validate::print_warnings(&report.warnings);
+            Some(world)
+        }
+        Err(errors) => {
+            for e in errors {
+                eprintln!("error: {e}");
+            }
+            None
+        }
+    }
+}
+
 /// Validate `ls` and run it with `detector` in place of the one its `[detector]` names
 /// (which still sets `on_fault`); nothing is written. The library entry point for a user's
 /// detector: the summary is scored exactly as `slipwatch run` scores the built-ins (see
@@ -143,17 +159,8 @@ pub fn run_command(scenario: Option<&Path>, o: &RunOverrides) -> u8 {
     if o.ros2 {
         ls.scenario.output.mcap_profile = crate::scenario::McapProfile::Ros2;
     }
-    let world = match validate::validate(&ls) {
-        Ok((world, report)) => {
-            validate::print_warnings(&report.warnings);
-            world
-        }
-        Err(errors) => {
-            for e in errors {
-                eprintln!("error: {e}");
-            }
-            return 1;
-        }
+    let Some(world) = validate_or_report(&ls) else {
+        return 1;
     };
     let s = &ls.scenario;
     let dir = o

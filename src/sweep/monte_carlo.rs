@@ -875,17 +875,8 @@ pub fn sweep_command(scenario: &Path, o: SweepOptions) -> u8 {
     let Some(ls) = crate::run::load_or_report(Some(scenario)) else {
         return 1;
     };
-    let world = match validate::validate(&ls) {
-        Ok((w, report)) => {
-            validate::print_warnings(&report.warnings);
-            w
-        }
-        Err(errors) => {
-            for e in errors {
-                eprintln!("error: {e}");
-            }
-            return 1;
-        }
+    let Some(world) = crate::run::validate_or_report(&ls) else {
+        return 1;
     };
     io::handle_interrupts(true);
     let t0 = std::time::Instant::now();
