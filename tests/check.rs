@@ -470,6 +470,26 @@ const BAD: &[(&str, &[&str])] = &[
         ],
     ),
     (
+        "wheel_integer.toml",
+        &[
+            "wheel_integer.toml:12:",
+            "key `fault[0].wheel`",
+            "expected one of \"left\", \"right\", \"both\"",
+        ],
+    ),
+    (
+        "onset_negative.toml",
+        &[
+            "onset_negative.toml:11:",
+            "key `sweep.onset`",
+            "with 0 ≤ low ≤ high, got [-1, 5]",
+        ],
+    ),
+    (
+        "missing_map.toml",
+        &["missing_map.toml:", "key `map`: missing field `map`"],
+    ),
+    (
         "zones_three_values.toml",
         &[
             "zones_three_values.toml:",
@@ -511,6 +531,9 @@ fn every_malformed_fixture_fails_clearly() {
             "BoolOrInt",
             "expected f64",
             "expected usize",
+            "wanted string or table",
+            "1.7976931348623157e308",
+            "key `name.",
         ] {
             if stderr.contains(internal) {
                 failures.push(format!("{name}: {internal:?} in:\n{stderr}"));
@@ -916,4 +939,36 @@ fn very_many_frames_warn() {
         stderr.contains("key `output.every`: `run` would write 200000 frame files"),
         "{stderr}"
     );
+}
+
+/// A start clear of the body but not of `planner.clearance`: the summary must not call it
+/// free while the warning says planning fails, and the warning names `task.start`.
+#[test]
+fn a_start_inside_the_planners_clearance_is_not_called_free() {
+    let dir = tempfile::tempdir().unwrap();
+    let map = root().join("maps/shelves.yaml");
+    let p = dir.path().join("tight.toml");
+    std::fs::write(
+        &p,
+        format!(
+            "name = \"tight\"\n[map]\nyaml = {map:?}\n[task]\nstart = [0.7, 1.0, 0.0]\n\
+             goal = [18.0, 10.0]\n[planner]\nclearance = 0.5\n"
+        ),
+    )
+    .unwrap();
+    let out = check(&[&p]);
+    let (stdout, stderr) = (
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr),
+    );
+    assert!(
+        stderr.contains("key `task.start`: `run` would fail"),
+        "{stderr}"
+    );
+    let start = stdout
+        .lines()
+        .find(|l| l.trim_start().starts_with("start"))
+        .unwrap();
+    assert!(!start.contains(" free,"), "{start}");
+    assert!(start.contains("not of the planner's footprint"), "{start}");
 }

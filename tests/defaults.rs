@@ -260,6 +260,26 @@ fn check_warns_when_the_duration_cannot_reach_the_goal() {
     assert!(!String::from_utf8_lossy(&o.stderr).contains("warning"));
 }
 
+/// A floor that cannot give the task's acceleration slips everywhere: `check` says so
+/// (a μ = 0 floor is ice everywhere, scored against itself, not a fault).
+#[test]
+fn check_warns_when_the_floor_has_no_traction() {
+    let work = tempfile::tempdir().unwrap();
+    ok(&slipwatch(work.path(), &["new", "rink"]), "new");
+    let file = work.path().join("rink/scenario.toml");
+    let text = std::fs::read_to_string(&file).unwrap();
+    let ice = text.replace("[floor]\n", "[floor]\nfriction = 0.0\n");
+    assert_ne!(ice, text, "the starter scenario has a [floor] table");
+    std::fs::write(&file, ice).unwrap();
+    let o = slipwatch(work.path(), &["check", "rink/scenario.toml"]);
+    ok(&o, "check");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("key `floor.friction`: 0 gives at most 0.000 m/s² of traction"),
+        "{err}"
+    );
+}
+
 /// `assets/*.schema.json` are what `slipwatch schema` prints (regenerate with
 /// `slipwatch schema scenario > assets/scenario.schema.json`, and `zones`).
 #[test]

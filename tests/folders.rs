@@ -540,3 +540,48 @@ fn a_fifo_named_as_an_input_is_refused_not_waited_on() {
     assert_eq!(o.status.code(), Some(1), "{err}");
     assert!(err.contains("not a regular file"), "{err}");
 }
+
+/// A disk that fills up under a viewer log (`--log mcap` or `ros2`): the run fails with the
+/// operating system's reason, names the file, and leaves no temporary file behind (a full
+/// log is 15 MB and more). The full disk is a file-size limit (`RLIMIT_FSIZE`, with
+/// SIGXFSZ ignored so writes fail with EFBIG instead of killing the process).
+#[test]
+fn a_full_disk_under_the_viewer_log_leaves_no_temporary_file() {
+    use std::os::unix::process::CommandExt;
+    for form in ["mcap", "ros2"] {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("out");
+        let mut cmd = bin();
+        cmd.args(["run", "--frames", "none", "--log", form, "-o"])
+            .arg(&out);
+        // SAFETY: between fork and exec the hook only calls two async-signal-safe
+        // functions on its own data.
+        unsafe {
+            cmd.pre_exec(|| {
+                let limit = libc::rlimit {
+                    rlim_cur: 1 << 20,
+                    rlim_max: 1 << 20,
+                };
+                libc::signal(libc::SIGXFSZ, libc::SIG_IGN);
+                if libc::setrlimit(libc::RLIMIT_FSIZE, &limit) != 0 {
+                    return Err(std::io::Error::last_os_error());
+                }
+                Ok(())
+            });
+        }
+        let o = cmd.output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "{form}: {err}");
+        assert!(err.contains("run.mcap"), "{form}: {err}");
+        assert!(
+            err.contains("File too large"),
+            "{form}: the OS's reason: {err}"
+        );
+        let left: Vec<String> = std::fs::read_dir(&out)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .filter(|n| n.ends_with(".tmp"))
+            .collect();
+        assert!(left.is_empty(), "{form}: left behind {left:?}");
+    }
+}

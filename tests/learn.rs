@@ -64,3 +64,61 @@ fn learned_zones_route_later_runs_around_the_ice() {
     }
     panic!("still slipping after 5 runs: {learned_counts:?}");
 }
+
+/// A floor with no traction at all (`[floor] friction = 0`) and `on_fault = "replan"`:
+/// the robot never moves. It must end on the stuck rule (no headway out of the zone),
+/// never claim to be out of the zone, and learn the patch where it stands, not where its
+/// spinning wheels' estimate drifted to.
+#[test]
+fn a_floor_without_traction_ends_on_the_stuck_rule() {
+    let dir = tempfile::tempdir().unwrap();
+    let map = Path::new(env!("CARGO_MANIFEST_DIR")).join("maps/shelves.yaml");
+    let sc = dir.path().join("ice_floor.toml");
+    std::fs::write(
+        &sc,
+        format!(
+            "name = \"ice-floor\"\n\n[map]\nyaml = {map:?}\n\n[task]\nstart = [1.0, 1.0, 0.0]\n\
+             goal = [18.0, 10.0]\n\n[floor]\nfriction = 0.0\n\n[detector]\non_fault = \"replan\"\n"
+        ),
+    )
+    .unwrap();
+    let out = dir.path().join("out");
+    let o = Command::new(env!("CARGO_BIN_EXE_slipwatch"))
+        .arg("run")
+        .arg(&sc)
+        .arg("-o")
+        .arg(&out)
+        .args(["--frames", "none"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let events = summary["events"].as_array().unwrap();
+    let kinds: Vec<&str> = events.iter().map(|e| e["kind"].as_str().unwrap()).collect();
+    assert!(!kinds.contains(&"resumed"), "{kinds:?}");
+    let last = events.last().unwrap();
+    assert_eq!(last["kind"], "gave_up", "{events:?}");
+    assert!(
+        last["detail"].as_str().unwrap().contains("no headway"),
+        "{last}"
+    );
+    assert!(
+        kinds.iter().filter(|k| **k == "replanned").count() <= 1,
+        "{kinds:?}"
+    );
+    assert_eq!(summary["goal_reached"], false);
+    let zones: toml::Value =
+        toml::from_str(&std::fs::read_to_string(out.join("learned_zones.toml")).unwrap()).unwrap();
+    let zone = &zones["zone"].as_array().unwrap()[0];
+    let c: Vec<f64> = zone["center"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_float().unwrap())
+        .collect();
+    assert!(
+        (c[0] - 1.0).hypot(c[1] - 1.0) < 0.05,
+        "learned where it stands (1, 1), not at {c:?}"
+    );
+}

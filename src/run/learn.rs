@@ -1,7 +1,11 @@
 //! Feeding a detection back into planning: where did the floor fail us?
 //!
-//! When a fault is declared, the robot knows (from its own estimates, never
-//! the ground truth) where it was while the detector's evidence built up. That
+//! When a fault is declared, the robot knows (from its camera's poses where it
+//! found the robot, else its own estimates; never the ground truth) where it was
+//! while the detector's evidence built up. The camera comes first because the
+//! estimate is what a slide corrupts: it follows the spinning wheels until the
+//! filter re-locks, so a robot stuck on ice would learn a patch where its encoders
+//! said it went, not where it stood. That
 //! stretch becomes a circular slip zone in `learned_zones.toml`, in the
 //! slip-zone file format, with a friction estimate; listing the file in
 //! `[planner] avoid` makes the next run's roadmap route around it.
@@ -48,10 +52,8 @@ pub fn learn(
     while start > 0 && end - start < LOOKBACK && rows[start - 1].score > 0.0 {
         start -= 1;
     }
-    let pts: Vec<[f64; 2]> = rows[start..end]
-        .iter()
-        .map(|r| [r.est[0], r.est[1]])
-        .collect();
+    let seen = |r: &TraceRow| r.meas.map_or([r.est[0], r.est[1]], |m| [m[0], m[1]]);
+    let pts: Vec<[f64; 2]> = rows[start..end].iter().map(seen).collect();
     let n = pts.len() as f64;
     let center = [
         pts.iter().map(|p| p[0]).sum::<f64>() / n,
@@ -61,13 +63,15 @@ pub fn learn(
         .iter()
         .map(|p| (p[0] - center[0]).hypot(p[1] - center[1]))
         .fold(0.0, f64::max);
-    // Accelerations by second differences of the estimate over the stretch and the step before.
+    // Accelerations by second differences of the same positions over the stretch and the
+    // step before.
     let from = start.saturating_sub(2);
-    let accel = rows[from..end]
+    let at: Vec<[f64; 2]> = rows[from..end].iter().map(seen).collect();
+    let accel = at
         .windows(3)
         .map(|w| {
-            let ax = (w[2].est[0] - 2.0 * w[1].est[0] + w[0].est[0]) / (dt * dt);
-            let ay = (w[2].est[1] - 2.0 * w[1].est[1] + w[0].est[1]) / (dt * dt);
+            let ax = (w[2][0] - 2.0 * w[1][0] + w[0][0]) / (dt * dt);
+            let ay = (w[2][1] - 2.0 * w[1][1] + w[0][1]) / (dt * dt);
             ax.hypot(ay)
         })
         .fold(0.0, f64::max);

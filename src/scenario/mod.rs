@@ -177,16 +177,42 @@ pub fn parse_toml<T: serde::de::DeserializeOwned>(
             let key = error_key(text, span.start);
             err.key = key;
         }
-        // `missing field `x``: name the missing key itself.
+        // `missing field `x``: name the missing key itself, in the table the error spans
+        // (not after the key that happens to open it).
         if let Some(field) = err
             .message
             .strip_prefix("missing field `")
             .and_then(|m| m.split('`').next())
         {
-            err.key = Some(match &err.key {
-                Some(k) => format!("{k}.{field}"),
+            let table = e
+                .span()
+                .and_then(|span| {
+                    error::table_paths(text)
+                        .get(line_col(text, span.start).0.checked_sub(1)?)
+                        .cloned()
+                })
+                .filter(|t| !t.is_empty());
+            err.key = Some(match table {
+                Some(t) => format!("{t}.{field}"),
                 None => field.to_string(),
             });
+        }
+        // A value of the wrong type for a key with a fixed set of values: list them.
+        if err.message.contains("wanted string or table")
+            || err.message.contains("expected string or map")
+        {
+            let which = match err.key.as_deref() {
+                Some(k) if k.starts_with("zone[") => schema::SchemaFor::Zones,
+                _ => schema::SchemaFor::Scenario,
+            };
+            if let Some(vals) = err
+                .key
+                .as_deref()
+                .and_then(|k| schema::allowed_values(which, k))
+            {
+                let list: Vec<String> = vals.iter().map(|v| format!("\"{v}\"")).collect();
+                err.message = format!("expected one of {}", list.join(", "));
+            }
         }
         err
     })

@@ -892,3 +892,67 @@ pub fn json_schema(which: SchemaFor) -> String {
     text.push('\n');
     text
 }
+
+/// The values a key accepts when it is one of a fixed set (`fault[0].wheel` → `left`,
+/// `right`, `both`), read from the file's JSON Schema, so an error for a value of the
+/// wrong type (`wheel = 1`) can list them. `None` for free-form keys and unknown keys.
+pub fn allowed_values(which: SchemaFor, key: &str) -> Option<Vec<String>> {
+    let schema = match which {
+        SchemaFor::Scenario => schemars::schema_for!(Scenario),
+        SchemaFor::Zones => schemars::schema_for!(ZoneFile),
+    };
+    let root = schema.as_value();
+    let resolve = |v| resolve_schema(root, v);
+    let mut node = resolve(root)?;
+    for part in key.split('.') {
+        let (name, indexed) = match part.split_once('[') {
+            Some((n, _)) => (n, true),
+            None => (part, false),
+        };
+        node = resolve(node.get("properties")?.get(name)?)?;
+        if indexed {
+            node = resolve(node.get("items")?)?;
+        }
+    }
+    let strings = |vals: &Vec<serde_json::Value>| -> Vec<String> {
+        vals.iter()
+            .filter_map(|v| v.as_str().map(str::to_string))
+            .collect()
+    };
+    if let Some(vals) = node.get("enum").and_then(|e| e.as_array()) {
+        return Some(strings(vals)).filter(|v| !v.is_empty());
+    }
+    // Documented variants come as `oneOf` of `const`s.
+    let consts: Vec<serde_json::Value> = node
+        .get("oneOf")?
+        .as_array()?
+        .iter()
+        .filter_map(|b| {
+            b.get("const")
+                .cloned()
+                .or_else(|| b.get("enum").and_then(|e| e.get(0)).cloned())
+        })
+        .collect();
+    Some(strings(&consts)).filter(|v| !v.is_empty())
+}
+
+/// Follow `$ref`s, and the non-null branch of an optional value's `anyOf`.
+fn resolve_schema<'a>(
+    root: &'a serde_json::Value,
+    mut v: &'a serde_json::Value,
+) -> Option<&'a serde_json::Value> {
+    for _ in 0..8 {
+        if let Some(r) = v.get("$ref").and_then(|r| r.as_str()) {
+            v = root.pointer(r.strip_prefix('#')?)?;
+        } else if let Some(branch) = v
+            .get("anyOf")
+            .and_then(|a| a.as_array())
+            .and_then(|a| a.iter().find(|b| b.get("type") != Some(&"null".into())))
+        {
+            v = branch;
+        } else {
+            break;
+        }
+    }
+    Some(v)
+}

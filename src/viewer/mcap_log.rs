@@ -228,6 +228,8 @@ pub struct McapLog {
     plan: Vec<[f64; 2]>,
     every: usize,
     last_ns: u64,
+    /// The temporary file became `path`.
+    renamed: bool,
 }
 
 impl McapLog {
@@ -282,7 +284,7 @@ impl McapLog {
             Ok(v) => v,
             Err(e) => {
                 let _ = std::fs::remove_file(&tmp);
-                return Err(err(&e));
+                return Err(err(&super::error_chain(&e)));
             }
         };
         // A few steps of slack: the loop runs ahead while frames are encoded.
@@ -322,6 +324,7 @@ impl McapLog {
             plan: scene.path.to_vec(),
             every: scene.every.max(1),
             last_ns: 0,
+            renamed: false,
         };
         let t0 = Time::from_ns(0);
         log.json(Topic::Map, 0, &scene::map_grid(&scene.world.grid, t0))?;
@@ -456,9 +459,9 @@ impl McapLog {
     pub fn finish(mut self) -> Result<LogStats, LogError> {
         let worker = self.worker.take().expect("finish runs once");
         let result = worker.close().and_then(|(mut w, stats)| {
-            w.finish().map_err(|e| e.to_string())?;
+            w.finish().map_err(|e| super::error_chain(&e))?;
             let mut buf = w.into_inner();
-            buf.flush().map_err(|e| e.to_string())?;
+            buf.flush().map_err(|e| super::error_chain(&e))?;
             Ok(stats)
         });
         // A failed finish (a full disk) removes its temporary file, keeping the error.
@@ -466,10 +469,8 @@ impl McapLog {
             let _ = std::fs::remove_file(&self.tmp);
             self.error(msg)
         })?;
-        std::fs::rename(&self.tmp, &self.path).map_err(|e| {
-            let _ = std::fs::remove_file(&self.tmp);
-            self.error(e.to_string())
-        })?;
+        std::fs::rename(&self.tmp, &self.path).map_err(|e| self.error(e.to_string()))?;
+        self.renamed = true;
         stats.bytes = std::fs::metadata(&self.path).map_or(0, |m| m.len());
         Ok(stats)
     }
@@ -511,9 +512,12 @@ impl McapLog {
 }
 
 impl Drop for McapLog {
+    /// An unfinished log (an error, an early return) leaves no temporary file behind.
     fn drop(&mut self) {
         if let Some(w) = self.worker.take() {
             let _ = w.close();
+        }
+        if !self.renamed {
             let _ = std::fs::remove_file(&self.tmp);
         }
     }
@@ -578,7 +582,7 @@ fn write_loop(
         };
         seq[i] += 1;
         w.write_to_known_channel(&header, &data)
-            .map_err(|e| e.to_string())?;
+            .map_err(|e| super::error_chain(&e))?;
         stats.messages += 1;
     }
     Ok((w, stats))

@@ -9,7 +9,7 @@
 //!
 //! | topic | schema | when |
 //! |---|---|---|
-//! | `/camera/image` | `foxglove.CompressedImage` (PNG) | every `output.every`-th step with a frame |
+//! | `/camera/image` | `foxglove.CompressedImage` (JPEG, or PNG: `output.mcap_image`) | every `output.every`-th step with a frame |
 //! | `/camera/annotations` | `foxglove.ImageAnnotations` | with each image: truth, measurement, estimate, particles, path, caption |
 //! | `/robot/true_pose`, `/robot/estimate` | `foxglove.PoseInFrame` | every step |
 //! | `/robot/measured` | `foxglove.PoseInFrame` | steps where perception found the robot |
@@ -34,6 +34,21 @@ pub mod scene;
 pub mod schemas;
 
 pub use ros2::Ros2Log;
+
+/// An error with the causes under it: the `mcap` crate's I/O error says "I/O error from
+/// writing …" and keeps the OS's reason ("No space left on device") as its source.
+pub(crate) fn error_chain(e: &dyn std::error::Error) -> String {
+    let mut text = e.to_string();
+    let mut cause = e.source();
+    while let Some(c) = cause {
+        let more = c.to_string();
+        if !text.contains(&more) {
+            text += &format!(": {more}");
+        }
+        cause = c.source();
+    }
+    text
+}
 
 pub use mcap_log::{
     Event, FrameCodec, Level, LogError, LogStats, McapLog, Scene, StepView, TOPICS,

@@ -543,7 +543,7 @@ impl Ros2Log {
         })();
         let (w, ids) = opened.map_err(|e| {
             let _ = std::fs::remove_file(&tmp);
-            err(&e)
+            err(&super::error_chain(&e))
         })?;
         let mut log = Ros2Log {
             path: path.to_path_buf(),
@@ -733,8 +733,8 @@ impl Ros2Log {
         let w = self.w.take().expect("finish runs once");
         let done = (|| -> Result<(), String> {
             let mut w = w;
-            w.finish().map_err(|e| e.to_string())?;
-            w.into_inner().flush().map_err(|e| e.to_string())
+            w.finish().map_err(|e| super::error_chain(&e))?;
+            w.into_inner().flush().map_err(|e| super::error_chain(&e))
         })();
         if let Err(msg) = done {
             let _ = std::fs::remove_file(&self.tmp);
@@ -774,7 +774,7 @@ impl Ros2Log {
             return Err(self.error("the log was already closed".into()));
         };
         w.write_to_known_channel(&header, &data)
-            .map_err(|e| self.error(e.to_string()))?;
+            .map_err(|e| self.error(super::error_chain(&e)))?;
         self.stats.messages += 1;
         Ok(())
     }

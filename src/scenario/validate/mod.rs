@@ -85,6 +85,7 @@ pub fn check_command(paths: &[PathBuf]) -> u8 {
                 if !ls.scenario.sweep.grid.is_empty() {
                     crate::sweep::grid::points(&ls, &world)?;
                 }
+                report.warnings.extend(traction_warning(&ls));
                 report.warnings.extend(route_warning(&ls, &world));
                 print_warnings(&report.warnings);
                 Ok(report.to_string())
@@ -107,13 +108,43 @@ pub fn check_command(paths: &[PathBuf]) -> u8 {
     code
 }
 
+/// `check` warns when the floor itself cannot give the robot the acceleration its task
+/// asks for: it then slips wherever it drives, yet the fault-onset rule measures slips
+/// against this floor (a zone is slippery when its μ is below it), so nothing is a fault
+/// and any alarm scores as a false alarm.
+fn traction_warning(ls: &LoadedScenario) -> Option<ConfigError> {
+    let s = &ls.scenario;
+    let grip = s.floor.friction * crate::sim::G;
+    (grip < s.task.max_accel).then(|| {
+        ls.error(
+            "floor.friction",
+            format!(
+                "{} gives at most {:.3} m/s² of traction, less than task.max_accel = {} m/s²: \
+                 the robot slips wherever it drives, and since slips are measured against this \
+                 floor an alarm counts as a false alarm; model ice as a zone on a gripping floor",
+                num(s.floor.friction),
+                grip,
+                num(s.task.max_accel)
+            ),
+        )
+    })
+}
+
 /// `check` plans the route (as `run` will) and warns when planning fails or when
 /// `duration` ends the run before the timed route reaches the goal.
 fn route_warning(ls: &LoadedScenario, world: &World) -> Option<ConfigError> {
     let s = &ls.scenario;
     let plan = match crate::plan::plan(s, world) {
         Ok(p) => p,
-        Err(e) => return Some(ls.error("task.goal", format!("`run` would fail: {e}"))),
+        Err(e) => {
+            // Name the key the failure is about (the planner's message starts with it).
+            let text = e.to_string();
+            let key = ["task.start", "task.goal"]
+                .into_iter()
+                .find(|k| text.starts_with(k))
+                .unwrap_or("planner");
+            return Some(ls.error(key, format!("`run` would fail: {text}")));
+        }
     };
     let drive = crate::plan::trajectory::Trajectory::new(&plan.path, s).duration();
     (drive > s.duration).then(|| {
@@ -349,12 +380,17 @@ impl Checker<'_> {
 
     fn interval(&mut self, key: &str, v: [f64; 2], lo: f64, hi: f64) {
         if !(finite_all(&v) && v[0] <= v[1] && v[0] >= lo && v[1] <= hi) {
+            // No upper bound is shown as none (not as the largest double).
+            let top = if hi < f64::MAX {
+                format!(" ≤ {}", num(hi))
+            } else {
+                String::new()
+            };
             self.fail(
                 key,
                 format!(
-                    "must be [low, high] with {} ≤ low ≤ high ≤ {}, got [{}, {}]",
+                    "must be [low, high] with {} ≤ low ≤ high{top}, got [{}, {}]",
                     num(lo),
-                    num(hi),
                     num(v[0]),
                     num(v[1])
                 ),
@@ -1226,6 +1262,7 @@ impl Checker<'_> {
             zones: zone_summaries,
             faults,
             robot_radius: s.robot.radius,
+            footprint: s.robot.radius + s.planner.clearance,
             start: point(s.task.start[0], s.task.start[1], Some(s.task.start[2])),
             goal: point(s.task.goal[0], s.task.goal[1], None),
         }

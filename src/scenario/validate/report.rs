@@ -22,6 +22,8 @@ pub struct Report {
     pub zones: Vec<ZoneSummary>,
     pub faults: Vec<FaultSummary>,
     pub robot_radius: f64,
+    /// What the planner keeps free around the centre: `robot.radius + planner.clearance`.
+    pub footprint: f64,
     pub start: PointSummary,
     pub goal: PointSummary,
     /// What one run costs (checked against the limits).
@@ -146,6 +148,20 @@ impl fmt::Display for ZoneSummary {
 }
 
 impl PointSummary {
+    /// "free" only when the planner can use the point too: a point clear of the body but
+    /// not of `planner.clearance` is said to be so, matching the planner's refusal.
+    fn free_text(&self, footprint: f64) -> String {
+        if self.clearance >= footprint {
+            format!("free, {}", self.clearance_text())
+        } else {
+            format!(
+                "clear of the body but not of the planner's footprint: {} < {footprint:.3} m \
+                 (robot.radius + planner.clearance)",
+                self.clearance_text()
+            )
+        }
+    }
+
     fn clearance_text(&self) -> String {
         if self.clearance >= self.clearance_cap {
             format!("clearance ≥ {:.2} m", self.clearance_cap)
@@ -226,20 +242,20 @@ impl fmt::Display for Report {
         let s = &self.start;
         writeln!(
             f,
-            "  start   ({}, {}, {}) free, {} (robot radius {} m)",
+            "  start   ({}, {}, {}) {} (robot radius {} m)",
             s.x,
             s.y,
             s.theta.unwrap_or(0.0),
-            s.clearance_text(),
+            s.free_text(self.footprint),
             self.robot_radius
         )?;
         let g = &self.goal;
         writeln!(
             f,
-            "  goal    ({}, {}) free, {}",
+            "  goal    ({}, {}) {}",
             g.x,
             g.y,
-            g.clearance_text()
+            g.free_text(self.footprint)
         )?;
         writeln!(f, "  detect  {}", self.detector)?;
         let (policy, written) = self.policy;
