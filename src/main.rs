@@ -72,9 +72,11 @@ enum Command {
         #[arg(long, value_enum)]
         log: Vec<Log>,
     },
-    /// Run the filter, detector and diagnosis on a recorded robot's log (sensors.csv,
-    /// docs/FORMATS.md) with the robot, filter and detector of a scenario file.
+    /// Run the filter, detector and diagnosis on a recorded robot's log (sensors.csv or a
+    /// ROS 2 MCAP, docs/FORMATS.md) with the robot, filter and detector of a scenario file;
+    /// a folder of logs is replayed and scored like a sweep.
     Replay {
+        /// The log, or a folder of logs (each NAME.csv/NAME.mcap with an optional NAME.labels.csv).
         log: PathBuf,
         /// The scenario: robot parameters, dt, camera lag, filter, detector, map.
         #[arg(long)]
@@ -85,6 +87,12 @@ enum Command {
         /// Also write a viewer log: `mcap` = run.mcap for Foxglove.
         #[arg(long = "log", value_enum)]
         logs: Vec<Log>,
+        /// Fault labels of the log: a CSV of intervals `start,end,kind,wheel` (docs/FORMATS.md).
+        #[arg(long)]
+        labels: Option<PathBuf>,
+        /// Frames: `view` draws view frames (a log has no camera images).
+        #[arg(long, value_enum)]
+        frames: Option<Frames>,
         /// MCAP logs: the sensor_msgs/JointState topic of the wheel encoders.
         #[arg(long, default_value = "/joint_states")]
         wheel_topic: String,
@@ -232,19 +240,25 @@ fn main() -> ExitCode {
             scenario,
             out,
             logs,
+            labels,
+            frames,
             wheel_topic,
             command_topic,
             camera_topic,
         } => slipwatch::replay::replay_command(
             &log,
             &scenario,
-            out.as_deref(),
-            &slipwatch::replay::Topics {
-                wheels: wheel_topic,
-                commands: command_topic,
-                camera: camera_topic,
+            &slipwatch::replay::ReplayOptions {
+                out,
+                topics: slipwatch::replay::Topics {
+                    wheels: wheel_topic,
+                    commands: command_topic,
+                    camera: camera_topic,
+                },
+                mcap: logs.contains(&Log::Mcap),
+                labels,
+                frames: frames.map(Into::into),
             },
-            logs.contains(&Log::Mcap),
         ),
         Command::Schema { file } => {
             use slipwatch::scenario::schema::{SchemaFor, json_schema};

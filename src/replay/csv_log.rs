@@ -85,12 +85,22 @@ pub fn to_csv(steps: &[Recorded]) -> Result<Vec<u8>, String> {
 
 /// Read a log; errors name the file, the line and the column.
 pub fn read(path: &Path) -> Result<Vec<Recorded>, String> {
+    read_labelled(path).map(|(steps, _)| steps)
+}
+
+/// Read a log, and whether it has a `fault` label column.
+pub fn read_labelled(path: &Path) -> Result<(Vec<Recorded>, bool), String> {
     let bytes = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
-    parse(path, &bytes)
+    parse_labelled(path, &bytes)
 }
 
 /// Parse a log's bytes (`path` names it in errors).
 pub fn parse(path: &Path, bytes: &[u8]) -> Result<Vec<Recorded>, String> {
+    parse_labelled(path, bytes).map(|(steps, _)| steps)
+}
+
+/// Parse a log's bytes, and say whether it has a `fault` label column.
+pub fn parse_labelled(path: &Path, bytes: &[u8]) -> Result<(Vec<Recorded>, bool), String> {
     let file = path.display();
     let mut rd = csv::ReaderBuilder::new()
         .trim(csv::Trim::All)
@@ -187,7 +197,7 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<Vec<Recorded>, String> {
     if out.is_empty() {
         return Err(format!("{file}: no rows after the header"));
     }
-    Ok(out)
+    Ok((out, fault.is_some()))
 }
 
 type Field<'a> = dyn Fn(usize, &str) -> Result<Option<f64>, String> + 'a;

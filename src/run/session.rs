@@ -364,6 +364,7 @@ impl<'a> Session<'a> {
             on_fault: s.detector.policy().as_str().into(),
             replans: stages.supervisor.replans(),
             events: stages.events.clone(),
+            labels: None,
         };
         Ok(RunData {
             summary,

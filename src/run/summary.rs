@@ -104,6 +104,28 @@ pub struct Summary {
     /// Routes replanned around learned slip zones.
     pub replans: usize,
     pub events: Vec<Event>,
+    /// A replay's fault labels and how its detection scores against them; absent from a
+    /// run's summary (a run knows its faults).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub labels: Option<LabelScore>,
+}
+
+/// How a replayed log's detection scores against its fault labels (`labels` in
+/// `summary.json`); every verdict is null when the log has no labels.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct LabelScore {
+    /// Where the labels came from: `file` (`--labels`), `column` (the log's `fault`
+    /// column) or `none`.
+    pub source: String,
+    /// Whether detection was scored (the log has labels).
+    pub scored: bool,
+    /// A labelled fault started and the alarm came after it, before it was missed.
+    pub detected: Option<bool>,
+    pub false_alarm: Option<bool>,
+    pub missed: Option<bool>,
+    /// The diagnosis names the labelled kind (and wheel, where the label has one); null
+    /// when undetected or the labels name no kind (a `fault` column).
+    pub diagnosis_right: Option<bool>,
 }
 
 impl Summary {

@@ -41,7 +41,7 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 /// Files a sweep (or merge) writes into its folder: what it claims there.
-const SWEEP_OUTPUTS: &[&str] = &[
+pub const SWEEP_OUTPUTS: &[&str] = &[
     "runs.csv",
     "scenario.json",
     "summary.json",
@@ -855,8 +855,8 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<stats::SweepSummary, String
     Ok(summary)
 }
 
-/// Print a finished sweep; exit code 1 when runs failed.
-fn report(s: &stats::SweepSummary, what: &str) -> u8 {
+/// Print a finished sweep (or folder replay); exit code 1 when runs failed.
+pub fn report(s: &stats::SweepSummary, what: &str) -> u8 {
     print!("{}", s.text());
     println!("  {what}");
     if s.failed > 0 {

@@ -72,6 +72,11 @@ pub struct RunRecord {
     pub other_contacts: usize,
 }
 
+/// `fault` of a replayed log whose labels say when but not what (a `fault` column).
+pub const UNKNOWN_FAULT: &str = "unknown";
+/// `fault` of a replayed log without labels.
+pub const UNLABELLED: &str = "unlabelled";
+
 /// The fixed columns of `runs.csv`; grid key columns follow.
 pub const CSV_COLUMNS: &[&str] = &[
     "index",
@@ -237,6 +242,17 @@ impl RunRecord {
     /// A floor zone, not the injected fault (which had not started), raised the alarm.
     pub fn floor_first(&self) -> bool {
         self.fault != "none" && self.alarm_cause == "floor"
+    }
+
+    /// Whether the diagnosis named the fault (its kind, and its wheel where known), as the
+    /// sweep's diagnosis statistics score it; `None` when undetected or nothing is known
+    /// to score it against.
+    pub fn diagnosis_right(&self) -> Option<bool> {
+        if !self.detected() {
+            return None;
+        }
+        let (kind, wheel) = injected(self)?;
+        Some(self.diagnosis_kind == kind && wheel.is_none_or(|w| self.diagnosis_wheel == w))
     }
 
     pub fn detected(&self) -> bool {
@@ -630,6 +646,8 @@ fn injected(r: &RunRecord) -> Option<(String, Option<String>)> {
     }
     match r.fault.as_str() {
         "none" => r.onset.map(|_| ("slip".to_string(), None)),
+        // A replayed log labelled without a kind, or not at all: nothing to score against.
+        UNKNOWN_FAULT | UNLABELLED => None,
         // A push is what the *external* hypothesis stands for; it has no wheel.
         "push" => Some(("external".to_string(), None)),
         k => Some((k.to_string(), Some(r.wheel.clone()))),
