@@ -140,6 +140,12 @@ pub fn replay_scored(
         _ => {}
     }
     record.fill(&data, s.dt);
+    // Re-locking is judged against the true pose, which a log does not have.
+    (
+        record.recovery_steps,
+        record.recovery_windows,
+        record.recovery_late,
+    ) = (None, 0, 0);
     data.summary.labels = Some(LabelScore {
         source: source.into(),
         scored,
