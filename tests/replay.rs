@@ -496,7 +496,7 @@ fn labels_from_the_run_score_a_replay_as_the_run_scored_itself() {
         let lf = f.data.summary.labels.as_ref().unwrap();
         assert!(f.data.summary.false_alarm);
         assert_eq!((lf.detected, lf.false_alarm), (Some(false), Some(true)));
-        assert_eq!(f.record.false_alarm, true);
+        assert!(f.record.false_alarm);
     }
 }
 
