@@ -47,7 +47,7 @@ def env_steps(path, observation, steps):
 
     env = gym.make("slipwatch/SlipNav-v0", scenario=path, observation=observation, overrides={})
     env.reset(seed=0)
-    a = np.array([2.0, 2.0], dtype=np.float32)
+    a = np.full(2, 2.0 / env.unwrapped.max_wheel_speed, dtype=np.float32)  # 2 rad/s
     n, t = 0, 0.0
     while n < steps:
         t0 = time.perf_counter()

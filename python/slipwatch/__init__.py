@@ -167,6 +167,8 @@ class Sim:
         self.goal_tolerance: float = task["goal_tolerance"]
         #: (width, height) of a camera frame, px.
         self.camera_size: tuple = tuple(task["camera"])
+        #: The map's extent ``[min_x, min_y, max_x, max_y]``, m.
+        self.bounds: list = list(task["bounds"])
 
     def reset(self) -> tuple[dict, dict]:
         """Start the run afresh (the same run: same seed, same draws); the step-0 ``obs``
@@ -220,8 +222,10 @@ class Sim:
         return RunResult(json.loads(summary), trace)
 
 
-def _evaluate_one(path: Optional[str], factory: Callable[[], Any], index: int, overrides: Optional[str]) -> str:
-    return _native.evaluate_run(path, index, factory(), overrides)
+def _evaluate_one(
+    path: Optional[str], factory: Callable[[], Any], index: int, overrides: Optional[str], per: Optional[int]
+) -> str:
+    return _native.evaluate_run(path, index, factory(), overrides, per)
 
 
 def evaluate(
@@ -230,21 +234,43 @@ def evaluate(
     runs: Union[int, Sequence[int]],
     executor: Optional[Executor] = None,
     overrides: Optional[Mapping[str, Any]] = None,
+    per_point: Optional[int] = None,
 ) -> pd.DataFrame:
-    """Score a Python detector over the runs a sweep makes: run ``i`` has the seed, fault
-    and slip zones of sweep run ``i``, and the result has the ``runs.csv`` columns.
+    """Score a Python detector over the runs a sweep makes: row ``i`` has the seed, fault,
+    slip zones and grid point of row ``i`` of ``slipwatch sweep``, and the result has the
+    ``runs.csv`` columns.
 
     ``detector`` is a class (or any picklable callable) making a fresh detector per run:
     ``reset(hello)``, ``step(request) -> {"score", "alarm", "diagnosis"?}`` and optionally
-    ``rearm(msg)``, with the external-detector protocol's messages as dicts. ``runs``: a
-    count or the run indices. ``executor``: any ``concurrent.futures.Executor`` (a Dask
+    ``rearm(msg)``, with the external-detector protocol's messages as dicts. Its ``frames``
+    attribute (``"none"``, ``"array"``: a numpy ``uint8`` H×W×3 array, ``"png"`` or ``"raw"``:
+    the protocol's base64 frame) says what each request carries of the camera frame.
+
+    ``runs``: a count, as ``sweep --runs``: runs per point of the scenario's ``[sweep.grid]``,
+    so ``runs × points`` rows; or the row indices of such a sweep, which with a grid needs
+    ``per_point`` (its ``--runs``). ``executor``: any ``concurrent.futures.Executor`` (a Dask
     client's ``get_executor()``, Ray's …); by default a process pool on every core. A run
     is a pure function of the scenario and its index, so the executor does not change the
     result.
     """
-    indices = list(range(runs)) if isinstance(runs, int) else [int(i) for i in runs]
     p, o = _path(path), _overrides(overrides)
-    header = _native.runs_header(p, o)
+    header, points = _native.sweep_layout(p, o)
+    if isinstance(runs, int):
+        if runs < 1:
+            raise ValueError(f"runs must be at least 1, not {runs}")
+        indices, per = list(range(runs * points)), runs
+    else:
+        indices = [int(i) for i in runs]
+        if per_point is None and points > 1:
+            raise ValueError(
+                f"the scenario's [sweep.grid] has {points} points: give per_point "
+                "(the sweep's runs per point) with a list of row indices"
+            )
+        per = per_point
+        total = None if per is None else per * points
+        bad = [i for i in indices if i < 0 or (total is not None and i >= total)]
+        if bad:
+            raise ValueError(f"row indices {bad} are outside the sweep's {total} rows")
     own = executor is None
     if own:
         # Spawned, not forked: a fork of a process whose Rust thread pools are running
@@ -252,7 +278,7 @@ def evaluate(
         workers = max(1, min(len(indices), os.cpu_count() or 1))
         executor = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"))
     try:
-        futures = [executor.submit(_evaluate_one, p, detector, i, o) for i in indices]
+        futures = [executor.submit(_evaluate_one, p, detector, i, o, per) for i in indices]
         rows = [f.result() for f in futures]
     finally:
         if own:

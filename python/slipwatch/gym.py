@@ -6,11 +6,15 @@ Importing this module registers ``slipwatch/SlipNav-v0``::
     import slipwatch.gym  # registers the environment
     env = gym.make("slipwatch/SlipNav-v0", observation="state")  # or "frame"
 
-- **Action**: wheel speeds ``[left, right]`` in rad/s, a ``Box`` within
-  ``±max_wheel_speed`` of the scenario's robot.
-- **Observation** ``"state"``: a ``Dict`` of what the robot has — ``encoders`` (rad/s),
-  ``pose`` (the camera's pose measurement [x, y, θ], read from the frame's pixels; held
-  from the last frame when one drops, with ``measured`` 0), and ``goal`` [x, y].
+- **Action**: wheel speeds ``[left, right]`` as fractions of the robot's
+  ``max_wheel_speed``: a ``Box(-1, 1, (2,))``, clipped to it; the wheels are commanded
+  ``action × max_wheel_speed`` rad/s.
+- **Observation** ``"state"``: a ``Dict`` of what the robot has — ``encoders`` (rad/s,
+  within ±``ENCODER_RANGE``·``max_wheel_speed``), ``effort`` (motor effort, torque command
+  over ``max_torque``, within ±1), ``pose`` (the camera's pose measurement [x, y, θ], read
+  from the frame's pixels, within the map's extent and θ in [−π, π]; held from the last
+  frame when one drops, with ``measured`` 0), and ``goal`` [x, y] (within the map). Every
+  bound is finite and a reading outside its bound is clipped to it.
   ``"frame"``: the camera frame itself, ``uint8`` H×W×3.
 - **Reward**: progress towards the goal (m, ×10) minus 0.01 a step, minus 1 for a new
   wall contact; +10 on reaching the goal.
@@ -39,6 +43,11 @@ from . import PathLike, Sim
 
 #: Overrides of the registered environment: random slip zones every episode.
 ZONES_ON = {"sweep.zones": {}}
+
+#: Encoder readings are bounded by this many times ``max_wheel_speed``: the wheel loop holds
+#: a wheel within ``max_wheel_speed``, but an encoder fault (gain, bias) or a wheel spun by
+#: the floor reads beyond it; such a reading is clipped.
+ENCODER_RANGE = 2.0
 
 PROGRESS_GAIN = 10.0
 STEP_COST = 0.01
@@ -71,19 +80,29 @@ class SlipNavEnv(gym.Env):
         vmax = float(probe.max_wheel_speed)
         self.dt, self.duration = probe.dt, probe.duration
         w, h = probe.camera_size
-        self.action_space = spaces.Box(-vmax, vmax, shape=(2,), dtype=np.float32)
+        #: rad/s of a full action: wheel speeds are ``action × max_wheel_speed``.
+        self.max_wheel_speed = vmax
+        # Normalised, as RL libraries expect (and check_env asks for).
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
         if observation == "frame":
             self.observation_space = spaces.Box(0, 255, shape=(h, w, 3), dtype=np.uint8)
         else:
-            inf = np.inf
+            # Finite bounds, each from the scenario: a reading outside is clipped to them.
+            x0, y0, x1, y1 = (float(b) for b in probe.bounds)
+            e = ENCODER_RANGE * vmax
+            pose_lo = np.array([x0, y0, -math.pi], dtype=np.float32)
+            pose_hi = np.array([x1, y1, math.pi], dtype=np.float32)
             self.observation_space = spaces.Dict(
                 {
-                    "encoders": spaces.Box(-inf, inf, shape=(2,), dtype=np.float32),
-                    "pose": spaces.Box(-inf, inf, shape=(3,), dtype=np.float32),
+                    "encoders": spaces.Box(-e, e, shape=(2,), dtype=np.float32),
+                    "effort": spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32),
+                    "pose": spaces.Box(pose_lo, pose_hi, dtype=np.float32),
                     "measured": spaces.Discrete(2),
-                    "goal": spaces.Box(-inf, inf, shape=(2,), dtype=np.float32),
+                    "goal": spaces.Box(pose_lo[:2], pose_hi[:2], dtype=np.float32),
                 }
             )
+            self._enc_lim = (np.float32(-e), np.float32(e))
+            self._pose_lim = (pose_lo, pose_hi)
         self._sim: Optional[Sim] = None
         self._last_frame: Optional[np.ndarray] = None
 
@@ -96,9 +115,15 @@ class SlipNavEnv(gym.Env):
             return self._last_frame
         z = obs["measurement"]
         if z is not None:
-            self._pose = np.asarray(z["pose"], dtype=np.float32)
+            x, y, th = z["pose"]
+            # θ wrapped to [−π, π]; x, y held within the map's extent.
+            self._pose = np.array([x, y, math.remainder(th, math.tau)], dtype=np.float32)
+            np.clip(self._pose, *self._pose_lim, out=self._pose)
+        enc = np.array(obs["encoders"], dtype=np.float32)
+        effort = np.array(obs["effort"], dtype=np.float32)
         return {
-            "encoders": np.asarray(obs["encoders"], dtype=np.float32),
+            "encoders": np.clip(enc, *self._enc_lim, out=enc),
+            "effort": np.clip(effort, -1.0, 1.0, out=effort),
             "pose": self._pose.copy(),
             "measured": int(z is not None),
             "goal": self._goal.copy(),
@@ -115,7 +140,10 @@ class SlipNavEnv(gym.Env):
         self._sim.reset()
         self._goal_xy = list(self._sim.goal)
         self._goal = np.asarray(self._goal_xy, dtype=np.float32)
-        self._pose = np.asarray(self._sim.start, dtype=np.float32)
+        x, y, th = self._sim.start
+        self._pose = np.array([x, y, math.remainder(th, math.tau)], dtype=np.float32)
+        if self.observation != "frame":
+            np.clip(self._pose, *self._pose_lim, out=self._pose)
         self._last_frame = None
         obs, info = self._sim.step([0.0, 0.0])
         self._dist = self._distance(info)
@@ -126,8 +154,10 @@ class SlipNavEnv(gym.Env):
     def step(self, action):
         if self._sim is None:
             raise RuntimeError("call reset() before step()")
-        a = np.clip(np.asarray(action, dtype=np.float64), self.action_space.low, self.action_space.high)
-        obs, info = self._sim.step([float(a[0]), float(a[1])])
+        vmax = self.max_wheel_speed
+        left = min(max(float(action[0]), -1.0), 1.0) * vmax
+        right = min(max(float(action[1]), -1.0), 1.0) * vmax
+        obs, info = self._sim.step((left, right))
         dist = self._distance(info)
         reward = PROGRESS_GAIN * (self._dist - dist) - STEP_COST
         self._dist = dist

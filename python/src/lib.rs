@@ -16,10 +16,12 @@ use pyo3::create_exception;
 use pyo3::exceptions::PyException;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use slipwatch::detect::external::{Hello, StepMsg};
+use slipwatch::detect::external::{FrameMsg, Hello, StepMsg};
 use slipwatch::detect::{FaultDetector, Output, StepInput, UserDiagnosis};
 use slipwatch::run::{LoopOptions, Session as RunSession, StepRecord, trace};
-use slipwatch::scenario::{ConfigError, FramesKind, LoadedScenario, Scenario, validate};
+use slipwatch::scenario::{
+    ConfigError, ExternalFrames, FramesKind, LoadedScenario, Scenario, validate,
+};
 use slipwatch::sweep::{Shard, SweepOptions, grid, monte_carlo};
 use slipwatch::world::World;
 use std::path::PathBuf;
@@ -166,44 +168,112 @@ fn sweep(
     serde_json::to_string(&summary).map_err(|e| RunError::new_err(e.to_string()))
 }
 
-/// The header of `runs.csv` for scenario `path` (with `overrides`).
+/// The header of `runs.csv` for scenario `path` (with `overrides`) and the number of
+/// points of its `[sweep.grid]` (1 without a grid), each point validated.
 #[pyfunction]
 #[pyo3(signature = (path=None, overrides=None))]
-fn runs_header(path: Option<PathBuf>, overrides: Option<&str>) -> PyResult<String> {
+fn sweep_layout(path: Option<PathBuf>, overrides: Option<&str>) -> PyResult<(String, usize)> {
     let l = load(path, None, overrides)?;
     let keys = grid::keys(&l.ls);
-    Ok(String::from_utf8_lossy(&slipwatch::sweep::stats::csv_line(
-        &slipwatch::sweep::stats::csv_header(&keys),
-    ))
-    .into_owned())
+    let points = grid::points(&l.ls, &l.world).map_err(|e| config_errors(&e))?;
+    let header = slipwatch::sweep::stats::csv_line(&slipwatch::sweep::stats::csv_header(&keys));
+    Ok((String::from_utf8_lossy(&header).into_owned(), points.len()))
 }
 
-/// Sweep run `index` of `path` with the Python `detector` object: its `runs.csv` row.
+/// Sweep row `index` of `path` with the Python `detector` object: its `runs.csv` row.
+/// With a `[sweep.grid]` the sweep has `per` runs a point, so row `index` is run
+/// `index % per` of point `index / per`, as `slipwatch sweep --runs per` lays them out.
 #[pyfunction]
-#[pyo3(signature = (path, index, detector, overrides=None))]
+#[pyo3(signature = (path, index, detector, overrides=None, per=None))]
 fn evaluate_run(
     py: Python<'_>,
     path: Option<PathBuf>,
     index: u64,
     detector: Py<PyAny>,
     overrides: Option<&str>,
+    per: Option<u64>,
 ) -> PyResult<String> {
     let l = load(path, None, overrides)?;
-    let base = &l.ls.scenario;
-    let run = monte_carlo::run_scenario(base, index);
-    let camera =
-        slipwatch::camera::Camera::model_for(&run, &l.world).map_err(|e| config_errors(&[e]))?;
+    let points = grid::points(&l.ls, &l.world).map_err(|e| config_errors(&e))?;
+    let (at, r) = match per {
+        Some(0) => return Err(RunError::new_err("runs per grid point must be at least 1")),
+        Some(per) => ((index / per) as usize, index % per),
+        None if points.len() == 1 => (0, index),
+        None => {
+            return Err(RunError::new_err(
+                "the scenario has a [sweep.grid]: give the runs per grid point",
+            ));
+        }
+    };
+    let Some(point) = points.get(at) else {
+        return Err(RunError::new_err(format!(
+            "run {index} is beyond the sweep's {} rows",
+            points.len() as u64 * per.unwrap_or(1)
+        )));
+    };
+    let base = &point.scenario.scenario;
+    let run = monte_carlo::run_scenario(base, r);
+    let camera = slipwatch::camera::Camera::model_for(&run, &point.world)
+        .map_err(|e| config_errors(&[e]))?;
     let mut hello = serde_json::to_value(Hello::new(&run, &camera))
         .map_err(|e| RunError::new_err(e.to_string()))?;
     hello["type"] = "hello".into();
     let det = PyDetector::new(py, detector, hello)?;
     let failure = det.failure.clone();
-    let rec = monte_carlo::one_run_with(base, &l.world, index, Box::new(det));
+    let mut rec = monte_carlo::one_run_with(base, &point.world, r, Box::new(det));
     // A Python exception inside the detector: raise it as itself, not as a row.
     if let Some(e) = failure.lock().ok().and_then(|mut f| f.take()) {
         return Err(e);
     }
+    // The row as the sweep numbers and labels it (run `r` of its point).
+    rec.index = index;
+    rec.grid = point.labels();
     Ok(String::from_utf8_lossy(&slipwatch::sweep::stats::csv_line(&rec.csv_fields())).into_owned())
+}
+
+/// What a Python detector's step request carries of the camera frame: its `frames`
+/// attribute, as `detector.frames` chooses for an external detector, plus `array`.
+#[derive(Clone, Copy, PartialEq)]
+enum DetFrames {
+    /// `none` (or no attribute): no frame.
+    None,
+    /// `array`: a numpy `uint8` array H×W×3 (a copy: the detector may keep it).
+    Array,
+    /// `png` | `raw`: the external protocol's `{encoding, width, height, data}`.
+    Encoded(ExternalFrames),
+}
+
+impl DetFrames {
+    fn of(py: Python<'_>, obj: &Py<PyAny>, name: &str) -> PyResult<Self> {
+        let o = obj.bind(py);
+        if !o.hasattr("frames")? {
+            return Ok(DetFrames::None);
+        }
+        let v = o.getattr("frames")?;
+        if v.is_none() {
+            return Ok(DetFrames::None);
+        }
+        let text: Option<String> = v.extract().ok();
+        match text.as_deref() {
+            Some("none") => Ok(DetFrames::None),
+            Some("array") => Ok(DetFrames::Array),
+            Some("png") => Ok(DetFrames::Encoded(ExternalFrames::Png)),
+            Some("raw") => Ok(DetFrames::Encoded(ExternalFrames::Raw)),
+            _ => Err(pyo3::exceptions::PyValueError::new_err(format!(
+                "python detector {name}: frames must be \"none\", \"array\", \"png\" or \"raw\", not {}",
+                v.repr().map(|r| r.to_string()).unwrap_or_default()
+            ))),
+        }
+    }
+
+    fn name(self) -> &'static str {
+        match self {
+            DetFrames::None => "none",
+            DetFrames::Array => "array",
+            DetFrames::Encoded(ExternalFrames::Png) => "png",
+            DetFrames::Encoded(_) => "raw",
+        }
+    }
 }
 
 /// A Python object as a [`FaultDetector`]: `reset(hello)`, `step(request)` answering
@@ -215,12 +285,13 @@ struct PyDetector {
     loads: Py<PyAny>,
     dumps: Py<PyAny>,
     name: String,
+    frames: DetFrames,
     /// The Python exception that ended the run, raised to the caller afterwards.
     failure: std::sync::Arc<std::sync::Mutex<Option<PyErr>>>,
 }
 
 impl PyDetector {
-    fn new(py: Python<'_>, obj: Py<PyAny>, hello: serde_json::Value) -> PyResult<Self> {
+    fn new(py: Python<'_>, obj: Py<PyAny>, mut hello: serde_json::Value) -> PyResult<Self> {
         let json = py.import("json")?;
         let name = obj
             .bind(py)
@@ -228,15 +299,18 @@ impl PyDetector {
             .qualname()
             .map(|n| n.to_string())
             .unwrap_or_else(|_| "python detector".into());
+        let frames = DetFrames::of(py, &obj, &name)?;
+        hello["frames"] = frames.name().into();
         let d = PyDetector {
             obj,
             hello,
             loads: json.getattr("loads")?.unbind(),
             dumps: json.getattr("dumps")?.unbind(),
             name,
+            frames,
             failure: Default::default(),
         };
-        d.call(d.start_method(py), &d.hello)?;
+        d.call(d.start_method(py), &d.hello, None)?;
         Ok(d)
     }
 
@@ -254,11 +328,23 @@ impl PyDetector {
         self.obj.bind(py).hasattr(method).unwrap_or(false)
     }
 
-    /// `obj.method(msg)` with `msg` as a Python dict; the answer as JSON.
-    fn call(&self, method: &str, msg: &serde_json::Value) -> PyResult<serde_json::Value> {
+    /// `obj.method(msg)` with `msg` as a Python dict (and `frame`, as a numpy array, as
+    /// its `frame`); the answer as JSON.
+    fn call(
+        &self,
+        method: &str,
+        msg: &serde_json::Value,
+        frame: Option<&image::RgbImage>,
+    ) -> PyResult<serde_json::Value> {
         Python::attach(|py| {
             let text = serde_json::to_string(msg).map_err(|e| RunError::new_err(e.to_string()))?;
             let arg = self.loads.bind(py).call1((text,))?;
+            if let Some(img) = frame {
+                // One copy: the frame is the step loop's, and a detector may keep its array.
+                let shape = [img.height() as usize, img.width() as usize, 3];
+                let a = numpy::PyArray1::from_slice(py, img.as_raw()).reshape(shape)?;
+                arg.set_item("frame", a)?;
+            }
             let out = self.obj.bind(py).call_method1(method, (arg,))?;
             let back: String = self.dumps.bind(py).call1((out,))?.extract()?;
             serde_json::from_str(&back).map_err(|e| RunError::new_err(e.to_string()))
@@ -288,11 +374,22 @@ impl FaultDetector for PyDetector {
         format!("python: {}", self.name)
     }
 
+    fn wants_frames(&self) -> bool {
+        self.frames != DetFrames::None
+    }
+
     fn step(&mut self, x: &StepInput) -> Result<Output, String> {
         let at = format!("step {}", x.step);
-        let mut msg = serde_json::to_value(StepMsg::new(x, None)).map_err(|e| e.to_string())?;
+        let encoded = match (self.frames, x.frame) {
+            (DetFrames::Encoded(kind), Some(img)) => FrameMsg::encode(img, kind),
+            _ => None,
+        };
+        let array = x.frame.filter(|_| self.frames == DetFrames::Array);
+        let mut msg = serde_json::to_value(StepMsg::new(x, encoded)).map_err(|e| e.to_string())?;
         msg["type"] = "step".into();
-        let out = self.call("step", &msg).map_err(|e| self.fail(&at, e))?;
+        let out = self
+            .call("step", &msg, array)
+            .map_err(|e| self.fail(&at, e))?;
         let r: StepReply = serde_json::from_value(out).map_err(|e| {
             self.fail(
                 &at,
@@ -322,11 +419,11 @@ impl FaultDetector for PyDetector {
             Python::attach(|py| (self.has(py, "rearm"), self.start_method(py)));
         let r = if has_rearm {
             let msg = serde_json::json!({"type": "rearm", "warmup_steps": warmup_steps});
-            self.call("rearm", &msg)
+            self.call("rearm", &msg, None)
         } else {
             let mut hello = self.hello.clone();
             hello["warmup_steps"] = warmup_steps.into();
-            self.call(start, &hello)
+            self.call(start, &hello, None)
         };
         r.map(drop).map_err(|e| self.fail("rearm", e))
     }
@@ -336,7 +433,7 @@ impl FaultDetector for PyDetector {
             return Ok(());
         }
         let msg = serde_json::json!({"type": "bye", "steps": steps});
-        self.call("bye", &msg)
+        self.call("bye", &msg, None)
             .map(drop)
             .map_err(|e| self.fail("bye", e))
     }
@@ -372,6 +469,8 @@ struct Session {
     duration: f64,
     /// Camera frame (width, height), px.
     camera: (u32, u32),
+    /// The map's extent [min_x, min_y, max_x, max_y], m.
+    bounds: [f64; 4],
 }
 
 #[pymethods]
@@ -407,6 +506,7 @@ impl Session {
         let m =
             slipwatch::camera::Camera::model_for(&s, &world).map_err(|e| config_errors(&[e]))?;
         let camera = (m.width, m.height);
+        let bounds = world.grid.bounds();
         let cell = Cell::try_new(Owned { s, world }, |o| {
             RunSession::new(&o.s, &o.world, &LoopOptions::default(), None).map(Some)
         })
@@ -421,6 +521,7 @@ impl Session {
             start,
             duration,
             camera,
+            bounds,
         })
     }
 
@@ -500,7 +601,8 @@ impl Session {
     }
 
     /// The run's constants: dt, duration, max_wheel_speed, start [x, y, θ], goal [x, y],
-    /// goal_tolerance, camera (width, height).
+    /// goal_tolerance, camera (width, height), bounds (the map's extent [min_x, min_y,
+    /// max_x, max_y]).
     fn task<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let d = PyDict::new(py);
         d.set_item("dt", self.dt)?;
@@ -510,6 +612,7 @@ impl Session {
         d.set_item("goal", self.goal)?;
         d.set_item("goal_tolerance", self.goal_tolerance)?;
         d.set_item("camera", self.camera)?;
+        d.set_item("bounds", self.bounds)?;
         Ok(d)
     }
 
@@ -605,7 +708,7 @@ fn native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(check, m)?)?;
     m.add_function(wrap_pyfunction!(run, m)?)?;
     m.add_function(wrap_pyfunction!(sweep, m)?)?;
-    m.add_function(wrap_pyfunction!(runs_header, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep_layout, m)?)?;
     m.add_function(wrap_pyfunction!(evaluate_run, m)?)?;
     m.add_function(wrap_pyfunction!(rust_steps, m)?)?;
     m.add_class::<Session>()?;

@@ -67,3 +67,44 @@ class Broken:
         if msg["step"] == 5:
             raise ZeroDivisionError("broken on purpose")
         return {"score": 0.0, "alarm": False}
+
+
+class FrameProbe:
+    """Asks for frames as numpy arrays; its score is the frame's mean brightness, and it
+    checks each frame against the hello's camera size."""
+
+    frames = "array"
+
+    def reset(self, hello):
+        assert hello["frames"] == self.frames
+        self.size = (hello["camera"]["height"], hello["camera"]["width"], 3)
+
+    def image(self, frame):
+        return frame
+
+    def step(self, msg):
+        f = msg.get("frame")
+        if f is None:
+            return {"score": -1.0, "alarm": False}
+        a = self.image(f)
+        assert a.shape == self.size and a.dtype.name == "uint8", (a.shape, a.dtype)
+        return {"score": float(a.mean()), "alarm": False}
+
+
+class RawFrameProbe(FrameProbe):
+    """The external protocol's raw frame: base64 RGB8, decoded here to the same array."""
+
+    frames = "raw"
+
+    def image(self, frame):
+        import base64
+
+        import numpy as np
+
+        assert frame["encoding"] == "raw"
+        data = np.frombuffer(base64.b64decode(frame["data"]), dtype=np.uint8)
+        return data.reshape(frame["height"], frame["width"], 3)
+
+
+class BadFrames(Never):
+    frames = "jpeg"

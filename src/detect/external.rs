@@ -463,9 +463,16 @@ impl External {
     }
 
     fn frame(&self, img: Option<&image::RgbImage>) -> Option<FrameMsg> {
+        FrameMsg::encode(img?, self.frames)
+    }
+}
+
+impl FrameMsg {
+    /// `img` as a step message carries it with `frames = kind` (`None` for `none`): also
+    /// the in-process Python detectors' `png` and `raw` frames.
+    pub fn encode(img: &image::RgbImage, kind: ExternalFrames) -> Option<FrameMsg> {
         use base64::Engine;
-        let img = img?;
-        let bytes = match self.frames {
+        let bytes = match kind {
             ExternalFrames::None => return None,
             ExternalFrames::Raw => img.as_raw().clone(),
             ExternalFrames::Png => {
@@ -476,7 +483,7 @@ impl External {
             }
         };
         Some(FrameMsg {
-            encoding: self.frames,
+            encoding: kind,
             width: img.width(),
             height: img.height(),
             data: base64::engine::general_purpose::STANDARD.encode(bytes),
