@@ -1,7 +1,7 @@
 """What a step costs from Python: the Python step API and the Gymnasium environment
 against the same session stepped from Rust, and `run()` against the CLI.
 
-    python python/benchmarks/step_cost.py [--scenario FILE] [--repeat N] [--cli PATH]
+    python python/benchmarks/step_cost.py [--scenario FILE] [--repeat N] [--cli PATH] [--clock cpu]
 
 Each figure is the median of `--repeat` whole runs (the default scenario to its end):
 
@@ -11,6 +11,11 @@ Each figure is the median of `--repeat` whole runs (the default scenario to its 
   (each `env.step` is a control step: physics, the frame rendered and perception from
   its pixels, the filter, the detector);
 - run() against `slipwatch run --frames none` (the CLI also writes its plots).
+
+`--clock cpu` times the steps by the thread's CPU time (`time.thread_time`) instead of the
+wall clock: on a host whose other jobs take the cores, the wall clock counts the time the
+process waited for a core, the CPU clock does not (contention for caches still shows).
+The Rust loop's CPU time is its call's less a session's creation (loading and planning).
 """
 
 import argparse
@@ -28,14 +33,28 @@ import slipwatch
 from slipwatch import _native
 
 
+CLOCK = time.perf_counter
+
+
+def rust_rate_steps(path):
+    if CLOCK is time.perf_counter:
+        return _native.rust_steps(path)
+    t0 = CLOCK()
+    n, _ = _native.rust_steps(path)
+    t = CLOCK() - t0
+    t0 = CLOCK()
+    _native.Session(path)
+    return n, t - (CLOCK() - t0)
+
+
 def sim_steps(path, frames):
     sim = slipwatch.Sim(path, frames=frames)
     sim.reset()
     n, t = 0, 0.0
     while not sim.over:
-        t0 = time.perf_counter()
+        t0 = CLOCK()
         sim.step()
-        t += time.perf_counter() - t0
+        t += CLOCK() - t0
         n += 1
     return n, t
 
@@ -50,9 +69,9 @@ def env_steps(path, observation, steps):
     a = np.full(2, 2.0 / env.unwrapped.max_wheel_speed, dtype=np.float32)  # 2 rad/s
     n, t = 0, 0.0
     while n < steps:
-        t0 = time.perf_counter()
+        t0 = CLOCK()
         _, _, term, trunc, _ = env.step(a)
-        t += time.perf_counter() - t0
+        t += CLOCK() - t0
         n += 1
         if term or trunc:
             env.reset(seed=n)
@@ -72,9 +91,13 @@ def main():
     ap.add_argument("--scenario", default=None, help="scenario file (default: the embedded default)")
     ap.add_argument("--repeat", type=int, default=7)
     ap.add_argument("--cli", default=None, help="the slipwatch binary (default: target/release/slipwatch)")
+    ap.add_argument("--clock", choices=["wall", "cpu"], default="wall", help="what times the steps")
     o = ap.parse_args()
+    global CLOCK
+    CLOCK = time.thread_time if o.clock == "cpu" else time.perf_counter
+    print(f"load average {os.getloadavg()[0]:.1f}, clock {o.clock}")
     p = o.scenario
-    rust = median_rate(lambda: _native.rust_steps(p), o.repeat)
+    rust = median_rate(lambda: rust_rate_steps(p), o.repeat)
     py = median_rate(lambda: sim_steps(p, False), o.repeat)
     pyf = median_rate(lambda: sim_steps(p, True), o.repeat)
     rows = [

@@ -84,12 +84,14 @@ class SlipNavEnv(gym.Env):
         self.max_wheel_speed = vmax
         # Normalised, as RL libraries expect (and check_env asks for).
         self.action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
+        x0, y0, x1, y1 = (float(b) for b in probe.bounds)
+        self._extent = (x0, y0, x1, y1)
         if observation == "frame":
             self.observation_space = spaces.Box(0, 255, shape=(h, w, 3), dtype=np.uint8)
         else:
             # Finite bounds, each from the scenario: a reading outside is clipped to them.
-            x0, y0, x1, y1 = (float(b) for b in probe.bounds)
-            e = ENCODER_RANGE * vmax
+            self._enc_max = ENCODER_RANGE * vmax
+            e = self._enc_max
             pose_lo = np.array([x0, y0, -math.pi], dtype=np.float32)
             pose_hi = np.array([x1, y1, math.pi], dtype=np.float32)
             self.observation_space = spaces.Dict(
@@ -101,33 +103,41 @@ class SlipNavEnv(gym.Env):
                     "goal": spaces.Box(pose_lo[:2], pose_hi[:2], dtype=np.float32),
                 }
             )
-            self._enc_lim = (np.float32(-e), np.float32(e))
-            self._pose_lim = (pose_lo, pose_hi)
         self._sim: Optional[Sim] = None
         self._last_frame: Optional[np.ndarray] = None
 
     def _obs(self, obs: dict) -> Any:
-        if obs.get("frame") is not None:
-            self._last_frame = obs["frame"]
+        # Plain float arithmetic, not np.clip: a ufunc call on a 2-vector costs ~10 µs,
+        # several times this whole function (docs/PYTHON.md#speed).
+        frame = obs.get("frame")
+        if frame is not None:
+            self._last_frame = frame
         if self.observation == "frame":
+            if frame is not None:
+                return frame  # the step's own array, handed over without a copy
+            # A dropped frame: the last one again, as a new array (observations share nothing).
             if self._last_frame is None:
                 return np.zeros(self.observation_space.shape, dtype=np.uint8)
-            return self._last_frame
+            return self._last_frame.copy()
         z = obs["measurement"]
         if z is not None:
-            x, y, th = z["pose"]
-            # θ wrapped to [−π, π]; x, y held within the map's extent.
-            self._pose = np.array([x, y, math.remainder(th, math.tau)], dtype=np.float32)
-            np.clip(self._pose, *self._pose_lim, out=self._pose)
-        enc = np.array(obs["encoders"], dtype=np.float32)
-        effort = np.array(obs["effort"], dtype=np.float32)
+            self._pose = self._held_pose(*z["pose"])
+        e = self._enc_max
+        (el, er), (fl, fr) = obs["encoders"], obs["effort"]
         return {
-            "encoders": np.clip(enc, *self._enc_lim, out=enc),
-            "effort": np.clip(effort, -1.0, 1.0, out=effort),
+            "encoders": np.array([min(max(el, -e), e), min(max(er, -e), e)], dtype=np.float32),
+            "effort": np.array([min(max(fl, -1.0), 1.0), min(max(fr, -1.0), 1.0)], dtype=np.float32),
             "pose": self._pose.copy(),
             "measured": int(z is not None),
             "goal": self._goal.copy(),
         }
+
+    def _held_pose(self, x: float, y: float, th: float) -> np.ndarray:
+        """[x, y] within the map's extent, θ wrapped to [−π, π]."""
+        x0, y0, x1, y1 = self._extent
+        return np.array(
+            [min(max(x, x0), x1), min(max(y, y0), y1), math.remainder(th, math.tau)], dtype=np.float32
+        )
 
     def _distance(self, info: dict) -> float:
         x, y = info["pose"][0], info["pose"][1]
@@ -138,17 +148,18 @@ class SlipNavEnv(gym.Env):
         index = int(self.np_random.integers(0, 2**62))
         self._sim = Sim(self.scenario, overrides=self.overrides, frames=self._frames, index=index)
         self._sim.reset()
+        # The native step itself: the gym step runs it a thousand times a second.
+        session = self._sim._session
+        self._native_step, self._is_over, self._steps = session.step, session.is_over, session.steps
+        self._goal_tol = self._sim.goal_tolerance
         self._goal_xy = list(self._sim.goal)
         self._goal = np.asarray(self._goal_xy, dtype=np.float32)
-        x, y, th = self._sim.start
-        self._pose = np.array([x, y, math.remainder(th, math.tau)], dtype=np.float32)
-        if self.observation != "frame":
-            np.clip(self._pose, *self._pose_lim, out=self._pose)
+        self._pose = self._held_pose(*self._sim.start)
         self._last_frame = None
-        obs, info = self._sim.step([0.0, 0.0])
+        obs, info = self._native_step((0.0, 0.0))
         self._dist = self._distance(info)
         self._contacts = info["contacts"]
-        info = dict(info, index=index)
+        info["index"] = index
         return self._obs(obs), info
 
     def step(self, action):
@@ -157,23 +168,25 @@ class SlipNavEnv(gym.Env):
         vmax = self.max_wheel_speed
         left = min(max(float(action[0]), -1.0), 1.0) * vmax
         right = min(max(float(action[1]), -1.0), 1.0) * vmax
-        obs, info = self._sim.step((left, right))
+        obs, info = self._native_step((left, right))
         dist = self._distance(info)
         reward = PROGRESS_GAIN * (self._dist - dist) - STEP_COST
         self._dist = dist
-        hit = info["contacts"] > self._contacts
-        self._contacts = info["contacts"]
+        contacts = info["contacts"]
+        hit = contacts > self._contacts
+        self._contacts = contacts
         if hit:
             reward -= CONTACT_COST
-        at_goal = dist <= self._sim.goal_tolerance
+        at_goal = dist <= self._goal_tol
         if at_goal:
             reward += GOAL_BONUS
-        over = self._sim.over
-        timed_out = over and self._sim.steps * self.dt >= self.duration - 1e-9
+        over = self._is_over()
+        timed_out = over and self._steps() * self.dt >= self.duration - 1e-9
         halted = over and not timed_out and not at_goal
-        terminated = bool(at_goal or hit or halted)
-        truncated = bool(timed_out and not terminated)
-        info = dict(info, halted=halted, at_goal=at_goal)
+        terminated = at_goal or hit or halted
+        truncated = timed_out and not terminated
+        info["halted"] = halted
+        info["at_goal"] = at_goal
         return self._obs(obs), float(reward), terminated, truncated, info
 
     def render(self):
