@@ -270,7 +270,8 @@ def evaluate(
         total = None if per is None else per * points
         bad = [i for i in indices if i < 0 or (total is not None and i >= total)]
         if bad:
-            raise ValueError(f"row indices {bad} are outside the sweep's {total} rows")
+            rows = "are negative" if total is None else f"are outside the sweep's {total} rows"
+            raise ValueError(f"row indices {bad} {rows}")
     own = executor is None
     if own:
         # Spawned, not forked: a fork of a process whose Rust thread pools are running
