@@ -263,6 +263,30 @@ fn push_is_detected_and_diagnosed_external() {
     }
 }
 
+/// Pushes the wheels held (the camera saw nothing depart, only the motors felt it) that the
+/// bank used to call two weak motors: runs 90, 169, 182 and 253 of `maps/diagnose-push.toml`
+/// (backward shoves the loop fought at full torque while the wheels decelerated, which no
+/// motor at any gain of its command's sign can do). External or unknown, never hardware.
+#[test]
+fn pushes_only_the_motors_feel_are_not_called_weak_motors() {
+    let ls = slipwatch::scenario::validate::load(&root().join("maps/diagnose-push.toml")).unwrap();
+    let (world, _) = slipwatch::scenario::validate::validate(&ls).unwrap();
+    for run in [90, 169, 182, 253] {
+        let s = slipwatch::sweep::monte_carlo::run_scenario(&ls.scenario, run);
+        let d = simulate(&s, &world, &LoopOptions::default()).unwrap();
+        let text = d.summary.text();
+        assert!(!d.summary.false_alarm && !d.summary.missed, "{text}");
+        assert!(d.summary.observable_step.is_none(), "run {run}: {text}");
+        let json: serde_json::Value =
+            serde_json::from_str(&serde_json::to_string_pretty(&d.summary).unwrap()).unwrap();
+        let g = &json["detection"]["diagnosis"];
+        assert!(
+            g["kind"] == "external" || g["kind"] == "unknown",
+            "run {run}: {text}\n{g}"
+        );
+    }
+}
+
 /// A push's keys are validated with errors that name them; other kinds' keys are refused.
 #[test]
 fn push_keys_are_validated() {

@@ -8,13 +8,18 @@ use super::score::tight;
 use super::signals::{Channels, Physics};
 use super::track::TrackStep;
 
-/// The grip models' wheel-loop log-likelihood: both torque residuals tight.
+/// The grip models' wheel-loop log-likelihood: both torque residuals tight (σ of a motor
+/// delivering `torque_gain` of its command, [`Loop::sigma_at`]).
+///
+/// [`Loop::sigma_at`]: super::signals::Loop::sigma_at
 pub fn grip_loop(c: &Channels, ph: &Physics, enc_gain: [f64; 2], torque_gain: [f64; 2]) -> f64 {
     match (
         grip_loop_residual(c, ph, enc_gain, torque_gain),
         c.wheel_loop,
     ) {
-        (Some(r), Some(l)) => tight(r[0], l.sigma) + tight(r[1], l.sigma),
+        (Some(r), Some(l)) => {
+            tight(r[0], l.sigma_at(torque_gain[0])) + tight(r[1], l.sigma_at(torque_gain[1]))
+        }
         _ => 0.0,
     }
 }

@@ -74,8 +74,30 @@ pub struct Loop {
     pub acc: [f64; 2],
     /// Mean torque command of steps t−1 and t, N m.
     pub tau: [f64; 2],
-    /// σ of the torque residual, N m.
+    /// σ of the torque residual, N m: `floor` and `transient` in quadrature.
     pub sigma: f64,
+    /// The model's own residual, N m ([`LOOP_SIGMA`] · max torque).
+    pub floor: f64,
+    /// The part of σ from when, inside the steps, the torque command changed
+    /// ([`LOOP_TRANSIENT`] × the change × max torque), N m.
+    pub transient: f64,
+}
+
+impl Loop {
+    /// σ of the torque residual when the motor delivers `gain` times its command. The
+    /// timing part belongs to the torque the motor *delivers* (its change is what moves the
+    /// wheel inside the step), so a motor at gain g has g times it: a dead motor's torque is
+    /// 0 at every instant of the step, and its residual is as tight as the model. Without
+    /// this a push the loop fights at full torque, whose effort jumps, left the weak-motor
+    /// pair a σ of a third of max torque, wide enough to hide a deceleration no motor of
+    /// that sign can give (a push along the wheels called two weak motors).
+    pub fn sigma_at(&self, gain: f64) -> f64 {
+        if gain == 1.0 {
+            self.sigma
+        } else {
+            self.floor.hypot(gain * self.transient)
+        }
+    }
 }
 
 /// Everything one step offers the bank.
@@ -288,20 +310,20 @@ impl Extractor {
             }
             _ => None,
         };
+        let change = (0..2)
+            .map(|i| {
+                (effort[i] - self.prev_effort[i])
+                    .abs()
+                    .max((self.prev_effort[i] - self.prev2_effort[i]).abs())
+            })
+            .fold(0.0, f64::max);
         let wheel_loop = self.prev_enc.map(|e0| Loop {
             w: [0, 1].map(|i| 0.5 * (e0[i] + enc[i])),
             acc: [0, 1].map(|i| (enc[i] - e0[i]) / p.dt),
             tau: [0, 1].map(|i| 0.5 * (self.prev_effort[i] + effort[i]) * p.max_torque),
-            sigma: {
-                let change = (0..2)
-                    .map(|i| {
-                        (effort[i] - self.prev_effort[i])
-                            .abs()
-                            .max((self.prev_effort[i] - self.prev2_effort[i]).abs())
-                    })
-                    .fold(0.0, f64::max);
-                p.max_torque * LOOP_SIGMA.hypot(LOOP_TRANSIENT * change)
-            },
+            sigma: p.max_torque * LOOP_SIGMA.hypot(LOOP_TRANSIENT * change),
+            floor: p.max_torque * LOOP_SIGMA,
+            transient: p.max_torque * LOOP_TRANSIENT * change,
         });
         self.prev2_z = if z.is_some() { self.prev_z } else { None };
         self.prev_z = z.copied();
@@ -309,5 +331,25 @@ impl Extractor {
         self.prev2_effort = self.prev_effort;
         self.prev_effort = effort;
         Channels { kin, wheel_loop }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_weak_motor_carries_its_share_of_the_timing_sigma() {
+        let lp = Loop {
+            w: [0.0; 2],
+            acc: [0.0; 2],
+            tau: [0.0; 2],
+            sigma: 0.015f64.hypot(0.6),
+            floor: 0.015,
+            transient: 0.6,
+        };
+        assert_eq!(lp.sigma_at(1.0), lp.sigma);
+        assert_eq!(lp.sigma_at(0.0), 0.015);
+        assert!((lp.sigma_at(0.5) - 0.015f64.hypot(0.3)).abs() < 1e-12);
     }
 }

@@ -123,6 +123,8 @@ mod tests {
                 acc: [-20.0; 2],
                 tau: [tau; 2],
                 sigma: 0.015,
+                floor: 0.015,
+                transient: 0.0,
             }),
         };
         // The track's slip speed: encoder 2 rad/s over a body at rest, +10 cm/s, σ in rad/s.
