@@ -486,6 +486,14 @@ const BAD: &[(&str, &[&str])] = &[
         ],
     ),
     (
+        "format_newer.toml",
+        &[
+            "format_newer.toml:2:",
+            "key `format_version`",
+            "is 99, newer than this slipwatch",
+        ],
+    ),
+    (
         "missing_map.toml",
         &["missing_map.toml:", "key `map`: missing field `map`"],
     ),

@@ -16,6 +16,10 @@ use std::path::PathBuf;
 #[derive(Debug, Clone, Deserialize, Serialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Scenario {
+    /// The file format this scenario is written in: absent means the current one
+    /// ([`FORMAT_VERSION`]); a newer number is refused, naming the version this build reads.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub format_version: Option<u32>,
     /// Output folder name: `out/<name>/`.
     pub name: String,
     /// Root of every RNG stream. Default 0.
@@ -262,8 +266,33 @@ impl Default for FloorSpec {
 #[derive(Debug, Clone, Deserialize, Serialize, Default, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ZoneFile {
+    /// The file format: absent means the current one ([`FORMAT_VERSION`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub format_version: Option<u32>,
     #[serde(default)]
     pub zone: Vec<ZoneSpec>,
+}
+
+/// The scenario and slip-zone file format this build reads and writes. It changes only
+/// when a file valid before would mean something else (a key renamed, a unit changed);
+/// new keys with defaults do not change it.
+pub const FORMAT_VERSION: u32 = 1;
+
+/// `format_version` as written, checked: `None` or [`FORMAT_VERSION`] pass; the error says
+/// why another value cannot be read.
+pub fn check_format_version(v: Option<u32>) -> Result<(), String> {
+    match v {
+        None => Ok(()),
+        Some(FORMAT_VERSION) => Ok(()),
+        Some(v) if v > FORMAT_VERSION => Err(format!(
+            "is {v}, newer than this slipwatch ({}) reads (format {FORMAT_VERSION}): \
+             upgrade slipwatch, or remove the key to read the file as format {FORMAT_VERSION}",
+            env!("CARGO_PKG_VERSION")
+        )),
+        Some(v) => Err(format!(
+            "is {v}; format versions start at 1 and this slipwatch reads {FORMAT_VERSION}"
+        )),
+    }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, JsonSchema)]

@@ -401,6 +401,9 @@ impl Checker<'_> {
     /// Numbers of the scenario file itself.
     fn scalars(&mut self) {
         let s = &self.ls.scenario;
+        if let Err(why) = crate::scenario::schema::check_format_version(s.format_version) {
+            self.fail("format_version", why);
+        }
         if let Some(c) = s.name.chars().find(|c| c.is_control()) {
             self.fail(
                 "name",
