@@ -271,16 +271,10 @@ fn timed_zones_appear_only_while_active_with_render_at() {
             name: Some("puddle".into()),
             friction: Some(0.1),
             shape: slipwatch::scenario::ZoneShape::Circle,
-            points: None,
             center: Some([5.0, 2.0]),
             radius: Some(0.5),
-            min: None,
-            max: None,
-            yaml: None,
-            friction_black: None,
-            friction_white: None,
             active: Some([10.0, 20.0]),
-            incline: None,
+            ..Default::default()
         });
     });
     let cam = Camera::new(&ls.scenario, &world);

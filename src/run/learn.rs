@@ -88,16 +88,7 @@ pub fn zone_file(scenario: &str, known: &[Zone], zones: &[LearnedZone]) -> Strin
         name: Some(name),
         friction: Some(friction),
         shape,
-        points: None,
-        center: None,
-        radius: None,
-        min: None,
-        max: None,
-        yaml: None,
-        friction_black: None,
-        friction_white: None,
-        active: None,
-        incline: None,
+        ..ZoneSpec::default()
     };
     let mut file = ZoneFile::default();
     for z in known {

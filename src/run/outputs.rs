@@ -1,4 +1,5 @@
-//! Writing a run's outputs: `summary.json`, `trace.csv`, the plots and the learned zones.
+//! Writing a run's outputs: `summary.json`, `trace.csv`, the plots and the learned zones
+//! (also as Nav2 keepout and speed masks).
 
 use super::session::RunData;
 use super::trace::TraceRow;
@@ -112,6 +113,7 @@ pub fn write_outputs(
     if let Some(z) = learned {
         let text = super::learn::zone_file(&s.name, &world.avoid, &[z]);
         io::write_atomic(&dir.join("learned_zones.toml"), text.as_bytes())?;
+        crate::world::nav2_mask::write_learned(dir, &world.grid, s.floor.friction, &text)?;
     }
     data.slip_map.write(dir, world.grid.bounds())
 }

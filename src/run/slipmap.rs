@@ -347,31 +347,22 @@ impl SlipMap {
                 img.put_pixel(col, row, image::Luma([self.pixel(self.cells.get(&k))]));
             }
         }
-        let mut pgm = Vec::new();
-        image::codecs::pnm::PnmEncoder::new(&mut pgm)
-            .with_subtype(image::codecs::pnm::PnmSubtype::Graymap(
-                image::codecs::pnm::SampleEncoding::Binary,
-            ))
-            .encode(img.as_raw().as_slice(), w, h, image::ExtendedColorType::L8)
-            .map_err(|e| e.to_string())?;
+        let pgm = crate::world::map::encode_pgm(&img)?;
         let origin = self.center(k0);
-        let yaml = MapYaml {
+        let yaml = crate::world::map::MapYamlOut {
             image: image_name.to_string(),
-            mode: "raw".into(),
+            mode: crate::scenario::MapMode::Raw,
             resolution: self.res,
             origin: [origin[0] - self.res / 2.0, origin[1] - self.res / 2.0, 0.0],
             negate: 0,
             occupied_thresh: 0.65,
             free_thresh: 0.25,
         };
-        let body = serde_saphyr::to_string(&yaml).map_err(|e| e.to_string())?;
-        Ok((
-            format!(
-                "# Slip map learned by slipwatch: each pixel is P(slippery) of its cell in percent\n\
-                 # (0 = proven grippy, 255 = no evidence). Start a run from it with [planner] slip_map.\n{body}"
-            ),
-            pgm,
-        ))
+        let text = yaml.to_text(&[
+            "Slip map learned by slipwatch: each pixel is P(slippery) of its cell in percent",
+            "(0 = proven grippy, 255 = no evidence). Start a run from it with [planner] slip_map.",
+        ])?;
+        Ok((text, pgm))
     }
 
     /// Write `slip_map.yaml` and `slip_map.pgm` into `dir` atomically.
@@ -382,18 +373,6 @@ impl SlipMap {
         crate::io::write_atomic(&dir.join("slip_map.pgm"), &pgm)?;
         crate::io::write_atomic(&dir.join("slip_map.yaml"), yaml.as_bytes())
     }
-}
-
-/// The map_server YAML of a saved slip map.
-#[derive(serde::Serialize)]
-struct MapYaml {
-    image: String,
-    mode: String,
-    resolution: f64,
-    origin: [f64; 3],
-    negate: u8,
-    occupied_thresh: f64,
-    free_thresh: f64,
 }
 
 #[cfg(test)]

@@ -212,7 +212,9 @@ pub struct PlannerParams {
     pub clearance: f64,
     /// Slip-zone files (relative to the scenario) whose zones the planner treats as
     /// obstacles: what an earlier run learned (`learned_zones.toml`), or known hazards.
-    /// They change the route, not the floor. Masks are not accepted. Default none.
+    /// They change the route, not the floor. A mask zone's cells with μ below
+    /// `floor.friction` are kept out of; an entry may also be a Nav2 keepout mask YAML
+    /// (`learned_keepout.yaml`), whose occupied cells are. Default none.
     pub avoid: Vec<PathBuf>,
     /// A slip map saved by an earlier run (`slip_map.yaml`, relative to the scenario) to
     /// start from: the robot plans around what it says from the first step, and goes on
@@ -266,18 +268,34 @@ pub struct ZoneFile {
     pub zone: Vec<ZoneSpec>,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, JsonSchema)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize, JsonSchema)]
 #[serde(rename_all = "lowercase")]
 pub enum ZoneShape {
+    #[default]
     Polygon,
     Circle,
     Rect,
     Mask,
 }
 
+/// How a mask zone's image becomes μ (`filter`, with `shape = "mask"`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize, JsonSchema)]
+#[serde(rename_all = "lowercase")]
+pub enum MaskFilter {
+    /// A friction mask: μ = `friction_white` at value 0 (white), `friction_black` at 100
+    /// (black), linear between.
+    #[default]
+    Friction,
+    /// A Nav2 keepout mask: cells of value 100 (occupied, lethal) are floor of μ `friction`.
+    Keepout,
+    /// A Nav2 speed mask: limit % = `base` + `multiplier` · value; cells with a limit are
+    /// floor of μ `friction` below `speed_below` %, or μ = `friction_full` · (limit / 100)².
+    Speed,
+}
+
 /// One slip zone. Which geometry keys apply depends on `shape`;
 /// validation rejects keys of another shape.
-#[derive(Debug, Clone, Deserialize, Serialize, JsonSchema)]
+#[derive(Debug, Clone, Default, Deserialize, Serialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ZoneSpec {
     pub name: Option<String>,
@@ -304,6 +322,23 @@ pub struct ZoneSpec {
     pub friction_black: Option<f64>,
     /// mask: μ where the mask is white.
     pub friction_white: Option<f64>,
+    /// mask: what the image holds: `friction` (default), a Nav2 `keepout` or `speed` mask.
+    pub filter: Option<MaskFilter>,
+    /// mask: read the image in this map_server mode instead of the YAML's.
+    pub mode: Option<MapMode>,
+    /// mask: map_server `occupied_thresh` in place of the YAML's, in \[0, 1\].
+    pub occupied_thresh: Option<f64>,
+    /// mask: map_server `free_thresh` in place of the YAML's, in \[0, occupied_thresh\].
+    pub free_thresh: Option<f64>,
+    /// speed mask: the filter-info `base` (limit % = base + multiplier · value). Default 100.
+    pub base: Option<f64>,
+    /// speed mask: the filter-info `multiplier`. Default −1.
+    pub multiplier: Option<f64>,
+    /// speed mask: cells whose speed limit is below this percent are floor of μ `friction`.
+    pub speed_below: Option<f64>,
+    /// speed mask: μ of a cell at a 100 % limit; a cell at p % is μ = friction_full · (p / 100)²
+    /// (the inverse of the rule slipwatch's `learned_speed` masks are written by).
+    pub friction_full: Option<f64>,
     /// Time window \[s\]; default: always.
     #[serde(default, deserialize_with = "exact::opt")]
     pub active: Option<[f64; 2]>,

@@ -519,6 +519,50 @@ pub fn decode_image_bytes(shown: &Path, bytes: &[u8]) -> Result<DynamicImage, Co
         .map_err(|e| ConfigError::new(shown, None, format!("cannot decode image: {e}")))
 }
 
+/// A map_server YAML as slipwatch writes it (the slip map, the Nav2 masks): the keys
+/// map_server reads, in the order its own map_saver writes them.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct MapYamlOut {
+    pub image: String,
+    pub mode: MapMode,
+    pub resolution: f64,
+    pub origin: [f64; 3],
+    pub negate: u8,
+    pub occupied_thresh: f64,
+    pub free_thresh: f64,
+}
+
+impl MapYamlOut {
+    /// The YAML text (serde), after the comment lines `header` (each given without `#`).
+    pub fn to_text(&self, header: &[&str]) -> Result<String, String> {
+        let body = serde_saphyr::to_string(self).map_err(|e| e.to_string())?;
+        let mut text = String::new();
+        for line in header {
+            text += "# ";
+            text += line;
+            text += "\n";
+        }
+        Ok(text + &body)
+    }
+}
+
+/// An 8-bit grey image as binary PGM (P5), the format map_server's tools write
+/// (`GrayImage::save` would write PAM, which map_server does not read).
+pub fn encode_pgm(img: &image::GrayImage) -> Result<Vec<u8>, String> {
+    use image::codecs::pnm::{PnmEncoder, PnmSubtype, SampleEncoding};
+    let mut pgm = Vec::new();
+    PnmEncoder::new(&mut pgm)
+        .with_subtype(PnmSubtype::Graymap(SampleEncoding::Binary))
+        .encode(
+            img.as_raw().as_slice(),
+            img.width(),
+            img.height(),
+            image::ExtendedColorType::L8,
+        )
+        .map_err(|e| e.to_string())?;
+    Ok(pgm)
+}
+
 /// Load the occupancy grid `p` describes.
 pub fn load_grid(src: &Source, p: &MapParams) -> Result<OccupancyGrid, ConfigError> {
     let img = decode_image(src, &p.image)?;

@@ -9,6 +9,7 @@
 pub mod friction;
 pub mod grid;
 pub mod map;
+pub mod nav2_mask;
 
 pub use friction::{FloorSample, FrictionField, MaskGrid, Zone, ZoneGeometry};
 pub use grid::{Cell, CellRect, OccupancyGrid};
@@ -76,17 +77,35 @@ impl World {
         let friction = FrictionField::new(s.floor.friction, zones, grid.bounds());
         let mut avoid = Vec::new();
         for (k, rel) in s.planner.avoid.iter().enumerate() {
-            for (spec, origin, src) in read_zone_file(ls, rel, &format!("planner.avoid[{k}]"))? {
-                if spec.shape == ZoneShape::Mask {
-                    let key = format!("{}.shape", origin.key);
+            let key = format!("planner.avoid[{k}]");
+            if nav2_mask::is_mask_yaml(rel) {
+                avoid.extend(nav2_mask::avoid_from_yaml(
+                    &ls.source, rel, &ls.file, &key,
+                )?);
+                continue;
+            }
+            for (spec, origin, src) in read_zone_file(ls, rel, &key)? {
+                let zone = build_zone(&spec, &origin, &src).map_err(|e| e.located(&origin.text))?;
+                if spec.shape != ZoneShape::Mask {
+                    avoid.push(zone);
+                    continue;
+                }
+                // The planner keeps out of the mask's slippery cells, as rectangles.
+                let rects = nav2_mask::avoid_rects(&zone, s.floor.friction);
+                if rects.is_empty() {
+                    let k = format!("{}.yaml", origin.key);
                     return Err(ConfigError::new(
                         &origin.file,
-                        Some(&key),
-                        "planner.avoid takes polygon, circle or rect zones, not masks",
+                        Some(&k),
+                        format!(
+                            "no cell of this mask has μ below floor.friction ({}): nothing \
+                             for the planner to keep out of",
+                            s.floor.friction
+                        ),
                     )
                     .located(&origin.text));
                 }
-                avoid.push(build_zone(&spec, &origin, &src).map_err(|e| e.located(&origin.text))?);
+                avoid.extend(rects);
             }
         }
         let slip_map = match &s.planner.slip_map {
@@ -206,35 +225,38 @@ pub fn load_zone_file(
 }
 
 fn build_zone(spec: &ZoneSpec, origin: &ZoneOrigin, src: &Source) -> Result<Zone, ConfigError> {
+    if let Some((k, msg)) = nav2_mask::key_problems(spec).into_iter().next() {
+        let key = format!("{}.{k}", origin.key);
+        return Err(ConfigError::new(&origin.file, Some(&key), msg));
+    }
     if let Some(z) = friction::vector_zone(spec, &origin.file, &origin.key)? {
         return Ok(z);
     }
     debug_assert_eq!(spec.shape, ZoneShape::Mask);
-    let key = |k: &str| format!("{}.{k}", origin.key);
-    let need = |k: &str| {
-        ConfigError::new(
-            &origin.file,
-            Some(&key(k)),
-            "is required for shape = \"mask\"",
-        )
-    };
-    let yaml = spec.yaml.as_ref().ok_or_else(|| need("yaml"))?;
-    let black = spec.friction_black.ok_or_else(|| need("friction_black"))?;
-    let white = spec.friction_white.ok_or_else(|| need("friction_white"))?;
-    // The mask image is read by the map rules (mode, thresholds, negate, channel mean, alpha).
-    let p = map::read_yaml(src, yaml)?;
-    let img = map::decode_image(src, &p.image)?;
-    let grid = MaskGrid::from_occupancy(&map::grid_from_image(&img, &p), black, white);
+    // The mask image is read by the map rules (mode, thresholds, negate, channel mean,
+    // alpha), the zone's own mode and thresholds in place of its YAML's.
+    let grid = nav2_mask::mask_grid(spec, &origin.file, &origin.key, src)?;
     let (w, h) = (grid.width, grid.height);
     let bbox = [
         grid.origin[0],
         grid.origin[1],
-        grid.origin[0] + w as f64 * p.resolution,
-        grid.origin[1] + h as f64 * p.resolution,
+        grid.origin[0] + w as f64 * grid.resolution,
+        grid.origin[1] + h as f64 * grid.resolution,
     ];
+    // The zone's μ as reports show it: the lowest its keys give (for a speed mask without
+    // a threshold, the lowest of its cells).
+    let friction = match (spec.friction_black, spec.friction_white, spec.friction) {
+        (Some(b), Some(w), _) => b.min(w),
+        (_, _, Some(f)) => f,
+        _ => grid
+            .mu
+            .iter()
+            .filter(|m| m.is_finite())
+            .fold(spec.friction_full.unwrap_or(0.0), |a, &m| a.min(f64::from(m))),
+    };
     Ok(Zone {
         name: spec.name.clone().unwrap_or_else(|| origin.key.clone()),
-        friction: black.min(white),
+        friction,
         geometry: ZoneGeometry::Mask { grid },
         active: spec.active,
         incline: spec.incline,

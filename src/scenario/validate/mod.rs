@@ -843,6 +843,12 @@ impl Checker<'_> {
                 .join(", ")
         };
         for (k, set, owners) in geometry_keys {
+            // A mask zone's μ keys depend on its `filter` (checked below).
+            if shape == ZoneShape::Mask
+                && matches!(k, "friction" | "friction_black" | "friction_white")
+            {
+                continue;
+            }
             if set && !owners.contains(&shape) {
                 let e = z.err(
                     k,
@@ -868,6 +874,9 @@ impl Checker<'_> {
                 errors.push(z.err(k, format!("friction must be ≥ 0, got {}", num(v))));
             }
         };
+        for (k, msg) in crate::world::nav2_mask::key_problems(s) {
+            self.errors.push(z.err(k, msg));
+        }
         mu("friction", s.friction, &mut self.errors);
         mu("friction_black", s.friction_black, &mut self.errors);
         mu("friction_white", s.friction_white, &mut self.errors);
@@ -1163,7 +1172,7 @@ impl Checker<'_> {
                 name: z.name.clone(),
                 shape: e.spec.shape,
                 mu: match e.spec.shape {
-                    ZoneShape::Mask => [
+                    ZoneShape::Mask if e.spec.friction_black.is_some() => [
                         e.spec.friction_black.unwrap_or(f64::NAN),
                         e.spec.friction_white.unwrap_or(f64::NAN),
                     ],
