@@ -79,9 +79,7 @@ impl World {
         for (k, rel) in s.planner.avoid.iter().enumerate() {
             let key = format!("planner.avoid[{k}]");
             if nav2_mask::is_mask_yaml(rel) {
-                avoid.extend(nav2_mask::avoid_from_yaml(
-                    &ls.source, rel, &ls.file, &key,
-                )?);
+                avoid.extend(nav2_mask::avoid_from_yaml(&ls.source, rel, &ls.file, &key)?);
                 continue;
             }
             for (spec, origin, src) in read_zone_file(ls, rel, &key)? {
@@ -252,7 +250,9 @@ fn build_zone(spec: &ZoneSpec, origin: &ZoneOrigin, src: &Source) -> Result<Zone
             .mu
             .iter()
             .filter(|m| m.is_finite())
-            .fold(spec.friction_full.unwrap_or(0.0), |a, &m| a.min(f64::from(m))),
+            .fold(spec.friction_full.unwrap_or(0.0), |a, &m| {
+                a.min(f64::from(m))
+            }),
     };
     Ok(Zone {
         name: spec.name.clone().unwrap_or_else(|| origin.key.clone()),

@@ -57,10 +57,9 @@ pub fn speed_limit_percent(mu: f64, nominal: f64) -> u8 {
     } else {
         1.0
     };
-    (100.0 * fraction).round().clamp(
-        f64::from(MIN_LIMIT_PERCENT),
-        f64::from(MAX_LIMIT_PERCENT),
-    ) as u8
+    (100.0 * fraction)
+        .round()
+        .clamp(f64::from(MIN_LIMIT_PERCENT), f64::from(MAX_LIMIT_PERCENT)) as u8
 }
 
 /// μ of a cell whose speed limit is `percent` under the inverse of the speed rule, with
@@ -120,7 +119,11 @@ pub fn mask_files(
         // Image row 0 is the top of the map (max y).
         let row = h - 1 - j;
         keepout.put_pixel(i, row, image::Luma([0]));
-        speed.put_pixel(i, row, image::Luma([speed_pixel(speed_limit_percent(*mu, nominal))]));
+        speed.put_pixel(
+            i,
+            row,
+            image::Luma([speed_pixel(speed_limit_percent(*mu, nominal))]),
+        );
     }
     let yaml = |image: &str, mode: MapMode, (occ, free): (f64, f64)| MapYamlOut {
         image: image.to_string(),
@@ -177,7 +180,8 @@ pub fn write_learned(
             .map_err(|e| std::io::Error::other(e.to_string()))?;
         zones.extend(zone);
     }
-    let files = mask_files(grid, &zone_cells(grid, &zones), nominal).map_err(std::io::Error::other)?;
+    let files =
+        mask_files(grid, &zone_cells(grid, &zones), nominal).map_err(std::io::Error::other)?;
     crate::io::write_atomic(&dir.join(KEEPOUT_PGM), &files.keepout_pgm)?;
     crate::io::write_atomic(&dir.join(KEEPOUT_YAML), files.keepout_yaml.as_bytes())?;
     crate::io::write_atomic(&dir.join(SPEED_PGM), &files.speed_pgm)?;
@@ -218,22 +222,36 @@ pub fn key_problems(spec: &ZoneSpec) -> Vec<(&'static str, String)> {
     let speed_threshold = spec.speed_below.is_some();
     // (key, set, needed by this filter, taken by this filter)
     let keys = [
-        ("friction", spec.friction.is_some(), match filter {
-            MaskFilter::Friction => (false, false),
-            MaskFilter::Keepout => (true, true),
-            MaskFilter::Speed => (speed_threshold, speed_threshold),
-        }),
+        (
+            "friction",
+            spec.friction.is_some(),
+            match filter {
+                MaskFilter::Friction => (false, false),
+                MaskFilter::Keepout => (true, true),
+                MaskFilter::Speed => (speed_threshold, speed_threshold),
+            },
+        ),
         (
             "friction_black",
             spec.friction_black.is_some(),
-            (filter == MaskFilter::Friction, filter == MaskFilter::Friction),
+            (
+                filter == MaskFilter::Friction,
+                filter == MaskFilter::Friction,
+            ),
         ),
         (
             "friction_white",
             spec.friction_white.is_some(),
-            (filter == MaskFilter::Friction, filter == MaskFilter::Friction),
+            (
+                filter == MaskFilter::Friction,
+                filter == MaskFilter::Friction,
+            ),
         ),
-        ("base", spec.base.is_some(), (false, filter == MaskFilter::Speed)),
+        (
+            "base",
+            spec.base.is_some(),
+            (false, filter == MaskFilter::Speed),
+        ),
         (
             "multiplier",
             spec.multiplier.is_some(),
@@ -472,7 +490,11 @@ pub fn avoid_from_yaml(
     key: &str,
 ) -> Result<Vec<Zone>, ConfigError> {
     let listed = |mut e: ConfigError| {
-        e.message = format!("{} (listed in {} key {key})", e.message, listed_in.display());
+        e.message = format!(
+            "{} (listed in {} key {key})",
+            e.message,
+            listed_in.display()
+        );
         e
     };
     let shown = src.display(rel);
@@ -545,7 +567,10 @@ mod tests {
         assert_eq!(g.value(0, 0), 0, "white is no limit");
         for limit in MIN_LIMIT_PERCENT..=MAX_LIMIT_PERCENT {
             let v = g.value(usize::from(limit), 0);
-            assert_eq!(speed_limit(v, SPEED_BASE, SPEED_MULTIPLIER), Some(f64::from(limit)));
+            assert_eq!(
+                speed_limit(v, SPEED_BASE, SPEED_MULTIPLIER),
+                Some(f64::from(limit))
+            );
         }
     }
 
@@ -574,6 +599,9 @@ mod tests {
         assert_eq!(cells[4 * 10 + 3], Some(0.1));
         let far = Zone::circle("far".into(), [50.0, 50.0], 1.0, 0.1);
         assert!(zone_cells(&g, &[far]).iter().all(Option::is_none));
-        assert_eq!(zone_cells(&g, &[a]).iter().filter(|c| c.is_some()).count(), 12);
+        assert_eq!(
+            zone_cells(&g, &[a]).iter().filter(|c| c.is_some()).count(),
+            12
+        );
     }
 }
