@@ -590,7 +590,8 @@ mod tests {
     fn zone_cells_take_centres_and_the_lowest_mu() {
         let g = OccupancyGrid::filled(10, 10, 0.1, [1.0, 2.0], 0);
         let a = Zone::circle("a".into(), [1.5, 2.5], 0.2, 0.1);
-        let b = Zone::circle("b".into(), [1.5, 2.5], 0.06, 0.05);
+        // b holds only the four centres 0.07 m from its centre.
+        let b = Zone::circle("b".into(), [1.5, 2.5], 0.08, 0.05);
         let cells = zone_cells(&g, &[a.clone(), b]);
         let count = cells.iter().filter(|c| c.is_some()).count();
         // Centres within 0.2 of (1.5, 2.5): offsets ±0.05, ±0.15 → 12 of 16 (corners out).
