@@ -30,6 +30,10 @@
 //! reached when the estimate is within `task.goal_tolerance` of the goal on
 //! the final segment; the controller then latches and commands `[0, 0]`.
 
+pub mod monitor;
+
+pub use monitor::Monitor;
+
 use crate::model::{DiffDrive, Pose, wrap_angle};
 use crate::plan::Trajectory;
 use crate::scenario::Scenario;

@@ -407,6 +407,12 @@ impl Planner {
         self.initial
     }
 
+    /// The map preprocessing this planner plans on (its collider: the map and the
+    /// `[planner] avoid` zones for the footprint).
+    pub fn prep(&self) -> &Arc<MapPrep> {
+        &self.prep
+    }
+
     /// The roadmap built at the start.
     pub fn roadmap(&self) -> &Roadmap {
         &self.roadmap

@@ -135,6 +135,7 @@ impl<'a> Stages<'a> {
         let first = around.first_route(&map);
         let planner = around.planner;
         let path = first.clone().unwrap_or_else(|| planner.plan().path);
+        let monitor = crate::control::Monitor::new(planner.prep().collider(), s);
         let robot = DiffDrive::new(s.robot.wheel_radius, s.robot.half_axle);
         let start = Pose::new(s.task.start[0], s.task.start[1], s.task.start[2]);
         let detector: Box<dyn FaultDetector + 'a> = match detector {
@@ -170,7 +171,8 @@ impl<'a> Stages<'a> {
                     planner,
                 },
             )
-            .with_slip_map(map),
+            .with_slip_map(map)
+            .with_monitor(monitor),
             estimate: start,
             detection: None,
             stopped_at: None,

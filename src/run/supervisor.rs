@@ -29,7 +29,7 @@
 
 use super::slipmap::{HARD_RISK, SOFT_RISK, SlipMap};
 use super::summary::{Event, EventKind};
-use crate::control::Controller;
+use crate::control::{Controller, Monitor};
 use crate::diagnose::DiagKind;
 use crate::model::Pose;
 use crate::plan::Trajectory;
@@ -222,6 +222,8 @@ pub struct Supervisor<P: RoutePlanner> {
     wheel_radius: f64,
     /// Where the robot last made headway while leaving.
     headway: [f64; 2],
+    /// The safety check of every command against the map ([`Monitor`]).
+    monitor: Option<Monitor>,
 }
 
 /// One step as the map learns from it.
@@ -260,7 +262,14 @@ impl<P: RoutePlanner> Supervisor<P> {
             half_axle: s.robot.half_axle,
             wheel_radius: s.robot.wheel_radius,
             headway: [0.0; 2],
+            monitor: None,
         }
+    }
+
+    /// Check every command with `monitor` before it is sent (see [`Monitor`]).
+    pub fn with_monitor(mut self, monitor: Monitor) -> Self {
+        self.monitor = Some(monitor);
+        self
     }
 
     /// Start from `map` (a saved one, or an empty one over the world).
@@ -297,6 +306,7 @@ impl<P: RoutePlanner> Supervisor<P> {
             Mode::Driving | Mode::Leaving { .. } => self.controller.update(t, estimate),
             _ => [0.0, 0.0],
         };
+        let u = self.monitor.as_ref().map_or(u, |m| m.check(estimate, u));
         self.cmds = [self.cmds[1], u];
         u
     }

@@ -251,7 +251,7 @@ fn record_run<'a>(
         Some(d) => crate::run::simulate_with(&s, world, &opts, d),
     };
     match data {
-        Ok(data) => rec.fill(&data, s.dt),
+        Ok(data) => rec.fill(&data, &s, world),
         Err(e) => rec.error = Some(e),
     }
     rec

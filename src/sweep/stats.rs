@@ -70,6 +70,29 @@ pub struct RunRecord {
     pub slide_contacts: usize,
     pub stale_contacts: usize,
     pub other_contacts: usize,
+    /// Closest approach of the chassis to a wall over the steps outside every fault window
+    /// (see [`min_wall_distance`]), m; `None` when every step was in one.
+    pub min_wall_distance: Option<f64>,
+}
+
+/// Wall distances beyond this are not resolved (the search radius), m.
+pub const WALL_DISTANCE_MAX: f64 = 1.0;
+
+/// The closest the chassis (a disc of `radius`) came to a wall of `world` over the steps
+/// of `rows` outside every fault window (`fault_active`: a `[[fault]]` acting or a wheel
+/// on a slippery zone, as [`timing::recovery`] counts windows), from the true pose;
+/// capped at [`WALL_DISTANCE_MAX`]. Negative: the disc overlapped a wall cell.
+pub fn min_wall_distance(
+    rows: &[crate::run::trace::TraceRow],
+    world: &crate::world::World,
+    radius: f64,
+) -> Option<f64> {
+    rows.iter()
+        .filter(|r| !r.fault_active)
+        .map(|r| {
+            world.clearance(r.true_pose[0], r.true_pose[1], WALL_DISTANCE_MAX + radius) - radius
+        })
+        .reduce(f64::min)
 }
 
 /// The fixed columns of `runs.csv`; grid key columns follow.
@@ -104,6 +127,7 @@ pub const CSV_COLUMNS: &[&str] = &[
     "slide_contacts",
     "stale_contacts",
     "other_contacts",
+    "min_wall_distance",
     "status",
     "error",
 ];
@@ -168,6 +192,7 @@ impl RunRecord {
             slide_contacts: 0,
             stale_contacts: 0,
             other_contacts: 0,
+            min_wall_distance: None,
         }
     }
 
@@ -176,7 +201,15 @@ impl RunRecord {
         self.error.is_some()
     }
 
-    pub fn fill(&mut self, d: &RunData, dt: f64) {
+    /// Fill in what run `d` of scenario `sc` on `world` (with its drawn zones) gave.
+    pub fn fill(
+        &mut self,
+        d: &RunData,
+        sc: &crate::scenario::Scenario,
+        world: &crate::world::World,
+    ) {
+        let dt = sc.dt;
+        self.min_wall_distance = min_wall_distance(&d.rows, world, sc.robot.radius);
         let s = &d.summary;
         self.onset = s.fault_onset_step;
         self.observable = s.observable_step;
@@ -286,6 +319,7 @@ impl RunRecord {
             self.slide_contacts.to_string(),
             self.stale_contacts.to_string(),
             self.other_contacts.to_string(),
+            o(&self.min_wall_distance),
             if self.failed() { "failed" } else { "ok" }.to_string(),
             err,
         ];
@@ -369,6 +403,7 @@ pub fn parse_csv(text: &str) -> Result<(Vec<String>, Vec<RunRecord>), String> {
             slide_contacts: req(f("slide_contacts"), n, "slide_contacts")?,
             stale_contacts: req(f("stale_contacts"), n, "stale_contacts")?,
             other_contacts: req(f("other_contacts"), n, "other_contacts")?,
+            min_wall_distance: opt(f("min_wall_distance"), n, "min_wall_distance")?,
             error: (status == "failed").then(|| f("error").to_string()),
             grid: (CSV_COLUMNS.len()..header.len())
                 .map(|i| rec[i].to_string())
@@ -457,7 +492,17 @@ pub struct GroupStats {
     pub runs_with_stale_contacts: usize,
     #[serde(default)]
     pub runs_with_slides: usize,
+    /// The least `min_wall_distance` of the runs, m (`null` without one), and the runs
+    /// whose chassis came within [`WALL_GAP_BOUND`] of a wall outside a fault window.
+    #[serde(default)]
+    pub min_wall_distance: Option<f64>,
+    #[serde(default)]
+    pub runs_below_wall_gap: usize,
 }
+
+/// The least gap to a wall a route driven with its clearance keeps outside a slide, m
+/// (of the default 5 cm clearance; the rest is the tracking bound).
+pub const WALL_GAP_BOUND: f64 = 0.02;
 
 fn ratio(a: usize, b: usize) -> Option<f64> {
     (b > 0).then(|| a as f64 / b as f64)
@@ -519,6 +564,14 @@ impl GroupStats {
                 .count(),
             runs_with_stale_contacts: recs.iter().filter(|r| r.stale_contacts > 0).count(),
             runs_with_slides: recs.iter().filter(|r| r.slide_contacts > 0).count(),
+            min_wall_distance: recs
+                .iter()
+                .filter_map(|r| r.min_wall_distance)
+                .reduce(f64::min),
+            runs_below_wall_gap: recs
+                .iter()
+                .filter(|r| r.min_wall_distance.is_some_and(|g| g < WALL_GAP_BOUND))
+                .count(),
         }
     }
 }
@@ -701,12 +754,16 @@ impl SweepSummary {
         let mut line = |name: &str, g: &GroupStats| {
             if g.route_around > 0 || g.replans > 0 {
                 s += &format!(
-                    "  {name:<9} goal reached {:>8} (where a route around existed: {:>8} of {}), runs with collisions {}, replans {}\n",
+                    "  {name:<9} goal reached {:>8} (where a route around existed: {:>8} of {}), runs with collisions {}, replans {}, closest to a wall outside fault windows {} (runs under {:.0} cm: {})\n",
                     pct(g.goal_reached_rate),
                     pct(g.goal_reached_rate_route_around),
                     g.route_around,
                     g.runs_with_collisions,
-                    g.replans
+                    g.replans,
+                    g.min_wall_distance
+                        .map_or("-".into(), |v| format!("{:.1} cm", 100.0 * v)),
+                    100.0 * WALL_GAP_BOUND,
+                    g.runs_below_wall_gap
                 );
             }
             s += &format!(
@@ -1182,6 +1239,7 @@ mod tests {
             slide_contacts: 1,
             stale_contacts: i as usize,
             other_contacts: 0,
+            min_wall_distance: (i != 1).then_some(0.0412345 + i as f64),
         }
     }
 
