@@ -38,3 +38,30 @@ fn a_segment_past_a_wall_corner_is_not_free_for_the_footprint() {
     assert!(!prep.collider().point_free(mid));
     assert!(!prep.collider().segment_free(a, b));
 }
+
+#[test]
+fn the_depot_route_segment_past_a_wall_is_not_free_either() {
+    let Some(dir) = slipwatch::shared_data::nav2_maps(Path::new(env!("CARGO_MANIFEST_DIR"))) else {
+        slipwatch::shared_data::report_skip("depot clearance");
+        return;
+    };
+    let text = "name = \"d\"\n[map]\nyaml = \"depot.yaml\"\nunknown = \"occupied\"\n[task]\nstart = [1.5, 1.5, 0.0]\ngoal = [28.0, 13.5]\n";
+    let ls = LoadedScenario::from_text(dir.join("t.toml"), Source::Dir(dir), text.into()).unwrap();
+    let w = World::build(&ls).unwrap();
+    let fp = ls.scenario.robot.radius + ls.scenario.planner.clearance;
+    let (a, b) = (
+        [16.344649460313686, 8.023274188030681],
+        [16.69963150187777, 8.202142855401448],
+    );
+    let plain = Collider::new(&w, fp);
+    let prep = slipwatch::plan::prep_for(&ls.scenario, &w).unwrap();
+    println!(
+        "depot: clearance {:.3}; plain segment_free {} prep segment_free {} a free {} b free {}",
+        w.clearance(16.50, 8.10, 1.0),
+        plain.segment_free(a, b),
+        prep.collider().segment_free(a, b),
+        prep.collider().point_free(a),
+        prep.collider().point_free(b)
+    );
+    assert!(!prep.collider().segment_free(a, b));
+}

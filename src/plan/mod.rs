@@ -581,11 +581,16 @@ impl Planner {
                 .map(|i| i as f64 * std::f64::consts::TAU / ESCAPE_DIRECTIONS as f64),
         );
         const STEP: f64 = 0.02;
-        let mut best: Option<(f64, [f64; 2])> = None;
+        // A way out the footprint drives with its clearance from the walls (only the
+        // zones are crossed) beats any the bare disc needs: the bare-disc lead ran
+        // 6 mm past walls on depot and the TurtleBot3 sandbox. Rank 0: clear of the
+        // walls for the footprint, 1: for the bare disc only.
+        let walls = self.prep.collider();
+        let mut best: Option<(u8, f64, [f64; 2])> = None;
         for h in dirs {
             let u = [libm::cos(h), libm::sin(h)];
             let at = |t: f64| [from[0] + t * u[0], from[1] + t * u[1]];
-            let limit = best.map_or(ESCAPE_MAX, |b| b.0);
+            let limit = best.map_or(ESCAPE_MAX, |b| if b.0 == 0 { b.1 } else { ESCAPE_MAX });
             // First free step along the ray, then bisect down to 1 mm.
             let mut t = STEP;
             while t <= limit && !col.point_free(at(t)) {
@@ -604,14 +609,14 @@ impl Planner {
                 }
             }
             let exit = at(hi);
-            if col.point_free(exit)
-                && bare.segment_free(from, exit)
-                && best.is_none_or(|b| hi < b.0)
-            {
-                best = Some((hi, exit));
+            if col.point_free(exit) && bare.segment_free(from, exit) {
+                let rank = u8::from(!walls.segment_free(from, exit));
+                if best.is_none_or(|b| (rank, hi) < (b.0, b.1)) {
+                    best = Some((rank, hi, exit));
+                }
             }
         }
-        best.map(|b| b.1).ok_or(no_exit)
+        best.map(|b| b.2).ok_or(no_exit)
     }
 }
 
