@@ -156,3 +156,33 @@ fn replanned_routes_keep_their_clearance_past_the_shelf_corner() {
         assert!(gap >= 0.03, "run {run}: {gap:.3} m from a wall");
     }
 }
+
+/// Issue 27: on the Nav2 TurtleBot3 sandbox (`maps/studies/replan_tb3.toml`), runs 130 and
+/// 141 led their replanned route with the planner's bare-disc way out along a wall and came
+/// within 1.1 cm of it (a wall contact) with an accurate estimate. Now they reach the goal
+/// with no contact, and outside fault windows the chassis keeps at least 2 cm (of 5).
+#[test]
+fn replanned_routes_keep_their_clearance_on_the_turtlebot3_sandbox() {
+    use slipwatch::run::{LoopOptions, simulate};
+    use slipwatch::scenario::validate;
+    use slipwatch::sweep::{monte_carlo, stats, zones};
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    if slipwatch::shared_data::nav2_maps(root).is_none() {
+        slipwatch::shared_data::report_skip("the TurtleBot3 sandbox replan runs");
+        return;
+    }
+    let ls = validate::load(&root.join("maps/studies/replan_tb3.toml")).unwrap();
+    let (world, _) = validate::validate(&ls).unwrap();
+    for run in [130, 141] {
+        let s = monte_carlo::run_scenario(&ls.scenario, run);
+        let path = slipwatch::plan::plan(&s, &world).unwrap().path;
+        let drawn = zones::draw(&s, &world, s.sweep.zones.as_ref().unwrap(), &path, s.seed).unwrap();
+        let w = zones::with_zones(&world, &drawn);
+        let data = simulate(&s, &w, &LoopOptions::default()).unwrap();
+        assert!(data.summary.replans >= 1, "run {run}: {}", data.summary.text());
+        assert!(data.summary.goal_reached, "run {run}: {}", data.summary.text());
+        assert_eq!(data.summary.collisions, 0, "run {run}");
+        let gap = stats::min_wall_distance(&data.rows, &w, s.robot.radius).unwrap();
+        assert!(gap >= 0.02, "run {run}: {gap:.3} m from a wall");
+    }
+}

@@ -426,7 +426,8 @@ impl Planner {
     /// `stream(seed, "planner.replan")`), and if that fails too the grid search
     /// around the circles decides ([`Plan::grid_fallback`]). If `from` is not free (inside a
     /// circle, or within the clearance of an obstacle) the path starts with the
-    /// shortest straight way out that the bare robot disc can drive; `Plan.path`
+    /// shortest straight way out that keeps the footprint's clearance from the walls
+    /// (crossing only the circles), or failing any, that the bare robot disc can drive; `Plan.path`
     /// then begins at `from`, and its first segment is the only one that enters
     /// a circle. Deterministic in (scenario, `from`, `avoid`).
     pub fn replan(&self, from: [f64; 2], avoid: &[Circle]) -> Result<Plan, PlanError> {
@@ -553,7 +554,8 @@ impl Planner {
     }
 
     /// The nearest point where the footprint is free of obstacles and zones, reached
-    /// from `from` by a straight segment the bare robot disc can drive.
+    /// from `from` by a straight segment the footprint drives clear of the walls, or
+    /// failing any such direction, one the bare robot disc can drive.
     fn way_out(
         &self,
         col: &Collider,
