@@ -407,6 +407,12 @@ impl Planner {
         self.initial
     }
 
+    /// The map preprocessing this planner plans on (its collider: the map and the
+    /// `[planner] avoid` zones for the footprint).
+    pub fn prep(&self) -> &Arc<MapPrep> {
+        &self.prep
+    }
+
     /// The roadmap built at the start.
     pub fn roadmap(&self) -> &Roadmap {
         &self.roadmap
@@ -420,7 +426,8 @@ impl Planner {
     /// `stream(seed, "planner.replan")`), and if that fails too the grid search
     /// around the circles decides ([`Plan::grid_fallback`]). If `from` is not free (inside a
     /// circle, or within the clearance of an obstacle) the path starts with the
-    /// shortest straight way out that the bare robot disc can drive; `Plan.path`
+    /// shortest straight way out that keeps the footprint's clearance from the walls
+    /// (crossing only the circles), or failing any, that the bare robot disc can drive; `Plan.path`
     /// then begins at `from`, and its first segment is the only one that enters
     /// a circle. Deterministic in (scenario, `from`, `avoid`).
     pub fn replan(&self, from: [f64; 2], avoid: &[Circle]) -> Result<Plan, PlanError> {
@@ -547,7 +554,8 @@ impl Planner {
     }
 
     /// The nearest point where the footprint is free of obstacles and zones, reached
-    /// from `from` by a straight segment the bare robot disc can drive.
+    /// from `from` by a straight segment the footprint drives clear of the walls, or
+    /// failing any such direction, one the bare robot disc can drive.
     fn way_out(
         &self,
         col: &Collider,
@@ -575,11 +583,16 @@ impl Planner {
                 .map(|i| i as f64 * std::f64::consts::TAU / ESCAPE_DIRECTIONS as f64),
         );
         const STEP: f64 = 0.02;
-        let mut best: Option<(f64, [f64; 2])> = None;
+        // A way out the footprint drives with its clearance from the walls (only the
+        // zones are crossed) beats any the bare disc needs: the bare-disc lead ran
+        // 6 mm past walls on depot and the TurtleBot3 sandbox. Rank 0: clear of the
+        // walls for the footprint, 1: for the bare disc only.
+        let walls = self.prep.collider();
+        let mut best: Option<(u8, f64, [f64; 2])> = None;
         for h in dirs {
             let u = [libm::cos(h), libm::sin(h)];
             let at = |t: f64| [from[0] + t * u[0], from[1] + t * u[1]];
-            let limit = best.map_or(ESCAPE_MAX, |b| b.0);
+            let limit = best.map_or(ESCAPE_MAX, |b| if b.0 == 0 { b.1 } else { ESCAPE_MAX });
             // First free step along the ray, then bisect down to 1 mm.
             let mut t = STEP;
             while t <= limit && !col.point_free(at(t)) {
@@ -598,14 +611,14 @@ impl Planner {
                 }
             }
             let exit = at(hi);
-            if col.point_free(exit)
-                && bare.segment_free(from, exit)
-                && best.is_none_or(|b| hi < b.0)
-            {
-                best = Some((hi, exit));
+            if col.point_free(exit) && bare.segment_free(from, exit) {
+                let rank = u8::from(!walls.segment_free(from, exit));
+                if best.is_none_or(|b| (rank, hi) < (b.0, b.1)) {
+                    best = Some((rank, hi, exit));
+                }
             }
         }
-        best.map(|b| b.1).ok_or(no_exit)
+        best.map(|b| b.2).ok_or(no_exit)
     }
 }
 
