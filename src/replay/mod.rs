@@ -139,13 +139,15 @@ pub fn replay_scored(
         "none" => record.fault = stats::UNLABELLED.into(),
         _ => {}
     }
-    record.fill(&data, s.dt);
-    // Re-locking is judged against the true pose, which a log does not have.
+    record.fill(&data, s, world);
+    // Re-locking and wall distance are judged against the true pose, which a log does
+    // not have.
     (
         record.recovery_steps,
         record.recovery_windows,
         record.recovery_late,
-    ) = (None, 0, 0);
+        record.min_wall_distance,
+    ) = (None, 0, 0, None);
     data.summary.labels = Some(LabelScore {
         source: source.into(),
         scored,
