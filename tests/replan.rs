@@ -176,11 +176,20 @@ fn replanned_routes_keep_their_clearance_on_the_turtlebot3_sandbox() {
     for run in [130, 141] {
         let s = monte_carlo::run_scenario(&ls.scenario, run);
         let path = slipwatch::plan::plan(&s, &world).unwrap().path;
-        let drawn = zones::draw(&s, &world, s.sweep.zones.as_ref().unwrap(), &path, s.seed).unwrap();
+        let drawn =
+            zones::draw(&s, &world, s.sweep.zones.as_ref().unwrap(), &path, s.seed).unwrap();
         let w = zones::with_zones(&world, &drawn);
         let data = simulate(&s, &w, &LoopOptions::default()).unwrap();
-        assert!(data.summary.replans >= 1, "run {run}: {}", data.summary.text());
-        assert!(data.summary.goal_reached, "run {run}: {}", data.summary.text());
+        assert!(
+            data.summary.replans >= 1,
+            "run {run}: {}",
+            data.summary.text()
+        );
+        assert!(
+            data.summary.goal_reached,
+            "run {run}: {}",
+            data.summary.text()
+        );
         assert_eq!(data.summary.collisions, 0, "run {run}");
         let gap = stats::min_wall_distance(&data.rows, &w, s.robot.radius).unwrap();
         assert!(gap >= 0.02, "run {run}: {gap:.3} m from a wall");

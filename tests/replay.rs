@@ -378,9 +378,9 @@ fn unlabelled(a: &RunData) -> Vec<slipwatch::run::plant::Recorded> {
 }
 
 /// The run scored as a sweep scores it: whether its diagnosis was right.
-fn run_diagnosis_right(a: &RunData, s: &Scenario, l: &[labels::Label]) -> Option<bool> {
+fn run_diagnosis_right(a: &RunData, s: &Scenario, w: &World, l: &[labels::Label]) -> Option<bool> {
     let mut r = slipwatch::sweep::stats::RunRecord::new(0, s.seed, Some(&labels::spec(&l[0])));
-    r.fill(a, s.dt);
+    r.fill(a, s, w);
     r.diagnosis_right()
 }
 
@@ -437,7 +437,7 @@ fn labels_from_the_run_score_a_replay_as_the_run_scored_itself() {
         let a = run(&s, &w);
         let dir = tempfile::tempdir().unwrap();
         let l = run_labels(&a, dir.path());
-        let right = run_diagnosis_right(&a, &s, &l);
+        let right = run_diagnosis_right(&a, &s, &w, &l);
         // The documented CSV, without its fault column's say.
         let csv = dir.path().join("robot.csv");
         std::fs::write(&csv, csv_log::to_csv(&unlabelled(&a)).unwrap()).unwrap();
@@ -550,7 +550,7 @@ fn a_folder_of_logs_is_scored_like_a_sweep_and_a_bad_log_is_a_failed_row() {
     for r in &ok {
         assert_eq!(r.detection, a.summary.detection.as_ref().map(|d| d.step));
         assert_eq!((r.fault.as_str(), r.wheel.as_str()), ("slip", "both"));
-        assert_eq!(r.diagnosis_right(), run_diagnosis_right(&a, &s, &l));
+        assert_eq!(r.diagnosis_right(), run_diagnosis_right(&a, &s, &w, &l));
     }
     let bad = &rows[1];
     assert!(bad.failed());

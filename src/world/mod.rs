@@ -206,9 +206,8 @@ pub fn load_zone_file(
     let rel = std::path::Path::new(path.file_name().unwrap_or_default());
     let text = src.read_text(rel)?;
     let zf: ZoneFile = parse_toml(path, &text)?;
-    crate::scenario::schema::check_format_version(zf.format_version).map_err(|why| {
-        ConfigError::new(path, Some("format_version"), why).located(&text)
-    })?;
+    crate::scenario::schema::check_format_version(zf.format_version)
+        .map_err(|why| ConfigError::new(path, Some("format_version"), why).located(&text))?;
     let text: std::sync::Arc<str> = text.into();
     zf.zone
         .into_iter()
