@@ -3,7 +3,7 @@
 //! what the encoders report, which keep reporting full speed).
 
 use rand_distr::{Distribution, Normal};
-use slipwatch::detect::{Detector, DetectorKind, DetectorStep, check};
+use slipwatch::detect::{Detector, DetectorKind, DetectorStep};
 use slipwatch::filter::{FilterStep, Observation, ParticleFilter};
 use slipwatch::model::{DiffDrive, Pose, wrap_angle};
 use slipwatch::rng::{Stream, stream};
@@ -298,26 +298,48 @@ fn defaults_and_descriptions() {
         "{}",
         c.describe()
     );
-    // Bad values fall back to defaults and are reported by `check`.
-    let bad = mk(DetectorKind::Nis, |p| {
-        p.threshold = Some(f64::NAN);
-        p.window = Some(0);
-        p.false_alarm = Some(2.0);
-    });
-    assert!((bad.threshold() - 30.664_849_706_154_268).abs() < 1e-9);
-    let mut p = DetectorParams::default();
-    assert!(check(&p).is_ok());
-    p.window = Some(0);
-    assert!(check(&p).unwrap_err().contains("detector.window"));
-    p.window = None;
-    p.false_alarm = Some(0.0);
-    assert!(check(&p).unwrap_err().contains("detector.false_alarm"));
-    p.false_alarm = None;
-    p.threshold = Some(-1.0);
-    assert!(check(&p).unwrap_err().contains("detector.threshold"));
-    p.threshold = None;
-    p.drift = Some(f64::INFINITY);
-    assert!(check(&p).unwrap_err().contains("detector.drift"));
+    // The parameters' rules live in validation, the one place that refuses bad values
+    // (naming the key) before any detector is built.
+    let refused = |kind: DetectorKind, edit: fn(&mut DetectorParams)| {
+        let mut ls = slipwatch::scenario::LoadedScenario::embedded_default();
+        ls.scenario.detector.kind = kind;
+        edit(&mut ls.scenario.detector);
+        match slipwatch::scenario::validate::validate(&ls) {
+            Ok(_) => Vec::new(),
+            Err(errors) => errors.into_iter().filter_map(|e| e.key).collect::<Vec<_>>(),
+        }
+    };
+    assert!(refused(DetectorKind::Nis, |_| {}).is_empty());
+    for (kind, edit, key) in [
+        (
+            DetectorKind::Nis,
+            (|p| p.window = Some(0)) as fn(&mut DetectorParams),
+            "detector.window",
+        ),
+        (
+            DetectorKind::Nis,
+            |p| p.false_alarm = Some(0.0),
+            "detector.false_alarm",
+        ),
+        (
+            DetectorKind::Nis,
+            |p| p.threshold = Some(-1.0),
+            "detector.threshold",
+        ),
+        (
+            DetectorKind::Nis,
+            |p| p.threshold = Some(f64::NAN),
+            "detector.threshold",
+        ),
+        (
+            DetectorKind::Cusum,
+            |p| p.drift = Some(f64::INFINITY),
+            "detector.drift",
+        ),
+    ] {
+        let keys = refused(kind, edit);
+        assert!(keys.iter().any(|k| k == key), "{key}: {keys:?}");
+    }
 }
 
 /// Every synthetic fault pattern (both wheels, one wheel, pushed forward, sliding

@@ -95,66 +95,31 @@ pub struct Detector {
     wheel_loop: wheel_loop::LoopCusum,
 }
 
-fn pos_or(v: Option<f64>, default: f64) -> f64 {
-    v.filter(|x| x.is_finite() && *x > 0.0).unwrap_or(default)
-}
-
-/// Validate `[detector]` parameters; the error names the offending key.
-pub fn check(p: &DetectorParams) -> Result<(), String> {
-    if let Some(t) = p.threshold
-        && !(t.is_finite() && t > 0.0)
-    {
-        return Err(format!(
-            "detector.threshold must be a positive number, got {t}"
-        ));
-    }
-    if p.window == Some(0) {
-        return Err("detector.window must be at least 1".into());
-    }
-    if let Some(d) = p.drift
-        && !(d.is_finite() && d >= 0.0)
-    {
-        return Err(format!(
-            "detector.drift must be a non-negative number, got {d}"
-        ));
-    }
-    if let Some(a) = p.false_alarm
-        && !(a > 0.0 && a < 1.0)
-    {
-        return Err(format!("detector.false_alarm must be in (0, 1), got {a}"));
-    }
-    Ok(())
-}
-
 impl Detector {
-    /// Build the detector `p.kind` with defaults filled in (see the module docs).
+    /// Build the detector `p.kind` with defaults filled in (see the module docs). The
+    /// parameters' rules live in one place, `scenario::validate`, which every run path
+    /// goes through first; here a key left out only gets its default.
     pub fn new(p: &DetectorParams) -> Self {
-        let window = p.window.filter(|&w| w >= 1).unwrap_or(nis::DEFAULT_WINDOW);
-        let false_alarm = p
-            .false_alarm
-            .filter(|a| *a > 0.0 && *a < 1.0)
-            .unwrap_or(nis::DEFAULT_FALSE_ALARM);
-        let drift = p
-            .drift
-            .filter(|d| d.is_finite() && *d >= 0.0)
-            .unwrap_or(cusum::DEFAULT_DRIFT);
+        let window = p.window.unwrap_or(nis::DEFAULT_WINDOW);
+        let false_alarm = p.false_alarm.unwrap_or(nis::DEFAULT_FALSE_ALARM);
+        let drift = p.drift.unwrap_or(cusum::DEFAULT_DRIFT);
         let (threshold, stat) = match p.kind {
             DetectorKind::Threshold => (
-                pos_or(p.threshold, threshold::DEFAULT_THRESHOLD),
+                p.threshold.unwrap_or(threshold::DEFAULT_THRESHOLD),
                 Stat::Threshold,
             ),
             DetectorKind::Nis => (
-                pos_or(p.threshold, f64::NAN),
+                p.threshold.unwrap_or(f64::NAN),
                 Stat::Nis(nis::NisWindow::new(window)),
             ),
             // An external detector is its own process (`external::External`); built as
             // a CUSUM here only so every kind has a statistic.
             DetectorKind::Cusum | DetectorKind::External => (
-                pos_or(p.threshold, cusum::DEFAULT_H),
+                p.threshold.unwrap_or(cusum::DEFAULT_H),
                 Stat::Cusum(cusum::Cusum::new(drift)),
             ),
         };
-        let threshold_given = p.threshold.is_some_and(|t| t.is_finite() && t > 0.0);
+        let threshold_given = p.threshold.is_some();
         // Only the NIS default needs computing (NaN above).
         let threshold = if threshold.is_nan() {
             nis::bound(window, false_alarm)

@@ -126,24 +126,9 @@ impl DiagKind {
     }
 }
 
-/// Which wheel(s).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum WheelSide {
-    Left,
-    Right,
-    Both,
-}
-
-impl WheelSide {
-    pub fn as_str(self) -> &'static str {
-        match self {
-            WheelSide::Left => "left",
-            WheelSide::Right => "right",
-            WheelSide::Both => "both",
-        }
-    }
-}
+/// Which wheel(s): the scenario's own wheel selector (one enum for faults and verdicts,
+/// serialised the same: `left`, `right`, `both`).
+pub use crate::scenario::WheelSel as WheelSide;
 
 /// The bank's verdict (`detection.diagnosis` in summary.json).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
