@@ -29,8 +29,8 @@
 //! - **Latching**: once raised, the alarm stays raised; `first_alarm` marks the
 //!   step it was raised.
 //! - Out-of-range parameters (non-finite or ≤ 0 threshold, window 0,
-//!   `false_alarm` outside (0, 1), negative drift) fall back to the defaults;
-//!   [`check`] reports them as errors naming the key, for scenario validation.
+//!   `false_alarm` outside (0, 1), negative drift) are refused by scenario validation,
+//!   naming the key, before a detector is built; a key left out gets its default.
 
 pub mod chi2;
 pub mod cusum;
