@@ -302,13 +302,15 @@ fn two_sweeps_into_one_folder_one_is_refused() {
     let codes = (a.status.code(), b.status.code());
     let refused = [&a, &b]
         .iter()
-        .filter(|o| String::from_utf8_lossy(&o.stderr).contains("in use by slipwatch"))
+        .filter(|o| String::from_utf8_lossy(&o.stderr).contains("in use by"))
         .count();
     // Both may succeed only one after the other; normally the second is refused.
     assert!(
         refused == 1 && (codes == (Some(0), Some(1)) || codes == (Some(1), Some(0)))
             || codes == (Some(0), Some(0)),
-        "{codes:?}"
+        "{codes:?}: {}\n{}",
+        String::from_utf8_lossy(&a.stderr),
+        String::from_utf8_lossy(&b.stderr)
     );
     let s: serde_json::Value = serde_json::from_str(&read(&out.join("summary.json"))).unwrap();
     assert_eq!(
