@@ -14,7 +14,7 @@
 //! exactly the steps the run counted as faulty.
 
 use crate::run::plant::Recorded;
-use crate::scenario::{FaultKind, FaultSpec, TimeSpec, WheelSel};
+use crate::scenario::{FaultKind, FaultSpec, WheelSel};
 use crate::sim::ResolvedFault;
 use std::path::Path;
 
@@ -156,20 +156,7 @@ pub fn apply(log: &mut [Recorded], labels: &[Label], dt: f64) {
 
 /// A label as the scenario's fault table would write it (for the sweep's records).
 pub fn spec(l: &Label) -> FaultSpec {
-    FaultSpec {
-        kind: l.kind,
-        wheel: l.wheel,
-        start: TimeSpec::Fixed(l.start),
-        duration: TimeSpec::Fixed(l.end - l.start),
-        friction: None,
-        torque_gain: None,
-        torque_bias: None,
-        speed_gain: None,
-        speed_bias: None,
-        stuck: None,
-        force: None,
-        direction: None,
-    }
+    FaultSpec::fixed(l.kind, l.wheel, l.start, l.end - l.start)
 }
 
 /// The labels as the resolved faults a run's summary lists (`faults` of `summary.json`).

@@ -516,6 +516,26 @@ pub struct FaultSpec {
     pub direction: Option<f64>,
 }
 
+impl FaultSpec {
+    /// A fault of `kind` on `wheel` over a fixed window, every parameter left to its default.
+    pub fn fixed(kind: FaultKind, wheel: WheelSel, start: f64, duration: f64) -> Self {
+        FaultSpec {
+            kind,
+            wheel,
+            start: TimeSpec::Fixed(start),
+            duration: TimeSpec::Fixed(duration),
+            friction: None,
+            torque_gain: None,
+            torque_bias: None,
+            speed_gain: None,
+            speed_bias: None,
+            stuck: None,
+            force: None,
+            direction: None,
+        }
+    }
+}
+
 /// Default push magnitude, N: beyond what the tyres' lateral grip holds on the default
 /// floor (μ = 0.8, 8 kg: ≈ 63 N), so the body slides.
 pub const DEFAULT_PUSH_FORCE: f64 = 80.0;

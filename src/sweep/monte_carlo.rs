@@ -116,20 +116,7 @@ pub fn draw_fault(s: &Scenario, seed: u64) -> Option<FaultSpec> {
     if !faulty {
         return None;
     }
-    let mut f = FaultSpec {
-        kind,
-        wheel,
-        start: TimeSpec::Fixed(start),
-        duration: TimeSpec::Fixed(duration),
-        friction: None,
-        torque_gain: None,
-        torque_bias: None,
-        speed_gain: None,
-        speed_bias: None,
-        stuck: None,
-        force: None,
-        direction: None,
-    };
+    let mut f = FaultSpec::fixed(kind, wheel, start, duration);
     match kind {
         // Slip under the left, the right or both wheels.
         FaultKind::Slip => f.friction = Some(p.friction[0] + (p.friction[1] - p.friction[0]) * u),
