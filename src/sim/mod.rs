@@ -25,7 +25,7 @@
 //! speed over the step, noise, encoder faults. The body never enters the encoder reading.
 //!
 //! Validated against the Lagrangian model Eq. 5–8 (`model::dynamics`) and the kinematic
-//! model Eq. 1 in `tests/sim.rs`.
+//! model Eq. 1 in `tests/suite/sim.rs`.
 //!
 //! A step returns a [`SimStep`]: its [`Sensed`] half is what the robot's own stages
 //! get (time, encoders, motor effort) and its [`Truth`] half goes to the recorder and the

@@ -2,6 +2,7 @@
 //! failed runs count apart, folders are owned by one writer, interrupted sweeps
 //! resume to the same bytes, merges refuse other scenarios, grids run and merge.
 
+use crate::common::{bin, root, with_absolute_maps};
 use slipwatch::scenario::{LoadedScenario, validate};
 use slipwatch::sweep::{Shard, SweepOptions, monte_carlo};
 use std::path::{Path, PathBuf};
@@ -18,14 +19,7 @@ fn short_default() -> LoadedScenario {
 
 /// The short default scenario as a file (map paths made absolute), plus `extra` TOML.
 fn scenario_file(dir: &Path, name: &str, edit: &[(&str, &str)], extra: &str) -> PathBuf {
-    let maps = Path::new(env!("CARGO_MANIFEST_DIR")).join("maps");
-    let mut text = LoadedScenario::embedded_default()
-        .text
-        .replace(
-            "\"shelves.yaml\"",
-            &format!("{:?}", maps.join("shelves.yaml")),
-        )
-        .replace("\"spill.toml\"", &format!("{:?}", maps.join("spill.toml")))
+    let mut text = with_absolute_maps(&LoadedScenario::embedded_default().text)
         .replace("duration = 60.0", "duration = 20.0")
         .replace(
             "onset = [5.0, 25.0]",
@@ -42,10 +36,6 @@ fn scenario_file(dir: &Path, name: &str, edit: &[(&str, &str)], extra: &str) -> 
 
 fn read(p: &Path) -> String {
     std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
-}
-
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_slipwatch"))
 }
 
 fn opts(out: PathBuf, runs: usize, jobs: usize, shard: Option<Shard>) -> SweepOptions {
@@ -395,7 +385,7 @@ fn shard_syntax() {
 /// good, and no wall contact starts on a stale estimate. docs/results/continue.md has the 200-run sweep.
 #[test]
 fn continue_study_relocks_after_every_window() {
-    let sc = Path::new(env!("CARGO_MANIFEST_DIR")).join("maps/studies/continue.toml");
+    let sc = root().join("maps/studies/continue.toml");
     let ls = validate::load(&sc).unwrap();
     let (world, _) = validate::validate(&ls).unwrap();
     let mut windows = 0;
@@ -566,7 +556,7 @@ fn a_grid_whose_point_count_overflows_is_refused() {
 #[test]
 fn an_edited_input_file_splits_shards_and_refuses_a_resume_naming_the_file() {
     let dir = tempfile::tempdir().unwrap();
-    let maps = Path::new(env!("CARGO_MANIFEST_DIR")).join("maps");
+    let maps = root().join("maps");
     let zones = dir.path().join("spill.toml");
     std::fs::copy(maps.join("spill.toml"), &zones).unwrap();
     let sc = scenario_file(

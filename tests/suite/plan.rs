@@ -1,17 +1,14 @@
 //! PRM planning on our maps and the Nav2 maps; independent collision check of
 //! every smoothed path segment by dense sampling against `world.clearance`.
 
+use crate::common::{nav2_maps, root};
 use slipwatch::plan::{self, Plan, PlanError, Trajectory};
 use slipwatch::scenario::{LoadedScenario, PlannerKind, Scenario, Source};
 use slipwatch::world::World;
-use std::path::{Path, PathBuf};
-
-fn manifest() -> &'static Path {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-}
+use std::path::Path;
 
 fn load(rel: &str) -> (LoadedScenario, World) {
-    let ls = LoadedScenario::from_path(&manifest().join(rel)).expect("scenario loads");
+    let ls = LoadedScenario::from_path(&root().join(rel)).expect("scenario loads");
     let w = World::build(&ls).expect("world builds");
     (ls, w)
 }
@@ -123,10 +120,6 @@ fn same_seed_same_path_other_seed_other_roadmap() {
     assert_collision_free(&w, &s, &c);
 }
 
-fn nav2_dir() -> Option<PathBuf> {
-    slipwatch::shared_data::nav2_maps(manifest())
-}
-
 fn nav2_scenario(dir: &Path, yaml: &str) -> (LoadedScenario, World) {
     let text = format!(
         "name = \"nav2-{yaml}\"\nseed = 3\n[map]\nyaml = \"{yaml}\"\n[task]\nstart = [0.0, 0.0, 0.0]\ngoal = [1.0, 1.0]\n[planner]\nsamples = 2000\n"
@@ -139,7 +132,7 @@ fn nav2_scenario(dir: &Path, yaml: &str) -> (LoadedScenario, World) {
 
 #[test]
 fn plans_on_nav2_depot_and_warehouse() {
-    let Some(dir) = nav2_dir() else {
+    let Some(dir) = nav2_maps() else {
         slipwatch::shared_data::report_skip("plans_on_nav2_depot_and_warehouse");
         return;
     };
@@ -461,7 +454,7 @@ fn blocked_goal_is_a_clear_error() {
 fn plan_command_writes_png_and_csv() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("o");
-    let code = plan::plan_command(&manifest().join("maps/default.toml"), Some(&out));
+    let code = plan::plan_command(&root().join("maps/default.toml"), Some(&out));
     assert_eq!(code, 0);
     let csv = std::fs::read_to_string(out.join("path.csv")).unwrap();
     let mut lines = csv.lines();
@@ -681,7 +674,7 @@ fn replan_errors_are_clear() {
 #[test]
 fn stop_when_connected_key_parses_and_a_bad_value_names_it() {
     let base = "name = \"k\"\n[map]\nyaml = \"shelves.yaml\"\n[task]\nstart = [1.0, 1.0, 0.0]\ngoal = [18.0, 10.0]\n[planner]\n";
-    let dir = manifest().join("maps");
+    let dir = root().join("maps");
     let parse = |extra: &str| {
         LoadedScenario::from_text(
             dir.join("k.toml"),

@@ -1,13 +1,13 @@
 //! Routes keep their clearance: on the Nav2 TurtleBot3 sandbox a replanned route ran
 //! 0.226 m from a wall cell with a 0.27 m footprint (the chassis then came within 1 cm).
 
+use crate::common::nav2_maps;
 use slipwatch::plan::Collider;
 use slipwatch::scenario::{LoadedScenario, Source};
 use slipwatch::world::World;
-use std::path::Path;
 
 fn tb3() -> Option<(LoadedScenario, World)> {
-    let dir = slipwatch::shared_data::nav2_maps(Path::new(env!("CARGO_MANIFEST_DIR")))?;
+    let dir = nav2_maps()?;
     let text = "name = \"tb3\"\n[map]\nyaml = \"tb3_sandbox.yaml\"\nunknown = \"occupied\"\n[task]\nstart = [-2.0, 0.5, 0.0]\ngoal = [2.0, -0.5]\n";
     let ls = LoadedScenario::from_text(dir.join("t.toml"), Source::Dir(dir), text.into()).ok()?;
     let w = World::build(&ls).ok()?;
@@ -41,7 +41,7 @@ fn a_segment_past_a_wall_corner_is_not_free_for_the_footprint() {
 
 #[test]
 fn the_depot_route_segment_past_a_wall_is_not_free_either() {
-    let Some(dir) = slipwatch::shared_data::nav2_maps(Path::new(env!("CARGO_MANIFEST_DIR"))) else {
+    let Some(dir) = nav2_maps() else {
         slipwatch::shared_data::report_skip("depot clearance");
         return;
     };

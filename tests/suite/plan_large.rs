@@ -9,10 +9,10 @@
 //! (the footprint disc is 0.54 m) near its end, so the route must find it;
 //! the plan is checked for collisions against the grid.
 
+use crate::common::root;
 use slipwatch::plan::{self, MapPrep};
 use slipwatch::scenario::{LoadedScenario, Source};
 use slipwatch::world::{OccupancyGrid, World};
-use std::path::Path;
 use std::sync::Arc;
 use std::time::Instant;
 
@@ -65,7 +65,7 @@ fn plan_large(samples: usize) -> plan::Plan {
             }
         }
     }
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("maps/public");
+    let dir = root().join("maps/public");
     let text = "name = \"large\"\n[map]\nyaml = \"small_house.yaml\"\n[task]\nstart = [20.0, 200.0, 0.0]\ngoal = [380.0, 200.0]\n".to_string();
     let ls = LoadedScenario::from_text(dir.join("large.toml"), Source::Dir(dir), text)
         .expect("scenario parses");

@@ -7,22 +7,15 @@
 //! `$SLIPWATCH_SHARED/maps/nav2`); those tests print a line and skip otherwise.
 //! Image-limit and pixel-rule tests run everywhere.
 
+use crate::common::{nav2_maps, root};
 use image::{DynamicImage, ImageEncoder, Rgba, RgbaImage};
 use slipwatch::scenario::{MapMode, Source};
 use slipwatch::world::map::{self, MapParams};
 use std::path::{Path, PathBuf};
 
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn nav2() -> Option<PathBuf> {
-    slipwatch::shared_data::nav2_maps(&root())
-}
-
 macro_rules! need_nav2 {
     () => {
-        match nav2() {
+        match nav2_maps() {
             Some(d) => d,
             None => {
                 slipwatch::shared_data::report_skip(module_path!());

@@ -23,9 +23,10 @@
 //!
 //! The default test checks a subset (five maps × 8 pairs) and the pairs that
 //! used to go round a narrow gap on depot and warehouse;
-//! `cargo test --release --test path_quality -- --ignored --nocapture` runs the
+//! `cargo test --release --test suite path_quality:: -- --ignored --nocapture` runs the
 //! full measurement (twelve maps × 30 pairs) and prints the table.
 
+use crate::common::{nav2_maps, root};
 use rand::RngExt;
 use slipwatch::plan::{self, Collider, MapPrep};
 use slipwatch::scenario::{LoadedScenario, Source};
@@ -38,10 +39,6 @@ use std::time::Instant;
 
 const FOOTPRINT: f64 = 0.27;
 const MARGIN: f64 = 1e-3;
-
-fn manifest() -> &'static Path {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-}
 
 /// Footprint-inflated free grid and its geometry.
 struct Grid {
@@ -249,7 +246,7 @@ struct MapCase {
 }
 
 fn our_map(name: &str, rel: &str) -> MapCase {
-    let ls = LoadedScenario::from_path(&manifest().join(rel)).expect("scenario loads");
+    let ls = LoadedScenario::from_path(&root().join(rel)).expect("scenario loads");
     let world = World::build(&ls).expect("world builds");
     MapCase {
         name: name.into(),
@@ -278,7 +275,7 @@ fn nav2_map(dir: &Path, yaml: &str) -> MapCase {
 
 /// A generated map: `grid` with the scenario of a map file (whose map is not loaded).
 fn generated(name: &str, grid: OccupancyGrid) -> MapCase {
-    let ls = yaml_scenario(&manifest().join("maps/public"), "small_house");
+    let ls = yaml_scenario(&root().join("maps/public"), "small_house");
     let world = World::with_grid(&ls, grid).expect("world builds");
     MapCase {
         name: name.into(),
@@ -570,12 +567,12 @@ fn maps(names: &[&str]) -> Vec<MapCase> {
         v.push(our_map("office", "maps/office.toml"));
     }
     if NAV2.iter().any(|n| want(n)) {
-        match slipwatch::shared_data::nav2_maps(manifest()) {
+        match nav2_maps() {
             Some(dir) => v.extend(NAV2.iter().filter(|n| want(n)).map(|y| nav2_map(&dir, y))),
             None => slipwatch::shared_data::report_skip("path quality on the Nav2 maps"),
         }
     }
-    let public = manifest().join("maps/public");
+    let public = root().join("maps/public");
     v.extend(
         PUBLIC
             .iter()
@@ -647,7 +644,7 @@ fn paths_are_near_shortest_on_a_subset() {
 /// (ratios 1.35 on depot and 1.31 on warehouse), over several planner seeds.
 #[test]
 fn former_detours_through_narrow_gaps_are_gone() {
-    let Some(dir) = slipwatch::shared_data::nav2_maps(manifest()) else {
+    let Some(dir) = nav2_maps() else {
         slipwatch::shared_data::report_skip("former detours on depot and warehouse");
         return;
     };

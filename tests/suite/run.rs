@@ -2,11 +2,11 @@
 //! and detector performance over seeds (a fast 10-seed variant; the 100-seed
 //! acceptance check is `#[ignore]`d: `cargo test --release -- --ignored`).
 
+use crate::common::bin;
 use slipwatch::run::{LoopOptions, simulate};
 use slipwatch::scenario::{LoadedScenario, Scenario, validate};
 use slipwatch::sweep::monte_carlo::run_scenario;
 use slipwatch::world::World;
-use std::process::Command;
 
 fn default() -> (Scenario, World) {
     let ls = LoadedScenario::embedded_default();
@@ -65,7 +65,7 @@ fn same_seed_same_outputs_bit_for_bit() {
 #[test]
 fn cli_run_writes_every_output() {
     let dir = tempfile::tempdir().unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_slipwatch"))
+    let out = bin()
         .args(["run", "-o"])
         .arg(dir.path())
         .args(["--frames", "both"])

@@ -4,21 +4,14 @@
 //! Whatever the layout, no file a command did not make is deleted or changed, nothing
 //! outside the folder is touched, and a refusal says why.
 
+use crate::common::{bin, clean_text, root, with_absolute_maps};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_slipwatch"))
-}
-
 /// A short clean scenario (a run, plan and 2-run sweep take a second or two).
 fn scenario(dir: &Path) -> PathBuf {
-    let root = env!("CARGO_MANIFEST_DIR");
-    let text = std::fs::read_to_string(Path::new(root).join("tests/scenarios/clean.toml"))
-        .unwrap()
-        .replace("../../maps/", &format!("{root}/maps/"))
-        .replace("duration = 60.0", "duration = 6.0");
+    let text = clean_text().replace("duration = 60.0", "duration = 6.0");
     let p = dir.join("clean.toml");
     std::fs::write(&p, text).unwrap();
     p
@@ -381,14 +374,8 @@ fn a_run_never_deletes_its_own_input_and_plan_validates_first() {
     let sc = scenario(t.path());
     let learn = t.path().join("learn");
     // The default scenario detects its oil spill and learns a zone into `learn`.
-    let maps = Path::new(env!("CARGO_MANIFEST_DIR")).join("maps");
-    let default = std::fs::read_to_string(maps.join("default.toml"))
-        .unwrap()
-        .replace(
-            "\"shelves.yaml\"",
-            &format!("{:?}", maps.join("shelves.yaml")),
-        )
-        .replace("\"spill.toml\"", &format!("{:?}", maps.join("spill.toml")));
+    let default =
+        with_absolute_maps(&std::fs::read_to_string(root().join("maps/default.toml")).unwrap());
     let first = t.path().join("first.toml");
     std::fs::write(&first, &default).unwrap();
     let o = invoke(Cmd::Run, &first, &learn, &learn);

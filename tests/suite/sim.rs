@@ -1,12 +1,13 @@
 //! Tests of the rapier2d simulation (`sim`): validation against the analytic models,
 //! slip, fault signatures, collisions and determinism.
 
+use crate::common::{nav2_maps, root};
 use slipwatch::model::dynamics::{DynParams, DynState, Dynamics};
 use slipwatch::model::{DiffDrive, Pose, wrap_angle};
 use slipwatch::scenario::{FaultKind, LoadedScenario, Source};
 use slipwatch::sim::{ResolvedFault, Sim, SimParams, SimStep, resolve_faults};
 use slipwatch::world::World;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 /// A 40 m × 40 m empty map (0.1 m cells) in a temp dir, plus `extra` TOML appended.
 fn free_scenario(extra: &str) -> (tempfile::TempDir, LoadedScenario, World) {
@@ -28,7 +29,7 @@ fn free_scenario(extra: &str) -> (tempfile::TempDir, LoadedScenario, World) {
 
 /// The default 20 × 12 m warehouse of maps/ with `extra` TOML.
 fn warehouse(extra: &str) -> (LoadedScenario, World) {
-    let maps = Path::new(env!("CARGO_MANIFEST_DIR")).join("maps");
+    let maps = root().join("maps");
     let text = format!("name = \"w\"\nseed = 3\n{extra}\n[map]\nyaml = \"shelves.yaml\"\n");
     let ls = LoadedScenario::from_text(PathBuf::from("w.toml"), Source::Dir(maps), text).unwrap();
     let w = World::build(&ls).unwrap();
@@ -528,7 +529,7 @@ fn one_wheel_slip_fault_breaks_eq1() {
 /// builds and drives. Skipped, with a printed line, when ../shared/maps/nav2 is absent.
 #[test]
 fn nav2_warehouse_smoke() {
-    let Some(dir) = slipwatch::shared_data::nav2_maps(Path::new(env!("CARGO_MANIFEST_DIR"))) else {
+    let Some(dir) = nav2_maps() else {
         slipwatch::shared_data::report_skip("nav2_warehouse_smoke");
         return;
     };

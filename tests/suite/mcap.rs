@@ -3,6 +3,7 @@
 //! monotonic log time, messages that satisfy their schemas, events on a
 //! detection, determinism, and the CLI / scenario switches.
 
+use crate::common::{bin, clean_text, root};
 use base64::Engine;
 use serde_json::Value;
 use slipwatch::run::{LoopOptions, RunData, simulate};
@@ -10,10 +11,6 @@ use slipwatch::scenario::{LoadedScenario, Scenario, validate};
 use slipwatch::world::World;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-
-fn root() -> &'static Path {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-}
 
 fn load(rel: &str) -> (Scenario, World) {
     let ls = validate::load(&root().join(rel)).expect("scenario loads");
@@ -406,19 +403,12 @@ fn unwritable_log_path_is_a_clear_error() {
 }
 
 fn slipwatch(args: &[&str]) -> std::process::Output {
-    std::process::Command::new(env!("CARGO_BIN_EXE_slipwatch"))
-        .args(args)
-        .output()
-        .expect("the binary runs")
+    bin().args(args).output().expect("the binary runs")
 }
 
 /// A copy of `clean.toml`, 1 s long, with its map path made absolute and `extra` appended.
 fn short_scenario(dir: &Path, name: &str, extra: &str) -> PathBuf {
-    let text = std::fs::read_to_string(root().join("tests/scenarios/clean.toml")).unwrap();
-    let maps = root().join("maps");
-    let text = text
-        .replace("../../maps", maps.to_str().unwrap())
-        .replace("duration = 60.0", "duration = 1.0");
+    let text = clean_text().replace("duration = 60.0", "duration = 1.0");
     let p = dir.join(name);
     std::fs::write(&p, format!("{text}\n{extra}")).unwrap();
     p

@@ -2,15 +2,12 @@
 //! tests/fixtures/bad/ must exit 1 with a message naming the file and the key,
 //! never panic; the shipped scenarios must check out with a summary.
 
+use crate::common::{bin, nav2_maps, root};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
+use std::process::Output;
 
 fn check(args: &[&Path]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_slipwatch"))
+    bin()
         .arg("check")
         .args(args)
         .current_dir(root())
@@ -630,8 +627,8 @@ fn one_bad_file_fails_the_run_but_good_ones_still_report() {
 
 /// The Nav2 maps sit in `../shared/maps/nav2` on CI, or under `$SLIPWATCH_SHARED/maps/nav2`.
 fn shared() -> Option<PathBuf> {
-    slipwatch::shared_data::nav2_maps(&root())?;
-    slipwatch::shared_data::shared_dir(&root())
+    nav2_maps()?;
+    slipwatch::shared_data::shared_dir(root())
 }
 
 #[test]
@@ -748,7 +745,7 @@ fn load_default_and_report_fields() {
 #[test]
 fn slip_zone_files_are_checked_on_their_own() {
     let bin = env!("CARGO_BIN_EXE_slipwatch");
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let root = root();
     let ok = std::process::Command::new(bin)
         .arg("check")
         .arg(root.join("maps/spill.toml"))
@@ -786,7 +783,7 @@ fn slip_zone_files_are_checked_on_their_own() {
 }
 
 fn slipwatch(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_slipwatch"))
+    bin()
         .args(args)
         .current_dir(root())
         .output()

@@ -4,6 +4,7 @@
 //! mutated `[sweep.grid]` tables and `[sweep] zones` lists, and random output-folder
 //! layouts (foreign files, links out of the folder, records of either kind).
 
+use crate::common::{nav2_maps, root, with_absolute_maps};
 use proptest::prelude::*;
 use proptest::test_runner::Config;
 use slipwatch::scenario::validate::validate;
@@ -12,7 +13,7 @@ use slipwatch::world::map::{self, MapParams};
 use std::path::{Path, PathBuf};
 
 fn maps() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("maps")
+    root().join("maps")
 }
 
 fn config(cases: u32) -> Config {
@@ -396,7 +397,7 @@ struct RealMap {
 
 fn real_maps() -> Vec<RealMap> {
     let mut dirs = vec![maps()];
-    match slipwatch::shared_data::nav2_maps(Path::new(env!("CARGO_MANIFEST_DIR"))) {
+    match nav2_maps() {
         Some(d) => dirs.push(d),
         None => slipwatch::shared_data::report_skip("fuzzing the Nav2 maps (maps/ only)"),
     }
@@ -633,10 +634,7 @@ proptest! {
         keys in prop::collection::vec((0..GRID_KEYS.len(), 0..GRID_VALUES.len()), 0..5),
         zones in prop::collection::vec(0..ZONE_LISTS.len(), 0..4),
     ) {
-        let base = LoadedScenario::embedded_default()
-            .text
-            .replace("\"shelves.yaml\"", &format!("{:?}", maps().join("shelves.yaml")))
-            .replace("\"spill.toml\"", &format!("{:?}", maps().join("spill.toml")));
+        let base = with_absolute_maps(&LoadedScenario::embedded_default().text);
         let mut text = base;
         if !zones.is_empty() {
             let list: Vec<&str> = zones.iter().map(|&z| ZONE_LISTS[z]).collect();

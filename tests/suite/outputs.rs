@@ -2,22 +2,19 @@
 //! outputs are cleared (and nothing else), unfinished runs are marked, and
 //! `frames/index.csv` lists exactly the frames on disk.
 
+use crate::common::{bin, clean_text};
 use std::path::Path;
 use std::process::Command;
 
 fn clean_scenario(dir: &Path) -> std::path::PathBuf {
-    let root = env!("CARGO_MANIFEST_DIR");
-    let text = std::fs::read_to_string(Path::new(root).join("tests/scenarios/clean.toml"))
-        .unwrap()
-        .replace("../../maps/", &format!("{root}/maps/"))
-        .replace("duration = 60.0", "duration = 8.0");
+    let text = clean_text().replace("duration = 60.0", "duration = 8.0");
     let p = dir.join("clean.toml");
     std::fs::write(&p, text).unwrap();
     p
 }
 
 fn run(scenario: &Path, out: &Path, frames: &str) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_slipwatch"))
+    bin()
         .arg("run")
         .arg(scenario)
         .arg("-o")
@@ -146,7 +143,7 @@ fn two_concurrent_runs_never_mix_frames() {
     let sc = clean_scenario(dir.path());
     let out = dir.path().join("out");
     let spawn = |seed: &str| {
-        Command::new(env!("CARGO_BIN_EXE_slipwatch"))
+        bin()
             .arg("run")
             .arg(&sc)
             .arg("-o")
@@ -183,13 +180,10 @@ fn an_interrupted_run_is_marked_incomplete_and_releases_its_lock() {
 fn interrupted_run(signal: &str) {
     let dir = tempfile::tempdir().unwrap();
     let sc = clean_scenario(dir.path()).with_file_name("long.toml");
-    let root = env!("CARGO_MANIFEST_DIR");
-    let text = std::fs::read_to_string(Path::new(root).join("tests/scenarios/clean.toml"))
-        .unwrap()
-        .replace("../../maps/", &format!("{root}/maps/"));
+    let text = clean_text();
     std::fs::write(&sc, text).unwrap();
     let out = dir.path().join("out");
-    let mut child = Command::new(env!("CARGO_BIN_EXE_slipwatch"))
+    let mut child = bin()
         .arg("run")
         .arg(&sc)
         .arg("-o")

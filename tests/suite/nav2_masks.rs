@@ -4,25 +4,17 @@
 //! as `mask` zones to exactly the learned zones' cells, and steer the planner when listed
 //! in `[planner] avoid`. Bad masks are refused with errors naming file and key.
 
+use crate::common::{root, slipwatch_in};
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
 const NOMINAL: f64 = 0.8;
 
-fn slipwatch(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_slipwatch"))
-        .current_dir(dir)
-        .args(args)
-        .output()
-        .unwrap()
-}
-
 fn office_yaml() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("maps/office.yaml")
+    root().join("maps/office.yaml")
 }
 
-/// The office hall with a sheet of ice on the direct route (as tests/learn.rs); `extra`
+/// The office hall with a sheet of ice on the direct route (as tests/suite/learn.rs); `extra`
 /// is appended (e.g. a `[planner]` table).
 fn scenario(dir: &Path, name: &str, extra: &str) -> PathBuf {
     let text = format!(
@@ -41,7 +33,7 @@ fn scenario(dir: &Path, name: &str, extra: &str) -> PathBuf {
 fn learning_run(dir: &Path) -> PathBuf {
     let sc = scenario(dir, "ice", "");
     let out = dir.join("out");
-    let o = slipwatch(
+    let o = slipwatch_in(
         dir,
         &[
             "run",
@@ -360,7 +352,7 @@ fn planner_avoid_takes_the_keepout_mask() {
     let plan = |name: &str, extra: &str| {
         let sc = scenario(dir.path(), name, extra);
         let o_dir = dir.path().join(format!("plan-{name}"));
-        let o = slipwatch(
+        let o = slipwatch_in(
             dir.path(),
             &["plan", sc.to_str().unwrap(), "-o", o_dir.to_str().unwrap()],
         );
@@ -415,7 +407,7 @@ fn check(files: &[(&str, &[u8])], target: &str) -> String {
     for (name, bytes) in files {
         std::fs::write(dir.path().join(name), bytes).unwrap();
     }
-    let o = slipwatch(dir.path(), &["check", target]);
+    let o = slipwatch_in(dir.path(), &["check", target]);
     let err = String::from_utf8_lossy(&o.stderr).to_string();
     assert_eq!(o.status.code(), Some(1), "check fails: {err}");
     assert!(!err.contains("panicked"), "{err}");

@@ -2,20 +2,9 @@
 //! scenario puts across the route, `check` says what will run, and `slipwatch new`
 //! writes a scenario that `check`, `run` and `test` take as written.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn slipwatch(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_slipwatch"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("run slipwatch")
-}
+use crate::common::{nav2_maps, root, slipwatch_in};
+use std::path::Path;
+use std::process::Output;
 
 fn ok(o: &Output, what: &str) -> String {
     let out = String::from_utf8_lossy(&o.stdout).into_owned();
@@ -44,8 +33,8 @@ struct Row {
 fn defaults_detect_an_ice_sheet_on_a_minimal_scenario() {
     let out = tempfile::tempdir().unwrap();
     let scenario = root().join("tests/fixtures/minimal/ice.toml");
-    let o = slipwatch(
-        &root(),
+    let o = slipwatch_in(
+        root(),
         &[
             "sweep",
             scenario.to_str().unwrap(),
@@ -79,7 +68,7 @@ fn defaults_detect_an_ice_sheet_on_a_minimal_scenario() {
 
 #[test]
 fn check_prints_the_detector_the_policy_and_the_defaults_it_filled_in() {
-    let o = slipwatch(&root(), &["check", "tests/fixtures/minimal/ice.toml"]);
+    let o = slipwatch_in(root(), &["check", "tests/fixtures/minimal/ice.toml"]);
     let text = ok(&o, "check");
     assert!(text.contains("detect  cusum: "), "{text}");
     assert!(text.contains("on_fault = \"halt\" (default)"), "{text}");
@@ -103,7 +92,7 @@ fn a_kind_specific_detector_key_without_kind_is_refused() {
         + "\n[detector]\nthreshold = 2.0\n";
     let file = dir.path().join("paper.toml");
     std::fs::write(&file, text).unwrap();
-    let o = slipwatch(dir.path(), &["check", "paper.toml"]);
+    let o = slipwatch_in(dir.path(), &["check", "paper.toml"]);
     assert_eq!(o.status.code(), Some(1));
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("key `detector.threshold`"), "{err}");
@@ -116,7 +105,7 @@ fn a_kind_specific_detector_key_without_kind_is_refused() {
         .unwrap()
         .replace("[detector]\n", "[detector]\nkind = \"threshold\"\n");
     std::fs::write(&file, fixed).unwrap();
-    let text = ok(&slipwatch(dir.path(), &["check", "paper.toml"]), "check");
+    let text = ok(&slipwatch_in(dir.path(), &["check", "paper.toml"]), "check");
     assert!(
         text.contains("threshold: |estimate - camera pose| > 2 m"),
         "{text}"
@@ -126,8 +115,8 @@ fn a_kind_specific_detector_key_without_kind_is_refused() {
 #[test]
 fn the_run_summary_and_its_text_agree_on_the_policy_and_carry_the_version() {
     let dir = tempfile::tempdir().unwrap();
-    let o = slipwatch(
-        &root(),
+    let o = slipwatch_in(
+        root(),
         &[
             "run",
             "tests/fixtures/minimal/ice.toml",
@@ -155,7 +144,7 @@ fn new_then_use(work: &Path, name: &str, map: Option<&Path>) {
         map_s = m.to_str().unwrap().to_string();
         args.extend(["--map", &map_s]);
     }
-    ok(&slipwatch(work, &args), "new");
+    ok(&slipwatch_in(work, &args), "new");
     let scenario = format!("{name}/scenario.toml");
     let text = std::fs::read_to_string(work.join(&scenario)).unwrap();
     assert!(text.contains("[expect]\ndetected = true"), "{text}");
@@ -163,21 +152,21 @@ fn new_then_use(work: &Path, name: &str, map: Option<&Path>) {
         !text.contains("[detector]\n"),
         "the defaults are left to the defaults"
     );
-    ok(&slipwatch(work, &["check", &scenario]), "check");
+    ok(&slipwatch_in(work, &["check", &scenario]), "check");
     let out = format!("{name}-out");
     let run = ok(
-        &slipwatch(work, &["run", &scenario, "--frames", "none", "-o", &out]),
+        &slipwatch_in(work, &["run", &scenario, "--frames", "none", "-o", &out]),
         "run",
     );
     assert!(run.contains("detected step"), "{run}");
-    let test = ok(&slipwatch(work, &["test", name]), "test");
+    let test = ok(&slipwatch_in(work, &["test", name]), "test");
     assert!(test.contains("1 passed, 0 failed, 1 skipped"), "{test}");
     assert!(
         test.contains("zones.toml: a slip-zone file (checked)"),
         "{test}"
     );
     // A second `new` of the same name leaves the first alone.
-    let again = slipwatch(work, &args);
+    let again = slipwatch_in(work, &args);
     assert_eq!(again.status.code(), Some(1));
     assert_eq!(std::fs::read_to_string(work.join(&scenario)).unwrap(), text);
 }
@@ -199,13 +188,13 @@ fn new_writes_a_scenario_that_check_run_and_test_accept() {
     let zones = work.path().join("first/zones.toml");
     let text = std::fs::read_to_string(&zones).unwrap();
     std::fs::write(&zones, text.replace("friction = 0.01", "friction = -1.0")).unwrap();
-    let o = slipwatch(work.path(), &["test", "first"]);
+    let o = slipwatch_in(work.path(), &["test", "first"]);
     assert_eq!(o.status.code(), Some(1));
 }
 
 #[test]
 fn new_with_a_nav2_map() {
-    let Some(nav2) = slipwatch::shared_data::nav2_maps(&root()) else {
+    let Some(nav2) = nav2_maps() else {
         slipwatch::shared_data::report_skip("new_with_a_nav2_map");
         return;
     };
@@ -232,7 +221,7 @@ fn new_with_a_nav2_map() {
 #[test]
 fn check_warns_when_the_duration_cannot_reach_the_goal() {
     let work = tempfile::tempdir().unwrap();
-    ok(&slipwatch(work.path(), &["new", "room"]), "new");
+    ok(&slipwatch_in(work.path(), &["new", "room"]), "new");
     let file = work.path().join("room/scenario.toml");
     let text = std::fs::read_to_string(&file).unwrap();
     let short: String = text
@@ -247,7 +236,7 @@ fn check_warns_when_the_duration_cannot_reach_the_goal() {
         .collect::<Vec<_>>()
         .join("\n");
     std::fs::write(&file, short).unwrap();
-    let o = slipwatch(work.path(), &["check", "room/scenario.toml"]);
+    let o = slipwatch_in(work.path(), &["check", "room/scenario.toml"]);
     ok(&o, "check");
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(
@@ -256,7 +245,7 @@ fn check_warns_when_the_duration_cannot_reach_the_goal() {
     );
     // The file as `new` wrote it draws no such warning.
     std::fs::write(&file, text).unwrap();
-    let o = slipwatch(work.path(), &["check", "room/scenario.toml"]);
+    let o = slipwatch_in(work.path(), &["check", "room/scenario.toml"]);
     assert!(!String::from_utf8_lossy(&o.stderr).contains("warning"));
 }
 
@@ -265,13 +254,13 @@ fn check_warns_when_the_duration_cannot_reach_the_goal() {
 #[test]
 fn check_warns_when_the_floor_has_no_traction() {
     let work = tempfile::tempdir().unwrap();
-    ok(&slipwatch(work.path(), &["new", "rink"]), "new");
+    ok(&slipwatch_in(work.path(), &["new", "rink"]), "new");
     let file = work.path().join("rink/scenario.toml");
     let text = std::fs::read_to_string(&file).unwrap();
     let ice = text.replace("[floor]\n", "[floor]\nfriction = 0.0\n");
     assert_ne!(ice, text, "the starter scenario has a [floor] table");
     std::fs::write(&file, ice).unwrap();
-    let o = slipwatch(work.path(), &["check", "rink/scenario.toml"]);
+    let o = slipwatch_in(work.path(), &["check", "rink/scenario.toml"]);
     ok(&o, "check");
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(
@@ -288,7 +277,7 @@ fn committed_json_schemas_are_the_generated_ones() {
         ("scenario", "assets/scenario.schema.json"),
         ("zones", "assets/zones.schema.json"),
     ] {
-        let printed = ok(&slipwatch(&root(), &["schema", which]), "schema");
+        let printed = ok(&slipwatch_in(root(), &["schema", which]), "schema");
         let committed = std::fs::read_to_string(root().join(file)).unwrap();
         assert!(
             printed == committed,

@@ -1,11 +1,11 @@
 //! The diagnosis bank end to end: each hypothesis (every kind on a wheel of each side) on a
 //! short run of the default scenario, checked in `detection.diagnosis` of summary.json.
 
+use crate::common::{bin, root, with_absolute_maps};
 use slipwatch::run::{LoopOptions, simulate};
 use slipwatch::scenario::{FaultKind, FaultSpec, LoadedScenario, Scenario, TimeSpec, WheelSel};
 use slipwatch::world::World;
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 fn default() -> (Scenario, World) {
     let ls = LoadedScenario::embedded_default();
@@ -135,10 +135,6 @@ fn no_fault_no_alarm_and_no_diagnosis() {
     assert!(d.summary.detection.is_none(), "{}", d.summary.text());
 }
 
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
 /// The CLI writes the diagnosis into summary.json and shows it in the text summary.
 #[test]
 fn cli_summary_json_carries_the_diagnosis() {
@@ -164,7 +160,7 @@ speed_gain = 1.4
     );
     let scenario = dir.path().join("s.toml");
     std::fs::write(&scenario, text).unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_slipwatch"))
+    let out = bin()
         .arg("run")
         .arg(&scenario)
         .arg("-o")
@@ -341,22 +337,8 @@ force = 10.0
 /// replacement line) applied, written into `dir` as `name.toml`.
 fn variant(dir: &Path, name: &str, edits: &[(&str, String)]) -> PathBuf {
     let maps = root().join("maps");
-    let mut text = std::fs::read_to_string(maps.join("diagnose.toml"))
-        .unwrap()
-        .replace(
-            "yaml = \"shelves.yaml\"",
-            &format!(
-                "yaml = {:?}",
-                maps.join("shelves.yaml").display().to_string()
-            ),
-        )
-        .replace(
-            "zones = [\"spill.toml\"]",
-            &format!(
-                "zones = [{:?}]",
-                maps.join("spill.toml").display().to_string()
-            ),
-        );
+    let mut text =
+        with_absolute_maps(&std::fs::read_to_string(maps.join("diagnose.toml")).unwrap());
     for (key, line) in edits {
         text = text
             .lines()
@@ -382,7 +364,7 @@ fn sweep(
     runs: usize,
     out: &Path,
 ) -> (serde_json::Value, Vec<csv::StringRecord>, csv::StringRecord) {
-    let st = Command::new(env!("CARGO_BIN_EXE_slipwatch"))
+    let st = bin()
         .arg("sweep")
         .arg(scenario)
         .args(["--runs", &runs.to_string(), "--jobs", "2", "-o"])
@@ -435,7 +417,7 @@ fn a_sweep_writes_the_reliability_diagram_and_brier_score() {
 /// the test writes itself — a coarse camera, a faster robot on it, a heavier robot — is
 /// called slip in ≥ 90 % of the spill alarms that became observable and ≥ 75 % of all of
 /// them; injected faults keep their kind and wheel, and the confidence stays calibrated.
-/// `cargo test --release --test diagnose -- --ignored window_study` (minutes).
+/// `cargo test --release --test suite -- --ignored diagnose::window_study` (minutes).
 #[test]
 #[ignore]
 fn window_study_on_generated_variants() {

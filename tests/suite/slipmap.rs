@@ -10,6 +10,7 @@
 //! `SLIPMAP_RUNS` (default: the counts the issue asks for); `SLIPMAP_BASELINE=<binary>`
 //! also runs another slipwatch binary on the very same scenario files (today's circles).
 
+use crate::common::root;
 use rand::RngExt;
 use slipwatch::run::{LoopOptions, RunData, simulate};
 use slipwatch::scenario::LoadedScenario;
@@ -298,7 +299,7 @@ fn runs(default: usize) -> usize {
 }
 
 fn maps_dir() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("maps")
+    root().join("maps")
 }
 
 /// A start pose, a goal and the route planned between them.

@@ -1,12 +1,12 @@
 //! Camera: renderer + perception accuracy, failure modes, frame writing, view.
 
+use crate::common::nav2_maps;
 use rand::RngExt;
 use slipwatch::camera::{self, Camera, FrameWriter, ViewOverlay};
 use slipwatch::model::{Pose, wrap_angle};
 use slipwatch::rng::{Stream, stream};
 use slipwatch::scenario::{LoadedScenario, Source};
 use slipwatch::world::World;
-use std::path::Path;
 
 fn default_with(f: impl FnOnce(&mut slipwatch::scenario::Scenario)) -> (LoadedScenario, World) {
     let mut ls = LoadedScenario::embedded_default();
@@ -469,8 +469,7 @@ fn annotate_draws_overlay_and_fault_banner() {
 }
 
 fn nav2_warehouse() -> Option<(LoadedScenario, World)> {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let Some(dir) = slipwatch::shared_data::nav2_maps(root) else {
+    let Some(dir) = nav2_maps() else {
         slipwatch::shared_data::report_skip("the real-map camera test");
         return None;
     };

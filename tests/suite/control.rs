@@ -4,6 +4,7 @@
 //! particle filter), with noisy wheel speeds. Reports cross-track error and
 //! time to goal.
 
+use crate::common::root;
 use rand::RngExt;
 use rand_distr::{Distribution, Normal};
 use slipwatch::control::Controller;
@@ -12,7 +13,6 @@ use slipwatch::plan::{self, Trajectory};
 use slipwatch::rng::stream;
 use slipwatch::scenario::{LoadedScenario, Scenario};
 use slipwatch::world::World;
-use std::path::Path;
 
 fn cross_track(path: &[[f64; 2]], x: f64, y: f64) -> f64 {
     path.windows(2)
@@ -115,7 +115,7 @@ fn default_scenario() -> (Scenario, World) {
 }
 
 fn scenario(rel: &str) -> (Scenario, World) {
-    let ls = LoadedScenario::from_path(&Path::new(env!("CARGO_MANIFEST_DIR")).join(rel)).unwrap();
+    let ls = LoadedScenario::from_path(&root().join(rel)).unwrap();
     let w = World::build(&ls).unwrap();
     (ls.scenario, w)
 }

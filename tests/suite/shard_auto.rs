@@ -1,32 +1,23 @@
 //! `sweep --shard auto` under each cluster convention: the shards a Slurm job array and a
 //! Kubernetes Indexed Job would run merge to the same bytes as the unsharded sweep.
 
+use crate::common::{bin, root, with_absolute_maps};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
+use std::process::Output;
 
 /// The default scenario cut to 20 s, with absolute map paths.
 fn scenario(dir: &Path) -> PathBuf {
-    let maps = root().join("maps");
-    let text = std::fs::read_to_string(maps.join("default.toml"))
-        .unwrap()
-        .replace(
-            "\"shelves.yaml\"",
-            &format!("{:?}", maps.join("shelves.yaml")),
-        )
-        .replace("\"spill.toml\"", &format!("{:?}", maps.join("spill.toml")))
-        .replace("duration = 60.0", "duration = 20.0")
-        .replace("onset = [5.0, 25.0]", "onset = [5.0, 12.0]");
+    let text =
+        with_absolute_maps(&std::fs::read_to_string(root().join("maps/default.toml")).unwrap())
+            .replace("duration = 60.0", "duration = 20.0")
+            .replace("onset = [5.0, 25.0]", "onset = [5.0, 12.0]");
     let p = dir.join("scenario.toml");
     std::fs::write(&p, text).unwrap();
     p
 }
 
 fn sweep(scenario: &Path, out: &Path, extra: &[&str], env: &[(&str, String)]) -> Output {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_slipwatch"));
+    let mut c = bin();
     c.args([
         "sweep",
         scenario.to_str().unwrap(),
@@ -61,7 +52,7 @@ fn ok(o: &Output) -> String {
 
 fn merge_equals_whole(dir: &Path, shards: &[PathBuf], whole: &Path) {
     let merged = dir.join("merged");
-    let mut c = Command::new(env!("CARGO_BIN_EXE_slipwatch"));
+    let mut c = bin();
     c.args(["sweep", "merge"])
         .args(shards)
         .arg("-o")

@@ -1,11 +1,11 @@
 //! Detections fed back into planning: each run writes `learned_zones.toml`; the next
 //! run lists it in `[planner] avoid` and routes around what the robot has learned.
 
+use crate::common::{bin, root};
 use std::path::Path;
-use std::process::Command;
 
 fn scenario(dir: &Path, i: usize, avoid: Option<&Path>) -> std::path::PathBuf {
-    let maps = Path::new(env!("CARGO_MANIFEST_DIR")).join("maps/office.yaml");
+    let maps = root().join("maps/office.yaml");
     let mut text = format!(
         "name = \"office-ice-{i}\"\nseed = 3\nduration = 60.0\n\n[map]\nyaml = {maps:?}\n\n[task]\nstart = [1.0, 1.0, 0.0]\ngoal = [14.5, 4.0]\n\n\
          [[floor.zone]]\nname = \"ice\"\nshape = \"rect\"\nmin = [6.0, 0.5]\nmax = [8.0, 3.5]\nfriction = 0.0\n\n[detector]\nkind = \"cusum\"\n"
@@ -26,7 +26,7 @@ fn learned_zones_route_later_runs_around_the_ice() {
     for i in 1..=5 {
         let sc = scenario(dir.path(), i, avoid.as_deref());
         let out = dir.path().join(format!("out{i}"));
-        let o = Command::new(env!("CARGO_BIN_EXE_slipwatch"))
+        let o = bin()
             .args(["run"])
             .arg(&sc)
             .arg("-o")
@@ -72,7 +72,7 @@ fn learned_zones_route_later_runs_around_the_ice() {
 #[test]
 fn a_floor_without_traction_ends_on_the_stuck_rule() {
     let dir = tempfile::tempdir().unwrap();
-    let map = Path::new(env!("CARGO_MANIFEST_DIR")).join("maps/shelves.yaml");
+    let map = root().join("maps/shelves.yaml");
     let sc = dir.path().join("ice_floor.toml");
     std::fs::write(
         &sc,
@@ -83,7 +83,7 @@ fn a_floor_without_traction_ends_on_the_stuck_rule() {
     )
     .unwrap();
     let out = dir.path().join("out");
-    let o = Command::new(env!("CARGO_BIN_EXE_slipwatch"))
+    let o = bin()
         .arg("run")
         .arg(&sc)
         .arg("-o")

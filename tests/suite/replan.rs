@@ -2,12 +2,12 @@
 //! `replan` brakes, learns the patch, plans around it and reaches the goal;
 //! `halt` stops for good at the first detection (the paper).
 
+use crate::common::{bin, nav2_maps, root};
 use serde_json::Value;
 use std::path::Path;
-use std::process::Command;
 
 fn run(dir: &Path, policy: &str) -> Value {
-    let map = Path::new(env!("CARGO_MANIFEST_DIR")).join("maps/office.yaml");
+    let map = root().join("maps/office.yaml");
     let text = format!(
         "name = \"office-ice-{policy}\"\nseed = 3\nduration = 90.0\n\n[map]\nyaml = {map:?}\n\n\
          [task]\nstart = [1.0, 1.0, 0.0]\ngoal = [14.5, 4.0]\n\n\
@@ -22,7 +22,7 @@ fn run_text(dir: &Path, name: &str, text: &str) -> Value {
     let sc = dir.join(format!("{name}.toml"));
     std::fs::write(&sc, text).unwrap();
     let out = dir.join(name);
-    let o = Command::new(env!("CARGO_BIN_EXE_slipwatch"))
+    let o = bin()
         .arg("run")
         .arg(&sc)
         .arg("-o")
@@ -85,7 +85,7 @@ fn halting_stops_at_the_first_detection() {
 #[test]
 fn an_endogenous_fault_stops_the_robot_and_says_why() {
     let dir = tempfile::tempdir().unwrap();
-    let map = Path::new(env!("CARGO_MANIFEST_DIR")).join("maps/office.yaml");
+    let map = root().join("maps/office.yaml");
     // A weak left motor on a clean floor: planning around a place cannot help.
     let text = format!(
         "name = \"office-weak-motor\"\nseed = 3\nduration = 40.0\n\n[map]\nyaml = {map:?}\n\n\
@@ -115,7 +115,7 @@ fn replanned_routes_keep_their_clearance_past_the_shelf_corner() {
     use slipwatch::run::{LoopOptions, simulate};
     use slipwatch::scenario::validate;
     use slipwatch::sweep::{grid, monte_carlo, zones};
-    let study = Path::new(env!("CARGO_MANIFEST_DIR")).join("maps/studies/replan.toml");
+    let study = root().join("maps/studies/replan.toml");
     let ls = validate::load(&study).unwrap();
     let (world, _) = validate::validate(&ls).unwrap();
     let points = grid::points(&ls, &world).unwrap();
@@ -166,8 +166,8 @@ fn replanned_routes_keep_their_clearance_on_the_turtlebot3_sandbox() {
     use slipwatch::run::{LoopOptions, simulate};
     use slipwatch::scenario::validate;
     use slipwatch::sweep::{monte_carlo, stats, zones};
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    if slipwatch::shared_data::nav2_maps(root).is_none() {
+    let root = root();
+    if nav2_maps().is_none() {
         slipwatch::shared_data::report_skip("the TurtleBot3 sandbox replan runs");
         return;
     }

@@ -1,11 +1,11 @@
 //! The scenario regression suite in tests/scenarios/, run through the library.
 
+use crate::common::{bin, clean_text, root, with_absolute_map_dir};
 use slipwatch::sweep::regress::{Outcome, collect, run_all};
-use std::path::{Path, PathBuf};
-use std::process::Command;
+use std::path::PathBuf;
 
 fn suite() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/scenarios")
+    root().join("tests/scenarios")
 }
 
 #[test]
@@ -48,16 +48,9 @@ fn a_broken_expectation_fails_readably() {
     assert_ne!(text, broken);
     let path = dir.path().join("broken.toml");
     // Paths in the scenario are relative to its folder: keep it beside the suite's maps.
-    std::fs::write(
-        &path,
-        broken.replace(
-            "../../maps/",
-            &format!("{}/maps/", env!("CARGO_MANIFEST_DIR")),
-        ),
-    )
-    .unwrap();
+    std::fs::write(&path, with_absolute_map_dir(&broken)).unwrap();
     let junit = dir.path().join("report.xml");
-    let out = Command::new(env!("CARGO_BIN_EXE_slipwatch"))
+    let out = bin()
         .arg("test")
         .arg(&path)
         .arg("--junit")
@@ -81,12 +74,7 @@ fn a_broken_expectation_fails_readably() {
 #[test]
 fn every_spelling_of_expect_is_run_and_files_without_one_are_skipped() {
     let dir = tempfile::tempdir().unwrap();
-    let clean = std::fs::read_to_string(suite().join("clean.toml"))
-        .unwrap()
-        .replace(
-            "../../maps/",
-            &format!("{}/maps/", env!("CARGO_MANIFEST_DIR")),
-        );
+    let clean = clean_text();
     let (body, _) = clean.split_once("[expect]").unwrap();
     // Each expects a detection on a clean route, so each must FAIL.
     let spellings = [
@@ -106,11 +94,7 @@ fn every_spelling_of_expect_is_run_and_files_without_one_are_skipped() {
         std::fs::write(dir.path().join(name), text).unwrap();
     }
     std::fs::write(dir.path().join("f_none.toml"), body).unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_slipwatch"))
-        .arg("test")
-        .arg(dir.path())
-        .output()
-        .unwrap();
+    let out = bin().arg("test").arg(dir.path()).output().unwrap();
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert_eq!(out.status.code(), Some(1), "{stdout}");
     for (name, _) in spellings {
@@ -134,26 +118,15 @@ fn every_spelling_of_expect_is_run_and_files_without_one_are_skipped() {
 fn a_folder_without_any_expectation_is_an_error() {
     // A valid scenario with no [expect] table: skipped, and nothing left to test.
     let dir = tempfile::tempdir().unwrap();
-    let root = env!("CARGO_MANIFEST_DIR");
-    let text = std::fs::read_to_string(Path::new(root).join("tests/scenarios/clean.toml"))
-        .unwrap()
-        .replace("../../maps/", &format!("{root}/maps/"));
+    let text = clean_text();
     let text = &text[..text.find("[expect]").unwrap()];
     std::fs::write(dir.path().join("x.toml"), text).unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_slipwatch"))
-        .arg("test")
-        .arg(dir.path())
-        .output()
-        .unwrap();
+    let out = bin().arg("test").arg(dir.path()).output().unwrap();
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stdout).contains("SKIP"));
     // One that `check` refuses is not skipped: it fails.
     std::fs::write(dir.path().join("x.toml"), "name = \"x\"\n").unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_slipwatch"))
-        .arg("test")
-        .arg(dir.path())
-        .output()
-        .unwrap();
+    let out = bin().arg("test").arg(dir.path()).output().unwrap();
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stdout).contains("FAIL"));
 }

@@ -1,6 +1,7 @@
 //! `slipwatch replay`: a simulated run's own sensor streams, replayed, give the run's
 //! detection and diagnosis; bad logs get errors naming file, line and column.
 
+use crate::common::root;
 use slipwatch::replay::{Topics, csv_log, labels, read_log, replay};
 use slipwatch::run::{LoopOptions, RunData, simulate};
 use slipwatch::scenario::{CameraParams, LoadedScenario, Scenario, validate};
@@ -81,7 +82,7 @@ fn the_cli_replays_a_log_the_cli_wrote() {
         .status()
         .unwrap();
     assert!(ok.success());
-    let scenario = Path::new(env!("CARGO_MANIFEST_DIR")).join("maps/default.toml");
+    let scenario = root().join("maps/default.toml");
     let out = std::process::Command::new(bin)
         .arg("replay")
         .arg(ran.join("sensors.csv"))

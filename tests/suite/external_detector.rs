@@ -5,15 +5,12 @@
 //! 100, prints garbage or stops answering) fail the run with an error naming the detector,
 //! the step and its stderr, leave no process behind, and fail only their own run in a sweep.
 
+use crate::common::{bin, root, with_absolute_maps};
 use slipwatch::run::{LoopOptions, simulate};
 use slipwatch::scenario::{LoadedScenario, validate};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};
-
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
 
 /// A detector that misbehaves on purpose: `bad.py MODE STEP` answers like a detector that
 /// never alarms until step STEP, then crashes, prints garbage or hangs. It writes its pid
@@ -55,15 +52,7 @@ fn scenario(dir: &Path, name: &str, detector: &str) -> PathBuf {
     let text = std::fs::read_to_string(maps.join("diagnose.toml")).unwrap();
     let (head, tail) = text.split_once("[detector]").unwrap();
     let tail = &tail[tail.find("\n[").unwrap()..];
-    let text = format!("{head}[detector]\n{detector}\n{tail}")
-        .replace(
-            "yaml = \"shelves.yaml\"",
-            &format!("yaml = {:?}", maps.join("shelves.yaml")),
-        )
-        .replace(
-            "zones = [\"spill.toml\"]",
-            &format!("zones = [{:?}]", maps.join("spill.toml")),
-        )
+    let text = with_absolute_maps(&format!("{head}[detector]\n{detector}\n{tail}"))
         .replace("frames = \"camera\"", "frames = \"none\"");
     let path = dir.join(format!("{name}.toml"));
     std::fs::write(&path, text).unwrap();
@@ -223,10 +212,7 @@ fn a_detector_that_will_not_start_is_refused_clearly() {
 
 /// `slipwatch` (the binary) with `args`; (exit code, stdout, stderr).
 fn cli(args: &[&str]) -> (i32, String, String) {
-    let o = Command::new(env!("CARGO_BIN_EXE_slipwatch"))
-        .args(args)
-        .output()
-        .unwrap();
+    let o = bin().args(args).output().unwrap();
     (
         o.status.code().unwrap_or(-1),
         String::from_utf8_lossy(&o.stdout).into(),
@@ -305,7 +291,7 @@ fn the_external_cusum_example_scores_exactly_like_the_builtin_cusum() {
 }
 
 /// The same over 200 draws (docs/PLUGINS.md reports it):
-/// `cargo test --release --test external_detector -- --ignored`.
+/// `cargo test --release --test suite external_detector:: -- --ignored`.
 #[test]
 #[ignore]
 fn the_external_cusum_example_scores_exactly_like_the_builtin_cusum_over_200_draws() {
@@ -546,7 +532,7 @@ fn a_killed_sweep_with_an_external_detector_resumes_to_the_same_rows() {
     let det = format!("kind = \"external\"\ncommand = [\"python3\", {cusum:?}]");
     let path = scenario(dir.path(), "resume", &det);
     let sweep = |out: &str, resume: bool| {
-        let mut c = Command::new(env!("CARGO_BIN_EXE_slipwatch"));
+        let mut c = bin();
         c.args(["sweep", "--runs", "6", "--jobs", "1", "-o"])
             .arg(dir.path().join(out))
             .arg(&path)
