@@ -507,8 +507,13 @@ impl Session {
             slipwatch::camera::Camera::model_for(&s, &world).map_err(|e| config_errors(&[e]))?;
         let camera = (m.width, m.height);
         let bounds = world.grid.bounds();
+        // Without `frames`, frames are rendered only where perception reads them.
+        let opts = LoopOptions {
+            keep_frames: frames,
+            ..LoopOptions::default()
+        };
         let cell = Cell::try_new(Owned { s, world }, |o| {
-            RunSession::new(&o.s, &o.world, &LoopOptions::default(), None).map(Some)
+            RunSession::new(&o.s, &o.world, &opts, None).map(Some)
         })
         .map_err(RunError::new_err)?;
         Ok(Session {

@@ -54,28 +54,104 @@ pub fn perceive(frame: &RgbImage, model: &CameraModel, hint: Option<Pose>) -> Op
         return None;
     }
     let full = [0, 0, model.width, model.height];
-    if let Some(h) = hint.filter(|h| h.x.is_finite() && h.y.is_finite()) {
+    if let Some(h) = hint
+        && let Some(rect) = hint_rect(model, h)
+    {
         let [u, v] = model.world_to_pixel(h.x, h.y);
-        let half = model.robot_radius_px() + 12.0 + 0.3 / model.mpp;
-        let clip = |a: f64, n: u32| a.floor().clamp(0.0, n as f64) as u32;
-        let rect = [
-            clip(u - half, model.width),
-            clip(v - half, model.height),
-            clip(u + half, model.width),
-            clip(v + half, model.height),
-        ];
-        if rect[0] < rect[2] && rect[1] < rect[3] {
-            if let Some(m) = search(frame, model, rect, Some([u, v]), true) {
-                return Some(m);
-            }
-            if rect == full {
-                return None;
-            }
+        let mut reads = Reads::within(full);
+        if let Some(m) = search(frame, model, rect, Some([u, v]), true, &mut reads) {
+            return Some(m);
+        }
+        if rect == full {
+            return None;
         }
     }
     // Whole frame: the plain threshold is twice as fast and enough at low
     // noise; retry with the 3 × 3 box sums when it finds nothing.
-    search(frame, model, full, None, false).or_else(|| search(frame, model, full, None, true))
+    let mut reads = Reads::within(full);
+    search(frame, model, full, None, false, &mut reads)
+        .or_else(|| search(frame, model, full, None, true, &mut reads))
+}
+
+/// The pixel box `[i0, j0, i1, j1)` that [`perceive`] searches first around `hint`, or
+/// `None` when it searches the whole frame straight away (no finite hint, or a box
+/// outside the frame).
+pub fn hint_rect(model: &CameraModel, hint: Pose) -> Option<[u32; 4]> {
+    if !(hint.x.is_finite() && hint.y.is_finite()) {
+        return None;
+    }
+    let [u, v] = model.world_to_pixel(hint.x, hint.y);
+    let half = model.robot_radius_px() + 12.0 + 0.3 / model.mpp;
+    let clip = |a: f64, n: u32| a.floor().clamp(0.0, n as f64) as u32;
+    let rect = [
+        clip(u - half, model.width),
+        clip(v - half, model.height),
+        clip(u + half, model.width),
+        clip(v + half, model.height),
+    ];
+    (rect[0] < rect[2] && rect[1] < rect[3]).then_some(rect)
+}
+
+/// What the hinted search of [`perceive`] makes of a frame whose pixels are known only
+/// in the box `known` (the renderer's window, [`super::Camera::render_window_at`]).
+#[derive(Clone, Copy, Debug)]
+pub enum Hinted {
+    /// Found, having read only known pixels: [`perceive`] returns this measurement for
+    /// any frame that agrees with this one inside `known`.
+    Found(Measurement),
+    /// Not found near the hint (or a read fell outside `known`): [`perceive`] would go
+    /// on to search the whole frame, so the whole frame is needed.
+    NeedsFrame,
+}
+
+/// The hinted search alone, on a frame known only inside `known` (see [`Hinted`]).
+pub fn perceive_hinted(
+    frame: &RgbImage,
+    model: &CameraModel,
+    hint: Pose,
+    known: [u32; 4],
+) -> Hinted {
+    if frame.width() != model.width || frame.height() != model.height {
+        return Hinted::NeedsFrame;
+    }
+    let Some(rect) = hint_rect(model, hint) else {
+        return Hinted::NeedsFrame;
+    };
+    let inside = known[0] <= rect[0] && known[1] <= rect[1] && rect[2] <= known[2];
+    if !(inside && rect[3] <= known[3]) {
+        return Hinted::NeedsFrame;
+    }
+    let [u, v] = model.world_to_pixel(hint.x, hint.y);
+    let mut reads = Reads::within(known);
+    match search(frame, model, rect, Some([u, v]), true, &mut reads) {
+        Some(m) if !reads.strayed => Hinted::Found(m),
+        _ => Hinted::NeedsFrame,
+    }
+}
+
+/// The pixels a search may read: reads outside `known` mark it as strayed (its result
+/// then says nothing about the real frame). On a whole frame nothing ever strays: the
+/// centroid and body checks stay a pixel inside the frame on their own.
+struct Reads {
+    known: [u32; 4],
+    strayed: bool,
+}
+
+impl Reads {
+    fn within(known: [u32; 4]) -> Reads {
+        Reads {
+            known,
+            strayed: false,
+        }
+    }
+
+    /// Note a read of the box `[i0, i1) × [j0, j1)`; false when it leaves `known`.
+    fn check(&mut self, i0: usize, j0: usize, i1: usize, j1: usize) -> bool {
+        let k = self.known.map(|v| v as usize);
+        let ok = i0 >= k[0] && j0 >= k[1] && i1 <= k[2] && j1 <= k[3];
+        self.strayed |= !ok;
+        ok
+    }
 }
 
 /// A marker colour's measure: coefficients and the body's value.
@@ -122,6 +198,7 @@ fn search(
     rect: [u32; 4],
     hint_px: Option<[f64; 2]>,
     smooth: bool,
+    reads: &mut Reads,
 ) -> Option<Measurement> {
     let rpx = model.marker_radius_px();
     if rpx < 1.0 {
@@ -233,14 +310,22 @@ fn search(
         if f.border || r.border {
             continue;
         }
-        let Some(cf) = centroid(frame, model, &mf, f.c) else {
+        let cf = centroid(frame, model, &mf, f.c, reads);
+        let cr = cf
+            .as_ref()
+            .and_then(|_| centroid(frame, model, &mr, r.c, reads));
+        if reads.strayed {
+            return None;
+        }
+        let (Some(cf), Some(cr)) = (cf, cr) else {
             continue;
         };
-        let Some(cr) = centroid(frame, model, &mr, r.c) else {
-            continue;
-        };
-        if let Some(m) = pose_from(model, frame, &cf, &cr, spacing) {
-            return Some(m);
+        let m = pose_from(model, frame, &cf, &cr, spacing, reads);
+        if reads.strayed {
+            return None;
+        }
+        if m.is_some() {
+            return m;
         }
     }
     None
@@ -352,6 +437,7 @@ fn centroid(
     model: &CameraModel,
     m: &Measure,
     start: [f64; 2],
+    reads: &mut Reads,
 ) -> Option<Centroid> {
     let rpx = model.marker_radius_px();
     let rw = rpx + 1.5 + 2.0 * model.blur;
@@ -367,6 +453,9 @@ fn centroid(
         }
         let (ia, ib) = ((c[0] - rw).floor() as usize, (c[0] + rw).ceil() as usize);
         let (ja, jb) = ((c[1] - rw).floor() as usize, (c[1] + rw).ceil() as usize);
+        if !reads.check(ia, ja, ib, jb) {
+            return None;
+        }
         let mut sw = 0.0;
         let mut su = 0.0;
         let mut sv = 0.0;
@@ -444,6 +533,7 @@ fn pose_from(
     f: &Centroid,
     r: &Centroid,
     spacing: f64,
+    reads: &mut Reads,
 ) -> Option<Measurement> {
     let (du, dv) = (f.c[0] - r.c[0], f.c[1] - r.c[1]);
     let d = libm::hypot(du, dv);
@@ -468,6 +558,10 @@ fn pose_from(
             return None;
         }
         let (pi, pj) = (pu as u32, pv as u32);
+        let (i, j) = (pi as usize, pj as usize);
+        if !reads.check(i - 1, j - 1, i + 2, j + 2) {
+            return None;
+        }
         let mut mean = [0.0f64; 3];
         for j in pj - 1..=pj + 1 {
             for i in pi - 1..=pi + 1 {

@@ -261,6 +261,78 @@ impl Camera {
         self.compose(self.layer_at(t), pose)
     }
 
+    /// As [`Camera::render_at`], for perception alone: with the robot's `hint` (where it
+    /// believes it is), only the window that [`perceive`](super::perceive()) reads is
+    /// composed and noised; the rest of the frame is left black. When perception's
+    /// hinted search, run here on that window, does not find the robot having read only
+    /// the window's pixels, the whole frame is rendered instead. Either way
+    /// `perceive(frame, model, Some(hint))` gives exactly what it gives on
+    /// [`Camera::render_at`]'s frame, and `rng` ends in the same state (tested).
+    ///
+    /// `spare`, a frame of this camera's size that is no longer needed, is drawn into in
+    /// place of a new one (its old pixels outside the window stay: perception never reads
+    /// them, as the hinted search checked).
+    pub fn render_window_at(
+        &self,
+        pose: Pose,
+        t: f64,
+        hint: Pose,
+        rng: &mut Stream,
+        spare: Option<RgbImage>,
+    ) -> Option<RgbImage> {
+        let layer = self.layer_at(t);
+        let Some(window) = self.perception_window(hint) else {
+            return self.sense(layer, pose, rng);
+        };
+        let replay = rng.clone();
+        let m = &self.model;
+        let d: f64 = rng.random();
+        if d < self.drop_rate {
+            return None;
+        }
+        let mut img = spare
+            .filter(|f| f.dimensions() == (m.width, m.height))
+            .unwrap_or_else(|| RgbImage::new(m.width, m.height));
+        let row = 3 * m.width as usize;
+        let (a, b) = (3 * window[0] as usize, 3 * window[2] as usize);
+        let (j0, j1) = (window[1] as usize, window[3] as usize);
+        let bg = layer.sensed.as_raw();
+        for (dst, src) in img
+            .chunks_exact_mut(row)
+            .zip(bg.chunks_exact(row))
+            .take(j1)
+            .skip(j0)
+        {
+            dst[a..b].copy_from_slice(&src[a..b]);
+        }
+        self.draw(layer, pose, &mut img, window);
+        self.add_noise_rows(&mut img, rng, window);
+        match super::perceive::perceive_hinted(&img, m, hint, window) {
+            super::perceive::Hinted::Found(_) => Some(img),
+            super::perceive::Hinted::NeedsFrame => {
+                *rng = replay;
+                self.sense(layer, pose, rng)
+            }
+        }
+    }
+
+    /// The box perception's hinted search reads, with room for its centroid and body
+    /// checks (reads past it make [`Camera::render_window_at`] render the whole frame).
+    fn perception_window(&self, hint: Pose) -> Option<[u32; 4]> {
+        let m = &self.model;
+        let r = super::perceive::hint_rect(m, hint)?;
+        let pad = (m.marker_radius_px() + 2.0 * m.blur).ceil() as u32 + 4;
+        let w = [
+            r[0].saturating_sub(pad),
+            r[1].saturating_sub(pad),
+            (r[2] + pad).min(m.width),
+            (r[3] + pad).min(m.height),
+        ];
+        // A window that is most of the frame saves nothing.
+        let area = |b: [u32; 4]| (b[2] - b[0]) as u64 * (b[3] - b[1]) as u64;
+        (2 * area(w) < area([0, 0, m.width, m.height])).then_some(w)
+    }
+
     /// Drop draw, composition, then noise (one draw per row).
     fn sense(&self, layer: &Layer, pose: Pose, rng: &mut Stream) -> Option<RgbImage> {
         let d: f64 = rng.random();
@@ -268,25 +340,58 @@ impl Camera {
             return None;
         }
         let mut img = self.compose(layer, pose);
-        if self.noise > 0.0 {
-            let row = 3 * self.model.width as usize;
-            let span = self.table.len() - row;
-            for line in img.chunks_exact_mut(row) {
-                let off = rng.random_range(0..span);
-                add_noise(line, &self.table[off..off + row]);
+        let full = [0, 0, self.model.width, self.model.height];
+        self.add_noise_rows(&mut img, rng, full);
+        Some(img)
+    }
+
+    /// Intensity noise on the columns and rows of `window`: one offset into the table is
+    /// drawn for every row of the frame, in order, whether the row is in the window or not.
+    fn add_noise_rows(&self, img: &mut RgbImage, rng: &mut Stream, window: [u32; 4]) {
+        if self.noise <= 0.0 {
+            return;
+        }
+        let row = 3 * self.model.width as usize;
+        let span = self.table.len() - row;
+        let (a, b) = (3 * window[0] as usize, 3 * window[2] as usize);
+        let rows = window[1] as usize..window[3] as usize;
+        for (j, line) in img.chunks_exact_mut(row).enumerate() {
+            let off = rng.random_range(0..span);
+            if rows.contains(&j) {
+                add_noise(&mut line[a..b], &self.table[off + a..off + b]);
             }
         }
-        Some(img)
     }
 
     /// The robot composed over a copy of `layer`'s background.
     fn compose(&self, layer: &Layer, pose: Pose) -> RgbImage {
         let mut img = layer.sensed.clone();
+        self.draw(
+            layer,
+            pose,
+            &mut img,
+            [0, 0, self.model.width, self.model.height],
+        );
+        img
+    }
+
+    /// Draw the robot onto `img` (which holds `layer`'s background) inside `window` only;
+    /// every pixel is computed as on the whole frame.
+    fn draw(&self, layer: &Layer, pose: Pose, img: &mut RgbImage, window: [u32; 4]) {
         let Some(bx) = self.robot_box(pose, 0) else {
-            return img;
+            return;
+        };
+        let cut = |b: [u32; 4]| {
+            let c = [
+                b[0].max(window[0]),
+                b[1].max(window[1]),
+                b[2].min(window[2]),
+                b[3].min(window[3]),
+            ];
+            [c[0], c[1], c[2].max(c[0]), c[3].max(c[1])]
         };
         match &layer.sharp {
-            None => draw_robot(&mut img, &self.model, pose, bx),
+            None => draw_robot(img, &self.model, pose, cut(bx)),
             Some(sharp) => {
                 // Compose on the sharp background with room for the kernel, blur, copy back.
                 let kr = (self.kernel.len() / 2) as u32;
@@ -309,6 +414,7 @@ impl Camera {
                     inner[3] - outer[1],
                 ];
                 blur_region(&patch, &mut out, &self.kernel, rel);
+                let inner = cut(inner);
                 for j in inner[1]..inner[3] {
                     for i in inner[0]..inner[2] {
                         img.put_pixel(i, j, *out.get_pixel(i - outer[0], j - outer[1]));
@@ -316,7 +422,6 @@ impl Camera {
                 }
             }
         }
-        img
     }
 
     /// Pixel box `[i0, j0, i1, j1)` around the robot grown by `pad` px, clipped to the frame.
@@ -531,5 +636,106 @@ fn blur_region(src: &RgbImage, dst: &mut RgbImage, kernel: &[f32], bx: [u32; 4])
                 image::Rgb(acc.map(|v| v.round().clamp(0.0, 255.0) as u8)),
             );
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::camera::perceive;
+    use crate::scenario::LoadedScenario;
+    use crate::world::OccupancyGrid;
+
+    /// A random map: free floor with occupied and unknown blocks (the default scenario's
+    /// spill zones stay where they are, on the map or not).
+    fn random_world(ls: &LoadedScenario, rng: &mut Stream) -> World {
+        let (w, h) = (rng.random_range(100..320), rng.random_range(80..240));
+        let mut g = OccupancyGrid::filled(w, h, 0.05, [0.0, 0.0], 0);
+        for _ in 0..rng.random_range(0..12) {
+            let (i0, j0) = (rng.random_range(0..w), rng.random_range(0..h));
+            let (bw, bh) = (rng.random_range(1..30), rng.random_range(1..30));
+            let v = if rng.random::<f64>() < 0.7 { 100 } else { -1 };
+            for j in j0..(j0 + bh).min(h) {
+                for i in i0..(i0 + bw).min(w) {
+                    g.set(i, j, v);
+                }
+            }
+        }
+        World::with_grid(ls, g).expect("random map builds")
+    }
+
+    fn same(a: Option<perceive::Measurement>, b: Option<perceive::Measurement>) -> bool {
+        let bits = |m: perceive::Measurement| {
+            let mut v = vec![m.pose.x, m.pose.y, m.pose.theta];
+            v.extend(m.cov.iter().flatten());
+            v.into_iter().map(f64::to_bits).collect::<Vec<_>>()
+        };
+        a.map(bits) == b.map(bits)
+    }
+
+    /// The windowed render gives perception exactly what the whole frame gives it, with
+    /// the noise stream left in the same state, on random maps, camera settings, poses
+    /// and hints (near, off, far, none), drawing into fresh and reused buffers.
+    #[test]
+    fn windowed_render_perceives_as_the_whole_frame() {
+        let mut rng = crate::rng::stream(7, "test/windowed-render");
+        let (mut found, mut windowed, mut total) = (0, 0, 0);
+        for map in 0..10 {
+            let mut ls = LoadedScenario::embedded_default();
+            let c = &mut ls.scenario.camera;
+            c.meters_per_pixel = [0.02, 0.025, 0.035][map % 3];
+            c.noise = [0.0, 0.02, 0.1][map % 3];
+            c.blur = if map % 4 == 3 { 0.8 } else { 0.0 };
+            c.drop_rate = if map % 5 == 4 { 0.3 } else { 0.0 };
+            ls.scenario.seed = map as u64;
+            let world = random_world(&ls, &mut rng);
+            let cam = Camera::new(&ls.scenario, &world);
+            let [x0, y0, x1, y1] = cam.model().bounds;
+            let mut spare = None;
+            for k in 0..40 {
+                let pose = Pose::new(
+                    x0 + (x1 - x0) * rng.random::<f64>(),
+                    y0 + (y1 - y0) * rng.random::<f64>(),
+                    std::f64::consts::TAU * rng.random::<f64>(),
+                );
+                let u: f64 = rng.random();
+                let off = if u < 0.6 { 0.02 } else { 0.6 };
+                let hint = match k % 10 {
+                    9 => Pose::new(f64::NAN, f64::NAN, 0.0),
+                    8 => Pose::new(x0 + (x1 - x0) * u, y0 + (y1 - y0) * (1.0 - u), 0.0),
+                    _ => Pose::new(
+                        pose.x + off * (rng.random::<f64>() - 0.5),
+                        pose.y + off * (rng.random::<f64>() - 0.5),
+                        pose.theta + 0.1 * (rng.random::<f64>() - 0.5),
+                    ),
+                };
+                let t = 60.0 * rng.random::<f64>();
+                let seed: u64 = rng.random();
+                let (mut a, mut b) = (stream(seed, "camera"), stream(seed, "camera"));
+                let full = cam.render_at(pose, t, &mut a);
+                let win = cam.render_window_at(pose, t, hint, &mut b, spare.take());
+                assert_eq!(
+                    a.random::<u64>(),
+                    b.random::<u64>(),
+                    "map {map} pose {k}: stream"
+                );
+                assert_eq!(full.is_some(), win.is_some(), "map {map} pose {k}: drop");
+                let (Some(full), Some(win)) = (full, win) else {
+                    continue;
+                };
+                let zf = perceive::perceive(&full, cam.model(), Some(hint));
+                let zw = perceive::perceive(&win, cam.model(), Some(hint));
+                assert!(same(zf, zw), "map {map} pose {k}: {zf:?} vs {zw:?}");
+                total += 1;
+                found += zf.is_some() as usize;
+                windowed += (win != full) as usize;
+                if k % 2 == 0 {
+                    spare = Some(win);
+                }
+            }
+        }
+        // Not vacuous: most frames were windowed, and most found the robot.
+        assert!(2 * windowed > total, "{windowed} of {total} windowed");
+        assert!(2 * found > total, "{found} of {total} found");
     }
 }

@@ -186,6 +186,7 @@ pub fn run_command(scenario: Option<&Path>, o: &RunOverrides) -> u8 {
         mcap: s.output.mcap.then(|| dir.join(crate::viewer::FILE_NAME)),
         prep: None,
         sensors: o.sensors,
+        keep_frames: false,
     };
     let data = match simulate(s, &world, &opts) {
         Ok(d) => d,

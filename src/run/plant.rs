@@ -24,6 +24,8 @@ pub struct Plant {
     source: Source,
     camera: Camera,
     steps: usize,
+    /// A frame perception is done with, to render the next window into.
+    spare: Option<image::RgbImage>,
 }
 
 enum Source {
@@ -74,6 +76,7 @@ impl Plant {
             },
             camera: Camera::try_new(s, world).map_err(|e| e.to_string())?,
             steps: 0,
+            spare: None,
         })
     }
 
@@ -84,6 +87,7 @@ impl Plant {
             source: Source::Log(steps.into_iter()),
             camera: Camera::try_new(s, world).map_err(|e| e.to_string())?,
             steps: 0,
+            spare: None,
         })
     }
 
@@ -92,6 +96,14 @@ impl Plant {
     /// A recorded plant ignores `cmd` (its log holds the commands); past the log's end
     /// it gives zero readings without a camera pose.
     pub fn step(&mut self, cmd: [f64; 2]) -> PlantStep {
+        self.step_for(cmd, None)
+    }
+
+    /// As [`Plant::step`]; with `hint` (the robot's belief at the step's start, which
+    /// perception searches around) when nothing but perception reads the frames, each
+    /// frame is rendered only where perception reads it ([`Camera::render_window_at`]):
+    /// the same measurements, a fraction of the pixels.
+    pub fn step_for(&mut self, cmd: [f64; 2], hint: Option<Pose>) -> PlantStep {
         self.steps += 1;
         let k = self.steps;
         match &mut self.source {
@@ -105,8 +117,14 @@ impl Plant {
                     let image = if clock.burst_loss() {
                         None
                     } else {
-                        self.camera
-                            .render_at(sim.truth.pose, sim.sensed.t, camera_rng)
+                        let (pose, t) = (sim.truth.pose, sim.sensed.t);
+                        match hint {
+                            Some(h) => {
+                                let spare = self.spare.take();
+                                self.camera.render_window_at(pose, t, h, camera_rng, spare)
+                            }
+                            None => self.camera.render_at(pose, t, camera_rng),
+                        }
                     };
                     match image {
                         Some(image) => clock.send(TimedFrame {
@@ -152,6 +170,12 @@ impl Plant {
                 }
             }
         }
+    }
+
+    /// Hand back a frame rendered by [`Plant::step_for`] that nothing reads any more: the
+    /// next window is drawn into it (no new frame-sized buffer a step).
+    pub fn recycle(&mut self, frame: image::RgbImage) {
+        self.spare = Some(frame);
     }
 
     /// The camera: its model (calibration, which the robot knows) and the view renderer.

@@ -47,6 +47,12 @@ pub struct LoopOptions {
     pub prep: Option<std::sync::Arc<plan::MapPrep>>,
     /// Keep the robot's sensor streams ([`RunData::sensors`], `sensors.csv`).
     pub sensors: bool,
+    /// Hand out whole camera frames in each [`StepRecord::frame`] (the step API's frames).
+    /// Without it, and when nothing else of the run reads frames (no frames or log
+    /// written, a detector that takes none), frames are rendered only where perception
+    /// reads them: the same measurements and outputs, faster, and each record's `frame`
+    /// is `None`.
+    pub keep_frames: bool,
 }
 
 /// Everything a run produced.
@@ -200,7 +206,7 @@ impl<'a> Session<'a> {
         }
         .map_err(|e| format!("planning failed: {e}"))?;
         let plan = planner.plan();
-        let stages = Stages::new(s, world, plant, planner, detector)?;
+        let mut stages = Stages::new(s, world, plant, planner, detector)?;
         let n_steps = (s.duration / s.dt).round() as usize;
         let mut recorders: Vec<Box<dyn Recorder + 'a>> = Vec::new();
         if let Some((kind, dir)) = &opts.frames
@@ -214,6 +220,8 @@ impl<'a> Session<'a> {
         if let Some(path) = &opts.mcap {
             recorders.push(Box::new(ViewerLog::create(path, s, world, &plan, &stages)?));
         }
+        let frames_read = opts.keep_frames || !recorders.is_empty();
+        stages.render_for_perception(!frames_read);
         if let Some(bar) = super::progress_bar(opts.progress, n_steps as u64, "steps") {
             recorders.push(Box::new(Progress(bar)));
         }

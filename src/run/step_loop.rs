@@ -45,7 +45,8 @@ pub struct StepRecord {
     /// What really happened (recorder and metrics only).
     pub truth: Truth,
     /// The camera frame the robot's stages used this step (taken at step `processed`);
-    /// `None` when it was lost or the camera took none.
+    /// `None` when it was lost or the camera took none, and always when only perception
+    /// reads frames ([`LoopOptions::keep_frames`](super::LoopOptions::keep_frames)).
     pub frame: Option<image::RgbImage>,
     /// The pose perception read from the frame, with its covariance.
     pub measurement: Option<Measurement>,
@@ -106,6 +107,8 @@ pub(super) struct Stages<'a> {
     pub(super) lag: FixedLag,
     /// The filter's latest step and the detector's latest score.
     last: (FilterStep, f64),
+    /// Frames are read by perception alone (see [`Stages::render_for_perception`]).
+    perception_only: bool,
 }
 
 /// What the robot's stages made of one step's readings.
@@ -183,6 +186,7 @@ impl<'a> Stages<'a> {
             declared: None,
             lag: FixedLag::new(camera::CameraClock::max_delay_steps(&s.camera, s.dt)),
             last,
+            perception_only: false,
         })
     }
 
@@ -197,7 +201,8 @@ impl<'a> Stages<'a> {
         let t_start = (k - 1) as f64 * self.s.dt;
         let planned = self.supervisor.command(t_start, self.estimate);
         let cmd = command.unwrap_or(planned);
-        let world = self.plant.step(cmd);
+        let hint = self.perception_only.then_some(self.estimate);
+        let world = self.plant.step_for(cmd, hint);
         let SimStep { sensed, truth } = world.sim;
         self.lag.push(Pending {
             step: k,
@@ -239,10 +244,17 @@ impl<'a> Stages<'a> {
         let directive = self.supervise(k, sensed.t, self.estimate, &ds, measured);
         let fresh = processed.as_ref().map(|p| &p.filter);
         self.apply(k, sensed.t, fresh, directive)?;
-        let (frame, measurement, step) = match processed {
+        let (mut frame, measurement, step) = match processed {
             Some(p) => (p.frame, p.measurement, Some(p.step)),
             None => (None, None, None),
         };
+        // Only perception read it: the frame (exact only where perception looked) is not
+        // handed out, its buffer takes the next window.
+        if self.perception_only
+            && let Some(f) = frame.take()
+        {
+            self.plant.recycle(f);
+        }
         Ok(StepRecord {
             step: k,
             command: cmd,
@@ -322,6 +334,13 @@ impl<'a> Stages<'a> {
             filter: fs,
             detector: ds,
         })
+    }
+
+    /// Whether nothing but perception reads the camera frames (the caller knows its
+    /// recorders; the detector says whether it takes frames): then each frame is rendered
+    /// only where perception reads it, around the belief it searches from.
+    pub(super) fn render_for_perception(&mut self, on: bool) {
+        self.perception_only = on && !self.detector.wants_frames();
     }
 
     /// Declare a fault from outside the detector (e.g. a Python detector driving the
