@@ -102,6 +102,28 @@ fn render_perceive_warehouse_full_map(b: Bencher, hint: bool) {
     });
 }
 
+/// The same as `render_perceive_640x480` with a hint, perception's window alone rendered
+/// (`Camera::render_window_at` into a reused buffer, as a run without frames does); the
+/// unit test `windowed_render_perceives_as_the_whole_frame` shows the measurements equal.
+#[divan::bench]
+fn render_window_perceive_640x480(b: Bencher) {
+    let cam = windowed();
+    let mut rng = stream(1, "camera");
+    let mut k = 0;
+    let mut spare = None;
+    b.bench_local(|| {
+        k += 1;
+        let p = pose(k, Pose::new(10.5, 5.0, 0.0));
+        let h = Pose::new(p.x + 0.05, p.y - 0.05, p.theta);
+        let f = cam
+            .render_window_at(p, 0.0, h, &mut rng, spare.take())
+            .unwrap();
+        let z = black_box(camera::perceive(&f, cam.model(), Some(h)));
+        spare = Some(f);
+        z
+    });
+}
+
 /// Writing 200 noisy 640 × 480 frames through the writer (2 worker threads).
 #[divan::bench(sample_count = 5, sample_size = 1)]
 fn write_200_frames_640x480(b: Bencher) {

@@ -3,10 +3,13 @@ against the same session stepped from Rust, and `run()` against the CLI.
 
     python python/benchmarks/step_cost.py [--scenario FILE] [--repeat N] [--cli PATH] [--clock cpu]
 
-Each figure is the median of `--repeat` whole runs (the default scenario to its end):
+Each figure is the median of `--repeat` whole runs (the default scenario to its end; 600
+environment steps), the variants taking turns:
 
-- rust: `Session::step` in a Rust loop (`_native.rust_steps`), the baseline;
-- Sim.step, and Sim.step with frames (each step's camera frame as a numpy array);
+- rust: `Session::step` in a Rust loop (`_native.rust_steps`), the baseline, without and
+  with whole frames kept (without, frames are rendered only where perception reads them);
+- Sim.step, and Sim.step with frames (each step's camera frame as a numpy array), each
+  against the Rust loop of its kind;
 - SlipNav-v0 steps/s with the camera-pose observation and with the frame observation
   (each `env.step` is a control step: physics, the frame rendered and perception from
   its pixels, the filter, the detector);
@@ -15,7 +18,7 @@ Each figure is the median of `--repeat` whole runs (the default scenario to its 
 `--clock cpu` times the steps by the thread's CPU time (`time.thread_time`) instead of the
 wall clock: on a host whose other jobs take the cores, the wall clock counts the time the
 process waited for a core, the CPU clock does not (contention for caches still shows).
-The Rust loop's CPU time is its call's less a session's creation (loading and planning).
+The Rust loop times its steps itself, by the same clock (loading and planning left out).
 """
 
 import argparse
@@ -36,15 +39,8 @@ from slipwatch import _native
 CLOCK = time.perf_counter
 
 
-def rust_rate_steps(path):
-    if CLOCK is time.perf_counter:
-        return _native.rust_steps(path)
-    t0 = CLOCK()
-    n, _ = _native.rust_steps(path)
-    t = CLOCK() - t0
-    t0 = CLOCK()
-    _native.Session(path)
-    return n, t - (CLOCK() - t0)
+def rust_rate_steps(path, frames):
+    return _native.rust_steps(path, frames=frames, cpu=CLOCK is time.thread_time)
 
 
 def sim_steps(path, frames):
@@ -97,18 +93,30 @@ def main():
     CLOCK = time.thread_time if o.clock == "cpu" else time.perf_counter
     print(f"load average {os.getloadavg()[0]:.1f}, clock {o.clock}")
     p = o.scenario
-    rust = median_rate(lambda: rust_rate_steps(p), o.repeat)
-    py = median_rate(lambda: sim_steps(p, False), o.repeat)
-    pyf = median_rate(lambda: sim_steps(p, True), o.repeat)
+    # Round-robin: each repeat measures every variant once, so a spell of load on the
+    # shared host falls on all of them rather than on whichever ran then.
+    variants = {
+        "rust": lambda: rust_rate_steps(p, False),
+        "rustf": lambda: rust_rate_steps(p, True),
+        "py": lambda: sim_steps(p, False),
+        "pyf": lambda: sim_steps(p, True),
+        "state": lambda: env_steps(p, "state", 600),
+        "frame": lambda: env_steps(p, "frame", 600),
+    }
+    rates = {k: [] for k in variants}
+    for _ in range(o.repeat):
+        for k, f in variants.items():
+            n, t = f()
+            rates[k].append(n / t)
+    r = {k: statistics.median(v) for k, v in rates.items()}
     rows = [
-        ("rust Session::step", rust, 0.0),
-        ("Sim.step (camera pose)", py, rust / py - 1),
-        ("Sim.step + frame", pyf, rust / pyf - 1),
+        ("rust Session::step", r["rust"], 0.0),
+        ("rust, frames kept", r["rustf"], 0.0),
+        ("Sim.step (camera pose)", r["py"], r["rust"] / r["py"] - 1),
+        ("Sim.step + frame", r["pyf"], r["rustf"] / r["pyf"] - 1),
+        ("SlipNav-v0 state", r["state"], r["rust"] / r["state"] - 1),
+        ("SlipNav-v0 frame", r["frame"], r["rustf"] / r["frame"] - 1),
     ]
-    steps = 600
-    for kind in ("state", "frame"):
-        r = median_rate(lambda: env_steps(p, kind, steps), max(3, o.repeat // 2))
-        rows.append((f"SlipNav-v0 {kind}", r, rust / r - 1))
     print(f"{'what':<26}{'steps/s':>10}{'vs rust':>10}")
     for name, rate, extra in rows:
         print(f"{name:<26}{rate:>10.0f}{extra * 100:>9.1f}%")

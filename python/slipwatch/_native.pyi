@@ -30,7 +30,7 @@ def evaluate_run(
     path: Optional[str], index: int, detector: Any, overrides: Optional[str] = None, per: Optional[int] = None
 ) -> str: ...
 def rust_steps(
-    path: Optional[str] = None, seed: Optional[int] = None, overrides: Optional[str] = None
+    path: Optional[str] = None, seed: Optional[int] = None, overrides: Optional[str] = None, frames: bool = False, cpu: bool = False
 ) -> tuple[int, float]: ...
 
 class Session:

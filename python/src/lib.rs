@@ -14,6 +14,7 @@
 use numpy::PyArrayMethods;
 use pyo3::create_exception;
 use pyo3::exceptions::PyException;
+use pyo3::intern;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use slipwatch::detect::external::{FrameMsg, Hello, StepMsg};
@@ -630,27 +631,57 @@ impl Session {
 }
 
 /// The benchmark's baseline: run `path` to its end stepped from Rust, the same session and
-/// steps `Session.step` takes; (steps, seconds spent in the steps).
+/// steps `Session.step` takes; (steps, seconds spent in the steps). `frames` keeps each
+/// step's whole frame, as `Sim(frames=True)` does; `cpu` times the steps by the thread's
+/// CPU time instead of the wall clock (the session's loading and planning left out either
+/// way).
 #[pyfunction]
-#[pyo3(signature = (path=None, seed=None, overrides=None))]
+#[pyo3(signature = (path=None, seed=None, overrides=None, frames=false, cpu=false))]
 fn rust_steps(
     py: Python<'_>,
     path: Option<PathBuf>,
     seed: Option<u64>,
     overrides: Option<&str>,
+    frames: bool,
+    cpu: bool,
 ) -> PyResult<(usize, f64)> {
     let l = load(path, seed, overrides)?;
     let mut s = l.ls.scenario;
     s.output.frames = FramesKind::None;
+    let opts = LoopOptions {
+        keep_frames: frames,
+        ..LoopOptions::default()
+    };
+    let clock = if cpu { thread_cpu_time } else { wall_time };
     py.detach(|| {
-        let mut session = RunSession::new(&s, &l.world, &LoopOptions::default(), None)?;
-        let t0 = std::time::Instant::now();
+        let mut session = RunSession::new(&s, &l.world, &opts, None)?;
+        let t0 = clock();
         while !session.is_over() {
             std::hint::black_box(session.step(None)?);
         }
-        Ok::<_, String>((session.steps(), t0.elapsed().as_secs_f64()))
+        Ok::<_, String>((session.steps(), clock() - t0))
     })
     .map_err(RunError::new_err)
+}
+
+/// Seconds on a monotonic wall clock.
+fn wall_time() -> f64 {
+    static START: std::sync::OnceLock<std::time::Instant> = std::sync::OnceLock::new();
+    START
+        .get_or_init(std::time::Instant::now)
+        .elapsed()
+        .as_secs_f64()
+}
+
+/// This thread's CPU time, s (what Python's `time.thread_time` reads).
+fn thread_cpu_time() -> f64 {
+    let mut t = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: `t` is a valid timespec for the call to fill in.
+    unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut t) };
+    t.tv_sec as f64 + t.tv_nsec as f64 * 1e-9
 }
 
 fn finished() -> PyErr {
@@ -658,32 +689,36 @@ fn finished() -> PyErr {
 }
 
 impl Session {
+    // The dicts' keys are interned: made once, not a new Python string a key a step.
     fn obs<'py>(&self, py: Python<'py>, r: &StepRecord) -> PyResult<Bound<'py, PyDict>> {
         let d = PyDict::new(py);
-        d.set_item("step", r.step)?;
-        d.set_item("t", r.sensed.t)?;
-        d.set_item("encoders", r.sensed.encoders)?;
-        d.set_item("commands", r.command)?;
-        d.set_item("effort", r.sensed.effort)?;
+        d.set_item(intern!(py, "step"), r.step)?;
+        d.set_item(intern!(py, "t"), r.sensed.t)?;
+        d.set_item(intern!(py, "encoders"), r.sensed.encoders)?;
+        d.set_item(intern!(py, "commands"), r.command)?;
+        d.set_item(intern!(py, "effort"), r.sensed.effort)?;
         match &r.measurement {
             Some(m) => {
                 let z = PyDict::new(py);
-                z.set_item("pose", [m.pose.x, m.pose.y, m.pose.theta])?;
-                z.set_item("cov", m.cov)?;
-                d.set_item("measurement", z)?;
+                z.set_item(intern!(py, "pose"), [m.pose.x, m.pose.y, m.pose.theta])?;
+                z.set_item(intern!(py, "cov"), m.cov)?;
+                d.set_item(intern!(py, "measurement"), z)?;
             }
-            None => d.set_item("measurement", py.None())?,
+            None => d.set_item(intern!(py, "measurement"), py.None())?,
         }
         let f = &r.filter;
         let fd = PyDict::new(py);
-        fd.set_item("estimate", [f.estimate.x, f.estimate.y, f.estimate.theta])?;
-        fd.set_item("nis", f.nis)?;
-        fd.set_item("n_eff", f.n_eff)?;
-        d.set_item("filter", fd)?;
+        fd.set_item(
+            intern!(py, "estimate"),
+            [f.estimate.x, f.estimate.y, f.estimate.theta],
+        )?;
+        fd.set_item(intern!(py, "nis"), f.nis)?;
+        fd.set_item(intern!(py, "n_eff"), f.n_eff)?;
+        d.set_item(intern!(py, "filter"), fd)?;
         let dd = PyDict::new(py);
-        dd.set_item("score", r.detector.score)?;
-        dd.set_item("alarm", r.detector.alarm)?;
-        d.set_item("detector", dd)?;
+        dd.set_item(intern!(py, "score"), r.detector.score)?;
+        dd.set_item(intern!(py, "alarm"), r.detector.alarm)?;
+        d.set_item(intern!(py, "detector"), dd)?;
         Ok(d)
     }
 }
@@ -691,15 +726,15 @@ impl Session {
 fn info<'py>(py: Python<'py>, r: &StepRecord) -> PyResult<Bound<'py, PyDict>> {
     let t = &r.truth;
     let d = PyDict::new(py);
-    d.set_item("pose", [t.pose.x, t.pose.y, t.pose.theta])?;
-    d.set_item("velocity", t.velocity)?;
-    d.set_item("wheel_speeds", t.wheel_speeds)?;
-    d.set_item("fault_active", t.fault_active)?;
-    d.set_item("on_slippery_floor", t.on_slippery_floor)?;
-    d.set_item("contacts", t.contacts)?;
-    d.set_item("in_contact", t.in_contact)?;
-    d.set_item("torques", t.torques)?;
-    d.set_item("effort_delivered", t.effort_delivered)?;
+    d.set_item(intern!(py, "pose"), [t.pose.x, t.pose.y, t.pose.theta])?;
+    d.set_item(intern!(py, "velocity"), t.velocity)?;
+    d.set_item(intern!(py, "wheel_speeds"), t.wheel_speeds)?;
+    d.set_item(intern!(py, "fault_active"), t.fault_active)?;
+    d.set_item(intern!(py, "on_slippery_floor"), t.on_slippery_floor)?;
+    d.set_item(intern!(py, "contacts"), t.contacts)?;
+    d.set_item(intern!(py, "in_contact"), t.in_contact)?;
+    d.set_item(intern!(py, "torques"), t.torques)?;
+    d.set_item(intern!(py, "effort_delivered"), t.effort_delivered)?;
     Ok(d)
 }
 

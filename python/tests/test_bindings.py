@@ -79,6 +79,27 @@ def test_the_same_seed_gives_bit_identical_episodes():
     assert episode(6) != a
 
 
+def test_frames_or_not_the_episode_is_the_same():
+    """Without frames only perception's window of each frame is rendered: every
+    observation, the truth and the scored result are those of the whole-frame episode."""
+
+    def episode(frames):
+        sim = slipwatch.Sim(SLIP, seed=4, frames=frames)
+        sim.reset()
+        rows, kept = [], 0
+        while not sim.over:
+            obs, info = sim.step(None)
+            kept += obs.pop("frame", None) is not None
+            rows.append((obs, info))
+        return rows, kept, sim.result()
+
+    (a, none, ra), (b, kept, rb) = episode(False), episode(True)
+    assert none == 0 and kept > 0.9 * len(b)
+    assert len(a) == len(b) > 0
+    assert repr(a) == repr(b)  # repr: floats exactly, NaN equal to NaN
+    assert ra.summary == rb.summary and ra.trace_csv == rb.trace_csv
+
+
 def test_commands_drive_the_wheels():
     sim = slipwatch.Sim()
     sim.reset()
