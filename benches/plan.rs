@@ -3,9 +3,12 @@
 //! (28, 13.5):
 //!
 //! - `prm` / `prm_star`: roadmap build (the full budget) + A* query, at 500
-//!   and 4000 samples — the figure to compare with OMPL 1.5.2's PRM on depot
-//!   with the same disc, measured on this machine type: 4.4 ms at 500,
-//!   29.9 ms at 4000 samples. `prm_passages` / `prm_star_passages`: the same
+//!   and 4000 samples, on the collider `plan()` uses (the map preprocessing's:
+//!   parry2d with the distance transform's clearance bounds; built once,
+//!   outside the timing, as OMPL's validity checker is) — the figure to
+//!   compare with OMPL's PRM on depot with the same disc
+//!   (`benches/ompl/prm_depot.cpp`, run beside this bench: docs/BENCHMARKS.md).
+//!   `prm_passages` / `prm_star_passages`: the same
 //!   roadmap starting with the narrow-passage nodes `plan()` uses (found once
 //!   outside the timing, like the collider; `passage_nodes` times that step).
 //!   `prm_any_angle`: build + Lazy Theta* instead.
@@ -32,7 +35,6 @@ fn main() {
 
 struct Setup {
     world: World,
-    collider: Collider,
     start: [f64; 2],
     goal: [f64; 2],
 }
@@ -60,14 +62,7 @@ static SETUP: LazyLock<Setup> = LazyLock::new(|| {
         }
     };
     let world = World::build(&ls).expect("world");
-    let fp = ls.scenario.robot.radius + ls.scenario.planner.clearance;
-    let collider = Collider::new(&world, fp);
-    Setup {
-        world,
-        collider,
-        start,
-        goal,
-    }
+    Setup { world, start, goal }
 });
 
 fn build_and_query(samples: usize, search: NeighborSearch) -> Option<Vec<usize>> {
@@ -77,7 +72,7 @@ fn build_and_query(samples: usize, search: NeighborSearch) -> Option<Vec<usize>>
         ..PrmConfig::new(false, samples, 10, false)
     };
     let mut rng = slipwatch::rng::stream(42, "planner");
-    let b = prm::build(&s.collider, s.start, s.goal, &[], &cfg, &mut rng);
+    let b = prm::build(PREP.collider(), s.start, s.goal, &[], &cfg, &mut rng);
     astar::astar(&b.nodes, &b.edges, 0, 1)
 }
 
@@ -93,9 +88,10 @@ fn build_and(samples: usize, star: bool, any_angle: bool, seeded: bool) -> Optio
     let cfg = PrmConfig::new(star, samples, 10, false);
     let seeds: &[[f64; 2]] = if seeded { &SEEDS } else { &[] };
     let mut rng = slipwatch::rng::stream(42, "planner");
-    let b = prm::build(&s.collider, s.start, s.goal, seeds, &cfg, &mut rng);
+    let col = PREP.collider();
+    let b = prm::build(col, s.start, s.goal, seeds, &cfg, &mut rng);
     if any_angle {
-        astar::lazy_theta_star(&b.nodes, &b.edges, 0, 1, &s.collider)
+        astar::lazy_theta_star(&b.nodes, &b.edges, 0, 1, col)
     } else {
         astar::astar(&b.nodes, &b.edges, 0, 1)
     }
@@ -214,7 +210,8 @@ fn brute_force(samples: usize) -> Option<Vec<usize>> {
     build_and_query(divan::black_box(samples), NeighborSearch::BruteForce)
 }
 
-/// Map preprocessing: obstacle rectangles → parry compound (BVH).
+/// Map preprocessing: obstacle rectangles → parry compound (BVH), without the
+/// clearance bounds.
 #[divan::bench(sample_count = 20)]
 fn collider_build() -> Collider {
     let s = &*SETUP;

@@ -706,31 +706,65 @@ fn stop_when_connected_key_parses_and_a_bad_value_names_it() {
     );
 }
 
+fn small_house() -> (LoadedScenario, World) {
+    let dir = manifest().join("maps/public");
+    let text = "name = \"small_house\"\n[map]\nyaml = \"small_house.yaml\"\nunknown = \"occupied\"\n[task]\nstart = [0.0, 0.0, 0.0]\ngoal = [1.0, 1.0]\n";
+    let ls = LoadedScenario::from_text(
+        dir.join("t.toml"),
+        slipwatch::scenario::Source::Dir(dir.clone()),
+        text.into(),
+    )
+    .expect("scenario parses");
+    let w = World::build(&ls).expect("world builds");
+    (ls, w)
+}
+
 #[test]
-fn fast_clearance_acceptance_agrees_with_parry() {
-    // The preprocessed collider accepts segments from the distance transform's
-    // clearance bounds; on random segments it must agree with parry2d alone.
+fn fast_clearance_decisions_agree_with_parry() {
+    // The preprocessed collider decides points and segments from the distance
+    // transform's clearance bounds where they suffice (accepting, advancing from
+    // both ends, rejecting by probes); on random points and segments — from
+    // anywhere, many grazing walls — it must agree with parry2d alone.
     use rand::RngExt;
-    let (ls, w) = load("maps/office.toml");
-    let s = &ls.scenario;
-    let fp = s.robot.radius + s.planner.clearance;
-    let prep = plan::MapPrep::new(&w, fp).unwrap();
-    let plain = plan::Collider::new(&w, fp);
-    let b = w.grid.bounds();
-    let mut rng = slipwatch::rng::stream(5, "fast clearance");
-    let (mut free, mut n) = (0, 0);
-    while n < 3000 {
-        let p = [rng.random_range(b[0]..b[2]), rng.random_range(b[1]..b[3])];
-        if !plain.point_free(p) {
-            continue;
+    for (ls, w) in [
+        load("maps/office.toml"),
+        load("maps/default.toml"),
+        small_house(),
+    ] {
+        let s = &ls.scenario;
+        let fp = s.robot.radius + s.planner.clearance;
+        let prep = plan::MapPrep::new(&w, fp).unwrap();
+        let plain = plan::Collider::new(&w, fp);
+        let b = w.grid.bounds();
+        let mut rng = slipwatch::rng::stream(5, "fast clearance");
+        let (mut free, mut free_pts) = (0, 0);
+        const N: usize = 6000;
+        for _ in 0..N {
+            let p = [rng.random_range(b[0]..b[2]), rng.random_range(b[1]..b[3])];
+            let fp_free = plain.point_free(p);
+            assert_eq!(prep.collider().point_free(p), fp_free, "{} {p:?}", s.name);
+            free_pts += usize::from(fp_free);
+            let len: f64 = rng.random_range(0.0..4.0);
+            let h: f64 = rng.random_range(0.0..std::f64::consts::TAU);
+            let q = [p[0] + len * h.cos(), p[1] + len * h.sin()];
+            let f = plain.segment_free(p, q);
+            assert_eq!(
+                prep.collider().segment_free(p, q),
+                f,
+                "{} {p:?} → {q:?}",
+                s.name
+            );
+            free += usize::from(f);
         }
-        let len: f64 = rng.random_range(0.05..4.0);
-        let h: f64 = rng.random_range(0.0..std::f64::consts::TAU);
-        let q = [p[0] + len * h.cos(), p[1] + len * h.sin()];
-        let f = plain.segment_free(p, q);
-        assert_eq!(prep.collider().segment_free(p, q), f, "{p:?} → {q:?}");
-        free += usize::from(f);
-        n += 1;
+        assert!(
+            free > 300 && free < N - 100,
+            "{}: {free} of {N} free",
+            s.name
+        );
+        assert!(
+            free_pts > 600 && free_pts < N - 100,
+            "{}: {free_pts} points free",
+            s.name
+        );
     }
-    assert!(free > 300 && free < 2900, "{free} of {n} free");
 }

@@ -54,13 +54,13 @@ impl Circle {
     }
 }
 
-/// A lower bound of every cell centre's distance to the nearest blocked cell
-/// or the map edge, in quarter cells (saturating at 255), from the distance
-/// transform ([`super::passages::passages_and_mask`]). It lets
-/// [`Collider::segment_free`] accept a segment without parry2d when the
-/// clearance at its ends proves it free: the distance to a set is
-/// 1-Lipschitz, so along a segment of length L it stays above
-/// (c(a) + c(b) − L) / 2.
+/// Bounds of every cell centre's distance to the nearest blocked cell or the
+/// map edge, in quarter cells, from the distance transform
+/// ([`super::passages::passages_and_mask`]). They let [`Collider`] decide most
+/// points and segments without parry2d: the distance to a set is 1-Lipschitz,
+/// so along a segment of length L it stays above (c(a) + c(b) − L) / 2, a
+/// footprint centred at p is free up to lower(p) − radius further on, and it
+/// is blocked wherever upper(p) < radius.
 #[derive(Debug, Clone)]
 pub struct ClearanceGrid {
     pub w: usize,
@@ -69,26 +69,63 @@ pub struct ClearanceGrid {
     pub res: f64,
     /// World position of cell (0, 0)'s lower-left corner.
     pub origin: [f64; 2],
+    /// Lower bounds, floored, saturating at 255.
     pub quarters: Vec<u8>,
+    /// Upper bounds, rounded up; 255 = none known.
+    pub upper: Vec<u8>,
 }
 
 impl ClearanceGrid {
+    /// The cell holding `p`: its index and the distance from `p` to its centre.
+    fn cell(&self, p: [f64; 2]) -> Option<(usize, f64)> {
+        let x = (p[0] - self.origin[0]) / self.res;
+        let y = (p[1] - self.origin[1]) / self.res;
+        if !(x >= 0.0 && y >= 0.0 && x < self.w as f64 && y < self.h as f64) {
+            return None;
+        }
+        // Truncation is the floor here (x, y ≥ 0), and inlines where `floor` is a
+        // libm call without SSE4.1.
+        let (i, j) = (x as usize, y as usize);
+        let (dx, dy) = (
+            p[0] - (self.origin[0] + (i as f64 + 0.5) * self.res),
+            p[1] - (self.origin[1] + (j as f64 + 0.5) * self.res),
+        );
+        // sqrt, not hypot: a bound used only against thresholds with a margin, and
+        // hypot was 6 % of a warm plan.
+        Some((j * self.w + i, (dx * dx + dy * dy).sqrt()))
+    }
+
     /// A lower bound of the clearance at `p`, m (0 outside the grid).
     pub fn lower_bound(&self, p: [f64; 2]) -> f64 {
-        let fi = ((p[0] - self.origin[0]) / self.res).floor();
-        let fj = ((p[1] - self.origin[1]) / self.res).floor();
-        if !(fi >= 0.0 && fj >= 0.0 && fi < self.w as f64 && fj < self.h as f64) {
-            return 0.0;
+        match self.cell(p) {
+            Some((k, d)) => f64::from(self.quarters[k]) * 0.25 * self.res - d,
+            None => 0.0,
         }
-        let (i, j) = (fi as usize, fj as usize);
-        let c = [
-            self.origin[0] + (fi + 0.5) * self.res,
-            self.origin[1] + (fj + 0.5) * self.res,
-        ];
-        let at_centre = f64::from(self.quarters[j * self.w + i]) * 0.25 * self.res;
-        at_centre - (p[0] - c[0]).hypot(p[1] - c[1])
+    }
+
+    /// An upper bound of the clearance at `p`, m (infinite where none is known).
+    pub fn upper_bound(&self, p: [f64; 2]) -> f64 {
+        match self.cell(p) {
+            Some((k, d)) if self.upper[k] != u8::MAX => {
+                f64::from(self.upper[k]) * 0.25 * self.res + d
+            }
+            _ => f64::INFINITY,
+        }
     }
 }
+
+/// What the clearance bounds say about a swept segment.
+enum Swept {
+    Free,
+    Blocked,
+    /// Only the part between these two points is undecided.
+    Check([f64; 2], [f64; 2]),
+}
+
+/// Steps of the conservative advance from each end of a segment, at most.
+const MARCH_STEPS: usize = 24;
+/// Rejection probes along the undecided part of a segment, at most.
+const PROBES: usize = 48;
 
 /// Collision checker for a disc footprint on one map.
 #[derive(Clone)]
@@ -245,6 +282,14 @@ impl Collider {
         let Some(c) = &self.compound else {
             return true;
         };
+        if let Some(g) = &self.clearance {
+            if g.lower_bound(p) > self.radius + F32_MARGIN {
+                return true;
+            }
+            if g.upper_bound(p) < self.radius - 2.0 * F32_MARGIN {
+                return false;
+            }
+        }
         let ball = Ball::new(self.radius as f32);
         !query::intersection_test(
             &Pose::from_translation(self.local(p)),
@@ -267,6 +312,63 @@ impl Collider {
                 .any(|z| z.hits_segment(a, b, self.radius))
     }
 
+    /// Decide the swept footprint along `a → b` from the clearance bounds where
+    /// they can: advance from each end while the lower bound proves the footprint
+    /// free further on (a disc of radius lower(p) − radius around p is free for
+    /// the centre), and probe the rest for a point the upper bound proves
+    /// blocked. The margins keep parry2d's f32 answer out of the way: accepted
+    /// means ≥ 2 mm beyond the footprint, rejected ≥ 1 mm inside it.
+    fn swept(&self, g: &ClearanceGrid, a: [f64; 2], b: [f64; 2]) -> Swept {
+        let need = self.radius + F32_MARGIN;
+        let reject = self.radius - 2.0 * F32_MARGIN;
+        let l = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt();
+        let (la, lb) = (g.lower_bound(a), g.lower_bound(b));
+        if 0.5 * (la + lb - l) > need {
+            return Swept::Free;
+        }
+        if l == 0.0 {
+            return Swept::Check(a, b);
+        }
+        let u = [(b[0] - a[0]) / l, (b[1] - a[1]) / l];
+        let at = |t: f64| [a[0] + t * u[0], a[1] + t * u[1]];
+        // Steps shorter than half a cell are not worth another look-up.
+        let min_step = 0.5 * g.res;
+        let (mut t0, mut t1) = (0.0, l);
+        let mut c0 = la;
+        for _ in 0..MARCH_STEPS {
+            let s = c0 - need;
+            if s < min_step {
+                break;
+            }
+            t0 += s;
+            if t0 >= t1 {
+                return Swept::Free;
+            }
+            c0 = g.lower_bound(at(t0));
+        }
+        let mut c1 = lb;
+        for _ in 0..MARCH_STEPS {
+            let s = c1 - need;
+            if s < min_step {
+                break;
+            }
+            t1 -= s;
+            if t1 <= t0 {
+                return Swept::Free;
+            }
+            c1 = g.lower_bound(at(t1));
+        }
+        // Probes a cell apart (fewer on a long remainder) over [t0, t1].
+        let span = t1 - t0;
+        let n = ((span / g.res).ceil() as usize).clamp(1, PROBES);
+        for i in 0..=n {
+            if g.upper_bound(at(t0 + span * i as f64 / n as f64)) < reject {
+                return Swept::Blocked;
+            }
+        }
+        Swept::Check(at(t0), at(t1))
+    }
+
     /// Whether the footprint swept along the segment `a → b` (a capsule) touches no obstacle.
     pub fn segment_free(&self, a: [f64; 2], b: [f64; 2]) -> bool {
         if !self.keep_out_segment_free(a, b) {
@@ -275,12 +377,12 @@ impl Collider {
         let Some(c) = &self.compound else {
             return true;
         };
-        if let Some(g) = &self.clearance {
-            let l = (b[0] - a[0]).hypot(b[1] - a[1]);
-            if 0.5 * (g.lower_bound(a) + g.lower_bound(b) - l) > self.radius + F32_MARGIN {
-                return true;
-            }
-        }
+        let (a, b) = match self.clearance.as_deref().map(|g| self.swept(g, a, b)) {
+            Some(Swept::Free) => return true,
+            Some(Swept::Blocked) => return false,
+            Some(Swept::Check(a, b)) => (a, b),
+            None => (a, b),
+        };
         let cap = Capsule::new(self.local(a), self.local(b), self.radius as f32);
         !query::intersection_test(&Pose::IDENTITY, &cap, &Pose::IDENTITY, c)
             .map(|r| r.intersecting)

@@ -214,12 +214,13 @@ pub fn passages_and_mask(
         res: g.resolution,
         origin: g.origin,
         quarters: vec![0; g.width * g.height],
+        upper: vec![0; g.width * g.height],
     };
     let nodes = scan(
         world,
         footprint,
         max,
-        Some((&mut mask.class, &mut clear.quarters)),
+        Some((&mut mask.class, &mut clear.quarters, &mut clear.upper)),
         true,
     );
     (nodes, mask, clear)
@@ -230,12 +231,9 @@ const HALF_DIAG: f64 = std::f64::consts::FRAC_1_SQRT_2;
 
 /// Classify a free cell from its squared distance `d2` (cells²) to the nearest
 /// blocked cell centre at offset `rel` (cells), for a collider radius `rc` (cells).
-fn classify(d2: f64, rel: [f64; 2], rc: f64, eps: f64) -> u8 {
+fn classify(d2: f64, upper: f64, rc: f64, eps: f64) -> u8 {
     // The nearest blocked square is at least the centre distance less half a
-    // diagonal away, and at most the distance to the nearest centre's square.
-    let upper = (rel[0].abs() - 0.5)
-        .max(0.0)
-        .hypot((rel[1].abs() - 0.5).max(0.0));
+    // diagonal away, and at most `upper`, the distance to the nearest centre's square.
     let lower = d2.sqrt() - HALF_DIAG;
     if upper <= rc {
         BLOCKED
@@ -248,11 +246,22 @@ fn classify(d2: f64, rel: [f64; 2], rc: f64, eps: f64) -> u8 {
     }
 }
 
+/// Distance (cells) from a cell centre to the blocked cell square whose centre is
+/// at offset `rel`: an upper bound of the centre's clearance.
+fn upper_distance(rel: [f64; 2]) -> f64 {
+    // sqrt, not hypot (hypot was 15 % of the preprocessing): the offsets are
+    // half-integers, so the sum is exact and sqrt rounds its root correctly
+    // (hypot is within an ulp of it; a class could only change where the
+    // collider's radius falls in that ulp).
+    let (x, y) = ((rel[0].abs() - 0.5).max(0.0), (rel[1].abs() - 0.5).max(0.0));
+    (x * x + y * y).sqrt()
+}
+
 fn scan(
     world: &World,
     footprint: f64,
     max: usize,
-    mut class: Option<(&mut Vec<u8>, &mut Vec<u8>)>,
+    mut class: Option<(&mut Vec<u8>, &mut Vec<u8>, &mut Vec<u8>)>,
     flanks: bool,
 ) -> Vec<[f64; 2]> {
     let g = &world.grid;
@@ -299,14 +308,28 @@ fn scan(
         for x in 1..w - 1 {
             let dc = d2[y % 3][x];
             let sc = site[y % 3][x];
-            if let Some((cl, q)) = class.as_mut()
+            if let Some((cl, q, up)) = class.as_mut()
                 && !blocked[y * w + x]
-                && sc != NO_SITE
             {
                 let k = (y - 1) * gw + x - 1;
-                cl[k] = classify(dc, rel(sc, x, y), rc, eps);
-                // A lower bound of the centre's clearance, in quarter cells (floored).
-                q[k] = (4.0 * (dc.sqrt() - HALF_DIAG)).clamp(0.0, 255.0) as u8;
+                if sc == NO_SITE {
+                    up[k] = u8::MAX;
+                } else {
+                    let r = rel(sc, x, y);
+                    let upper = upper_distance(r);
+                    cl[k] = classify(dc, upper, rc, eps);
+                    // Bounds of the centre's clearance, in quarter cells: the lower
+                    // floored, the upper rounded up (255: unknown).
+                    q[k] = (4.0 * (dc.sqrt() - HALF_DIAG)).clamp(0.0, 255.0) as u8;
+                    // Rounded up by hand: `ceil` is a libm call without SSE4.1 (4 % here).
+                    let u4 = 4.0 * upper;
+                    up[k] = if u4 < 254.0 {
+                        let t = u4 as u8;
+                        t + u8::from(f64::from(t) < u4)
+                    } else {
+                        u8::MAX
+                    };
+                }
             }
             if max == 0 || blocked[y * w + x] || !(dc > lo * lo && dc <= hi * hi) {
                 continue;
@@ -319,7 +342,8 @@ fn scan(
                 .flat_map(|&(dx, dy)| [(dx, dy), (-dx, -dy)])
                 .find_map(|(dx, dy)| {
                     let sn = site[(y as isize + dy) as usize % 3][(x as isize + dx) as usize];
-                    if sn == NO_SITE {
+                    // The cell's own obstacle is never opposite it (a·a > 0).
+                    if sn == NO_SITE || sn == sc {
                         return None;
                     }
                     let b = rel(sn, x, y);

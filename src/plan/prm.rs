@@ -29,6 +29,7 @@ use kiddo::{ImmutableKdTree, SquaredEuclidean};
 use rand::RngExt;
 use rand_distr::{Distribution, StandardNormal};
 use std::collections::HashSet;
+use std::hash::{BuildHasherDefault, Hasher};
 use std::num::NonZero;
 
 /// When start and goal are apart at the budget, growth continues up to this many × `samples`.
@@ -120,13 +121,39 @@ fn d2(a: [f64; 2], b: [f64; 2]) -> f64 {
     (a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)
 }
 
+/// A multiply-rotate hash for node index pairs (as rustc's FxHash): the set of
+/// checked pairs needs no protection from chosen keys, and SipHash was 9 % of a
+/// warm plan. Only membership is asked, so the roadmap does not depend on it.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct PairHasher(u64);
+
+impl Hasher for PairHasher {
+    fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.write_u64(u64::from(b));
+        }
+    }
+
+    fn write_u64(&mut self, n: u64) {
+        self.0 = (self.0.rotate_left(5) ^ n).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
+    }
+
+    fn write_usize(&mut self, n: usize) {
+        self.write_u64(n as u64);
+    }
+
+    fn finish(&self) -> u64 {
+        self.0
+    }
+}
+
 /// Roadmap under construction: nodes, edges, components.
 #[derive(Debug, Clone)]
 pub struct Prm {
     pub nodes: Vec<[f64; 2]>,
     pub edges: Vec<(usize, usize)>,
     /// Node pairs already checked (edge or not).
-    seen: HashSet<(usize, usize)>,
+    seen: HashSet<(usize, usize), BuildHasherDefault<PairHasher>>,
     uf: UnionFind,
     /// Random draws so far, including rejected ones.
     pub draws: usize,
