@@ -700,7 +700,7 @@ fn stop_when_connected_key_parses_and_a_bad_value_names_it() {
 }
 
 fn small_house() -> (LoadedScenario, World) {
-    let dir = manifest().join("maps/public");
+    let dir = root().join("maps/public");
     let text = "name = \"small_house\"\n[map]\nyaml = \"small_house.yaml\"\nunknown = \"occupied\"\n[task]\nstart = [0.0, 0.0, 0.0]\ngoal = [1.0, 1.0]\n";
     let ls = LoadedScenario::from_text(
         dir.join("t.toml"),
