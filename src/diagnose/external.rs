@@ -16,6 +16,16 @@ use super::track::TrackStep;
 ///
 /// [`FAULT_END`]: super::FAULT_END
 pub const END: f64 = 0.3;
+/// Skid of the tyres holding a push, m/s per step at full effort ([`Model::skid`]): the
+/// wheels hold a push along them by their motors working at full torque, which loads the
+/// tyres to near their grip, where a tyre's slip speed grows steeply (a few cm/s at
+/// the robot's tyre scale of 5 cm/s, as [`Physics::free_torque`] has it). Without it the few
+/// mm the body skids under a shove stayed in the grip tracks' pose, and after the push the
+/// hypotheses that can bend the body's path (an encoder gain, a free contact) took them.
+///
+/// [`Model::skid`]: super::track::Model::skid
+/// [`Physics::free_torque`]: super::signals::Physics::free_torque
+pub const SKID_SPEED: f64 = 0.05;
 /// How much a push's load may change per step, as a fraction of its prior width (the force
 /// is steady over a shove; the contact point and the heading move a little).
 const LOAD_DRIFT: f64 = 0.05;
@@ -37,8 +47,9 @@ pub fn loglik(c: &Channels, ph: &Physics, kin: &TrackStep) -> f64 {
         })
 }
 
-/// A push along the wheels, held by them: the body moves as the encoders say (nominal's pose
-/// track, `kin`) and only the motors feel it. A force F on the centre of mass loads both
+/// A push along the wheels, held by them: the body moves as the encoders say, but for the
+/// skid of tyres loaded to their grip (its pose track, `kin`, [`SKID_SPEED`]), and only the
+/// motors feel it. A force F on the centre of mass loads both
 /// motors as its geometry says (Eq. 5–8 in wheel coordinates): the longitudinal part
 /// −F_x R/2 on each wheel alike, and with the centre of mass `com_offset` d ahead of the
 /// axle the lateral part turns the body, R d F_y / (2L) more on one wheel than the other (F_y

@@ -20,7 +20,7 @@
 //! | actuator_{left,right,both} | as the encoders say | g·effort = grip load (g grid) | [`actuator`] |
 //! | encoder_{left,right} | that wheel at encoder / g | grip load at encoder / g (g grid) | [`encoder`] |
 //! | external | everything free (a push moved the body) | unknown | [`external`] |
-//! | external_wheels | as the encoders say (the wheels held the push) | an equal, steady extra load on both | [`external`] |
+//! | external_wheels | as the encoders say, the tyres skidding a little under full torque (the wheels held the push) | an equal, steady extra load on both | [`external`] |
 //!
 //! **Onset.** A fault switches on at an unknown step τ (prior probability [`ONSET_PRIOR`] per
 //! step); before it the robot is nominal. Each fault hypothesis h (and grid point) is scored
@@ -38,7 +38,21 @@
 //! robot is back to nominal, and the evidence gathered while the fault acted is kept
 //! (`a_t = a_{t−1} + ln(1−q) + ℓ_h − ℓ_nom`, `e_t = logaddexp(e_{t−1}, a_{t−1} + ln q)`,
 //! Bayes factor e^a + e^e; a push ends faster, [`external::END`]) — a push is over in a few tenths of a second, a slide ends when
-//! the halt has stopped the robot, and a fault window may close while it stands.
+//! the halt has stopped the robot, and a fault window may close while it stands. A push that
+//! is over leaves the body where it put it: its "ended" branch is scored on a grip track
+//! mixed from the push's own track as the push may end at each step (not on nominal's track,
+//! which still carries the few mm the push moved the body, and which an encoder gain or a
+//! free contact would then explain).
+//!
+//! **Two faults at once.** A floor slide under both wheels (a spill the robot reaches) may
+//! come on top of a one-wheel slip or of the robot's own fault, before the alarm or after it:
+//! for each such hypothesis h the bank also keeps `c_t = logaddexp(c_{t−1}, a_{t−1} + ln ρ) +
+//! ℓ_slide(t) − ℓ_nominal(t)` per μ of the slide (`slide`), counted to h. The slide's step
+//! evidence is the same on top of any fault, so what decides between them is the evidence
+//! before it; against the slide alone a hardware fault pays a second onset, ln ρ, while a
+//! one-wheel slip spreading to both is one floor zone the robot drives on into ([`SPREAD`]). Without it a weak motor
+//! or a one-wheel slip that began as a fast robot reached the spill was called `slip/both`:
+//! the halt's braking on the spill is the strongest evidence the bank gets.
 //!
 //! **Settling** (the stopping rule): evidence is gathered for [`SETTLE_STEPS`] informative
 //! steps after the alarm (the halt's braking with a slipping, weak or lying wheel is the
@@ -83,6 +97,9 @@ pub const SETTLE_STEPS: usize = 8;
 /// an ended one ln 0.05 ≈ 3 nats once. (0.2, a mean of 0.5 s, took too much from
 /// persistent faults: 5 of 261 encoder faults went to slip in a 1000-run sweep.)
 pub const FAULT_END: f64 = 0.05;
+/// Probability per step that a slip under one wheel spreads to both (the robot drives on
+/// into the zone that one wheel met first): 0.1, about a second (a wheel base at cruise).
+pub const SPREAD: f64 = 0.1;
 /// Conditional posterior at which a verdict frozen by standstill counts as settled.
 pub const DECISIVE: f64 = 0.9;
 /// Below this conditional posterior the verdict is `unknown`.
@@ -246,7 +263,11 @@ impl Member {
     /// The kinematic model its pose track follows at grid point `p` ([`track`]).
     fn model(self, ph: &Physics, p: f64) -> Model {
         match self {
-            Member::Nominal | Member::Actuator(_) | Member::External(true) => Model::NOMINAL,
+            Member::Nominal | Member::Actuator(_) => Model::NOMINAL,
+            Member::External(true) => Model {
+                skid: external::SKID_SPEED / ph.r,
+                ..Model::NOMINAL
+            },
             Member::Encoder(i) => {
                 let mut gain = [1.0; 2];
                 gain[i] = p;
@@ -259,13 +280,32 @@ impl Member {
                 gain: [1.0; 2],
                 free: [w[0], w[1], w[0] && w[1]],
                 accel: ph.max_sliding_accel(p),
+                skid: 0.0,
             },
             Member::External(false) => Model {
                 gain: [1.0; 2],
                 free: [true; 3],
                 accel: ph.diffuse_kin * ph.r / ph.dt(),
+                skid: 0.0,
             },
         }
+    }
+    /// Whether the bank holds it with a floor slide under both wheels coming on top (see
+    /// [`Diagnoser`]'s `slide`): one-wheel slips and the robot's own faults.
+    fn slides_on_top(self) -> bool {
+        matches!(
+            self,
+            Member::Slip([true, false] | [false, true]) | Member::Actuator(_) | Member::Encoder(_)
+        )
+    }
+    /// Log probability per step that a floor slide under both wheels starts on top of it:
+    /// after a one-wheel slip that is the same floor reaching the other wheel, one cause
+    /// ([`SPREAD`]); on top of the robot's own fault it is a second fault ([`ONSET_PRIOR`]).
+    fn ln_slide_onset(self) -> f64 {
+        libm::log(match self {
+            Member::Slip(_) => SPREAD,
+            _ => ONSET_PRIOR,
+        })
     }
     fn prior(self) -> f64 {
         match self {
@@ -315,6 +355,9 @@ const MEMBERS: [Member; 11] = [
     Member::External(true),
 ];
 
+/// Index of `slip_both` in [`MEMBERS`]: the floor slide of the compound hypotheses.
+const SLIDE: usize = 3;
+
 /// Where the wheels were first held still after the alarm, and the steps since then that
 /// the body stayed there.
 #[derive(Debug, Clone, Copy)]
@@ -342,6 +385,13 @@ pub struct Diagnoser {
     ll: Vec<Vec<f64>>,
     /// The same for the fault having ended after the alarm (the robot back to nominal).
     ended: Vec<Vec<f64>>,
+    /// The same for the fault still active with a floor slide under both wheels come on
+    /// top of it (per member, grid point and the slide's μ, [`slip::GRID`]; empty for the
+    /// members without, [`Member::slides_on_top`]).
+    slide: Vec<Vec<Vec<f64>>>,
+    /// Per member, for a push: the pose track of the push being over (grip, from where the
+    /// push left the body), mixed in after the alarm as the push may end at each step.
+    after: Vec<Option<Track>>,
     /// Steps gathered since the alarm (`None`: no alarm yet).
     since_alarm: Option<usize>,
     /// The robot came to a standstill after the alarm.
@@ -385,6 +435,22 @@ impl Diagnoser {
             load: external::Load::new(&ph),
             ll: fresh(0.0),
             ended: fresh(f64::NEG_INFINITY),
+            slide: MEMBERS
+                .iter()
+                .map(|m| {
+                    let n = if m.slides_on_top() {
+                        slip::GRID.len()
+                    } else {
+                        0
+                    };
+                    vec![vec![f64::NEG_INFINITY; n]; m.grid().len()]
+                })
+                .collect(),
+            after: MEMBERS
+                .iter()
+                .map(|m| matches!(m, Member::External(_)).then(|| Track::new(Model::NOMINAL)))
+                .collect(),
+
             since_alarm: None,
             stopped: false,
             hold: None,
@@ -401,7 +467,7 @@ impl Diagnoser {
         if self.settled() || self.stopped {
             return out;
         }
-        let kin = self.step_tracks(x);
+        let (kin, after) = self.step_tracks(x);
         if at_rest(&c, x) {
             return out;
         }
@@ -415,25 +481,47 @@ impl Diagnoser {
         let load = self.load.step(&c, &ph);
         let alarmed = self.since_alarm.is_some();
         let ln_rho = libm::log(ONSET_PRIOR);
-        for (((m, ll), ended), tracks) in MEMBERS
+        // The floor slide's step evidence per μ: the same whatever fault it comes on top of
+        // (a weak motor on a wheel that slides needs little torque either way), so it
+        // cannot decide between them; the evidence before the slide does.
+        let slide_lr: Vec<f64> = slip::GRID
+            .iter()
+            .zip(&self.track_of[SLIDE])
+            .map(|(&mu, &k)| slip::loglik(&c, &ph, [true; 2], mu, &kin[k]) - nominal)
+            .collect();
+        for (((((m, ll), ended), slide), tracks), after) in MEMBERS
             .iter()
             .zip(&mut self.ll)
             .zip(&mut self.ended)
+            .zip(&mut self.slide)
             .zip(&self.track_of)
+            .zip(&after)
             .skip(1)
         {
+            // The fault over: nominal, or for a push nominal from where it left the body.
+            let lr_end = after.map_or(0.0, |a| nominal::loglik(&c, &ph, &a) - nominal);
             let (ln_end, ln_stay) = (libm::log(m.end_prob()), libm::log(1.0 - m.end_prob()));
-            for (((v, e), &p), &k) in ll
+            let ln_slide = m.ln_slide_onset();
+            for ((((v, e), s), &p), &k) in ll
                 .iter_mut()
                 .zip(ended.iter_mut())
+                .zip(slide.iter_mut())
                 .zip(m.grid())
                 .zip(tracks)
             {
                 let lr = m.loglik(&c, &ph, p, &kin[k], load) - nominal;
+                if !s.is_empty() {
+                    // A slide may start at any step, before the alarm or after it (it is
+                    // not what raised it); from then on the floor scores the step.
+                    let stay = if alarmed { ln_stay } else { 0.0 };
+                    for (c, l) in s.iter_mut().zip(&slide_lr) {
+                        *c = log_add(*c, *v + ln_slide) + l + stay;
+                    }
+                }
                 if alarmed {
                     // No new onsets (a fault starting now cannot be what raised the alarm);
                     // the active fault may end, and the evidence it left is kept.
-                    *e = log_add(*e, *v + ln_end);
+                    *e = log_add(*e, *v + ln_end) + lr_end;
                     *v += ln_stay + lr;
                 } else {
                     *v = log_add(*v, ln_rho) + lr;
@@ -449,8 +537,25 @@ impl Diagnoser {
     /// Mix each fault's track with nominal's as likely as the fault starting now is against
     /// its having been active (before the alarm: [`track`], interacting multiple models),
     /// then step every track on this step's camera pose and encoders.
-    fn step_tracks(&mut self, x: &DiagInput) -> Vec<TrackStep> {
+    /// A push's track of being over ([`Diagnoser`]'s `after`) is mixed after the alarm from
+    /// the push's own, as likely as its ending now is against its having ended before.
+    fn step_tracks(&mut self, x: &DiagInput) -> (Vec<TrackStep>, Vec<Option<TrackStep>>) {
         let ph = *self.extractor.physics();
+        if self.since_alarm.is_some() {
+            for (i, m) in MEMBERS.iter().enumerate() {
+                if let Some(after) = &mut self.after[i] {
+                    let now = self.ll[i][0] + libm::log(m.end_prob());
+                    let total = log_add(self.ended[i][0], now);
+                    if total.is_finite() {
+                        after.mix(
+                            &self.tracks[self.track_of[i][0]],
+                            &ph,
+                            libm::exp(now - total),
+                        );
+                    }
+                }
+            }
+        }
         if self.since_alarm.is_none() {
             let ln_rho = libm::log(ONSET_PRIOR);
             let (nominal, faults) = self.tracks.split_at_mut(1);
@@ -466,10 +571,20 @@ impl Diagnoser {
                 }
             }
         }
-        self.tracks
+        let kin = self
+            .tracks
             .iter_mut()
-            .map(|t| t.step(x.camera, x.encoders, &ph))
-            .collect()
+            .map(|t| t.step(x.camera, x.encoders, x.effort, &ph))
+            .collect();
+        let after = self
+            .after
+            .iter_mut()
+            .map(|a| {
+                a.as_mut()
+                    .map(|t| t.step(x.camera, x.encoders, x.effort, &ph))
+            })
+            .collect();
+        (kin, after)
     }
 
     /// After the alarm, with the wheels held still: whether the step is to be skipped as
@@ -528,6 +643,9 @@ impl Diagnoser {
         for e in &mut self.ended {
             e.fill(f64::NEG_INFINITY);
         }
+        for s in self.slide.iter_mut().flatten() {
+            s.fill(f64::NEG_INFINITY);
+        }
         self.since_alarm = None;
         self.stopped = false;
         self.hold = None;
@@ -547,13 +665,24 @@ impl Diagnoser {
     pub fn posterior(&self) -> Vec<(&'static str, f64)> {
         let lw: Vec<f64> = MEMBERS
             .iter()
-            .zip(self.ll.iter().zip(&self.ended))
+            .zip(self.ll.iter().zip(&self.ended).zip(&self.slide))
             .enumerate()
-            .map(|(i, (m, (ll, ended)))| {
+            .map(|(i, (m, ((ll, ended), slide)))| {
                 let both: Vec<f64> = if i == 0 {
                     ll.clone()
                 } else {
-                    ll.iter().zip(ended).map(|(&a, &b)| log_add(a, b)).collect()
+                    ll.iter()
+                        .zip(ended)
+                        .zip(slide)
+                        .map(|((&a, &b), s)| {
+                            let ab = log_add(a, b);
+                            if s.is_empty() {
+                                ab
+                            } else {
+                                log_add(ab, score::log_mean_exp(s))
+                            }
+                        })
+                        .collect()
                 };
                 libm::log(m.prior()) + score::log_mean_exp(&both)
             })

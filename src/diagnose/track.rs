@@ -59,6 +59,16 @@ pub struct Model {
     /// state's process σ per step is what that gives in a step (δ: `accel·dt/R`; v⊥:
     /// `accel·dt`).
     pub accel: f64,
+    /// Skid of gripping tyres, rad/s per step at full effort (0: none). A tyre passes its
+    /// force through a small slip that grows steeply near its grip (the tyre model of the
+    /// simulation and of [`Physics::free_torque`]): where a wheel's motor works at full
+    /// torque against a load — a push the wheels hold — its contact may fall behind or run
+    /// ahead of the wheel by a few cm/s. The offset δ of a wheel that grips follows the
+    /// wheel (unlike a free contact's) and walks with σ = `skid`·|effort|⁴ per step, so
+    /// nothing skids while the motors are lightly loaded.
+    ///
+    /// [`Physics::free_torque`]: super::signals::Physics::free_torque
+    pub skid: f64,
 }
 
 impl Model {
@@ -66,6 +76,7 @@ impl Model {
         gain: [1.0; 2],
         free: [false; 3],
         accel: 0.0,
+        skid: 0.0,
     };
 }
 
@@ -151,16 +162,22 @@ impl Track {
         self.s = mean;
     }
 
-    /// Predict over one step with encoder readings `enc` (rad/s), then update on camera pose
-    /// `z` (if any).
-    pub fn step(&mut self, z: Option<&Observation>, enc: [f64; 2], ph: &Physics) -> TrackStep {
+    /// Predict over one step with encoder readings `enc` (rad/s) and motor effort `effort`,
+    /// then update on camera pose `z` (if any).
+    pub fn step(
+        &mut self,
+        z: Option<&Observation>,
+        enc: [f64; 2],
+        effort: [f64; 2],
+        ph: &Physics,
+    ) -> TrackStep {
         let d_enc = self
             .prev_enc
             .map_or([0.0; 2], |e| [enc[0] - e[0], enc[1] - e[1]]);
         self.prev_enc = Some(enc);
         let Some(z) = z else {
             if self.started {
-                self.predict(enc, d_enc, ph);
+                self.predict(enc, d_enc, effort, ph);
             }
             return self.out(0.0);
         };
@@ -175,7 +192,7 @@ impl Track {
             self.started = true;
             return self.out(0.0);
         }
-        self.predict(enc, d_enc, ph);
+        self.predict(enc, d_enc, effort, ph);
         let nu = nalgebra::Vector3::new(
             z.pose.x - self.s[0],
             z.pose.y - self.s[1],
@@ -230,7 +247,7 @@ impl Track {
     }
 
     /// `d_enc`: how much the encoder readings changed over the step, rad/s.
-    fn predict(&mut self, enc: [f64; 2], d_enc: [f64; 2], ph: &Physics) {
+    fn predict(&mut self, enc: [f64; 2], d_enc: [f64; 2], effort: [f64; 2], ph: &Physics) {
         let mdl = self.model;
         let dt = ph.dt();
         let (r, l) = (ph.r, ph.l);
@@ -279,7 +296,7 @@ impl Track {
             g[(2, i)] = dt * dw;
         }
         for i in 0..2 {
-            if mdl.free[i] {
+            if mdl.free[i] || mdl.skid > 0.0 {
                 for k in 0..3 {
                     f[(k, 3 + i)] = g[(k, i)];
                 }
@@ -307,6 +324,13 @@ impl Track {
         {
             if free {
                 q[(3 + k, 3 + k)] += qk * qk;
+            }
+        }
+        if mdl.skid > 0.0 {
+            for (i, e) in effort.iter().enumerate() {
+                if !mdl.free[i] {
+                    q[(3 + i, 3 + i)] += (mdl.skid * e.abs().min(1.0).powi(4)).powi(2);
+                }
             }
         }
         self.p = f * self.p * f.transpose() + q;
@@ -337,6 +361,7 @@ mod tests {
             gain: [1.0; 2],
             free: [true, true, false],
             accel: 0.5,
+            skid: 0.0,
         };
         let (mut nom, mut slip) = (Track::new(Model::NOMINAL), Track::new(free));
         let mut noise = crate::rng::stream(1, "test-track");
@@ -348,8 +373,8 @@ mod tests {
             if k == 1 {
                 slip.mix(&nom, &ph, 1.0);
             }
-            l_nom += nom.step(Some(&z), [10.0; 2], &ph).ll;
-            let st = slip.step(Some(&z), [10.0; 2], &ph);
+            l_nom += nom.step(Some(&z), [10.0; 2], [0.0; 2], &ph).ll;
+            let st = slip.step(Some(&z), [10.0; 2], [0.0; 2], &ph);
             l_slip += st.ll;
             if k == 29 {
                 // The free wheels' offset is found: 1 rad/s short (±0.5).

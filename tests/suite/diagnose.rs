@@ -259,15 +259,18 @@ fn push_is_detected_and_diagnosed_external() {
     }
 }
 
-/// Pushes the wheels held (the camera saw nothing depart, only the motors felt it) that the
-/// bank used to call two weak motors: runs 90, 169, 182 and 253 of `maps/diagnose-push.toml`
-/// (backward shoves the loop fought at full torque while the wheels decelerated, which no
-/// motor at any gain of its command's sign can do). External or unknown, never hardware.
+/// Pushes the wheels held (the camera saw nothing depart a pixel, only the motors felt it)
+/// that the bank used to call a hardware fault or a slip: runs 90, 169, 182 and 253 of
+/// `maps/diagnose-push.toml` (backward shoves the loop fought at full torque while the wheels
+/// decelerated, which no motor at any gain of its command's sign can do: two weak motors),
+/// and runs 2, 12, 54, 89 and 225 (the few mm the tyres skid under a shove, left in the grip
+/// tracks' pose, went to an encoder gain or a free contact once the push was over). External
+/// or unknown, never hardware.
 #[test]
 fn pushes_only_the_motors_feel_are_not_called_weak_motors() {
     let ls = slipwatch::scenario::validate::load(&root().join("maps/diagnose-push.toml")).unwrap();
     let (world, _) = slipwatch::scenario::validate::validate(&ls).unwrap();
-    for run in [90, 169, 182, 253] {
+    for run in [2, 12, 54, 89, 90, 169, 182, 225, 253] {
         let s = slipwatch::sweep::monte_carlo::run_scenario(&ls.scenario, run);
         let d = simulate(&s, &world, &LoopOptions::default()).unwrap();
         let text = d.summary.text();
@@ -367,7 +370,7 @@ fn sweep(
     let st = bin()
         .arg("sweep")
         .arg(scenario)
-        .args(["--runs", &runs.to_string(), "--jobs", "2", "-o"])
+        .args(["--runs", &runs.to_string(), "--jobs", "1", "-o"])
         .arg(out)
         .output()
         .unwrap();
@@ -413,6 +416,46 @@ fn a_sweep_writes_the_reliability_diagram_and_brier_score() {
     assert_eq!(binned, verdicts);
 }
 
+/// `maps/diagnose.toml` at 0.9 m/s (`max_wheel_speed` 24) on a 0.05 m/px camera.
+fn coarse_fast() -> Vec<(&'static str, String)> {
+    vec![
+        ("meters_per_pixel", "meters_per_pixel = 0.05".into()),
+        ("cruise_speed", "cruise_speed = 0.9".into()),
+        ("max_wheel_speed", "max_wheel_speed = 24.0".into()),
+    ]
+}
+
+/// Faults that start as a faster robot on a coarse camera reaches the spill (runs 29 and 31
+/// of [`coarse_fast`]: a weak right motor, a slip under the left wheel): the halt's braking
+/// on the spill under both wheels is the strongest evidence the bank gets, and it used to
+/// name the spill (`slip/both`). With a floor slide allowed on top of a fault that was
+/// already there, they keep their kind and wheel.
+#[test]
+fn a_fault_the_spill_comes_on_top_of_keeps_its_kind_and_wheel() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = variant(dir.path(), "coarse-fast", &coarse_fast());
+    let ls = slipwatch::scenario::validate::load(&path).unwrap();
+    let (world, _) = slipwatch::scenario::validate::validate(&ls).unwrap();
+    for (run, kind, wheel) in [
+        (29, FaultKind::Actuator, WheelSel::Right),
+        (31, FaultKind::Slip, WheelSel::Left),
+    ] {
+        let s = slipwatch::sweep::monte_carlo::run_scenario(&ls.scenario, run);
+        assert_eq!((s.faults[0].kind, s.faults[0].wheel), (kind, wheel));
+        let d = simulate(&s, &world, &LoopOptions::default()).unwrap();
+        let text = d.summary.text();
+        assert!(!d.summary.false_alarm && !d.summary.missed, "{text}");
+        let g = d
+            .summary
+            .detection
+            .as_ref()
+            .and_then(|x| x.diagnosis.as_ref())
+            .unwrap_or_else(|| panic!("{text}"));
+        assert_eq!(g.kind.as_str(), kind.as_str(), "run {run}: {text}");
+        assert_eq!(g.wheel, Some(wheel), "run {run}: {text}");
+    }
+}
+
 /// The window study (docs/results/diagnose_window.md): the spill's partial slip on variants
 /// the test writes itself — a coarse camera, a faster robot on it, a heavier robot — is
 /// called slip in ≥ 90 % of the spill alarms that became observable and ≥ 75 % of all of
@@ -425,16 +468,7 @@ fn window_study_on_generated_variants() {
     let coarse = ("meters_per_pixel", "meters_per_pixel = 0.05".to_string());
     let variants = [
         ("coarse", vec![coarse.clone()], 0.98),
-        (
-            "coarse-fast",
-            vec![
-                coarse.clone(),
-                ("cruise_speed", "cruise_speed = 0.9".into()),
-                ("max_wheel_speed", "max_wheel_speed = 24.0".into()),
-            ],
-            // Faults that start as the robot reaches the spill mix with it (see the results).
-            0.9,
-        ),
+        ("coarse-fast", coarse_fast(), 0.98),
         (
             "coarse-heavy",
             vec![coarse, ("mass", "mass = 12.0".into())],
