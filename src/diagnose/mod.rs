@@ -49,8 +49,9 @@
 //! for each such hypothesis h the bank also keeps `c_t = logaddexp(c_{t−1}, a_{t−1} + ln ρ) +
 //! ℓ_slide(t) − ℓ_nominal(t)` per μ of the slide (`slide`), counted to h. The slide's step
 //! evidence is the same on top of any fault, so what decides between them is the evidence
-//! before it; against the slide alone a hardware fault pays a second onset, ln ρ, while a
-//! one-wheel slip spreading to both is one floor zone the robot drives on into ([`SPREAD`]). Without it a weak motor
+//! before it; against the slide alone it pays a second onset, ln ρ (as a one-wheel slip
+//! spreading to both does: a cheaper spread, 0.1 a step, was tried and split every μ = 0
+//! slip under both wheels between `slip_both` and a one-wheel slip spreading a step later). Without it a weak motor
 //! or a one-wheel slip that began as a fast robot reached the spill was called `slip/both`:
 //! the halt's braking on the spill is the strongest evidence the bank gets.
 //!
@@ -97,9 +98,6 @@ pub const SETTLE_STEPS: usize = 8;
 /// an ended one ln 0.05 ≈ 3 nats once. (0.2, a mean of 0.5 s, took too much from
 /// persistent faults: 5 of 261 encoder faults went to slip in a 1000-run sweep.)
 pub const FAULT_END: f64 = 0.05;
-/// Probability per step that a slip under one wheel spreads to both (the robot drives on
-/// into the zone that one wheel met first): 0.1, about a second (a wheel base at cruise).
-pub const SPREAD: f64 = 0.1;
 /// Conditional posterior at which a verdict frozen by standstill counts as settled.
 pub const DECISIVE: f64 = 0.9;
 /// Below this conditional posterior the verdict is `unknown`.
@@ -298,15 +296,6 @@ impl Member {
             Member::Slip([true, false] | [false, true]) | Member::Actuator(_) | Member::Encoder(_)
         )
     }
-    /// Log probability per step that a floor slide under both wheels starts on top of it:
-    /// after a one-wheel slip that is the same floor reaching the other wheel, one cause
-    /// ([`SPREAD`]); on top of the robot's own fault it is a second fault ([`ONSET_PRIOR`]).
-    fn ln_slide_onset(self) -> f64 {
-        libm::log(match self {
-            Member::Slip(_) => SPREAD,
-            _ => ONSET_PRIOR,
-        })
-    }
     fn prior(self) -> f64 {
         match self {
             Member::External(_) => 0.5 * EXTERNAL_PRIOR,
@@ -501,7 +490,6 @@ impl Diagnoser {
             // The fault over: nominal, or for a push nominal from where it left the body.
             let lr_end = after.map_or(0.0, |a| nominal::loglik(&c, &ph, &a) - nominal);
             let (ln_end, ln_stay) = (libm::log(m.end_prob()), libm::log(1.0 - m.end_prob()));
-            let ln_slide = m.ln_slide_onset();
             for ((((v, e), s), &p), &k) in ll
                 .iter_mut()
                 .zip(ended.iter_mut())
@@ -515,7 +503,7 @@ impl Diagnoser {
                     // not what raised it); from then on the floor scores the step.
                     let stay = if alarmed { ln_stay } else { 0.0 };
                     for (c, l) in s.iter_mut().zip(&slide_lr) {
-                        *c = log_add(*c, *v + ln_slide) + l + stay;
+                        *c = log_add(*c, *v + ln_rho) + l + stay;
                     }
                 }
                 if alarmed {
