@@ -162,6 +162,10 @@ enum Command {
         /// Continue the interrupted sweep in the output folder from its finished runs.
         #[arg(long)]
         resume: bool,
+        /// Chain the runs: run k starts from the slip map of runs < k (fleet learning;
+        /// one run at a time, no --shard).
+        #[arg(long)]
+        chain: bool,
     },
 }
 
@@ -285,6 +289,7 @@ fn main() -> ExitCode {
             shards,
             out,
             resume,
+            chain,
         } => sweep(SweepArgs {
             args,
             runs,
@@ -293,6 +298,7 @@ fn main() -> ExitCode {
             shards,
             out,
             resume,
+            chain,
         }),
     };
     ExitCode::from(code)
@@ -333,6 +339,7 @@ struct SweepArgs {
     shards: Option<usize>,
     out: Option<PathBuf>,
     resume: bool,
+    chain: bool,
 }
 
 fn sweep(a: SweepArgs) -> u8 {
@@ -351,6 +358,7 @@ fn sweep(a: SweepArgs) -> u8 {
             ("--shard", a.shard.is_some()),
             ("--shards", a.shards.is_some()),
             ("--resume", a.resume),
+            ("--chain", a.chain),
         ]
         .into_iter()
         .filter_map(|(n, g)| g.then_some(n))
@@ -404,6 +412,7 @@ fn sweep(a: SweepArgs) -> u8 {
             out: a.out,
             progress: true,
             resume: a.resume,
+            chain: a.chain,
         },
     )
 }

@@ -41,6 +41,7 @@ struct Patch {
     toml: String,
     /// Whether a point lies on it.
     poly: Vec<[f64; 2]>,
+    mu: f64,
 }
 
 impl Patch {
@@ -51,6 +52,7 @@ impl Patch {
                 min[0], min[1], max[0], max[1]
             ),
             poly: vec![min, [max[0], min[1]], max, [min[0], max[1]]],
+            mu,
         }
     }
 
@@ -65,6 +67,7 @@ impl Patch {
                 list.join(", ")
             ),
             poly: pts,
+            mu,
         }
     }
 
@@ -134,6 +137,66 @@ fn run(dir: &Path, name: &str, text: &str) -> Option<(RunData, World)> {
     let world = World::build(&ls).ok()?;
     let data = simulate(&ls.scenario, &world, &LoopOptions::default()).ok()?;
     Some((data, world))
+}
+
+/// As [`run`], with an oracle: at the first detection the true `patches` are handed to
+/// the robot's slip map (every cell they touch marked slippery), so from the first
+/// replan on it plans around the whole of them. A lower bound for a learner: what is
+/// left is the first contact and the slide it cannot avoid.
+fn run_oracle(dir: &Path, name: &str, text: &str, patches: &[Patch]) -> Option<RunData> {
+    let path = dir.join(format!("{name}.toml"));
+    std::fs::write(&path, text).unwrap();
+    let ls = LoadedScenario::from_path(&path).ok()?;
+    let world = World::build(&ls).ok()?;
+    let mut session =
+        slipwatch::run::Session::new(&ls.scenario, &world, &LoopOptions::default(), None).ok()?;
+    let mut told = false;
+    while !session.is_over() {
+        session.step(None).ok()?;
+        if !told && session.detection().is_some() {
+            told = true;
+            let map = session.slip_map_mut();
+            let step = map.resolution() / 4.0;
+            for p in patches {
+                let b = p.bbox();
+                let (nx, ny) = (
+                    ((b[2] - b[0]) / step).ceil() as usize,
+                    ((b[3] - b[1]) / step).ceil() as usize,
+                );
+                for j in 0..=ny {
+                    for i in 0..=nx {
+                        let q = [b[0] + i as f64 * step, b[1] + j as f64 * step];
+                        if p.contains(q) {
+                            map.slip(q, p.mu);
+                        }
+                    }
+                }
+            }
+        }
+    }
+    session.finish().ok()
+}
+
+/// Why a run did not reach the goal: the last give-up or halt event, else the clock.
+fn why_failed(d: &RunData) -> String {
+    use slipwatch::run::summary::EventKind;
+    d.summary
+        .events
+        .iter()
+        .rev()
+        .find(|e| matches!(e.kind, EventKind::GaveUp | EventKind::Halted))
+        .map_or_else(
+            || {
+                let last = d.summary.events.last();
+                format!(
+                    "out of time ({} replans; last event {:?} at {:.1} s)",
+                    d.summary.replans,
+                    last.map(|e| e.detail.as_str()),
+                    last.map_or(0.0, |e| e.t)
+                )
+            },
+            |e| format!("{:?} at {:.1} s: {}", e.kind, e.t, e.detail),
+        )
 }
 
 /// Run `text` with another slipwatch binary; its summary.
@@ -286,6 +349,143 @@ fn a_saved_slip_map_with_the_wrong_mode_is_refused_naming_the_file() {
         e.contains("bad.yaml") && e.contains("raw") && e.contains("planner.slip_map"),
         "{e}"
     );
+}
+
+// ---------------------------------------------------------------- chained sweeps
+
+/// `slipwatch sweep` with `args`; (exit code, stderr).
+fn sweep_cli(args: &[&std::ffi::OsStr]) -> (i32, String) {
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_slipwatch"))
+        .arg("sweep")
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        o.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+/// Run `k` of the sweep of scenario file `path`, started from slip map `map` (or the
+/// scenario's own): what a chained sweep's run k must be.
+fn sweep_run_from(path: &Path, k: u64, map: Option<&Path>) -> slipwatch::sweep::stats::RunRecord {
+    let ls = LoadedScenario::from_path(path).unwrap();
+    let mut world = World::build(&ls).unwrap();
+    if let Some(m) = map {
+        let src = slipwatch::scenario::Source::Dir(m.parent().unwrap().to_path_buf());
+        let p = slipwatch::world::map::read_yaml(&src, Path::new(m.file_name().unwrap())).unwrap();
+        world.slip_map = Some(slipwatch::world::map::load_grid(&src, &p).unwrap());
+    }
+    slipwatch::sweep::monte_carlo::one_run(&ls.scenario, &world, k)
+}
+
+#[test]
+fn a_chained_sweep_starts_each_run_from_the_map_before_and_resumes_from_the_last_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let mut case = ice_case(d);
+    case.extra = "[sweep]\nfault_free_fraction = 1.0\n".into();
+    let path = d.join("chain.toml");
+    std::fs::write(&path, case.text(120.0, None, None)).unwrap();
+    let out = d.join("chain");
+    let (code, err) = sweep_cli(&[
+        path.as_os_str(),
+        "--chain".as_ref(),
+        "--runs".as_ref(),
+        "3".as_ref(),
+        "-o".as_ref(),
+        out.as_os_str(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let csv = std::fs::read_to_string(out.join("runs.csv")).unwrap();
+    let (_, rows) = slipwatch::sweep::stats::parse_csv(&csv).unwrap();
+    assert_eq!(rows.len(), 3);
+    // Run 0 from the scenario's own (empty) map; run k from run k−1's saved map.
+    let map = |k: u64| out.join(format!("maps/slip_map_{k:05}.yaml"));
+    for k in 0..3u64 {
+        assert!(map(k).is_file() && out.join(format!("maps/slip_map_{k:05}.pgm")).is_file());
+        let prev = k.checked_sub(1).map(map);
+        let alone = sweep_run_from(&path, k, prev.as_deref());
+        let row = &rows[k as usize];
+        assert_eq!(
+            (
+                alone.detection,
+                alone.replans,
+                alone.goal_reached,
+                alone.mean_error
+            ),
+            (row.detection, row.replans, row.goal_reached, row.mean_error),
+            "run {k}"
+        );
+    }
+    // The first run learns the sheet, and the map matters: run 1 from an empty map is
+    // another run.
+    assert!(rows[0].replans > 0);
+    let fresh = sweep_run_from(&path, 1, None);
+    assert_ne!(
+        (fresh.detection, fresh.replans, fresh.mean_error),
+        (rows[1].detection, rows[1].replans, rows[1].mean_error)
+    );
+
+    // Interrupted after run 1 (its row and map whole): --resume continues from run 1's
+    // map and gives the same bytes.
+    let header_and_two: String = csv.lines().take(3).map(|l| format!("{l}\n")).collect();
+    std::fs::write(out.join("runs.csv"), &header_and_two).unwrap();
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    std::fs::write(
+        out.join("INCOMPLETE"),
+        serde_json::to_string_pretty(&summary["meta"]).unwrap() + "\n",
+    )
+    .unwrap();
+    std::fs::remove_file(out.join("summary.json")).unwrap();
+    std::fs::remove_file(map(2)).unwrap();
+    let base = [
+        path.as_os_str(),
+        "--runs".as_ref(),
+        "3".as_ref(),
+        "-o".as_ref(),
+        out.as_os_str(),
+        "--resume".as_ref(),
+    ];
+    // Resuming a chained sweep without --chain is refused.
+    let (code, err) = sweep_cli(&base);
+    assert_ne!(code, 0);
+    assert!(
+        err.contains("chained sweep") && err.contains("--chain"),
+        "{err}"
+    );
+    let mut with_chain = base.to_vec();
+    with_chain.push("--chain".as_ref());
+    let (code, err) = sweep_cli(&with_chain);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(std::fs::read_to_string(out.join("runs.csv")).unwrap(), csv);
+    assert!(map(2).is_file());
+}
+
+#[test]
+fn a_chained_sweep_refuses_jobs_and_shards_with_the_reason() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let path = d.join("chain.toml");
+    std::fs::write(&path, ice_case(d).text(60.0, None, None)).unwrap();
+    let out = d.join("out");
+    for (extra, want) in [
+        (["--jobs", "2"], "--jobs 2 is refused"),
+        (["--shard", "1/2"], "cannot be split into shards"),
+    ] {
+        let mut args: Vec<&std::ffi::OsStr> = vec![
+            path.as_os_str(),
+            "--chain".as_ref(),
+            "--runs".as_ref(),
+            "2".as_ref(),
+        ];
+        args.extend(extra.iter().map(|a| std::ffi::OsStr::new(a)));
+        args.extend(["-o".as_ref(), out.as_os_str()]);
+        let (code, err) = sweep_cli(&args);
+        assert_ne!(code, 0);
+        assert!(err.contains(want) && err.contains("slip map"), "{err}");
+    }
 }
 
 // ---------------------------------------------------------------- studies
@@ -443,6 +643,8 @@ struct Tally {
     base_reached: usize,
     base_ratio: Vec<f64>,
     base_runs: usize,
+    oracle_reached: usize,
+    oracle_ratio: Vec<f64>,
 }
 
 /// The irregular-patch replan study on one map (see the module docs).
@@ -502,6 +704,29 @@ fn patch_study(map: &str, yaml: PathBuf, n: usize, dir: &Path) -> Tally {
             t.ratio.push(learn.summary.time_s / route_s);
         } else {
             t.ratio.push(f64::INFINITY);
+            println!(
+                "  {map}-{i} (kind {}, μ {:?}): {}",
+                i % 4,
+                case.patches.iter().map(|p| p.mu).collect::<Vec<_>>(),
+                why_failed(&learn)
+            );
+        }
+        if let Some(o) = run_oracle(dir, &format!("{map}-{i}-oracle"), &text, &case.patches) {
+            if o.summary.goal_reached {
+                t.oracle_reached += 1;
+                t.oracle_ratio.push(o.summary.time_s / route_s);
+            } else {
+                t.oracle_ratio.push(f64::INFINITY);
+                println!("  {map}-{i} oracle: {}", why_failed(&o));
+            }
+        }
+        if std::env::var_os("SLIPMAP_VERBOSE").is_some() {
+            println!(
+                "  {map}-{i}: known {route_s:.1} s, learn {:.1} s ({}), {} detections",
+                learn.summary.time_s,
+                learn.summary.goal_reached,
+                detections(&learn.summary.events)
+            );
         }
         t.per_patch
             .push(detections_on_patch(&learn) as f64 / case.patches.len() as f64);
@@ -519,12 +744,14 @@ fn patch_study(map: &str, yaml: PathBuf, n: usize, dir: &Path) -> Tally {
         }
     }
     println!(
-        "| {map} | {} ({} skipped) | {:.1} % | {:.2} | {:.2} | {} |",
+        "| {map} | {} ({} skipped) | {:.1} % | {:.2} | {:.2} | {:.1} % / {:.2} | {} |",
         t.runs,
         t.skipped,
         100.0 * t.reached as f64 / t.runs.max(1) as f64,
         median(&mut t.ratio.clone()),
         median(&mut t.per_patch.clone()),
+        100.0 * t.oracle_reached as f64 / t.oracle_ratio.len().max(1) as f64,
+        median(&mut t.oracle_ratio.clone()),
         if t.base_runs > 0 {
             format!(
                 "{:.1} % / {:.2}",
@@ -544,9 +771,9 @@ fn study_irregular_patches_on_three_maps() {
     let dir = tempfile::tempdir().unwrap();
     let n = runs(200);
     println!(
-        "| map | runs with a route around | goal reached | median time / known | median detections on a patch per patch | circles: reached / median time |"
+        "| map | runs with a route around | goal reached | median time / known | median detections on a patch per patch | oracle after first contact: reached / median time | circles: reached / median time |"
     );
-    println!("|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|");
     let room = room(dir.path());
     let mut all = Vec::new();
     for (name, yaml) in [
@@ -601,16 +828,13 @@ fn study_fleet_learning_over_chained_runs() {
         Patch::rect([9.0, 7.0], [12.5, 8.0], 0.015),
     ];
     let n = runs(20);
-    let mut map: Option<PathBuf> = None;
-    let mut det = Vec::new();
-    let mut driven = Vec::new();
-    let mut last = None;
     let mut r = slipwatch::rng::stream(7, "fleet");
-    println!("| run | detections | goal reached | time, s | slippery cells |");
-    println!("|---|---|---|---|---|");
     let inside = |p: [f64; 2]| patches.iter().any(|z| z.contains(p));
+    // Start and goal drawn anew for every run, on opposite sides of the wall, off the
+    // patches: one `[sweep.grid]` point per run (key `task`), chained in index order.
+    let mut tasks = Vec::new();
+    let mut pairs = Vec::new();
     for k in 0..n {
-        // Start and goal drawn anew, on opposite sides of the wall, off the patches.
         let (start, goal) = loop {
             let sy = 1.0 + 8.0 * r.random::<f64>();
             let gy = 1.0 + 8.0 * r.random::<f64>();
@@ -629,31 +853,74 @@ fn study_fleet_learning_over_chained_runs() {
                 break (a, g);
             }
         };
-        let case = Case {
-            name: format!("fleet-{k}"),
+        tasks.push(format!(
+            "{{ start = [{:.3}, {:.3}, {:.3}], goal = [{:.3}, {:.3}] }}",
+            start[0], start[1], start[2], goal[0], goal[1]
+        ));
+        pairs.push((start, goal));
+    }
+    let case = Case {
+        name: "fleet".into(),
+        yaml: yaml.clone(),
+        seed: 7,
+        start: [1.0, 5.0, 0.0],
+        goal: [13.0, 5.0],
+        patches: patches.clone(),
+        extra: format!(
+            "[sweep]\nfault_free_fraction = 1.0\n\n[sweep.grid]\ntask = [{}]\n",
+            tasks.join(", ")
+        ),
+    };
+    let path = d.join("fleet.toml");
+    std::fs::write(&path, case.text(150.0, None, None)).unwrap();
+    let out = d.join("fleet-sweep");
+    let cmd = [
+        path.as_os_str(),
+        "--chain".as_ref(),
+        "--runs".as_ref(),
+        "1".as_ref(),
+        "-o".as_ref(),
+        out.as_os_str(),
+    ];
+    let (code, err) = sweep_cli(&cmd);
+    assert_eq!(code, 0, "{err}");
+    let (_, rows) =
+        slipwatch::sweep::stats::parse_csv(&std::fs::read_to_string(out.join("runs.csv")).unwrap())
+            .unwrap();
+    assert_eq!(rows.len(), n);
+    // Each run again on its own, from the map the chain saved after the run before: the
+    // same run as the sweep's row (checked), with what runs.csv does not hold (detections,
+    // time, the driven path).
+    println!("| run | detections | goal reached | time, s | slippery cells |");
+    println!("|---|---|---|---|---|");
+    let mut det = Vec::new();
+    let mut driven = Vec::new();
+    let mut last = None;
+    for (k, row) in rows.iter().enumerate() {
+        // A grid point's scenario: the task of run k, no grid.
+        let one = Case {
+            name: "fleet".into(),
             yaml: yaml.clone(),
-            seed: k as u64,
-            start,
-            goal,
+            seed: 7,
+            start: pairs[k].0,
+            goal: pairs[k].1,
             patches: patches.clone(),
-            extra: String::new(),
+            extra: "[sweep]\nfault_free_fraction = 1.0\n".into(),
         };
-        let Some((data, world)) = run(
-            d,
-            &format!("fleet-{k}"),
-            &case.text(150.0, None, map.as_deref()),
-        ) else {
-            continue;
-        };
-        let out = d.join(format!("fleet-{k}-out"));
-        slipwatch::run::write_outputs(
-            &out,
-            &world,
-            &slipwatch_scenario(d, &format!("fleet-{k}")),
-            &data,
-        )
-        .unwrap();
-        map = Some(out.join("slip_map.yaml"));
+        let prev = k
+            .checked_sub(1)
+            .map(|j| out.join(format!("maps/slip_map_{j:05}.yaml")));
+        let pth = d.join(format!("fleet-{k}.toml"));
+        std::fs::write(&pth, one.text(150.0, None, prev.as_deref())).unwrap();
+        let ls = LoadedScenario::from_path(&pth).unwrap();
+        let world = World::build(&ls).unwrap();
+        let s = slipwatch::sweep::monte_carlo::run_scenario(&ls.scenario, 0);
+        let data = simulate(&s, &world, &LoopOptions::default()).unwrap();
+        assert_eq!(
+            (data.summary.goal_reached, data.summary.replans),
+            (row.goal_reached, row.replans),
+            "run {k} alone differs from the chained sweep's row"
+        );
         let dn = detections(&data.summary.events);
         println!(
             "| {} | {dn} | {} | {:.1} | {} |",

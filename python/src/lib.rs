@@ -161,6 +161,7 @@ fn sweep(
         out: Some(out),
         progress: false,
         resume: false,
+        chain: false,
     };
     let summary = py
         .detach(|| monte_carlo::sweep(&l.ls, &l.world, &o))

@@ -456,7 +456,10 @@ impl Planner {
         let (start, lead) = if col.point_free(from) {
             (from, None)
         } else {
-            (self.way_out(&col, from, avoid)?, Some(from))
+            (
+                self.way_out(&col, from, avoid, ExitPrefs::default())?,
+                Some(from),
+            )
         };
         // The roadmap without what the circles cover.
         let rm = &self.roadmap;
@@ -556,11 +559,15 @@ impl Planner {
     /// The nearest point where the footprint is free of obstacles and zones, reached
     /// from `from` by a straight segment the footprint drives clear of the walls, or
     /// failing any such direction, one the bare robot disc can drive.
+    ///
+    /// `prefs` ranks the ways out within a rank by their length plus the turn to face
+    /// them, and adds a direction to try (the defaults rank by length alone).
     fn way_out(
         &self,
         col: &Collider,
         from: [f64; 2],
         avoid: &[Circle],
+        prefs: ExitPrefs,
     ) -> Result<[f64; 2], PlanError> {
         let bare = self.prep.collider().with_radius(self.robot_radius);
         let no_exit = PlanError::NoExit {
@@ -578,6 +585,14 @@ impl Planner {
             .filter(|z| (from[0] - z.center[0]).hypot(from[1] - z.center[1]) > 1e-9)
             .map(|z| libm::atan2(from[1] - z.center[1], from[0] - z.center[0]))
             .collect();
+        if let Some(t) = prefs.toward {
+            dirs.insert(0, libm::atan2(t[1] - from[1], t[0] - from[0]));
+        }
+        let turn = |h: f64| {
+            prefs.heading.map_or(0.0, |th| {
+                prefs.turn_cost * crate::model::wrap_angle(h - th).abs()
+            })
+        };
         dirs.extend(
             (0..ESCAPE_DIRECTIONS)
                 .map(|i| i as f64 * std::f64::consts::TAU / ESCAPE_DIRECTIONS as f64),
@@ -592,7 +607,13 @@ impl Planner {
         for h in dirs {
             let u = [libm::cos(h), libm::sin(h)];
             let at = |t: f64| [from[0] + t * u[0], from[1] + t * u[1]];
-            let limit = best.map_or(ESCAPE_MAX, |b| if b.0 == 0 { b.1 } else { ESCAPE_MAX });
+            let extra = turn(h);
+            let limit = best.map_or(
+                ESCAPE_MAX,
+                |b| {
+                    if b.0 == 0 { b.1 - extra } else { ESCAPE_MAX }
+                },
+            );
             // First free step along the ray, then bisect down to 1 mm.
             let mut t = STEP;
             while t <= limit && !col.point_free(at(t)) {
@@ -613,13 +634,42 @@ impl Planner {
             let exit = at(hi);
             if col.point_free(exit) && bare.segment_free(from, exit) {
                 let rank = u8::from(!walls.segment_free(from, exit));
-                if best.is_none_or(|b| (rank, hi) < (b.0, b.1)) {
-                    best = Some((rank, hi, exit));
+                if best.is_none_or(|b| (rank, hi + extra) < (b.0, b.1)) {
+                    best = Some((rank, hi + extra, exit));
                 }
             }
         }
         best.map(|b| b.2).ok_or(no_exit)
     }
+
+    /// The straight way out of the keep-out zones `avoid` for a robot at `from`: the
+    /// end of the segment, or `None` when the footprint there is already clear of them
+    /// (and of the walls). The one way out used by [`Planner::replan`] and by the
+    /// supervisor's replan (`run::replan`), ranked as `prefs` says.
+    pub fn way_out_of(
+        &self,
+        from: [f64; 2],
+        avoid: &[Circle],
+        prefs: ExitPrefs,
+    ) -> Result<Option<[f64; 2]>, PlanError> {
+        let col = self.prep.collider().with_keep_out(avoid);
+        if col.point_free(from) {
+            return Ok(None);
+        }
+        self.way_out(&col, from, avoid, prefs).map(Some)
+    }
+}
+
+/// How [`Planner::way_out_of`] ranks the ways out of a zone (the default: the shortest).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct ExitPrefs {
+    /// The robot's heading: a way out costs its length plus `turn_cost` per radian of
+    /// turn to face it (turning in place on a slick floor is slow and slips).
+    pub heading: Option<f64>,
+    /// Metres per radian of turn, with `heading`.
+    pub turn_cost: f64,
+    /// Also try straight towards this point (where the floor last gripped), first.
+    pub toward: Option<[f64; 2]>,
 }
 
 type Polyline = Vec<[f64; 2]>;

@@ -1,87 +1,95 @@
-//! Feeding a detection back into planning: where did the floor fail us?
+//! `learned_zones.toml`: the slip map's slippery cells as a slip-zone file.
 //!
-//! When a fault is declared, the robot knows (from its camera's poses where it
-//! found the robot, else its own estimates; never the ground truth) where it was
-//! while the detector's evidence built up. The camera comes first because the
-//! estimate is what a slide corrupts: it follows the spinning wheels until the
-//! filter re-locks, so a robot stuck on ice would learn a patch where its encoders
-//! said it went, not where it stood. That
-//! stretch becomes a circular slip zone in `learned_zones.toml`, in the
-//! slip-zone file format, with a friction estimate; listing the file in
-//! `[planner] avoid` makes the next run's roadmap route around it.
+//! There is one learner, the run's [`SlipMap`] (the supervisor feeds it grip and slip
+//! evidence at the wheels; the replan plans around it). The zone file is a view of it:
+//! each 4-connected region of cells learned slippery becomes rectangles that cover
+//! exactly its cells (runs of cells along a row, merged with the identical runs of the
+//! rows above), with the region's μ bound as friction. Listing the file in
+//! `[planner] avoid` keeps a later run out of the same cells the robot planned around
+//! (the planner adds its own footprint), and `[floor] zones` simulates them.
 
-use super::trace::TraceRow;
+use super::slipmap::SlipMap;
 use crate::scenario::{ZoneFile, ZoneShape, ZoneSpec};
-use crate::sim::G;
 use crate::world::{Zone, ZoneGeometry};
+use std::collections::{BTreeMap, BTreeSet};
 
-/// Extra margin around the evidence stretch, m.
-const MARGIN: f64 = 0.25;
-/// Steps of evidence looked back at, at most.
-const LOOKBACK: usize = 20;
-
-/// A slippery patch inferred from a detection.
+/// One rectangle of a region of cells learned slippery.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LearnedZone {
-    pub center: [f64; 2],
-    pub radius: f64,
-    /// Upper bound on μ: the largest horizontal acceleration the floor gave the robot
-    /// while the evidence built up, over g (at least 0.01).
+    pub min: [f64; 2],
+    pub max: [f64; 2],
+    /// The region's upper bound on μ: the smallest of its cells' bounds (at least 0.005).
     pub friction: f64,
-    pub detected_s: f64,
-    pub class: Option<String>,
+    /// The region it belongs to (0, 1, … in the map's cell order).
+    pub region: usize,
 }
 
-/// The zone learned from a detection at step `detection` (1-based), if any.
-/// The zone is floor, not footprint: it covers where the wheels touched (the centre's
-/// path widened by `half_axle`), and a planner that avoids it adds its own footprint
-/// (`robot.radius + planner.clearance`), so the robot's size is not counted twice.
-pub fn learn(
-    rows: &[TraceRow],
-    detection: usize,
-    dt: f64,
-    half_axle: f64,
-    class: Option<String>,
-) -> Option<LearnedZone> {
-    let end = detection.min(rows.len());
-    if end == 0 {
-        return None;
+/// The slippery cells of `map` as rectangles, region by region (see the module docs).
+pub fn learn(map: &SlipMap) -> Vec<LearnedZone> {
+    let cells: BTreeSet<(i64, i64)> = map.slippery_keys().into_iter().collect();
+    let mut seen = BTreeSet::new();
+    let mut out = Vec::new();
+    let mut id = 0;
+    for &k0 in &cells {
+        if !seen.insert(k0) {
+            continue;
+        }
+        // The 4-connected region of k0.
+        let mut region = vec![k0];
+        let mut todo = vec![k0];
+        while let Some((i, j)) = todo.pop() {
+            for n in [(i + 1, j), (i - 1, j), (i, j + 1), (i, j - 1)] {
+                if cells.contains(&n) && seen.insert(n) {
+                    region.push(n);
+                    todo.push(n);
+                }
+            }
+        }
+        region.sort_unstable_by_key(|&(i, j)| (j, i));
+        let mu = region
+            .iter()
+            .filter_map(|&k| map.cell_at(k))
+            .map(|c| c.mu_hi)
+            .fold(f64::INFINITY, f64::min);
+        let friction = if mu.is_finite() { mu.max(0.005) } else { 0.005 };
+        // Runs of cells along each row: (row, first column, last column).
+        let mut runs: Vec<(i64, i64, i64)> = Vec::new();
+        for &(i, j) in &region {
+            match runs.last_mut() {
+                Some(r) if r.0 == j && r.2 + 1 == i => r.2 = i,
+                _ => runs.push((j, i, i)),
+            }
+        }
+        // Stack identical runs of consecutive rows: (first column, last column) → open
+        // rectangle (first row, last row).
+        let mut open: BTreeMap<(i64, i64), (i64, i64)> = BTreeMap::new();
+        let mut rects: Vec<(i64, i64, i64, i64)> = Vec::new();
+        for (j, a, b) in runs {
+            if let Some(r) = open.get_mut(&(a, b))
+                && r.1 + 1 == j
+            {
+                r.1 = j;
+                continue;
+            }
+            if let Some((r0, r1)) = open.insert((a, b), (j, j)) {
+                rects.push((a, b, r0, r1));
+            }
+        }
+        rects.extend(open.into_iter().map(|((a, b), (r0, r1))| (a, b, r0, r1)));
+        rects.sort_unstable_by_key(|&(a, _, r0, _)| (r0, a));
+        for (a, b, r0, r1) in rects {
+            let lo = map.cell_min((a, r0));
+            let hi = map.cell_min((b + 1, r1 + 1));
+            out.push(LearnedZone {
+                min: lo,
+                max: hi,
+                friction,
+                region: id,
+            });
+        }
+        id += 1;
     }
-    // Evidence: the steps since the detector's score last stood at zero.
-    let mut start = end - 1;
-    while start > 0 && end - start < LOOKBACK && rows[start - 1].score > 0.0 {
-        start -= 1;
-    }
-    let seen = |r: &TraceRow| r.meas.map_or([r.est[0], r.est[1]], |m| [m[0], m[1]]);
-    let pts: Vec<[f64; 2]> = rows[start..end].iter().map(seen).collect();
-    let n = pts.len() as f64;
-    let center = [
-        pts.iter().map(|p| p[0]).sum::<f64>() / n,
-        pts.iter().map(|p| p[1]).sum::<f64>() / n,
-    ];
-    let spread = pts
-        .iter()
-        .map(|p| (p[0] - center[0]).hypot(p[1] - center[1]))
-        .fold(0.0, f64::max);
-    // Accelerations by second differences of the same positions over the stretch and the
-    // step before.
-    let from = start.saturating_sub(2);
-    let at: Vec<[f64; 2]> = rows[from..end].iter().map(seen).collect();
-    let accel = at
-        .windows(3)
-        .map(|w| {
-            let ax = (w[2][0] - 2.0 * w[1][0] + w[0][0]) / (dt * dt);
-            let ay = (w[2][1] - 2.0 * w[1][1] + w[0][1]) / (dt * dt);
-            ax.hypot(ay)
-        })
-        .fold(0.0, f64::max);
-    Some(LearnedZone {
-        center,
-        radius: spread + half_axle + MARGIN,
-        friction: (accel / G).max(0.01),
-        detected_s: detection as f64 * dt,
-        class,
-    })
+    out
 }
 
 /// The slip-zone file text: the zones the run already avoided (so learning accumulates
@@ -118,15 +126,11 @@ pub fn zone_file(scenario: &str, known: &[Zone], zones: &[LearnedZone]) -> Strin
     // Millimetres are plenty; fewer digits keep the file readable.
     let mm = |v: f64| (v * 1000.0).round() / 1000.0;
     for z in zones {
-        let class = z
-            .class
-            .as_deref()
-            .map_or(String::new(), |c| format!(": {c}"));
-        let name = format!("learned at {:.1} s{class}", z.detected_s);
+        let name = format!("learned slippery region {}", z.region);
         file.zone.push(ZoneSpec {
-            center: Some([mm(z.center[0]), mm(z.center[1])]),
-            radius: Some(mm(z.radius)),
-            ..spec(name, ZoneShape::Circle, mm(z.friction))
+            min: Some([mm(z.min[0]), mm(z.min[1])]),
+            max: Some([mm(z.max[0]), mm(z.max[1])]),
+            ..spec(name, ZoneShape::Rect, mm(z.friction))
         });
     }
     // The comment names the run as a one-line escaped string (TOML's serializer would
@@ -137,6 +141,7 @@ pub fn zone_file(scenario: &str, known: &[Zone], zones: &[LearnedZone]) -> Strin
     let body = toml::to_string(&file).unwrap_or_default();
     format!(
         "# Slip zones learned by slipwatch from run {quoted}.\n\
+         # The cells its slip map learned slippery, as rectangles (friction: the region's μ bound).\n\
          # List this file in [planner] avoid to plan around them, or in [floor] zones to simulate them.\n\n{body}"
     )
 }
@@ -146,6 +151,46 @@ mod tests {
     use super::*;
     use crate::scenario::{ZoneFile, parse_toml};
     use std::path::Path;
+
+    #[test]
+    fn regions_become_rectangles_covering_exactly_their_cells() {
+        let mut m = SlipMap::new([0.0, 0.0], 0.2, 0.5);
+        // An L of cells (3 along the bottom, 2 up the left) and a lone cell apart.
+        for p in [
+            [0.1, 0.1],
+            [0.3, 0.1],
+            [0.5, 0.1],
+            [0.1, 0.3],
+            [0.1, 0.5],
+            [2.1, 2.1],
+        ] {
+            m.slip(p, 0.02);
+        }
+        m.slip([2.1, 2.1], 0.01);
+        let z = learn(&m);
+        let area: f64 = z
+            .iter()
+            .map(|z| (z.max[0] - z.min[0]) * (z.max[1] - z.min[1]))
+            .sum();
+        assert!((area - 6.0 * 0.04).abs() < 1e-9, "{z:?}");
+        assert_eq!(z.iter().map(|z| z.region).max(), Some(1));
+        for c in m.slippery_cells() {
+            let n = z
+                .iter()
+                .filter(|z| {
+                    (z.min[0]..z.max[0]).contains(&c[0]) && (z.min[1]..z.max[1]).contains(&c[1])
+                })
+                .count();
+            assert_eq!(n, 1, "{c:?} in {z:?}");
+        }
+        let lone = z.iter().find(|z| z.min == [2.0, 2.0]).unwrap();
+        assert_eq!(lone.friction, 0.01);
+        assert!(
+            z.iter()
+                .filter(|z| z.region != lone.region)
+                .all(|z| z.friction == 0.02)
+        );
+    }
 
     #[test]
     fn names_cannot_inject_zones() {
@@ -162,21 +207,20 @@ mod tests {
             bbox: [1.0, 1.0, 2.0, 3.0],
         };
         let learned = LearnedZone {
-            center: [4.12345, 5.0],
-            radius: 0.5,
+            min: [4.12345, 5.0],
+            max: [4.5, 5.2],
             friction: 0.03,
-            detected_s: 12.34,
-            class: Some("slip\n[[zone]]".into()),
+            region: 0,
         };
         let text = zone_file(evil, &[known], &[learned]);
         let zf: ZoneFile = parse_toml(Path::new("learned_zones.toml"), &text).unwrap();
         assert_eq!(zf.zone.len(), 2, "{text}");
         assert_eq!(zf.zone[0].name.as_deref(), Some(evil));
         assert_eq!(zf.zone[0].max, Some([2.0, 3.0]));
-        assert_eq!(zf.zone[1].center, Some([4.123, 5.0]));
+        assert_eq!(zf.zone[1].min, Some([4.123, 5.0]));
         assert_eq!(
             zf.zone[1].name.as_deref(),
-            Some("learned at 12.3 s: slip\n[[zone]]")
+            Some("learned slippery region 0")
         );
         assert!(text.starts_with("# Slip zones learned by slipwatch from run \"x\\\"\\n"));
     }

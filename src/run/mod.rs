@@ -47,6 +47,8 @@ pub const RUN_OUTPUTS: &[&str] = &[
     crate::world::nav2_mask::SPEED_PGM,
     "slip_map.yaml",
     "slip_map.pgm",
+    "slip_map_mu.yaml",
+    "slip_map_mu.pgm",
     "run.mcap",
     "sensors.csv",
 ];
@@ -217,7 +219,7 @@ pub fn report(
     }
     print!("{}", data.summary.text());
     println!("  detector {}", data.detector);
-    if data.summary.detection.is_some() {
+    if !data.slip_map.slippery_cells().is_empty() {
         println!(
             "  learned  {} (list it in [planner] avoid to plan around it)",
             dir.join("learned_zones.toml").display()

@@ -91,11 +91,8 @@ pub fn write_outputs(
                 .and_then(|d| pose_at(&data.rows, d.step)),
             goal: s.task.goal,
             replanned: &data.replanned,
-            learned: &data
-                .learned
-                .iter()
-                .map(|c| (c.center, c.radius))
-                .collect::<Vec<_>>(),
+            slip_cells: &data.slip_map.risk_view(),
+            cell: data.slip_map.resolution(),
             title: format!(
                 "{} (seed {}): planned path, true and estimated tracks",
                 s.name, s.seed
@@ -106,12 +103,11 @@ pub fn write_outputs(
         &dir.join("roadmap.png"),
         &plan::render_roadmap(world, &data.plan, s),
     )?;
-    let learned = sm.detection.as_ref().and_then(|d| {
-        let what = d.diagnosis.as_ref().map(|g| g.describe());
-        super::learn::learn(&data.rows, d.step, s.dt, s.robot.half_axle, what)
-    });
-    if let Some(z) = learned {
-        let text = super::learn::zone_file(&s.name, &world.avoid, &[z]);
+    // The zone file is the slip map's view (one learner): written when it learned a
+    // slippery cell.
+    let learned = super::learn::learn(&data.slip_map);
+    if !learned.is_empty() {
+        let text = super::learn::zone_file(&s.name, &world.avoid, &learned);
         io::write_atomic(&dir.join("learned_zones.toml"), text.as_bytes())?;
         crate::world::nav2_mask::write_learned(dir, &world.grid, s.floor.friction, &text)?;
     }

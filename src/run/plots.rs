@@ -183,8 +183,10 @@ pub struct TrajectorySeries<'a> {
     pub title: String,
     /// Routes replanned during the run, in order.
     pub replanned: &'a [Vec<[f64; 2]>],
-    /// Learned keep-out zones: (centre, radius).
-    pub learned: &'a [([f64; 2], f64)],
+    /// The slip map's cells of risk at least [`super::slipmap::SOFT_RISK`] at the end:
+    /// (centre, risk, learned slippery), each `cell` m square.
+    pub slip_cells: &'a [([f64; 2], f64, bool)],
+    pub cell: f64,
 }
 
 /// The map as an RGB raster at `px_per_m`, slip zones tinted (row 0 at the top).
@@ -251,20 +253,19 @@ pub fn trajectory_plot(path: &Path, world: &World, d: &TrajectorySeries) -> std:
         let line = |pts: &[[f64; 2]], style: ShapeStyle| {
             PathElement::new(pts.iter().map(|&p| to_px(p)).collect::<Vec<_>>(), style)
         };
-        for (c, r) in d.learned {
-            let px = (r * px_per_m).round().max(1.0) as i32;
-            root.draw(&Circle::new(
-                to_px(*c),
-                px,
-                RGBColor(255, 120, 120).mix(0.35).filled(),
+        // The slip map: cells kept out shaded by risk, those learned slippery outlined.
+        for (c, risk, slippery) in d.slip_cells {
+            let h = d.cell / 2.0;
+            let (a, z) = (to_px([c[0] - h, c[1] + h]), to_px([c[0] + h, c[1] - h]));
+            root.draw(&Rectangle::new(
+                [a, z],
+                RGBColor(230, 30, 30).mix(0.15 + 0.45 * risk).filled(),
             ))
             .map_err(plot_err)?;
-            root.draw(&Circle::new(
-                to_px(*c),
-                px,
-                RGBColor(200, 0, 0).stroke_width(2),
-            ))
-            .map_err(plot_err)?;
+            if *slippery {
+                root.draw(&Rectangle::new([a, z], RGBColor(160, 0, 0).stroke_width(1)))
+                    .map_err(plot_err)?;
+            }
         }
         root.draw(&line(d.path, RGBColor(120, 120, 255).stroke_width(3)))
             .map_err(plot_err)?;
@@ -293,7 +294,7 @@ pub fn trajectory_plot(path: &Path, world: &World, d: &TrajectorySeries) -> std:
         let legend = [
             ("planned path", RGBColor(120, 120, 255)),
             ("replanned", RGBColor(200, 0, 200)),
-            ("learned zone", RGBColor(255, 120, 120)),
+            ("slip map risk", RGBColor(240, 120, 120)),
             ("true track", BLACK),
             ("estimate", RGBColor(0, 160, 0)),
             ("fault onset", RGBColor(255, 140, 0)),

@@ -27,6 +27,10 @@ pub struct FrameInput<'a> {
     pub fault_active: bool,
     /// Caption lines under the title (status, scores).
     pub caption: &'a [String],
+    /// The slip map as it stands ([`super::slipmap::SlipMap::risk_view`]), filled only
+    /// for view frames, each cell `cell` m square.
+    pub slip: &'a [([f64; 2], f64, bool)],
+    pub cell: f64,
 }
 
 /// Writes a run's frames (see the module docs).
@@ -89,6 +93,8 @@ impl FrameRecorder {
                 .frame
                 .cloned()
                 .unwrap_or_else(|| cam.render_clean_at(f.true_pose, f.t));
+            let mut base = base;
+            tint_slip_map(&mut base, cam.model(), f.slip, f.cell);
             let overlay = ViewOverlay {
                 true_pose: f.true_pose,
                 measured: f.measured,
@@ -121,5 +127,34 @@ impl FrameRecorder {
         crate::camera::frames::write_index(&self.dir, &self.index, &names)
             .map_err(|e| format!("{}: {e}", self.dir.join("index.csv").display()))?;
         Ok(names.len())
+    }
+}
+
+/// Tint the slip map's cells on a view frame, red as deep as their risk (the map grows
+/// frame by frame as the robot learns).
+fn tint_slip_map(
+    img: &mut RgbImage,
+    model: &camera::CameraModel,
+    cells: &[([f64; 2], f64, bool)],
+    cell: f64,
+) {
+    let (w, h) = img.dimensions();
+    for (c, risk, slippery) in cells {
+        let a = model.world_to_pixel(c[0] - cell / 2.0, c[1] + cell / 2.0);
+        let b = model.world_to_pixel(c[0] + cell / 2.0, c[1] - cell / 2.0);
+        let alpha = if *slippery { 0.6 } else { 0.2 + 0.3 * risk };
+        let (u0, v0) = (a[0].floor().max(0.0) as u32, a[1].floor().max(0.0) as u32);
+        let (u1, v1) = (
+            (b[0].ceil().max(0.0) as u32).min(w),
+            (b[1].ceil().max(0.0) as u32).min(h),
+        );
+        for v in v0..v1 {
+            for u in u0..u1 {
+                let p = img.get_pixel_mut(u, v);
+                for (ch, target) in p.0.iter_mut().zip([230.0, 30.0, 30.0]) {
+                    *ch = (f64::from(*ch) * (1.0 - alpha) + target * alpha).round() as u8;
+                }
+            }
+        }
     }
 }

@@ -97,10 +97,13 @@ struct Frames {
 impl Recorder for Frames {
     fn record(&mut self, out: &StepRecord, stages: &Stages) -> Result<(), String> {
         let k = out.step;
-        let particles = if self.rec.wants_view(k) {
-            stages.filter.particles()
+        let (particles, slip) = if self.rec.wants_view(k) {
+            (
+                stages.filter.particles(),
+                stages.supervisor.slip_map().risk_view(),
+            )
         } else {
-            Vec::new()
+            (Vec::new(), Vec::new())
         };
         let path = stages.replanned.last().unwrap_or(&self.path);
         let caption = stages.caption(out);
@@ -118,6 +121,8 @@ impl Recorder for Frames {
                 fault_declared: stages.detection.is_some(),
                 fault_active: out.truth.faulty(),
                 caption: &caption,
+                slip: &slip,
+                cell: stages.supervisor.slip_map().resolution(),
             },
         )
     }
@@ -246,6 +251,19 @@ impl<'a> Session<'a> {
     /// The first plan (the route the robot set out on).
     pub fn plan(&self) -> &Plan {
         &self.plan
+    }
+
+    /// The step the detector first raised its alarm (or a fault was declared), once it has.
+    pub fn detection(&self) -> Option<usize> {
+        self.stages.detection
+    }
+
+    /// The robot's slip map, to hand it knowledge from outside the run: a study's
+    /// oracle (the true patches given at the first detection, `tests/slipmap.rs`), or a
+    /// map shared by another robot. What the robot plans around follows it from the
+    /// next replan on; nothing in a run calls this.
+    pub fn slip_map_mut(&mut self) -> &mut super::slipmap::SlipMap {
+        self.stages.supervisor.slip_map_mut()
     }
 
     /// Declare a fault from outside the detector, at the next step: as the detector's

@@ -35,6 +35,9 @@
 //! `0` only for proven-grippy cells, `255` for cells with no evidence. In `raw` mode
 //! map_server reads the pixel as the occupancy itself, so the file is also a Nav2
 //! keep-out mask (100 = lethal). A run starts from one with `[planner] slip_map`.
+//! Beside it, `slip_map_mu.yaml` + `slip_map_mu.pgm` (same grid, mode `raw`) hold the
+//! upper bound on each cell's μ in thousandths (1…254), 255 where no slip bounds it; a
+//! run started from a saved map reads only `slip_map.pgm` (its bounds start afresh).
 
 use crate::plan::collision::Circle;
 use crate::sim::G;
@@ -63,6 +66,12 @@ pub const PRIOR_REACH: f64 = 1.2;
 pub const HARD_RISK: f64 = 0.5;
 /// Risk at or above which the planner keeps out of a cell when a route exists anyway.
 pub const SOFT_RISK: f64 = 0.2;
+/// Tiers a replan falls back to when no route keeps out of the cells of risk ≥
+/// [`HARD_RISK`], before keeping out of the slippery cells only: rings of the spatial
+/// prior ≈ 0.43 m and ≈ 0.2 m wide. Without them a ring closing a narrow passage (a
+/// door next to a learned patch) sent the route hugging the learned cells, onto the
+/// unlearned rest of the patch.
+pub const FALLBACK_RISK: [f64; 2] = [0.7, 0.85];
 /// Posterior above which a cell counts as slippery (the map "learned" it).
 pub const SLIPPERY: f64 = 0.5;
 /// Fraction of the robot's acceleration limit the floor must deliver for full grip.
@@ -231,6 +240,28 @@ impl SlipMap {
         sigmoid(logit(P0) + c.evidence) > SLIPPERY
     }
 
+    /// Keys (column, row) of the cells learned slippery, in order.
+    pub fn slippery_keys(&self) -> Vec<(i64, i64)> {
+        self.cells
+            .iter()
+            .filter(|(_, c)| Self::slippery(c))
+            .map(|(k, _)| *k)
+            .collect()
+    }
+
+    /// The cell with key `k` (column, row), if anything is known there.
+    pub fn cell_at(&self, k: (i64, i64)) -> Option<&Cell> {
+        self.cells.get(&k)
+    }
+
+    /// The lower-left corner of the cell with key `k`.
+    pub fn cell_min(&self, k: (i64, i64)) -> [f64; 2] {
+        [
+            self.origin[0] + k.0 as f64 * self.res,
+            self.origin[1] + k.1 as f64 * self.res,
+        ]
+    }
+
     /// Centres of the cells learned slippery.
     pub fn slippery_cells(&self) -> Vec<[f64; 2]> {
         self.cells
@@ -278,6 +309,34 @@ impl SlipMap {
             .collect()
     }
 
+    /// What the views draw: every cell of risk at least [`SOFT_RISK`], with its risk
+    /// and whether it is learned slippery.
+    pub fn risk_view(&self) -> Vec<([f64; 2], f64, bool)> {
+        self.risk(SOFT_RISK)
+            .into_iter()
+            .map(|(c, r)| (c, r, self.posterior(c) > SLIPPERY))
+            .collect()
+    }
+
+    /// The map over `bounds` as an occupancy grid of map_server values (the pixels
+    /// of the saved image: P(slippery) in percent, 0 proven grippy, −1 no evidence),
+    /// row 0 at the bottom: the `/slip_map` topic of the Foxglove log.
+    pub fn to_grid(&self, bounds: [f64; 4]) -> OccupancyGrid {
+        let k0 = self.key([bounds[0], bounds[1]]);
+        let k1 = self.key([bounds[2] - 1e-9, bounds[3] - 1e-9]);
+        let w = (k1.0 - k0.0 + 1).max(1) as usize;
+        let h = (k1.1 - k0.1 + 1).max(1) as usize;
+        let mut g = OccupancyGrid::filled(w, h, self.res, self.cell_min(k0), -1);
+        for j in 0..h {
+            for i in 0..w {
+                let k = (k0.0 + i as i64, k0.1 + j as i64);
+                let v = self.pixel(self.cells.get(&k));
+                g.values[j * w + i] = if v == PGM_UNKNOWN { -1 } else { v as i8 };
+            }
+        }
+        g
+    }
+
     /// The cells of risk at least `min` as planner keep-out circles (each cell's
     /// circumscribed circle): the view of the map the planner takes.
     pub fn keep_out(&self, min: f64) -> Vec<Circle> {
@@ -286,6 +345,19 @@ impl SlipMap {
             .into_iter()
             .map(|(center, _)| Circle { center, radius })
             .collect()
+    }
+
+    /// The nested keep-out tiers a replan plans around, strictest first (the first that
+    /// leaves a route wins): risk ≥ [`SOFT_RISK`], ≥ [`HARD_RISK`], ≥ each of
+    /// [`FALLBACK_RISK`], then the cells learned slippery (always avoided).
+    pub fn tiers(&self) -> Vec<Vec<Circle>> {
+        let mut t: Vec<Vec<Circle>> = [SOFT_RISK, HARD_RISK]
+            .into_iter()
+            .chain(FALLBACK_RISK)
+            .map(|r| self.keep_out(r))
+            .collect();
+        t.push(self.slippery_keep_out());
+        t
     }
 
     /// The cells learned slippery as keep-out circles (the least a route avoids).
@@ -328,12 +400,47 @@ impl SlipMap {
         }
     }
 
+    /// The pixel of a cell in the saved μ image (see the module docs): the upper bound
+    /// on μ in thousandths (1…254; 254 also for any bound above 0.254), 255 where no
+    /// slip bounds it.
+    fn mu_pixel(c: Option<&Cell>) -> u8 {
+        match c {
+            Some(c) if c.mu_hi.is_finite() => (1000.0 * c.mu_hi).round().clamp(1.0, 254.0) as u8,
+            _ => PGM_UNKNOWN,
+        }
+    }
+
     /// The map over `bounds` (`[min_x, min_y, max_x, max_y]`, usually the world's) as
     /// `(yaml, pgm)` file contents; the yaml names the image `image_name`.
     pub fn to_files(
         &self,
         bounds: [f64; 4],
         image_name: &str,
+    ) -> Result<(String, Vec<u8>), String> {
+        self.image_files(bounds, image_name, &|c| self.pixel(c), &[
+            "Slip map learned by slipwatch: each pixel is P(slippery) of its cell in percent",
+            "(0 = proven grippy, 255 = no evidence). Start a run from it with [planner] slip_map.",
+        ])
+    }
+
+    /// The μ bounds over `bounds` as `(yaml, pgm)` file contents (`slip_map_mu.*`).
+    pub fn to_mu_files(
+        &self,
+        bounds: [f64; 4],
+        image_name: &str,
+    ) -> Result<(String, Vec<u8>), String> {
+        self.image_files(bounds, image_name, &Self::mu_pixel, &[
+            "Friction bounds of the slip map learned by slipwatch: each pixel is the upper bound",
+            "on the cell's mu in thousandths (1..254), 255 where no slip bounds it.",
+        ])
+    }
+
+    fn image_files(
+        &self,
+        bounds: [f64; 4],
+        image_name: &str,
+        pixel: &dyn Fn(Option<&Cell>) -> u8,
+        header: &[&str],
     ) -> Result<(String, Vec<u8>), String> {
         let k0 = self.key([bounds[0], bounds[1]]);
         let k1 = self.key([bounds[2] - 1e-9, bounds[3] - 1e-9]);
@@ -344,7 +451,7 @@ impl SlipMap {
             for col in 0..w {
                 // Image row 0 is the top of the map (max y).
                 let k = (k0.0 + i64::from(col), k0.1 + i64::from(h - 1 - row));
-                img.put_pixel(col, row, image::Luma([self.pixel(self.cells.get(&k))]));
+                img.put_pixel(col, row, image::Luma([pixel(self.cells.get(&k))]));
             }
         }
         let pgm = crate::world::map::encode_pgm(&img)?;
@@ -358,20 +465,22 @@ impl SlipMap {
             occupied_thresh: 0.65,
             free_thresh: 0.25,
         };
-        let text = yaml.to_text(&[
-            "Slip map learned by slipwatch: each pixel is P(slippery) of its cell in percent",
-            "(0 = proven grippy, 255 = no evidence). Start a run from it with [planner] slip_map.",
-        ])?;
-        Ok((text, pgm))
+        Ok((yaml.to_text(header)?, pgm))
     }
 
-    /// Write `slip_map.yaml` and `slip_map.pgm` into `dir` atomically.
+    /// Write `slip_map.yaml`/`.pgm` and the μ bounds `slip_map_mu.yaml`/`.pgm` into
+    /// `dir` atomically.
     pub fn write(&self, dir: &std::path::Path, bounds: [f64; 4]) -> std::io::Result<()> {
         let (yaml, pgm) = self
             .to_files(bounds, "slip_map.pgm")
             .map_err(std::io::Error::other)?;
         crate::io::write_atomic(&dir.join("slip_map.pgm"), &pgm)?;
-        crate::io::write_atomic(&dir.join("slip_map.yaml"), yaml.as_bytes())
+        crate::io::write_atomic(&dir.join("slip_map.yaml"), yaml.as_bytes())?;
+        let (yaml, pgm) = self
+            .to_mu_files(bounds, "slip_map_mu.pgm")
+            .map_err(std::io::Error::other)?;
+        crate::io::write_atomic(&dir.join("slip_map_mu.pgm"), &pgm)?;
+        crate::io::write_atomic(&dir.join("slip_map_mu.yaml"), yaml.as_bytes())
     }
 }
 
@@ -441,5 +550,13 @@ mod tests {
         assert!(back.cell([0.3, 0.3]).unwrap().mu_lo >= back.full_grip_mu());
         assert!((back.posterior([0.5, 0.3]) - m.posterior([0.5, 0.3])).abs() < 0.01);
         assert!(back.cell([1.9, 0.9]).is_none());
+        // The μ image: the bound where slip gave one (0.02 → 20), 255 elsewhere.
+        let (_, mu) = m
+            .to_mu_files([0.0, 0.0, 2.0, 1.0], "slip_map_mu.pgm")
+            .unwrap();
+        let img = image::load_from_memory(&mu).unwrap().to_luma8();
+        // Cell (5, 2) is at image row 5 - 1 - 2 = 2.
+        assert_eq!(img.get_pixel(5, 2).0[0], 20);
+        assert_eq!(img.get_pixel(1, 3).0[0], PGM_UNKNOWN);
     }
 }

@@ -25,9 +25,11 @@
 //! the wheels; a fault diagnosed as the floor adds slip evidence where the
 //! detector's evidence built up and where the robot slid to a stop. The replan
 //! keeps the footprint out of the cells the map finds risky ([`HARD_RISK`]), and
-//! out of those near them too ([`SOFT_RISK`]) when a route exists that way.
+//! out of those near them too ([`super::slipmap::SOFT_RISK`]) when a route exists that
+//! way; where neither leaves a route, out of ever narrower rings
+//! ([`SlipMap::tiers`]) before the slippery cells alone.
 
-use super::slipmap::{HARD_RISK, SOFT_RISK, SlipMap};
+use super::slipmap::{HARD_RISK, SlipMap};
 use super::summary::{Event, EventKind};
 use crate::control::{Controller, Monitor};
 use crate::diagnose::DiagKind;
@@ -283,6 +285,11 @@ impl<P: RoutePlanner> Supervisor<P> {
         &self.map
     }
 
+    /// The map, to change from outside (see [`crate::run::Session::slip_map_mut`]).
+    pub fn slip_map_mut(&mut self) -> &mut SlipMap {
+        &mut self.map
+    }
+
     pub fn mode(&self) -> Mode {
         self.mode
     }
@@ -376,6 +383,15 @@ impl<P: RoutePlanner> Supervisor<P> {
                     EventKind::Detected,
                     format!("fault detected at step {}", r.step),
                 ));
+                // Halt and continue learn what this alarm says about the floor at once
+                // (replan learns once the diagnosis is in): the slip map is the one
+                // learner `learned_zones.toml` is a view of.
+                if self.policy != OnFault::Replan && !r.verdict.is_some_and(|v| v.names_hardware())
+                {
+                    self.evidence_from = Some(self.evidence_start());
+                    self.learn_slip();
+                    self.evidence_from = None;
+                }
                 match self.policy {
                     OnFault::Continue => {}
                     OnFault::Halt => {
@@ -518,11 +534,12 @@ impl<P: RoutePlanner> Supervisor<P> {
             (self.map.slippery_cells().len(), self.map.min_mu_bound())
         };
         let hard = self.spare_the_goal(self.map.keep_out(HARD_RISK));
-        let tiers = [
-            self.spare_the_goal(self.map.keep_out(SOFT_RISK)),
-            hard.clone(),
-            self.spare_the_goal(self.map.slippery_keep_out()),
-        ];
+        let tiers: Vec<Vec<Circle>> = self
+            .map
+            .tiers()
+            .into_iter()
+            .map(|t| self.spare_the_goal(t))
+            .collect();
         self.zones = hard.clone();
         let from = r.measured.unwrap_or(r.estimate);
         let back = self

@@ -1,5 +1,5 @@
-//! The Foxglove log of a run (`run.mcap`): every step, and the events, routes and
-//! learned zones as they come.
+//! The Foxglove log of a run (`run.mcap`): every step, and the events, routes,
+//! learned zones and the slip map (`/slip_map`) as they come.
 
 use super::step_loop::{Stages, StepRecord};
 use super::summary::EventKind;
@@ -8,6 +8,9 @@ use crate::scenario::Scenario;
 use crate::viewer;
 use crate::world::World;
 use std::path::Path;
+
+/// Steps between two `/slip_map` messages (besides one at each replan).
+const SLIP_MAP_EVERY: usize = 100;
 
 /// The Foxglove log of a run, written step by step.
 pub(super) struct ViewerLog<'w> {
@@ -94,7 +97,16 @@ impl<'w> ViewerLog<'w> {
                 .map_err(err)?;
         }
         self.events_logged = stages.events.len();
-        if stages.replanned.len() > self.paths_logged {
+        let replanned = stages.replanned.len() > self.paths_logged;
+        // The slip map as it grows: at each replan and every SLIP_MAP_EVERY steps.
+        if replanned || k.is_multiple_of(SLIP_MAP_EVERY) {
+            let grid = stages
+                .supervisor
+                .slip_map()
+                .to_grid(self.world.grid.bounds());
+            self.log.slip_map(t, &grid).map_err(err)?;
+        }
+        if replanned {
             self.paths_logged = stages.replanned.len();
             if let Some(p) = stages.replanned.last() {
                 self.log.path(t, p).map_err(err)?;

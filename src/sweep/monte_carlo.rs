@@ -19,6 +19,10 @@
 //! uninterrupted sweep. `summary.json` and the plots come last. SIGINT stops taking
 //! new runs, writes the ones under way, keeps the marker and releases the lock.
 //!
+//! A *chained* sweep (`--chain`, [`chain`]) is the one exception to "a run is a pure
+//! function of scenario and index": run k starts from the slip map runs 0…k−1 learned
+//! (fleet learning), so its runs go one at a time, in index order, in one process.
+//!
 //! `scenario.json` holds the normalised scenario (every key, defaults filled in)
 //! and `summary.json` its hash, so `sweep merge` refuses shards of different
 //! scenarios and names the keys that differ.
@@ -27,12 +31,13 @@ use super::grid::{self, GridPoint};
 use super::stats::{self, RunRecord, SweepMeta};
 use crate::plan::MapPrep;
 use crate::rng;
+use crate::run::slipmap::SlipMap;
 use crate::run::{LoopOptions, io, simulate};
 use crate::scenario::validate::{Budget, MAX_MEMORY, bytes};
 use crate::scenario::{
     FaultKind, FaultSpec, LoadedScenario, Scenario, TimeSpec, WheelSel, validate,
 };
-use crate::world::World;
+use crate::world::{OccupancyGrid, World};
 use rand::RngExt;
 use std::collections::BTreeMap;
 use std::io::Write;
@@ -51,6 +56,9 @@ pub const SWEEP_OUTPUTS: &[&str] = &[
     "grid.png",
     "confusion.png",
     "calibration.png",
+    "maps/",
+    "maps/slip_map_#.yaml",
+    "maps/slip_map_#.pgm",
     io::INCOMPLETE,
 ];
 
@@ -160,7 +168,7 @@ pub fn run_scenario(base: &Scenario, index: u64) -> Scenario {
 
 /// Simulate run `index` and reduce it to a record.
 pub fn one_run(base: &Scenario, world: &World, index: u64) -> RunRecord {
-    record_run(base, world, None, index, index, None)
+    record_run(base, world, None, index, index, None, None).0
 }
 
 /// Run `index` as [`one_run`] runs it (the same seed, fault and zones), with `detector` in
@@ -171,7 +179,7 @@ pub fn one_run_with(
     index: u64,
     detector: Box<dyn crate::detect::FaultDetector + '_>,
 ) -> RunRecord {
-    record_run(base, world, None, index, index, Some(detector))
+    record_run(base, world, None, index, index, Some(detector), None).0
 }
 
 /// The world run scenario `s` drives in: `world` with the slip zones `[sweep] zones`
@@ -203,7 +211,8 @@ fn draw_world(
 
 /// Run `r` of a point's scenario `base`, recorded as sweep run `index`; `prep` is the
 /// point's map preprocessing, shared by its runs (it depends on the map and the
-/// footprint only, never on a run's draws).
+/// footprint only, never on a run's draws). `start` (a chained sweep's map of the runs
+/// before) replaces the slip map the scenario names. Also the slip map it ends with.
 fn record_run<'a>(
     base: &Scenario,
     world: &World,
@@ -211,7 +220,18 @@ fn record_run<'a>(
     index: u64,
     r: u64,
     detector: Option<Box<dyn crate::detect::FaultDetector + 'a>>,
-) -> RunRecord {
+    start: Option<&OccupancyGrid>,
+) -> (RunRecord, Option<SlipMap>) {
+    let started;
+    let world = match start {
+        Some(g) => {
+            let mut w = world.clone();
+            w.slip_map = Some(g.clone());
+            started = w;
+            &started
+        }
+        None => world,
+    };
     let s = run_scenario(base, r);
     let fault = s.faults.first();
     let mut rec = RunRecord::new(index, s.seed, fault);
@@ -219,7 +239,7 @@ fn record_run<'a>(
         Ok(d) => d,
         Err(e) => {
             rec.error = Some(e);
-            return rec;
+            return (rec, None);
         }
     };
     let world = match &drawn {
@@ -238,10 +258,15 @@ fn record_run<'a>(
         Some(d) => crate::run::simulate_with(&s, world, &opts, d),
     };
     match data {
-        Ok(data) => rec.fill(&data, &s, world),
-        Err(e) => rec.error = Some(e),
+        Ok(data) => {
+            rec.fill(&data, &s, world);
+            (rec, Some(data.slip_map))
+        }
+        Err(e) => {
+            rec.error = Some(e);
+            (rec, None)
+        }
     }
-    rec
 }
 
 /// Sweep run `index` over grid `points` with `per` runs per point; `preps` holds each
@@ -251,7 +276,7 @@ fn grid_run(points: &[GridPoint], preps: &[Prep], per: u64, index: u64) -> RunRe
     let p = &points[i];
     let s = &p.scenario.scenario;
     let prep = preps[i].get_or_init(|| crate::plan::prep_for(s, &p.world));
-    let mut rec = record_run(s, &p.world, prep.as_ref(), index, index % per, None);
+    let mut rec = record_run(s, &p.world, prep.as_ref(), index, index % per, None, None).0;
     rec.grid = p.labels();
     rec
 }
@@ -268,6 +293,8 @@ pub struct SweepOptions {
     pub progress: bool,
     /// Continue an interrupted sweep in `out` from its finished rows.
     pub resume: bool,
+    /// `--chain`: run k starts from the slip map of runs < k (see [`chain`]).
+    pub chain: bool,
 }
 
 /// The scenario with every key and default, as JSON: what two sweeps must share.
@@ -529,6 +556,9 @@ pub fn sweep(
     if o.runs == 0 {
         return Err("a sweep needs at least one run (--runs ≥ 1)".into());
     }
+    if o.chain {
+        chain::check_options(o)?;
+    }
     let out = o
         .out
         .clone()
@@ -582,6 +612,9 @@ pub fn sweep(
     } else {
         start_fresh(out_dir, &meta, &scenario)?;
     }
+    if o.resume {
+        chain::check_resume_mode(out_dir, o.chain, done)?;
+    }
     let runs_path = out_dir.join("runs.csv");
     // Unbuffered: each row is one write, flushed as it is made.
     let mut file = std::fs::OpenOptions::new()
@@ -590,56 +623,72 @@ pub fn sweep(
         .map_err(io_err(&runs_path))?;
     let todo = &indices[done..];
     let bar = crate::run::progress_bar(o.progress, todo.len() as u64, "runs");
-    let jobs = o
-        .jobs
-        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
-        .max(1);
-    let jobs = jobs_within_memory(&points, jobs);
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(jobs)
-        .build()
-        .map_err(|e| e.to_string())?;
-    let preps: Vec<Prep> = points.iter().map(|_| Prep::new()).collect();
-    let next = AtomicUsize::new(0);
-    let stop = AtomicBool::new(false);
     let mut written = 0usize;
     let mut write_error = None;
-    std::thread::scope(|sc| {
-        let (tx, rx) = std::sync::mpsc::channel::<(usize, RunRecord)>();
-        for _ in 0..jobs.min(todo.len()) {
-            let (tx, next, stop, pool, points, preps) =
-                (tx.clone(), &next, &stop, &pool, &points, &preps);
-            sc.spawn(move || {
-                while !stop.load(Ordering::SeqCst) && !io::interrupted() {
-                    let k = next.fetch_add(1, Ordering::SeqCst);
-                    let Some(&g) = todo.get(k) else { break };
-                    let rec = pool.install(|| grid_run(points, preps, per, g));
-                    if tx.send((k, rec)).is_err() {
-                        break;
+    if o.chain {
+        match chain::run_chain(
+            out_dir,
+            &points,
+            per,
+            todo,
+            done,
+            &mut file,
+            &mut acc,
+            bar.as_ref(),
+        ) {
+            Ok(n) => written = n,
+            Err(e) => write_error = Some(e),
+        }
+    } else {
+        let jobs = o
+            .jobs
+            .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
+            .max(1);
+        let jobs = jobs_within_memory(&points, jobs);
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(jobs)
+            .build()
+            .map_err(|e| e.to_string())?;
+        let preps: Vec<Prep> = points.iter().map(|_| Prep::new()).collect();
+        let next = AtomicUsize::new(0);
+        let stop = AtomicBool::new(false);
+        std::thread::scope(|sc| {
+            let (tx, rx) = std::sync::mpsc::channel::<(usize, RunRecord)>();
+            for _ in 0..jobs.min(todo.len()) {
+                let (tx, next, stop, pool, points, preps) =
+                    (tx.clone(), &next, &stop, &pool, &points, &preps);
+                sc.spawn(move || {
+                    while !stop.load(Ordering::SeqCst) && !io::interrupted() {
+                        let k = next.fetch_add(1, Ordering::SeqCst);
+                        let Some(&g) = todo.get(k) else { break };
+                        let rec = pool.install(|| grid_run(points, preps, per, g));
+                        if tx.send((k, rec)).is_err() {
+                            break;
+                        }
+                    }
+                });
+            }
+            drop(tx);
+            // Rows in index order: hold early finishers until the rows before them are in.
+            let mut pending = BTreeMap::new();
+            for (k, rec) in rx {
+                pending.insert(k, rec);
+                while let Some(rec) = pending.remove(&written) {
+                    if write_error.is_none()
+                        && let Err(e) = file.write_all(&stats::csv_line(&rec.csv_fields()))
+                    {
+                        write_error = Some(format!("{}: {e}", runs_path.display()));
+                        stop.store(true, Ordering::SeqCst);
+                    }
+                    acc.add(&rec);
+                    written += 1;
+                    if let Some(b) = &bar {
+                        b.inc(1);
                     }
                 }
-            });
-        }
-        drop(tx);
-        // Rows in index order: hold early finishers until the rows before them are in.
-        let mut pending = BTreeMap::new();
-        for (k, rec) in rx {
-            pending.insert(k, rec);
-            while let Some(rec) = pending.remove(&written) {
-                if write_error.is_none()
-                    && let Err(e) = file.write_all(&stats::csv_line(&rec.csv_fields()))
-                {
-                    write_error = Some(format!("{}: {e}", runs_path.display()));
-                    stop.store(true, Ordering::SeqCst);
-                }
-                acc.add(&rec);
-                written += 1;
-                if let Some(b) = &bar {
-                    b.inc(1);
-                }
             }
-        }
-    });
+        });
+    }
     if let Some(b) = bar {
         b.finish_and_clear();
     }
@@ -647,21 +696,174 @@ pub fn sweep(
     if let Some(e) = write_error {
         return Err(e);
     }
-    if written < todo.len() {
+    finish_sweep(
+        out_dir,
+        owned,
+        meta,
+        &acc,
+        done,
+        written,
+        indices.len(),
+        todo.len(),
+    )
+}
+
+/// After the runs: refuse an interrupted sweep (its folder stays marked), else write the
+/// summary and plots, mark the folder complete and release it.
+#[allow(clippy::too_many_arguments)]
+fn finish_sweep(
+    out_dir: &Path,
+    owned: io::OutputDir,
+    meta: SweepMeta,
+    acc: &stats::Accumulator,
+    done: usize,
+    written: usize,
+    shard_runs: usize,
+    todo: usize,
+) -> Result<stats::SweepSummary, String> {
+    if written < todo {
         return Err(format!(
             "interrupted after {} of this shard's {} runs; {} is marked INCOMPLETE; \
              continue with the same command and --resume",
             done + written,
-            indices.len(),
+            shard_runs,
             out_dir.display()
         ));
     }
     let summary = acc.summary(meta);
-    stats::write_reports(out_dir, &summary, &acc)
+    stats::write_reports(out_dir, &summary, acc)
         .map_err(|e| format!("{}: {e}", out_dir.display()))?;
     io::mark_complete(out_dir).map_err(io_err(out_dir))?;
     owned.settle()?;
     Ok(summary)
+}
+
+/// Chained sweeps (`sweep --chain`): fleet learning over a sweep's runs.
+///
+/// Run k starts from the slip map runs 0…k−1 learned: the map run k−1 ended with,
+/// which started from run k−2's, and so on (run 0 from the scenario's own
+/// `[planner] slip_map`, else an empty map). After each run its map is written to
+/// `maps/slip_map_<k>.yaml` + `.pgm` (atomically, before its row in `runs.csv`), and
+/// run k+1 starts from exactly what that file holds (the map's cells as saved, so a
+/// resumed chain gives the same bytes). Rules:
+/// - `--jobs`: the runs go one at a time (run k needs run k−1's map); `--jobs 1` is
+///   accepted, any other count refused.
+/// - `--shard`: refused (a shard would need the maps of runs in other shards).
+/// - `--resume`: continues after the last complete row from that run's saved map; a
+///   chained sweep resumes only with `--chain`, and an unchained one never with it.
+/// - `[sweep.grid]`: the points chain in index order (point by point, `--runs` each).
+pub mod chain {
+    use super::*;
+
+    /// The saved map of run `k` in the sweep folder `out` (yaml, pgm).
+    pub fn map_files(out: &Path, k: u64) -> (PathBuf, PathBuf) {
+        let d = out.join("maps");
+        (
+            d.join(format!("slip_map_{k:05}.yaml")),
+            d.join(format!("slip_map_{k:05}.pgm")),
+        )
+    }
+
+    pub(super) fn check_options(o: &SweepOptions) -> Result<(), String> {
+        if let Some(j) = o.jobs.filter(|&j| j != 1) {
+            return Err(format!(
+                "--chain runs one run at a time (run k starts from the slip map of the runs before it), so --jobs {j} is refused; leave --jobs out or give --jobs 1"
+            ));
+        }
+        if let Some(sh) = o.shard.filter(|sh| sh.count > 1) {
+            return Err(format!(
+                "--chain cannot be split into shards (--shard {}/{}): run k starts from the slip map of every run before it, so one process runs them all, in order",
+                sh.index, sh.count
+            ));
+        }
+        Ok(())
+    }
+
+    /// A resumed sweep must be of the same mode as the one in `out`.
+    pub(super) fn check_resume_mode(out: &Path, chain: bool, done: usize) -> Result<(), String> {
+        let maps = out.join("maps");
+        if !chain && maps.is_dir() {
+            return Err(format!(
+                "{}: holds a chained sweep (maps/); resume it with --chain",
+                out.display()
+            ));
+        }
+        if chain && done > 0 && !maps.is_dir() {
+            return Err(format!(
+                "{}: holds a sweep that was not chained (no maps/); resume it without --chain",
+                out.display()
+            ));
+        }
+        Ok(())
+    }
+
+    /// The grid run `k`'s map was saved as, read back.
+    fn read_map(out: &Path, k: u64) -> Result<OccupancyGrid, String> {
+        let (yaml, _) = map_files(out, k);
+        let src = crate::scenario::Source::Dir(out.join("maps"));
+        let rel = yaml.file_name().map(PathBuf::from).unwrap_or_default();
+        let p = crate::world::map::read_yaml(&src, &rel).map_err(|e| {
+            format!("{e} (the slip map of run {k}, which the next run of the chain starts from)")
+        })?;
+        crate::world::map::load_grid(&src, &p).map_err(|e| e.to_string())
+    }
+
+    /// Run `todo` (the indices after the `done` rows already written) one by one,
+    /// each from the map of the one before; rows written in order. Rows written.
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn run_chain(
+        out: &Path,
+        points: &[GridPoint],
+        per: u64,
+        todo: &[u64],
+        done: usize,
+        file: &mut std::fs::File,
+        acc: &mut stats::Accumulator,
+        bar: Option<&indicatif::ProgressBar>,
+    ) -> Result<usize, String> {
+        let maps = out.join("maps");
+        std::fs::create_dir_all(&maps).map_err(io_err(&maps))?;
+        let mut start: Option<OccupancyGrid> = match todo.first() {
+            Some(&k) if done > 0 && k > 0 => Some(read_map(out, k - 1)?),
+            _ => None,
+        };
+        let runs_path = out.join("runs.csv");
+        let mut written = 0;
+        for &g in todo {
+            if io::interrupted() {
+                break;
+            }
+            let i = (g / per) as usize;
+            let p = &points[i];
+            let s = &p.scenario.scenario;
+            let (mut rec, map) = record_run(s, &p.world, None, g, g % per, None, start.as_ref());
+            rec.grid = p.labels();
+            // A run that failed passes its starting map on unchanged.
+            let bounds = p.world.grid.bounds();
+            let map = map.unwrap_or_else(|| match &start {
+                Some(g0) => SlipMap::from_grid(g0, s.task.max_accel),
+                None => SlipMap::for_run(s, &p.world),
+            });
+            let (yaml, pgm) = map_files(out, g);
+            let name = pgm
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            let (text, image) = map.to_files(bounds, &name)?;
+            io::write_atomic(&pgm, &image).map_err(io_err(&pgm))?;
+            io::write_atomic(&yaml, text.as_bytes()).map_err(io_err(&yaml))?;
+            // The next run starts from what the file holds.
+            start = Some(map.to_grid(bounds));
+            file.write_all(&stats::csv_line(&rec.csv_fields()))
+                .map_err(|e| format!("{}: {e}", runs_path.display()))?;
+            acc.add(&rec);
+            written += 1;
+            if let Some(b) = bar {
+                b.inc(1);
+            }
+        }
+        Ok(written)
+    }
 }
 
 /// One shard folder as `sweep merge` reads it.

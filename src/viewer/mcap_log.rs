@@ -14,7 +14,7 @@ use super::scene::{self, CAMERA_FRAME, MAP_FRAME, ROBOT_FRAME};
 use super::schemas::{self, SchemaDef};
 use crate::camera::CameraModel;
 use crate::model::Pose;
-use crate::world::World;
+use crate::world::{OccupancyGrid, World};
 use image::RgbImage;
 use mcap::records::{MessageHeader, Metadata};
 use serde::Serialize;
@@ -28,7 +28,7 @@ use std::time::{Duration, Instant};
 
 /// Every channel: topic and schema name. Message encoding `json`, schema
 /// encoding `jsonschema` for all of them.
-pub const TOPICS: [(&str, &str); 12] = [
+pub const TOPICS: [(&str, &str); 13] = [
     ("/camera/image", "foxglove.CompressedImage"),
     ("/camera/annotations", "foxglove.ImageAnnotations"),
     ("/robot/true_pose", "foxglove.PoseInFrame"),
@@ -41,6 +41,7 @@ pub const TOPICS: [(&str, &str); 12] = [
     ("/floor/zones", "foxglove.SceneUpdate"),
     ("/detector", "slipwatch.Detector"),
     ("/events", "foxglove.Log"),
+    ("/slip_map", "foxglove.Grid"),
 ];
 
 /// Indices into [`TOPICS`].
@@ -58,6 +59,7 @@ enum Topic {
     Zones,
     Detector,
     Events,
+    SlipMap,
 }
 
 /// What stays fixed for the run.
@@ -445,6 +447,13 @@ impl McapLog {
         let t = self.stamp(t);
         self.plan = path.to_vec();
         self.json(Topic::Path, t, &scene::path_update(path, Time::from_ns(t)))
+    }
+
+    /// The slip map as it stands (`/slip_map`, a grid of P(slippery) in percent, −1
+    /// where nothing is known), replacing the earlier one.
+    pub fn slip_map(&mut self, t: f64, grid: &OccupancyGrid) -> Result<(), LogError> {
+        let t = self.stamp(t);
+        self.json(Topic::SlipMap, t, &scene::map_grid(grid, Time::from_ns(t)))
     }
 
     /// Re-send the slip zones and the planner's avoided zones of `world`

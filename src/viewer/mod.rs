@@ -105,6 +105,14 @@ impl AnyLog {
         }
     }
 
+    /// The slip map as it stands, as a grid of map_server values.
+    pub fn slip_map(&mut self, t: f64, grid: &crate::world::OccupancyGrid) -> Result<(), LogError> {
+        match self {
+            AnyLog::Foxglove(l) => l.slip_map(t, grid),
+            AnyLog::Ros2(l) => l.slip_map(t, grid),
+        }
+    }
+
     pub fn finish(self) -> Result<LogStats, LogError> {
         match self {
             AnyLog::Foxglove(l) => l.finish(),

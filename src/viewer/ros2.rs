@@ -13,6 +13,7 @@
 //! | `/tf` | `tf2_msgs/msg/TFMessage` | every step: `map` → `robot` (true pose) |
 //! | `/filter/particles` | `visualization_msgs/msg/MarkerArray` (one `POINTS` marker) | every `output.every`-th step |
 //! | `/map` | `nav_msgs/msg/OccupancyGrid` | once, t = 0 |
+//! | `/slip_map` | `nav_msgs/msg/OccupancyGrid` (P(slippery) in percent, −1 no evidence) | as the slip map grows: each replan and every 100th step |
 //! | `/plan/path` | `nav_msgs/msg/Path` | t = 0 and on each replan |
 //! | `/floor/zones` | `visualization_msgs/msg/MarkerArray` | t = 0 and when the avoided zones change |
 //! | `/detector` | `slipwatch_msgs/msg/Detector` (below) | every step |
@@ -122,7 +123,21 @@ const VECTOR3: (&str, &str) = ("geometry_msgs/Vector3", VECTOR3_MSG);
 const COLOR: (&str, &str) = ("std_msgs/ColorRGBA", COLOR_MSG);
 
 /// Every channel: topic, type, and its `ros2msg` schema.
-fn channels() -> [(&'static str, &'static str, String); 10] {
+fn channels() -> [(&'static str, &'static str, String); 11] {
+    let grid_schema = schema(
+        "std_msgs/Header header\nMapMetaData info\nint8[] data\n",
+        &[
+            HEADER,
+            TIME,
+            (
+                "nav_msgs/MapMetaData",
+                "builtin_interfaces/Time map_load_time\nfloat32 resolution\nuint32 width\nuint32 height\ngeometry_msgs/Pose origin\n",
+            ),
+            POSE,
+            POINT,
+            QUATERNION,
+        ],
+    );
     let pose_stamped = schema(
         "std_msgs/Header header\nPose pose\n",
         &[HEADER, TIME, POSE, POINT, QUATERNION],
@@ -194,24 +209,8 @@ fn channels() -> [(&'static str, &'static str, String); 10] {
             "visualization_msgs/msg/MarkerArray",
             markers.clone(),
         ),
-        (
-            "/map",
-            "nav_msgs/msg/OccupancyGrid",
-            schema(
-                "std_msgs/Header header\nMapMetaData info\nint8[] data\n",
-                &[
-                    HEADER,
-                    TIME,
-                    (
-                        "nav_msgs/MapMetaData",
-                        "builtin_interfaces/Time map_load_time\nfloat32 resolution\nuint32 width\nuint32 height\ngeometry_msgs/Pose origin\n",
-                    ),
-                    POSE,
-                    POINT,
-                    QUATERNION,
-                ],
-            ),
-        ),
+        ("/map", "nav_msgs/msg/OccupancyGrid", grid_schema.clone()),
+        ("/slip_map", "nav_msgs/msg/OccupancyGrid", grid_schema),
         (
             "/plan/path",
             "nav_msgs/msg/Path",
@@ -488,6 +487,7 @@ enum Ch {
     Tf,
     Particles,
     Map,
+    SlipMap,
     Path,
     Zones,
     Detector,
@@ -499,7 +499,7 @@ pub struct Ros2Log {
     path: PathBuf,
     tmp: PathBuf,
     w: Option<Writer>,
-    ids: [u16; 11],
+    ids: [u16; 12],
     seq: u32,
     codec: FrameCodec,
     every: usize,
@@ -517,13 +517,13 @@ impl Ros2Log {
             msg: e.to_string(),
         };
         let file = File::create(&tmp).map_err(|e| err(&e))?;
-        let opened = (|| -> mcap::McapResult<(Writer, [u16; 11])> {
+        let opened = (|| -> mcap::McapResult<(Writer, [u16; 12])> {
             let mut w = mcap::WriteOptions::new()
                 .profile("ros2")
                 .compression(Some(mcap::Compression::Zstd))
                 .compression_threads(0)
                 .create(BufWriter::new(file))?;
-            let mut ids = [0u16; 11];
+            let mut ids = [0u16; 12];
             for (i, (topic, kind, def)) in channels().iter().enumerate() {
                 let sid = w.add_schema(kind, "ros2msg", def.as_bytes())?;
                 ids[i] = w.add_channel(sid, topic, "cdr", &BTreeMap::new())?;
@@ -691,6 +691,12 @@ impl Ros2Log {
         )
     }
 
+    /// The slip map as it stands (`/slip_map`), replacing the earlier one.
+    pub fn slip_map(&mut self, t: f64, grid: &OccupancyGrid) -> Result<(), LogError> {
+        let t = self.stamp(t);
+        self.put(Ch::SlipMap, t, &occupancy_grid_at(t, grid))
+    }
+
     /// The slip zones and the planner's avoided zones of `world`, replacing the earlier set.
     pub fn zones(&mut self, t: f64, world: &World) -> Result<(), LogError> {
         let t = self.stamp(t);
@@ -790,10 +796,15 @@ impl Drop for Ros2Log {
 
 /// The map as `nav_msgs/OccupancyGrid` (row 0 at the bottom, as the grid keeps it).
 fn occupancy_grid(grid: &OccupancyGrid) -> m::OccupancyGrid {
+    occupancy_grid_at(0, grid)
+}
+
+/// A grid as `nav_msgs/OccupancyGrid` stamped `t` ns.
+fn occupancy_grid_at(t: u64, grid: &OccupancyGrid) -> m::OccupancyGrid {
     m::OccupancyGrid {
-        header: header(0, MAP_FRAME),
+        header: header(t, MAP_FRAME),
         info: m::MapMetaData {
-            map_load_time: time(0),
+            map_load_time: time(t),
             resolution: grid.resolution as f32,
             width: grid.width as u32,
             height: grid.height as u32,
