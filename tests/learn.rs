@@ -57,8 +57,10 @@ fn learned_zones_route_later_runs_around_the_ice() {
             std::fs::read_to_string(&learned).expect("a detection writes learned_zones.toml");
         // The file is a valid slip-zone file, and it keeps what earlier runs learned.
         let zones: toml::Value = toml::from_str(&text).unwrap();
+        // Each run adds the rectangles of the cells its slip map learned slippery.
         let n = zones["zone"].as_array().unwrap().len();
-        assert_eq!(n, i, "run {i} learned {n} zones");
+        let before = learned_counts.last().copied().unwrap_or(0);
+        assert!(n > before, "run {i}: {n} zones after {before}");
         learned_counts.push(n);
         avoid = Some(learned);
     }
@@ -110,15 +112,24 @@ fn a_floor_without_traction_ends_on_the_stuck_rule() {
     assert_eq!(summary["goal_reached"], false);
     let zones: toml::Value =
         toml::from_str(&std::fs::read_to_string(out.join("learned_zones.toml")).unwrap()).unwrap();
-    let zone = &zones["zone"].as_array().unwrap()[0];
-    let c: Vec<f64> = zone["center"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|v| v.as_float().unwrap())
-        .collect();
-    assert!(
-        (c[0] - 1.0).hypot(c[1] - 1.0) < 0.05,
-        "learned where it stands (1, 1), not at {c:?}"
-    );
+    // The rectangles of the learned cells lie where the wheels stand (1 ± half axle),
+    // not where the spinning wheels' estimate drifted to.
+    let list = zones["zone"].as_array().unwrap();
+    assert!(!list.is_empty());
+    for zone in list {
+        let corner = |k: &str| -> Vec<f64> {
+            zone[k]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|v| v.as_float().unwrap())
+                .collect()
+        };
+        let (lo, hi) = (corner("min"), corner("max"));
+        let c = [(lo[0] + hi[0]) / 2.0, (lo[1] + hi[1]) / 2.0];
+        assert!(
+            (c[0] - 1.0).hypot(c[1] - 1.0) < 0.5,
+            "learned where it stands (1, 1), not at {c:?}"
+        );
+    }
 }

@@ -197,6 +197,7 @@ fn fault_run_log_has_foxglove_channels_counts_and_events() {
         ("/camera/annotations", "foxglove.ImageAnnotations"),
         ("/tf", "foxglove.FrameTransform"),
         ("/detector", "slipwatch.Detector"),
+        ("/slip_map", "foxglove.Grid"),
     ];
     assert_eq!(r.channels.len(), expected.len());
     for (topic, schema) in expected {
@@ -226,6 +227,12 @@ fn fault_run_log_has_foxglove_channels_counts_and_events() {
     for topic in ["/robot/true_pose", "/robot/estimate", "/tf", "/detector"] {
         assert_eq!(r.count(topic), steps, "{topic}");
     }
+    // The slip map as it grows: every 100th step (and at each replan).
+    assert!(
+        r.count("/slip_map") >= steps / 100,
+        "{}",
+        r.count("/slip_map")
+    );
     for ((t, v), row) in r.of("/robot/true_pose").iter().zip(&d.rows) {
         assert_eq!(*t, ns(row.t));
         let p = &v["pose"]["position"];

@@ -147,38 +147,43 @@ fn office_grid() -> slipwatch::world::OccupancyGrid {
     our_read(&office_yaml())
 }
 
-/// The learned circles of `learned_zones.toml`, read straight from its TOML.
-fn learned_circles(out: &Path) -> Vec<([f64; 2], f64, f64)> {
+/// The learned rectangles of `learned_zones.toml` (min, max, μ), read straight from its
+/// TOML.
+fn learned_rects(out: &Path) -> Vec<([f64; 2], [f64; 2], f64)> {
     let text = std::fs::read_to_string(out.join("learned_zones.toml")).unwrap();
     let v: toml::Value = toml::from_str(&text).unwrap();
+    let pt = |z: &toml::Value| -> [f64; 2] {
+        let c = z.as_array().unwrap();
+        [c[0].as_float().unwrap(), c[1].as_float().unwrap()]
+    };
     v["zone"]
         .as_array()
         .unwrap()
         .iter()
         .map(|z| {
-            assert_eq!(z["shape"].as_str(), Some("circle"));
-            let c = z["center"].as_array().unwrap();
+            assert_eq!(z["shape"].as_str(), Some("rect"));
             (
-                [c[0].as_float().unwrap(), c[1].as_float().unwrap()],
-                z["radius"].as_float().unwrap(),
+                pt(&z["min"]),
+                pt(&z["max"]),
                 z["friction"].as_float().unwrap(),
             )
         })
         .collect()
 }
 
-/// The cells (i, j) of the map whose centres lie inside a learned circle, with the lowest μ.
+/// The cells (i, j) of the map whose centres lie inside a learned rectangle, with the
+/// lowest μ (the slip map's cells are aligned with the map's, so no centre lies on an edge).
 fn learned_cells(
     grid: &slipwatch::world::OccupancyGrid,
-    circles: &[([f64; 2], f64, f64)],
+    rects: &[([f64; 2], [f64; 2], f64)],
 ) -> std::collections::BTreeMap<(usize, usize), f64> {
     let mut cells = std::collections::BTreeMap::new();
     for j in 0..grid.height {
         for i in 0..grid.width {
             let x = grid.origin[0] + (i as f64 + 0.5) * grid.resolution;
             let y = grid.origin[1] + (j as f64 + 0.5) * grid.resolution;
-            for (c, r, mu) in circles {
-                if (x - c[0]).powi(2) + (y - c[1]).powi(2) <= r * r {
+            for (lo, hi, mu) in rects {
+                if x > lo[0] && x < hi[0] && y > lo[1] && y < hi[1] {
                     let e = cells.entry((i, j)).or_insert(*mu);
                     *e = e.min(*mu);
                 }
@@ -215,11 +220,11 @@ fn exported_masks_load_under_map_server_rules_and_reimport_to_the_learned_cells(
     let dir = tempfile::tempdir().unwrap();
     let out = learning_run(dir.path());
     let map = office_grid();
-    let circles = learned_circles(&out);
-    let expected = learned_cells(&map, &circles);
+    let rects = learned_rects(&out);
+    let expected = learned_cells(&map, &rects);
     assert!(
         expected.len() > 20,
-        "the learned zone covers cells: {circles:?}"
+        "the learned zones cover cells: {rects:?}"
     );
     let keys: BTreeSet<(usize, usize)> = expected.keys().copied().collect();
 
@@ -265,7 +270,7 @@ fn exported_masks_load_under_map_server_rules_and_reimport_to_the_learned_cells(
 
     // Re-imported as mask zones: the keepout mask as floor of the learned μ, the speed mask
     // through the inverse of the speed rule, and through a threshold.
-    let mu = circles[0].2;
+    let mu = rects[0].2;
     let zones = dir.path().join("zones.toml");
     let import = |body: String| {
         std::fs::write(&zones, format!("[[zone]]\nshape = \"mask\"\n{body}")).unwrap();
