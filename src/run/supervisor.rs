@@ -233,7 +233,7 @@ pub struct Supervisor<P: RoutePlanner> {
 struct Seen {
     /// The estimated position (the camera's where it found the robot).
     at: [f64; 2],
-    /// The wheels' contact points, from the estimated pose.
+    /// The wheels' contact points, from the same pose.
     wheels: [[f64; 2]; 2],
     score: f64,
     /// The detector's statistic rose this step.
@@ -330,7 +330,10 @@ impl<P: RoutePlanner> Supervisor<P> {
 
     /// Record step `r` for the map; a step driven normally is grip evidence at once.
     fn observe(&mut self, r: &StepReport) {
-        let e = r.estimate;
+        // The wheels where the camera put the robot: the estimate is what a slide
+        // corrupts (it follows the spinning wheels until the filter re-locks), so slip
+        // learned from it lands where the encoders said the robot went.
+        let e = r.measured.unwrap_or(r.estimate);
         let side = [
             -e.theta.sin() * self.half_axle,
             e.theta.cos() * self.half_axle,
@@ -345,9 +348,8 @@ impl<P: RoutePlanner> Supervisor<P> {
             (Some(a), Some(b)) => a.distance(&b) >= STILL_M,
             _ => true,
         };
-        let pos = r.measured.unwrap_or(e);
         self.history.push(Seen {
-            at: [pos.x, pos.y],
+            at: [e.x, e.y],
             wheels,
             score: r.score,
             rose,
