@@ -315,7 +315,7 @@ fn the_ice_past_the_gap_is_learned_as_a_sheet_and_a_later_run_starts_from_it() {
     // It plans around what it learned from the first step. Here the rings of risk
     // around the learned cells close the gap's exit for the footprint, so the first
     // route passes beside the learned cells (the narrowest ring), and the sheet (taller
-    // than what was learned) is met again (measured: 2 detections, 77.4 s).
+    // than what was learned) is met again (measured: 2 detections, 77.1 s).
     assert!(next.replanned.first().is_some_and(|p| p != &next.plan.path));
     assert!(
         detections(&next.summary.events) <= 2,
