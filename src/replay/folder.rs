@@ -179,7 +179,7 @@ pub fn replay_folder(
     let mut acc = Accumulator::default();
     for (i, p) in logs.iter().enumerate() {
         let rec = one(p, out, s, world, o, i as u64);
-        csv.extend(stats::csv_line(&rec.csv_fields()));
+        csv.extend(rec.csv_row());
         acc.add(&rec);
         if let Some(b) = &bar {
             b.inc(1);

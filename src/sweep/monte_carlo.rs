@@ -627,7 +627,7 @@ pub fn sweep(
             pending.insert(k, rec);
             while let Some(rec) = pending.remove(&written) {
                 if write_error.is_none()
-                    && let Err(e) = file.write_all(&stats::csv_line(&rec.csv_fields()))
+                    && let Err(e) = file.write_all(&rec.csv_row())
                 {
                     write_error = Some(format!("{}: {e}", runs_path.display()));
                     stop.store(true, Ordering::SeqCst);
@@ -830,7 +830,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<stats::SweepSummary, String
     let mut csv = stats::csv_line(&stats::csv_header(&meta.grid));
     let mut acc = stats::Accumulator::default();
     for r in &records {
-        csv.extend(stats::csv_line(&r.csv_fields()));
+        csv.extend(r.csv_row());
         acc.add(r);
     }
     let p = out.join("runs.csv");

@@ -1,7 +1,7 @@
 //! Per-run records of a sweep, their CSV form, and the statistics over them.
 //!
-//! `runs.csv` is written and read with the `csv` crate: the fixed columns
-//! [`CSV_COLUMNS`], then one column per `[sweep.grid]` key. A run that could not
+//! `runs.csv` is [`RunRecord`] written and read by serde through the `csv` crate: its
+//! fields are the fixed columns ([`csv_header`]), then one column per `[sweep.grid]` key. A run that could not
 //! complete (e.g. no path) has `status = failed`; it is counted in `failed` and
 //! left out of every rate, latency and error statistic, so it can never count as
 //! detected or as a clean run.
@@ -14,8 +14,13 @@ use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::Path;
 
-/// One run of a sweep, reduced to what the statistics need.
-#[derive(Debug, Clone, PartialEq)]
+/// One run of a sweep, reduced to what the statistics need; also one line of `runs.csv`.
+///
+/// The fields in their order are the columns (the header is their names, see
+/// [`csv_header`]); the `csv` crate writes and reads them. Flags are written `0`/`1`, absent
+/// values as empty fields, and numbers as Rust prints them (shortest text that parses back
+/// to the same value).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RunRecord {
     pub index: u64,
     pub seed: u64,
@@ -26,35 +31,41 @@ pub struct RunRecord {
     pub diagnosis_kind: String,
     pub diagnosis_wheel: String,
     /// The verdict's `confidence` (its posterior given a fault); empty when undetected.
+    #[serde(with = "opt_num")]
     pub diagnosis_confidence: Option<f64>,
     /// What the alarm answered, from ground truth: `fault` (the injected `[[fault]]` had
     /// started), `floor` (no injected fault had acted yet, so a slippery floor zone made the
     /// onset), empty without a detected onset. A fast robot can reach a spill before its
     /// drawn fault starts; its diagnosis is then scored as the floor's, not the fault's.
     pub alarm_cause: String,
+    #[serde(with = "opt_num")]
     pub fault_start: Option<f64>,
+    #[serde(with = "opt_num")]
     pub fault_duration: Option<f64>,
     pub onset: Option<usize>,
     pub observable: Option<usize>,
     pub detection: Option<usize>,
     pub latency: Option<i64>,
     pub latency_observable: Option<i64>,
+    #[serde(with = "bit")]
     pub false_alarm: bool,
+    #[serde(with = "bit")]
     pub missed: bool,
+    #[serde(with = "num")]
     pub mean_error: f64,
     /// Highest detector score before onset (whole run without onset): for the ROC.
+    #[serde(with = "num")]
     pub max_score_nominal: f64,
     /// Highest score from onset to the end of the window plus 2 s.
+    #[serde(with = "opt_num")]
     pub max_score_fault: Option<f64>,
-    /// Why the run could not complete; `None` for a run that did.
-    pub error: Option<String>,
-    /// Its `[sweep.grid]` values (TOML text), in the order of the grid keys.
-    pub grid: Vec<String>,
     /// The whole loop: goal reached, wall contacts, routes replanned.
+    #[serde(with = "bit")]
     pub goal_reached: bool,
     pub collisions: u64,
     pub replans: usize,
     /// With `[sweep] zones`: whether a route around the drawn zones existed.
+    #[serde(with = "opt_bit")]
     pub route_around: Option<bool>,
     /// Re-locking (`run::timing::recovery`): over every fault window that ended (or was
     /// cut by a stop), the most steps until the estimate was back within 1 cm of the truth
@@ -72,7 +83,15 @@ pub struct RunRecord {
     pub other_contacts: usize,
     /// Closest approach of the chassis to a wall over the steps outside every fault window
     /// (see [`min_wall_distance`]), m; `None` when every step was in one.
+    #[serde(with = "opt_num")]
     pub min_wall_distance: Option<f64>,
+    /// Why the run could not complete; `None` for a run that did. Two columns: `status`
+    /// (`ok` | `failed`) and `error` (the message, on one line).
+    #[serde(with = "status_error")]
+    pub error: Option<String>,
+    /// Its `[sweep.grid]` values (TOML text), in the order of the grid keys: the columns
+    /// after the fixed ones.
+    pub grid: Vec<String>,
 }
 
 /// Wall distances beyond this are not resolved (the search radius), m.
@@ -100,48 +119,17 @@ pub const UNKNOWN_FAULT: &str = "unknown";
 /// `fault` of a replayed log without labels.
 pub const UNLABELLED: &str = "unlabelled";
 
-/// The fixed columns of `runs.csv`; grid key columns follow.
-pub const CSV_COLUMNS: &[&str] = &[
-    "index",
-    "seed",
-    "fault",
-    "wheel",
-    "diagnosis_kind",
-    "diagnosis_wheel",
-    "diagnosis_confidence",
-    "alarm_cause",
-    "fault_start",
-    "fault_duration",
-    "onset",
-    "observable",
-    "detection",
-    "latency",
-    "latency_observable",
-    "false_alarm",
-    "missed",
-    "mean_error",
-    "max_score_nominal",
-    "max_score_fault",
-    "goal_reached",
-    "collisions",
-    "replans",
-    "route_around",
-    "recovery_steps",
-    "recovery_windows",
-    "recovery_late",
-    "slide_contacts",
-    "stale_contacts",
-    "other_contacts",
-    "min_wall_distance",
-    "status",
-    "error",
-];
-
-/// The header of `runs.csv` for a grid over `keys`.
+/// The header of `runs.csv` for a grid over `keys`: [`RunRecord`]'s field names (its
+/// `error` field is the two columns `status` and `error`), then the grid keys.
 pub fn csv_header(keys: &[String]) -> Vec<String> {
-    CSV_COLUMNS
+    field_names::<RunRecord>()
         .iter()
-        .map(|c| c.to_string())
+        .flat_map(|&f| match f {
+            "error" => vec!["status", "error"],
+            "grid" => vec![],
+            f => vec![f],
+        })
+        .map(str::to_string)
         .chain(keys.iter().cloned())
         .collect()
 }
@@ -154,8 +142,124 @@ pub fn csv_line<S: AsRef<[u8]>>(fields: &[S]) -> Vec<u8> {
     w.into_inner().unwrap_or_default()
 }
 
-fn o<T: ToString>(v: &Option<T>) -> String {
-    v.as_ref().map_or(String::new(), ToString::to_string)
+/// The field names of a struct, as serde's derive lists them (the order of the columns).
+fn field_names<'de, T: Deserialize<'de>>() -> &'static [&'static str] {
+    use serde::de::{self, Visitor};
+    /// A deserializer that only notes the fields it is asked for, then gives up.
+    struct Names<'a>(&'a mut &'static [&'static str]);
+    impl<'de> de::Deserializer<'de> for Names<'_> {
+        type Error = de::value::Error;
+        fn deserialize_any<V: Visitor<'de>>(self, _: V) -> Result<V::Value, Self::Error> {
+            Err(de::Error::custom("field names only"))
+        }
+        fn deserialize_struct<V: Visitor<'de>>(
+            self,
+            _: &'static str,
+            fields: &'static [&'static str],
+            v: V,
+        ) -> Result<V::Value, Self::Error> {
+            *self.0 = fields;
+            self.deserialize_any(v)
+        }
+        serde::forward_to_deserialize_any! {
+            bool i8 i16 i32 i64 i128 u8 u16 u32 u64 u128 f32 f64 char str string bytes
+            byte_buf option unit unit_struct newtype_struct seq tuple tuple_struct map enum
+            identifier ignored_any
+        }
+    }
+    let mut names: &'static [&'static str] = &[];
+    let _ = T::deserialize(Names(&mut names));
+    names
+}
+
+/// `0`/`1` for a flag (the columns predate serde's `true`/`false`).
+mod bit {
+    use serde::{Deserialize, Deserializer, Serializer, de::Error};
+    pub fn serialize<S: Serializer>(v: &bool, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_u8(u8::from(*v))
+    }
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<bool, D::Error> {
+        match u8::deserialize(d)? {
+            0 => Ok(false),
+            1 => Ok(true),
+            v => Err(D::Error::custom(format!("bad value `{v}` (0 or 1)"))),
+        }
+    }
+}
+
+/// [`bit`] for an optional flag; absent is an empty field.
+mod opt_bit {
+    use serde::{Deserialize, Deserializer, Serializer, de::Error};
+    pub fn serialize<S: Serializer>(v: &Option<bool>, s: S) -> Result<S::Ok, S::Error> {
+        match v {
+            Some(b) => s.serialize_some(&u8::from(*b)),
+            None => s.serialize_none(),
+        }
+    }
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Option<bool>, D::Error> {
+        match Option::<u8>::deserialize(d)? {
+            None => Ok(None),
+            Some(0) => Ok(Some(false)),
+            Some(1) => Ok(Some(true)),
+            Some(v) => Err(D::Error::custom(format!("bad value `{v}` (0 or 1)"))),
+        }
+    }
+}
+
+/// A number as Rust prints it (`0`, `0.0123`, `100000`), the text `runs.csv` has always
+/// had; the `csv` crate's own float text (`0.0`, `1e5`) would parse to the same values but
+/// change the bytes of existing folders a resumed sweep appends to.
+mod num {
+    use serde::{Deserialize, Deserializer, Serializer};
+    pub fn serialize<S: Serializer>(v: &f64, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_str(v)
+    }
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+        f64::deserialize(d)
+    }
+}
+
+/// [`num`] for an optional number; absent is an empty field.
+mod opt_num {
+    use serde::{Deserialize, Deserializer, Serializer};
+    pub fn serialize<S: Serializer>(v: &Option<f64>, s: S) -> Result<S::Ok, S::Error> {
+        match v {
+            Some(x) => s.serialize_some(&x.to_string()),
+            None => s.serialize_none(),
+        }
+    }
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Option<f64>, D::Error> {
+        Option::<f64>::deserialize(d)
+    }
+}
+
+/// A run's outcome as the two columns `status` (`ok` | `failed`) and `error`; the message
+/// is kept on one line, so a resumed sweep can cut a torn last line.
+mod status_error {
+    use serde::{Deserialize, Deserializer, Serializer, de::Error};
+    pub fn serialize<S: Serializer>(v: &Option<String>, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeTuple;
+        let mut t = s.serialize_tuple(2)?;
+        match v {
+            Some(e) => {
+                t.serialize_element("failed")?;
+                t.serialize_element(&e.replace(['\n', '\r'], " "))?;
+            }
+            None => {
+                t.serialize_element("ok")?;
+                t.serialize_element("")?;
+            }
+        }
+        t.end()
+    }
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Option<String>, D::Error> {
+        let (status, error) = <(String, String)>::deserialize(d)?;
+        match status.as_str() {
+            "ok" => Ok(None),
+            "failed" => Ok(Some(error)),
+            _ => Err(D::Error::custom(format!("status: bad value `{status}`"))),
+        }
+    }
 }
 
 impl RunRecord {
@@ -296,51 +400,26 @@ impl RunRecord {
             && !self.missed
     }
 
+    /// Its `runs.csv` line (with its line end), in the order of [`csv_header`].
+    pub fn csv_row(&self) -> Vec<u8> {
+        let mut w = csv::WriterBuilder::new()
+            .has_headers(false)
+            .from_writer(Vec::new());
+        // Into memory, and every field is a scalar: this cannot fail.
+        let _ = w.serialize(self);
+        w.into_inner().unwrap_or_default()
+    }
+
     /// Its `runs.csv` fields, in the order of [`csv_header`].
     pub fn csv_fields(&self) -> Vec<String> {
-        // One record per line, so a resumed sweep can cut a torn last line.
-        let err = self
-            .error
-            .as_deref()
-            .unwrap_or("")
-            .replace(['\n', '\r'], " ");
-        let mut f = vec![
-            self.index.to_string(),
-            self.seed.to_string(),
-            self.fault.clone(),
-            self.wheel.clone(),
-            self.diagnosis_kind.clone(),
-            self.diagnosis_wheel.clone(),
-            o(&self.diagnosis_confidence),
-            self.alarm_cause.clone(),
-            o(&self.fault_start),
-            o(&self.fault_duration),
-            o(&self.onset),
-            o(&self.observable),
-            o(&self.detection),
-            o(&self.latency),
-            o(&self.latency_observable),
-            (self.false_alarm as u8).to_string(),
-            (self.missed as u8).to_string(),
-            self.mean_error.to_string(),
-            self.max_score_nominal.to_string(),
-            o(&self.max_score_fault),
-            (self.goal_reached as u8).to_string(),
-            self.collisions.to_string(),
-            self.replans.to_string(),
-            o(&self.route_around.map(u8::from)),
-            o(&self.recovery_steps),
-            self.recovery_windows.to_string(),
-            self.recovery_late.to_string(),
-            self.slide_contacts.to_string(),
-            self.stale_contacts.to_string(),
-            self.other_contacts.to_string(),
-            o(&self.min_wall_distance),
-            if self.failed() { "failed" } else { "ok" }.to_string(),
-            err,
-        ];
-        f.extend(self.grid.iter().cloned());
-        f
+        let row = self.csv_row();
+        let mut r = csv::ReaderBuilder::new()
+            .has_headers(false)
+            .from_reader(row.as_slice());
+        r.records()
+            .next()
+            .and_then(Result::ok)
+            .map_or_else(Vec::new, |rec| rec.iter().map(str::to_string).collect())
     }
 }
 
@@ -355,22 +434,11 @@ pub fn parse_csv(text: &str) -> Result<(Vec<String>, Vec<RunRecord>), String> {
         .iter()
         .map(str::to_string)
         .collect();
-    if header.len() < CSV_COLUMNS.len() || header[..CSV_COLUMNS.len()] != *CSV_COLUMNS {
+    let fixed = csv_header(&[]);
+    if header.len() < fixed.len() || header[..fixed.len()] != *fixed {
         return Err("not a slipwatch runs.csv (header differs)".into());
     }
-    let keys = header[CSV_COLUMNS.len()..].to_vec();
-    fn opt<T: std::str::FromStr>(s: &str, line: u64, col: &str) -> Result<Option<T>, String> {
-        if s.is_empty() {
-            Ok(None)
-        } else {
-            s.parse()
-                .map(Some)
-                .map_err(|_| format!("line {line}: {col}: bad value `{s}`"))
-        }
-    }
-    fn req<T: std::str::FromStr>(s: &str, line: u64, col: &str) -> Result<T, String> {
-        opt(s, line, col)?.ok_or_else(|| format!("line {line}: {col}: missing value"))
-    }
+    let keys = header[fixed.len()..].to_vec();
     let mut out = Vec::new();
     for rec in r.records() {
         let rec = rec.map_err(|e| e.to_string())?;
@@ -382,49 +450,18 @@ pub fn parse_csv(text: &str) -> Result<(Vec<String>, Vec<RunRecord>), String> {
                 rec.len()
             ));
         }
-        // By column name, so columns can be added anywhere among the fixed ones.
-        let f = |name: &str| &rec[CSV_COLUMNS.iter().position(|c| *c == name).unwrap_or(0)];
-        let status = f("status");
-        if status != "ok" && status != "failed" {
-            return Err(format!("line {n}: status: bad value `{status}`"));
-        }
-        out.push(RunRecord {
-            index: req(f("index"), n, "index")?,
-            seed: req(f("seed"), n, "seed")?,
-            fault: f("fault").to_string(),
-            wheel: f("wheel").to_string(),
-            diagnosis_kind: f("diagnosis_kind").to_string(),
-            diagnosis_wheel: f("diagnosis_wheel").to_string(),
-            diagnosis_confidence: opt(f("diagnosis_confidence"), n, "diagnosis_confidence")?,
-            alarm_cause: f("alarm_cause").to_string(),
-            fault_start: opt(f("fault_start"), n, "fault_start")?,
-            fault_duration: opt(f("fault_duration"), n, "fault_duration")?,
-            onset: opt(f("onset"), n, "onset")?,
-            observable: opt(f("observable"), n, "observable")?,
-            detection: opt(f("detection"), n, "detection")?,
-            latency: opt(f("latency"), n, "latency")?,
-            latency_observable: opt(f("latency_observable"), n, "latency_observable")?,
-            false_alarm: req::<u8>(f("false_alarm"), n, "false_alarm")? != 0,
-            missed: req::<u8>(f("missed"), n, "missed")? != 0,
-            mean_error: req(f("mean_error"), n, "mean_error")?,
-            max_score_nominal: req(f("max_score_nominal"), n, "max_score_nominal")?,
-            max_score_fault: opt(f("max_score_fault"), n, "max_score_fault")?,
-            goal_reached: req::<u8>(f("goal_reached"), n, "goal_reached")? != 0,
-            collisions: req(f("collisions"), n, "collisions")?,
-            replans: req(f("replans"), n, "replans")?,
-            route_around: opt::<u8>(f("route_around"), n, "route_around")?.map(|v| v != 0),
-            recovery_steps: opt(f("recovery_steps"), n, "recovery_steps")?,
-            recovery_windows: req(f("recovery_windows"), n, "recovery_windows")?,
-            recovery_late: req(f("recovery_late"), n, "recovery_late")?,
-            slide_contacts: req(f("slide_contacts"), n, "slide_contacts")?,
-            stale_contacts: req(f("stale_contacts"), n, "stale_contacts")?,
-            other_contacts: req(f("other_contacts"), n, "other_contacts")?,
-            min_wall_distance: opt(f("min_wall_distance"), n, "min_wall_distance")?,
-            error: (status == "failed").then(|| f("error").to_string()),
-            grid: (CSV_COLUMNS.len()..header.len())
-                .map(|i| rec[i].to_string())
-                .collect(),
-        });
+        // By position: the header was checked above, and the grid values are the rest.
+        let run: RunRecord = rec.deserialize(None).map_err(|e| match e.kind() {
+            csv::ErrorKind::Deserialize { err, .. } => {
+                let col = err.field().and_then(|i| header.get(i as usize));
+                match col {
+                    Some(c) => format!("line {n}: {c}: {}", err.kind()),
+                    None => format!("line {n}: {}", err.kind()),
+                }
+            }
+            _ => format!("line {n}: {e}"),
+        })?;
+        out.push(run);
     }
     Ok((keys, out))
 }
