@@ -90,7 +90,8 @@ pub struct RunRecord {
     #[serde(with = "status_error")]
     pub error: Option<String>,
     /// Its `[sweep.grid]` values (TOML text), in the order of the grid keys: the columns
-    /// after the fixed ones.
+    /// after the fixed ones. A sweep without a grid has no such columns, hence `default`.
+    #[serde(default)]
     pub grid: Vec<String>,
 }
 
@@ -1330,6 +1331,14 @@ mod tests {
         assert_eq!(parse_csv(&text).unwrap(), (keys, rs));
         assert!(parse_csv("x\n").is_err());
         assert!(text.lines().nth(4).unwrap().contains(",failed,"), "{text}");
+        // Without a grid there are no columns after the fixed ones.
+        let plain: Vec<RunRecord> = (0..2).map(|i| rec(i, Some(2))).collect();
+        let mut text = csv_line(&csv_header(&[]));
+        for r in &plain {
+            text.extend(r.csv_row());
+        }
+        let text = String::from_utf8(text).unwrap();
+        assert_eq!(parse_csv(&text).unwrap(), (vec![], plain));
     }
 
     #[test]
