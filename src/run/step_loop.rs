@@ -372,6 +372,7 @@ impl<'a> Stages<'a> {
                 kind: d.kind,
                 what: d.describe(),
                 settled: self.user_diagnosis.is_some() || self.diagnoser.settled(),
+                confidence: d.confidence,
             }
         })
     }

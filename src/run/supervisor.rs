@@ -68,6 +68,11 @@ const HANDOVER_TOL: f64 = 0.02;
 const LEAVE_TIMEOUT_S: f64 = 30.0;
 const HEADWAY_M: f64 = 0.05;
 
+/// The confidence a hardware verdict needs to stop the robot: the diagnosis is calibrated
+/// so that verdicts at p ≥ 0.9 are right at least 90 % of the time (the sweeps'
+/// `calibration.png`); below it a motor or encoder call is as likely the floor.
+pub const STOP_CONFIDENCE: f64 = 0.9;
+
 /// A circular keep-out zone for the planner (the footprint may not overlap it).
 pub use crate::plan::collision::Circle;
 
@@ -81,14 +86,18 @@ pub struct Verdict {
     /// The diagnosis has gathered all the evidence it waits for; before that it is the
     /// best guess so far.
     pub settled: bool,
+    /// The diagnosis' probability of its kind (a plug-in detector states its own).
+    pub confidence: f64,
 }
 
 impl Verdict {
-    /// The supervisor's one rule about causes: only a settled diagnosis of a hardware
-    /// fault (actuator, encoder) is endogenous. An unsettled verdict, and `unknown`, are
-    /// treated as the floor: planning around the place is worth a try.
+    /// The supervisor's one rule about causes: only a settled, confident diagnosis of a
+    /// hardware fault (actuator, encoder) is endogenous. An unsettled verdict, a hardware
+    /// guess below [`STOP_CONFIDENCE`], and `unknown` are treated as the floor: planning
+    /// around the place is worth a try, where stopping for a motor fault the robot may
+    /// not have is not.
     pub fn endogenous(&self) -> bool {
-        self.settled && self.names_hardware()
+        self.settled && self.names_hardware() && self.confidence >= STOP_CONFIDENCE
     }
 
     /// The verdict names a hardware fault (settled or not): the floor map learns nothing
@@ -718,6 +727,7 @@ mod tests {
             kind: DiagKind::Slip,
             what: "slip (both wheels)".into(),
             settled: true,
+            confidence: 1.0,
         };
         let mut k = 0;
         for _ in 0..30 {
@@ -766,6 +776,7 @@ mod tests {
             kind: DiagKind::Actuator,
             what: "actuator (left wheel)".into(),
             settled: true,
+            confidence: 1.0,
         };
         let mut events = sup.update(&report(1, true, 0.0, Some(&motor))).events;
         for k in 2..10 {
@@ -779,6 +790,17 @@ mod tests {
         );
         assert!(events[2].detail.contains("endogenous"), "{events:?}");
         assert_eq!(sup.command(1.0, Pose::new(0.0, 0.0, 0.0)), [0.0, 0.0]);
+
+        // The same call at even odds does not stop the robot: it may be the floor.
+        let mut unsure = Supervisor::new(&s, &[[0.0, 0.0], [9.0, 0.0]], Straight(Vec::new()));
+        let guess = Verdict {
+            confidence: 0.53,
+            ..motor.clone()
+        };
+        for k in 1..10 {
+            unsure.update(&report(k, k == 1, 0.0, Some(&guess)));
+        }
+        assert_ne!(unsure.mode(), Mode::Stopped);
 
         let mut halt = Supervisor::new(
             &scenario(OnFault::Halt),
@@ -799,6 +821,7 @@ mod tests {
             kind: DiagKind::Slip,
             what: "slip".into(),
             settled: true,
+            confidence: 1.0,
         };
         // Evidence from x = 8.35 to the end of the slide at 8.45, 0.55 m before the goal:
         // widened by the whole margin the zone would keep the footprint off the goal.
@@ -835,6 +858,7 @@ mod tests {
             kind: DiagKind::Slip,
             what: "slip".into(),
             settled: true,
+            confidence: 1.0,
         };
         let mut k = 0;
         for _ in 0..=MAX_REPLANS {
@@ -861,11 +885,13 @@ mod tests {
             kind: DiagKind::Slip,
             what: "slip (both wheels)".into(),
             settled: true,
+            confidence: 1.0,
         };
         let encoder = Verdict {
             kind: DiagKind::Actuator,
             what: "encoder (right wheel)".into(),
             settled: true,
+            confidence: 1.0,
         };
         let mut sup = Supervisor::new(&s, &[[0.0, 0.0], [9.0, 0.0]], Straight(Vec::new()));
         let mut k = 0;

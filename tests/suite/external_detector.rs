@@ -382,7 +382,7 @@ for line in sys.stdin:
     elif m["type"] == "step":
         r = {"type": "result", "score": float(m["step"]), "alarm": m["step"] >= 40}
         if r["alarm"]:
-            r["diagnosis"] = {"kind": "actuator", "wheel": "left", "confidence": 0.75}
+            r["diagnosis"] = {"kind": "actuator", "wheel": "left", "confidence": 0.95}
         print(json.dumps(r), flush=True)
 "#,
     )
@@ -403,7 +403,7 @@ for line in sys.stdin:
     assert_eq!(d["diagnosis"]["kind"], "actuator", "{d}");
     assert_eq!(d["diagnosis"]["wheel"], "left", "{d}");
     assert_eq!(d["diagnosis"]["exogenous"], false, "{d}");
-    assert_eq!(d["diagnosis"]["confidence"], 0.75, "{d}");
+    assert_eq!(d["diagnosis"]["confidence"], 0.95, "{d}");
     assert!(d.get("class").is_none(), "{d}");
     assert_eq!(s["replans"], 0);
     assert_eq!(s["halted"], true);
