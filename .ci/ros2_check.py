@@ -19,6 +19,7 @@ EXPECTED = {
     "/tf": "tf2_msgs/msg/TFMessage",
     "/filter/particles": "visualization_msgs/msg/MarkerArray",
     "/map": "nav_msgs/msg/OccupancyGrid",
+    "/slip_map": "nav_msgs/msg/OccupancyGrid",
     "/plan/path": "nav_msgs/msg/Path",
     "/floor/zones": "visualization_msgs/msg/MarkerArray",
     "/detector": "slipwatch_msgs/msg/Detector",
@@ -67,7 +68,7 @@ def main(log_path, trace_path):
                 if magic is None or not bytes(decoded.data).startswith(magic):
                     problems.append(f"frame at {message.log_time}: not a {decoded.format} image")
     for topic in EXPECTED:
-        if topic not in counts and topic not in ("/robot/measured", "/filter/particles"):
+        if topic not in counts and topic not in ("/robot/measured", "/filter/particles", "/slip_map"):
             problems.append(f"{topic}: no messages")
     if len(scores) != len(rows):
         problems.append(f"{len(scores)} detector messages for {len(rows)} trace rows")
