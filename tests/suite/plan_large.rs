@@ -1,8 +1,10 @@
 //! Planning on a generated 8000 × 8000-cell map (400 m square at 0.05 m)
 //! within the memory budget: the map's preprocessing ([`plan::MapPrep`]: the
 //! collider, the exact distance transform with its passage nodes, the cell
-//! classes) and a plan, in its own test binary so that the peak resident set
-//! (`getrusage`'s `ru_maxrss`) is this test's alone.
+//! classes) and a plan. The peak resident set (`getrusage`'s `ru_maxrss`) is the
+//! whole test process's: run with the rest of the suite it bounds this test's own
+//! peak from above (a failure then may be another test's memory: run it alone,
+//! `cargo test --release --test suite plan_large::`, to tell).
 //!
 //! The budget: 16 bytes per cell over the whole process (the grid itself
 //! takes one), 1 GiB here. A wall crosses the map with one doorway 0.7 m wide
